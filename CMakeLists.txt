@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(dfp VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release with -O3 unless told otherwise. No -march=native anywhere in the
+# library: kernels are compiled once per ISA and chosen at run time.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-Wall -Wextra)
+
+option(DFP_BUILD_TESTS "Build the test suite" ON)
+option(DFP_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(xsimd 8 REQUIRED)
+find_package(FlatBuffers REQUIRED)
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+# Debian's libzip CMake package insists on the zipcmp/zipmerge/ziptool
+# binaries; pkg-config needs only the library.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+if(NOT TARGET libzip::zip)
+  add_library(libzip::zip ALIAS PkgConfig::LIBZIP)
+endif()
+find_package(Threads REQUIRED)
+
+add_subdirectory(schema)
+add_subdirectory(kernels)
+add_subdirectory(model)
+add_subdirectory(runtime)
+add_subdirectory(tools)
+
+if(DFP_BUILD_TESTS)
+  find_package(doctest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DFP_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,103 @@
+// SIMD primitives of the runtime, dispatched at run time to the best ISA the
+// CPU has. Every kernel has a scalar reference with fp64 accumulation in
+// kernels/reference.h; the tests hold each ISA path against it.
+//
+// Conventions
+// * Row-major float32 everywhere; `ld*` are row strides in floats.
+// * A Linear layer y = x W^T + b (PyTorch weight W [N][K], out x in) is packed
+//   once at load time into W^T [K][ldw] with ldw = round_up(N, 16), the padding
+//   columns zero, so any ISA can load full vectors along N.
+// * Work is split by the caller: gemm computes output columns [n0, n1),
+//   row kernels take the rows they are given. Every reduction (over K in gemm,
+//   over a row in layernorm/softmax) runs in one fixed order that does not
+//   depend on n0/n1 or on how rows are split, so one and two threads give the
+//   same bits.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace dfp::kernels {
+
+// Instruction-set paths, in increasing order of preference.
+// `scalar` is the portable path (plain C++, float accumulation), always present.
+enum class Isa : int { scalar = 0, sse42 = 1, avx2 = 2, avx512 = 3 };
+inline constexpr int kIsaCount = 4;
+
+const char* isa_name(Isa isa);          // "scalar", "sse4.2", "avx2", "avx512"
+bool parse_isa(const char* name, Isa* out);
+bool isa_supported(Isa isa);            // compiled in and the CPU (and OS) supports it
+Isa best_isa();                         // the best supported path
+// The path dispatch uses now. At first use it is best_isa(), or the one named
+// by the environment variable DFP_ISA (an unsupported or unknown name there is
+// a std::runtime_error naming the value and the supported ones).
+Isa active_isa();
+// Forces a path (tests, benchmarks, valgrind). Throws std::invalid_argument
+// naming the ISA when it is not supported here.
+void force_isa(Isa isa);
+// How many kernel calls each path has served since start-up: lets a test prove
+// that the path it meant to test really ran.
+std::uint64_t isa_calls(Isa isa);
+// The paths isa_supported() accepts, as a set: bit i is Isa i.
+std::uint32_t supported_isa_mask();
+// What active_isa() makes of a DFP_ISA value at first use: best_isa() for
+// nullptr or "", else the named path; an unknown or unsupported name throws
+// the std::runtime_error active_isa() throws. The two-argument form takes the
+// set of supported paths (bit i = Isa i), so a test can reach the unsupported
+// branch on any machine.
+Isa isa_from_env(const char* value);
+Isa isa_from_env(const char* value, std::uint32_t supported);
+
+enum class Act : int { none = 0, gelu_erf = 1, gelu_tanh = 2, silu = 3 };
+
+inline constexpr int kPackAlign = 16;  // ldw is a multiple of this
+inline int packed_ld(int n) { return (n + kPackAlign - 1) / kPackAlign * kPackAlign; }
+inline std::size_t packed_size(int n, int k) { return std::size_t(packed_ld(n)) * std::size_t(k); }
+// W [N][K] -> W^T [K][packed_ld(N)], zero padded. `out` holds packed_size(N, K) floats.
+void pack_linear(const float* w, int n, int k, float* out);
+
+struct PackedLinear {
+  const float* wt = nullptr;    // W^T [K][ldw], 64-byte aligned
+  const float* bias = nullptr;  // [N] or nullptr
+  int k = 0;
+  int n = 0;
+  int ldw = 0;
+};
+
+// What the GEMM does with v = sum_k x[m,k] w[n,k] (+ bias[n]) before storing:
+//   v = act(v);  y = accumulate ? y + (gate ? gate[m*ldg+n] : 1) * v : v
+struct Epilogue {
+  Act act = Act::none;
+  const float* gate = nullptr;
+  int ldg = 0;
+  bool accumulate = false;
+};
+
+// Y[m, n] for m in [0, M), n in [n0, n1). The sum over k runs k = 0..K-1 in
+// order (one fma per k), then bias, act, gate/residual.
+void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
+          int n0, int n1);
+
+// y = (x - mean) / sqrt(var + eps) * gamma + beta per row (biased variance),
+// then, when shift/scale are given, y = y * (1 + scale[m]) + shift[m] (adaLN).
+// gamma/beta may be nullptr (1 and 0). x and y may alias.
+void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,
+               const float* shift, const float* scale, int ldm, float* y, int ldy);
+
+// In place, n contiguous floats.
+void activate(Act act, int n, float* x);
+// In place, numerically stable (max subtracted). n >= 1.
+void softmax(int n, float* x);
+void exp(int n, const float* x, float* y);
+
+// Multi-head scaled dot-product attention for heads [h0, h1):
+//   O[i, h*dh + d] = sum_j p_ij V[j, h*dh + d],
+//   p_i = softmax_j(scale * Q[i, h*dh:] . K[j, h*dh:]) over keys with key_mask[j] == 0.
+// key_mask may be nullptr (no mask). A query whose keys are all masked gets O = 0
+// (PyTorch would give NaN; the models never produce that case).
+// scratch holds at least lk floats.
+void attention(int lq, int lk, int heads, int dh, float scale, const float* q, int ldq, const float* k, int ldk,
+               const float* v, int ldv, const std::uint8_t* key_mask, float* o, int ldo, int h0, int h1,
+               float* scratch);
+
+}  // namespace dfp::kernels

@@ -1,0 +1,351 @@
+#include "model/config.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "model/io/error.h"
+
+namespace dfp {
+
+const char* arch_name(Arch a) { return a == Arch::dfp ? "dfp" : "dp"; }
+
+namespace {
+
+[[noreturn]] void fail(const std::string& msg) { throw Error(msg); }
+
+}  // namespace
+
+void Config::validate() const {
+  const std::pair<const char*, int> positive[] = {
+      {"hidden_dim", hidden_dim},     {"num_heads", num_heads},
+      {"encoder_depth", encoder_depth}, {"decoder_depth", decoder_depth},
+      {"agent_num", agent_num},       {"time_len", time_len},
+      {"lane_num", lane_num},         {"lane_len", lane_len},
+      {"route_num", route_num},       {"route_len", route_len},
+      {"future_len", future_len},
+  };
+  for (auto& [name, v] : positive)
+    if (v <= 0) fail(std::string("size ") + name + " = " + std::to_string(v) + ": expected a positive number");
+  if (static_objects_num < 0)
+    fail("size static_objects_num = " + std::to_string(static_objects_num) + ": expected >= 0");
+  if (hidden_dim % num_heads != 0)
+    fail("hidden_dim = " + std::to_string(hidden_dim) + " is not divisible by num_heads = " + std::to_string(num_heads));
+  if (lane_len < 1) fail("lane_len must be >= 1");
+  if (arch == Arch::dfp) {
+    if (chunk_len <= 0) fail("size chunk_len = " + std::to_string(chunk_len) + ": expected a positive number");
+    if (chunk_stride <= 0 || chunk_stride > chunk_len)
+      fail("chunk_stride = " + std::to_string(chunk_stride) + ": expected 1 .. chunk_len = " + std::to_string(chunk_len));
+    if (history_len < 0 || history_len % chunk_len != 0)
+      fail("history_len = " + std::to_string(history_len) + " does not divide into chunks of chunk_len = " +
+           std::to_string(chunk_len));
+    if (history_len + 1 > time_len)
+      fail("history_len = " + std::to_string(history_len) + " needs time_len >= " + std::to_string(history_len + 1) +
+           ", got time_len = " + std::to_string(time_len));
+    if (future_len < chunk_len || (future_len - chunk_len) % chunk_stride != 0)
+      fail("future_len = " + std::to_string(future_len) + " does not divide into chunks: (future_len - chunk_len) = " +
+           std::to_string(future_len - chunk_len) + " is not a non-negative multiple of chunk_stride = " +
+           std::to_string(chunk_stride));
+    if (state_normalizer.size() != 1)
+      fail("dfp: expected 1 state normaliser (ego), got " + std::to_string(state_normalizer.size()));
+  } else {
+    if (predicted_neighbor_num < 0 || predicted_neighbor_num > agent_num)
+      fail("predicted_neighbor_num = " + std::to_string(predicted_neighbor_num) + ": expected 0 .. agent_num = " +
+           std::to_string(agent_num));
+    if (int(state_normalizer.size()) != dp_agents())
+      fail("dp: expected " + std::to_string(dp_agents()) + " state normalisers (1 + predicted_neighbor_num), got " +
+           std::to_string(state_normalizer.size()));
+  }
+  for (std::size_t i = 0; i < state_normalizer.size(); ++i)
+    if (state_normalizer[i].mean.size() != 4 || state_normalizer[i].std.size() != 4)
+      fail("state_normalizer[" + std::to_string(i) + "]: expected 4 values (x, y, cos, sin)");
+  for (auto& [key, n] : observation_normalizer)
+    for (float s : n.std)
+      if (!(s > 0.0f)) fail("observation_normalizer." + key + ".std: expected every value > 0, got " + std::to_string(s));
+  for (auto& n : state_normalizer)
+    for (float s : n.std)
+      if (!(s > 0.0f)) fail("state_normalizer.std: expected every value > 0, got " + std::to_string(s));
+  if (sampler.steps < 1 || sampler.steps > 1000)
+    fail("diffusion_steps = " + std::to_string(sampler.steps) + ": expected 1 .. 1000");
+}
+
+std::string Config::signature() const {
+  std::ostringstream s;
+  s << arch_name(arch) << "-D" << hidden_dim << "-H" << num_heads << "-E" << encoder_depth << "-L" << decoder_depth
+    << "-A" << agent_num << "x" << time_len << "-S" << static_objects_num << "-M" << lane_num << "x" << lane_len << "-R"
+    << route_num << "x" << route_len << "-F" << future_len;
+  if (arch == Arch::dfp)
+    s << "-h" << history_len << "-c" << chunk_len << "-s" << chunk_stride;
+  else
+    s << "-P" << dp_agents();
+  return s.str();
+}
+
+std::vector<ObservationKey> observation_keys(Arch a) {
+  std::vector<ObservationKey> k = {
+      {"ego_current_state", kEgoFeatures, true}, {"neighbor_agents_past", kAgentFeatures, true},
+      {"static_objects", kStaticFeatures, true}, {"lanes", kLaneFeatures, true},
+      {"lanes_speed_limit", 1, true},            {"lanes_has_speed_limit", 1, false},
+      {"route_lanes", kLaneFeatures, true},
+  };
+  if (a == Arch::dfp) k.push_back({"ego_agent_past", 4, false});
+  return k;
+}
+
+namespace {
+
+using nlohmann::json;
+
+int get_int(const json& j, const char* key, const std::string& name) {
+  auto it = j.find(key);
+  if (it == j.end()) fail(name + ": missing size '" + key + "' (expected an integer)");
+  if (!it->is_number_integer()) fail(name + ": '" + key + "' must be an integer, got " + it->dump());
+  return it->get<int>();
+}
+
+int get_int_or(const json& j, const char* key, int dflt, const std::string& name) {
+  return j.contains(key) ? get_int(j, key, name) : dflt;
+}
+
+double get_num_or(const json& j, const char* key, double dflt, const std::string& name) {
+  auto it = j.find(key);
+  if (it == j.end()) return dflt;
+  if (!it->is_number()) fail(name + ": '" + key + "' must be a number, got " + it->dump());
+  return it->get<double>();
+}
+
+// Flattens nested lists of numbers (the normaliser statistics come as [4],
+// [1][1][4] or [P][1][4]).
+void flatten(const json& j, std::vector<float>& out, const std::string& what) {
+  if (j.is_number()) {
+    out.push_back(j.get<float>());
+  } else if (j.is_array()) {
+    for (auto& e : j) flatten(e, out, what);
+  } else {
+    fail(what + ": expected numbers, got " + j.dump());
+  }
+}
+
+Normalizer read_normalizer(const json& j, const std::string& what) {
+  if (!j.is_object() || !j.contains("mean") || !j.contains("std"))
+    fail(what + ": expected an object with 'mean' and 'std'");
+  Normalizer n;
+  flatten(j["mean"], n.mean, what + ".mean");
+  flatten(j["std"], n.std, what + ".std");
+  if (n.mean.size() != n.std.size())
+    fail(what + ": mean has " + std::to_string(n.mean.size()) + " values, std has " + std::to_string(n.std.size()));
+  return n;
+}
+
+}  // namespace
+
+Config parse_args_json(const std::string& text, const std::string& name) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::exception& e) {
+    fail(name + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object()) fail(name + ": expected a JSON object of training arguments");
+  Config c;
+  std::string arch = "dp";
+  if (j.contains("architecture")) {
+    if (!j["architecture"].is_string()) fail(name + ": 'architecture' must be a string");
+    arch = j["architecture"].get<std::string>();
+  }
+  if (arch == "dfp")
+    c.arch = Arch::dfp;
+  else if (arch == "dp")
+    c.arch = Arch::dp;
+  else
+    fail(name + ": unknown architecture '" + arch + "' (expected 'dfp' or 'dp')");
+
+  if (j.contains("diffusion_model_type")) {
+    auto t = j["diffusion_model_type"];
+    if (!t.is_string() || t.get<std::string>() != "x_start")
+      fail(name + ": diffusion_model_type = " + t.dump() + ", expected \"x_start\"");
+  }
+  c.hidden_dim = get_int(j, "hidden_dim", name);
+  c.num_heads = get_int(j, "num_heads", name);
+  c.encoder_depth = get_int(j, "encoder_depth", name);
+  c.decoder_depth = get_int(j, "decoder_depth", name);
+  c.agent_num = get_int(j, "agent_num", name);
+  c.time_len = get_int(j, "time_len", name);
+  c.static_objects_num = get_int(j, "static_objects_num", name);
+  c.lane_num = get_int(j, "lane_num", name);
+  c.lane_len = get_int(j, "lane_len", name);
+  c.route_num = get_int(j, "route_num", name);
+  c.route_len = get_int(j, "route_len", name);
+  c.future_len = get_int(j, "future_len", name);
+  const std::pair<const char*, int> dims[] = {
+      {"agent_state_dim", kAgentFeatures}, {"static_objects_state_dim", kStaticFeatures},
+      {"lane_state_dim", kLaneFeatures},   {"route_state_dim", kLaneFeatures}};
+  for (auto& [key, want] : dims)
+    if (j.contains(key) && get_int(j, key, name) != want)
+      fail(name + ": " + key + " = " + std::to_string(get_int(j, key, name)) + ", expected " + std::to_string(want));
+  if (c.arch == Arch::dp) {
+    c.predicted_neighbor_num = get_int(j, "predicted_neighbor_num", name);
+  } else {
+    c.predicted_neighbor_num = 0;
+    c.history_len = get_int_or(j, "history_len", 20, name);
+    c.chunk_len = get_int_or(j, "chunk_len", 20, name);
+    c.chunk_stride = get_int_or(j, "chunk_stride", c.chunk_len, name);
+    c.sampler.cfg_weight = float(get_num_or(j, "cfg_weight", 0.2, name));
+    c.sampler.history_anneal_beta = float(get_num_or(j, "history_anneal_beta", 2.0, name));
+  }
+  c.sampler.steps = get_int_or(j, "diffusion_steps", 10, name);
+  c.sampler.init_noise_std = float(get_num_or(j, "init_noise_std", 0.5, name));
+
+  if (!j.contains("state_normalizer")) fail(name + ": missing 'state_normalizer' (expected mean/std of x, y, cos, sin)");
+  Normalizer s = read_normalizer(j["state_normalizer"], name + ": state_normalizer");
+  const std::size_t agents = c.arch == Arch::dfp ? 1 : std::size_t(c.dp_agents());
+  if (s.mean.size() == 4) {
+    c.state_normalizer.assign(agents, s);
+  } else if (s.mean.size() == 4 * agents) {
+    for (std::size_t p = 0; p < agents; ++p)
+      c.state_normalizer.push_back(Normalizer{{s.mean.begin() + 4 * p, s.mean.begin() + 4 * p + 4},
+                                              {s.std.begin() + 4 * p, s.std.begin() + 4 * p + 4}});
+  } else {
+    fail(name + ": state_normalizer has " + std::to_string(s.mean.size()) + " values, expected 4 or " +
+         std::to_string(4 * agents) + " (" + std::to_string(agents) + " agents x 4)");
+  }
+
+  if (j.contains("observation_normalizer")) {
+    const json& o = j["observation_normalizer"];
+    if (!o.is_object()) fail(name + ": observation_normalizer must be an object");
+    for (const auto& k : observation_keys(c.arch)) {
+      if (!k.normalized || !o.contains(k.key)) continue;
+      Normalizer n = read_normalizer(o[k.key], name + ": observation_normalizer." + k.key);
+      if (int(n.mean.size()) != k.features)
+        fail(name + ": observation_normalizer." + k.key + " has " + std::to_string(n.mean.size()) +
+             " values, expected " + std::to_string(k.features));
+      c.observation_normalizer[k.key] = std::move(n);
+    }
+  }
+  try {
+    c.validate();
+  } catch (const Error& e) {
+    fail(name + ": " + e.what());
+  }
+  return c;
+}
+
+Config read_args_json(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) fail(path + ": cannot open");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_args_json(ss.str(), path);
+}
+
+namespace {
+
+struct SpecList {
+  std::vector<TensorSpec> v;
+  void add(const std::string& n, std::vector<std::int64_t> s) { v.push_back({n, std::move(s)}); }
+  void linear(const std::string& p, int in, int out) {
+    add(p + "weight", {out, in});
+    add(p + "bias", {out});
+  }
+  void norm(const std::string& p, int n) {
+    add(p + "weight", {n});
+    add(p + "bias", {n});
+  }
+  void mlp(const std::string& p, int in, int hidden, int out) {
+    linear(p + "fc1.", in, hidden);
+    linear(p + "fc2.", hidden, out);
+  }
+  void mha(const std::string& p, int d) {
+    add(p + "in_proj_weight", {3 * d, d});
+    add(p + "in_proj_bias", {3 * d});
+    linear(p + "out_proj.", d, d);
+  }
+  void mixer(const std::string& p, int tokens, int channels) {
+    norm(p + "norm1.", channels);
+    mlp(p + "tokens_mlp.", tokens, tokens, tokens);
+    norm(p + "norm2.", channels);
+    mlp(p + "channels_mlp.", channels, channels, channels);
+  }
+};
+
+}  // namespace
+
+std::vector<TensorSpec> expected_tensors(const Config& c) {
+  SpecList s;
+  const int D = c.hidden_dim;
+  const std::string E = "encoder.encoder.";
+  // Agents.
+  s.mlp(E + "neighbor_encoder.channel_pre_project.", 9, kMixerChannels, kMixerChannels);
+  s.mlp(E + "neighbor_encoder.token_pre_project.", c.time_len, kMixerTokens, kMixerTokens);
+  for (int i = 0; i < c.encoder_depth; ++i)
+    s.mixer(E + "neighbor_encoder.blocks." + std::to_string(i) + ".", kMixerTokens, kMixerChannels);
+  s.linear(E + "neighbor_encoder.type_emb.", 3, kMixerChannels);
+  s.norm(E + "neighbor_encoder.norm.", kMixerChannels);
+  s.mlp(E + "neighbor_encoder.emb_project.", kMixerChannels, D, D);
+  // Static objects.
+  s.mlp(E + "static_encoder.projection.", kStaticFeatures, D, D);
+  // Lanes.
+  s.mlp(E + "lane_encoder.channel_pre_project.", 8, kMixerChannels, kMixerChannels);
+  s.mlp(E + "lane_encoder.token_pre_project.", c.lane_len, kMixerTokens, kMixerTokens);
+  for (int i = 0; i < c.encoder_depth; ++i)
+    s.mixer(E + "lane_encoder.blocks." + std::to_string(i) + ".", kMixerTokens, kMixerChannels);
+  s.linear(E + "lane_encoder.speed_limit_emb.", 1, kMixerChannels);
+  s.add(E + "lane_encoder.unknown_speed_emb.weight", {1, kMixerChannels});
+  s.linear(E + "lane_encoder.traffic_emb.", 4, kMixerChannels);
+  s.norm(E + "lane_encoder.norm.", kMixerChannels);
+  s.mlp(E + "lane_encoder.emb_project.", kMixerChannels, D, D);
+  // Fusion.
+  s.linear(E + "pos_emb.", 7, D);
+  for (int i = 0; i < c.encoder_depth; ++i) {
+    const std::string b = E + "fusion.blocks." + std::to_string(i) + ".";
+    s.norm(b + "norm1.", D);
+    s.mha(b + "attn.", D);
+    s.norm(b + "norm2.", D);
+    s.mlp(b + "mlp.", D, 4 * D, D);
+  }
+  s.norm(E + "fusion.norm.", D);
+
+  const std::string T = "decoder.decoder.dit.";
+  // Route encoder.
+  s.mlp(T + "route_encoder.channel_pre_project.", 4, kRouteChannels, kRouteChannels);
+  s.mlp(T + "route_encoder.token_pre_project.", c.route_num * c.route_len, kRouteTokens, kRouteTokens);
+  s.mixer(T + "route_encoder.Mixer.", kRouteTokens, kRouteChannels);
+  s.norm(T + "route_encoder.norm.", kRouteChannels);
+  s.mlp(T + "route_encoder.emb_project.", kRouteChannels, D, D);
+  // Denoiser.
+  const int tok = c.token_dim();
+  s.mlp(T + "preproj.", tok, kPreprojHidden, D);
+  if (c.arch == Arch::dfp)
+    s.add(T + "pos_embedding.weight", {c.dfp_tokens(), D});
+  else
+    s.add(T + "agent_embedding.weight", {2, D});
+  s.linear(T + "t_embedder.mlp.0.", kTimeFeatures, D);
+  s.linear(T + "t_embedder.mlp.2.", D, D);
+  for (int i = 0; i < c.decoder_depth; ++i) {
+    const std::string b = T + "blocks." + std::to_string(i) + ".";
+    s.norm(b + "norm1.", D);
+    s.mha(b + "attn.", D);
+    s.norm(b + "norm2.", D);
+    s.mha(b + "cross_attn.", D);
+    s.norm(b + "norm3.", D);
+    if (c.arch == Arch::dfp) {
+      s.mlp(b + "mlp.", D, 4 * D, D);
+      s.linear(b + "adaLN_modulation.1.", D, 9 * D);
+    } else {
+      s.norm(b + "norm4.", D);
+      s.mlp(b + "mlp1.", D, 4 * D, D);
+      s.mlp(b + "mlp2.", D, 4 * D, D);
+      s.linear(b + "adaLN_modulation.1.", D, 6 * D);
+    }
+  }
+  const std::string F = T + "final_layer.";
+  s.linear(F + "adaLN_modulation.1.", D, 2 * D);
+  s.norm(F + "norm_final.", D);
+  s.norm(F + "proj.0.", D);
+  s.linear(F + "proj.1.", D, 4 * D);
+  s.norm(F + "proj.3.", 4 * D);
+  s.linear(F + "proj.4.", 4 * D, tok);
+  return s.v;
+}
+
+}  // namespace dfp

@@ -1,0 +1,92 @@
+// What a DFP or DP network is: its sizes, normalisers and sampler defaults
+// (MODEL.md sections 1, 2, 5, 7), the tensors it must have and its graph.
+// The expectations the loader checks a model file against come from here,
+// never from the file.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace dfp {
+
+enum class Arch { dfp, dp };
+const char* arch_name(Arch a);  // "dfp" / "dp"
+
+// Widths DP's code fixes rather than configures (encoder.py, dit.py).
+inline constexpr int kMixerTokens = 64;     // agent/lane token_pre_project out
+inline constexpr int kMixerChannels = 128;  // agent/lane channel_pre_project out
+inline constexpr int kRouteTokens = 32;
+inline constexpr int kRouteChannels = 64;
+inline constexpr int kPreprojHidden = 512;
+inline constexpr int kTimeFeatures = 256;   // sinusoidal features of the timestep embedder
+inline constexpr int kAgentFeatures = 11, kStaticFeatures = 10, kLaneFeatures = 12, kEgoFeatures = 10;
+
+struct Normalizer {
+  std::vector<float> mean, std;
+};
+
+struct SamplerDefaults {
+  int steps = 10;
+  float cfg_weight = 0.2f;
+  float history_anneal_beta = 2.0f;
+  float init_noise_std = 0.5f;
+  double t_0 = 1e-3;
+  double t_max = 1.0;
+};
+
+struct Config {
+  Arch arch = Arch::dfp;
+  int hidden_dim = 192, num_heads = 6, encoder_depth = 3, decoder_depth = 3;
+  int agent_num = 32, time_len = 21, static_objects_num = 5;
+  int lane_num = 70, lane_len = 20, route_num = 25, route_len = 20;
+  int future_len = 80;
+  int history_len = 20, chunk_len = 20, chunk_stride = 20;  // DFP
+  int predicted_neighbor_num = 10;                          // DP
+  // DFP: one entry (ego). DP: one per predicted agent (P entries).
+  std::vector<Normalizer> state_normalizer;
+  // Keyed by the .npz key.
+  std::map<std::string, Normalizer> observation_normalizer;
+  SamplerDefaults sampler;
+
+  // Derived sizes.
+  int context_tokens() const { return agent_num + static_objects_num + lane_num; }  // Nc
+  int history_chunks() const { return history_len / chunk_len; }                     // N_H
+  int future_chunks() const { return (future_len - chunk_len) / chunk_stride + 1; }  // N_F
+  int dfp_tokens() const { return history_chunks() + 1 + future_chunks(); }          // N
+  int dp_agents() const { return 1 + predicted_neighbor_num; }                       // P
+  int token_dim() const { return arch == Arch::dfp ? 4 * chunk_len : (1 + future_len) * 4; }
+  int denoiser_tokens() const { return arch == Arch::dfp ? dfp_tokens() : dp_agents(); }
+
+  // Every size positive, heads divide D, chunks divide the history and the
+  // future, predicted neighbours <= agents; throws dfp::Error naming the
+  // numbers otherwise.
+  void validate() const;
+  // "dfp-D192-H6-E3-L3-A32x21-S5-M70x20-R25x20-F80-h20-c20-s20" — the key of
+  // the generated-kernel registry: every size that changes a kernel.
+  std::string signature() const;
+};
+
+// Reads DP's args.json (plus the DFP keys). Missing sizes, unknown
+// architecture, diffusion_model_type other than x_start, misshaped normaliser
+// statistics: dfp::Error naming the key and the expected value.
+Config parse_args_json(const std::string& text, const std::string& name);
+Config read_args_json(const std::string& path);
+
+// Observation keys in the order of MODEL.md section 2, with their feature count.
+struct ObservationKey {
+  const char* key;
+  int features;
+  bool normalized;  // has stats in args.json
+};
+std::vector<ObservationKey> observation_keys(Arch a);
+
+struct TensorSpec {
+  std::string name;
+  std::vector<std::int64_t> shape;
+};
+// Every tensor the architecture needs, in a fixed order.
+std::vector<TensorSpec> expected_tensors(const Config& c);
+
+}  // namespace dfp

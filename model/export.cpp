@@ -1,0 +1,55 @@
+#include "model/export.h"
+
+#include "model/io/error.h"
+#include "model/io/readers.h"
+
+namespace dfp {
+
+namespace {
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+io::TensorMap read_checkpoint(const std::string& weights) {
+  if (ends_with(weights, ".safetensors")) return io::read_safetensors(weights);
+  if (ends_with(weights, ".pth") || ends_with(weights, ".pt") || ends_with(weights, ".ckpt") ||
+      ends_with(weights, ".bin"))
+    return io::read_pth(weights);
+  throw Error(weights + ": unknown weights format (expected .pth, .pt, .ckpt or .safetensors)");
+}
+
+Weights weights_from_state_dict(const Config& c, const io::TensorMap& sd, const std::string& source,
+                                std::vector<std::string>* ignored) {
+  // DP builds the route encoder's token projection with lane_len where
+  // route_len belongs; say so precisely when the checkpoint disagrees.
+  const std::string route = "decoder.decoder.dit.route_encoder.token_pre_project.fc1.weight";
+  if (auto it = sd.find(route); it != sd.end() && it->second.shape.size() == 2 &&
+                                it->second.shape[1] != std::int64_t(c.route_num) * c.route_len)
+    throw Error(source + ": tensor '" + route + "' takes " + std::to_string(it->second.shape[1]) +
+                " inputs, but route_num * route_len = " + std::to_string(c.route_num) + " * " +
+                std::to_string(c.route_len) + " = " + std::to_string(c.route_num * c.route_len));
+  const auto specs = expected_tensors(c);
+  Weights w;
+  for (const auto& s : specs) {
+    auto it = sd.find(s.name);
+    if (it == sd.end())
+      throw Error(source + ": missing tensor '" + s.name + "' (expected shape " + io::shape_str(s.shape) + ")");
+    const io::RawTensor& t = it->second;
+    if (t.dtype != io::DType::f32 && t.dtype != io::DType::f16 && t.dtype != io::DType::bf16)
+      throw Error(source + ": tensor '" + s.name + "' has dtype " + io::dtype_name(t.dtype) +
+                  ", expected f32, f16 or bf16");
+    if (t.shape != s.shape)
+      throw Error(source + ": tensor '" + s.name + "' has shape " + io::shape_str(t.shape) + ", expected " +
+                  io::shape_str(s.shape));
+    w[s.name] = WeightTensor{t.shape, t.to_f32()};
+  }
+  if (ignored)
+    for (const auto& [name, t] : sd)
+      if (!w.count(name)) ignored->push_back(name);
+  return w;
+}
+
+}  // namespace dfp

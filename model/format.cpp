@@ -1,0 +1,207 @@
+#include "model/format.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "model/graph.h"
+#include "model/io/error.h"
+#include "model/io/tensor.h"
+#include "schema/dfp_model_generated.h"
+
+namespace dfp {
+
+namespace {
+
+flatbuffers::Offset<fb::Normalizer> normalizer(flatbuffers::FlatBufferBuilder& b, const std::string& key,
+                                               const Normalizer& n) {
+  return fb::CreateNormalizerDirect(b, key.c_str(), &n.mean, &n.std);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
+                                           std::vector<std::string>* ignored) {
+  c.validate();
+  const auto specs = expected_tensors(c);
+  std::map<std::string, const TensorSpec*> by_name;
+  for (auto& s : specs) by_name[s.name] = &s;
+  for (auto& s : specs) {
+    auto it = w.find(s.name);
+    if (it == w.end())
+      throw Error("missing tensor '" + s.name + "' (expected shape " + io::shape_str(s.shape) + ")");
+    if (it->second.shape != s.shape)
+      throw Error("tensor '" + s.name + "' has shape " + io::shape_str(it->second.shape) + ", expected " +
+                  io::shape_str(s.shape));
+    std::size_t numel = 1;
+    for (auto d : s.shape) numel *= std::size_t(d);
+    if (it->second.data.size() != numel)
+      throw Error("tensor '" + s.name + "' holds " + std::to_string(it->second.data.size()) + " values, expected " +
+                  std::to_string(numel));
+  }
+  for (auto& [name, t] : w)
+    if (!by_name.count(name)) {
+      if (!ignored)
+        throw Error("unexpected tensor '" + name + "' " + io::shape_str(t.shape) + " (not part of a " +
+                    arch_name(c.arch) + " model of these sizes)");
+      ignored->push_back(name);
+    }
+
+  flatbuffers::FlatBufferBuilder b(std::size_t(64) << 20);
+  // Tensors: data vectors first (force_align 64), sorted by name for lookup.
+  std::vector<flatbuffers::Offset<fb::Tensor>> tensors;
+  for (auto& s : specs) {
+    const auto& t = w.at(s.name);
+    b.ForceVectorAlignment(t.data.size() * 4, 1, 64);
+    auto data = b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), t.data.size() * 4);
+    auto shape = b.CreateVector(s.shape);
+    auto name = b.CreateString(s.name);
+    tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::F32, data));
+  }
+  auto tensor_vec = b.CreateVectorOfSortedTables(&tensors);
+
+  fb::SizesBuilder sb(b);
+  sb.add_hidden_dim(c.hidden_dim);
+  sb.add_num_heads(c.num_heads);
+  sb.add_encoder_depth(c.encoder_depth);
+  sb.add_decoder_depth(c.decoder_depth);
+  sb.add_agent_num(c.agent_num);
+  sb.add_time_len(c.time_len);
+  sb.add_static_objects_num(c.static_objects_num);
+  sb.add_lane_num(c.lane_num);
+  sb.add_lane_len(c.lane_len);
+  sb.add_route_num(c.route_num);
+  sb.add_route_len(c.route_len);
+  sb.add_future_len(c.future_len);
+  sb.add_history_len(c.history_len);
+  sb.add_chunk_len(c.chunk_len);
+  sb.add_chunk_stride(c.chunk_stride);
+  sb.add_predicted_neighbor_num(c.predicted_neighbor_num);
+  auto sizes = sb.Finish();
+
+  std::vector<flatbuffers::Offset<fb::Normalizer>> state, obs;
+  for (std::size_t i = 0; i < c.state_normalizer.size(); ++i)
+    state.push_back(normalizer(b, c.arch == Arch::dfp ? "ego" : "agent_" + std::to_string(i), c.state_normalizer[i]));
+  for (auto& [key, n] : c.observation_normalizer) obs.push_back(normalizer(b, key, n));
+  auto state_vec = b.CreateVector(state);
+  auto obs_vec = b.CreateVectorOfSortedTables(&obs);
+
+  auto sampler = fb::CreateSamplerDefaults(b, c.sampler.steps, c.sampler.cfg_weight, c.sampler.history_anneal_beta,
+                                           c.sampler.init_noise_std, c.sampler.t_0, c.sampler.t_max);
+
+  std::vector<flatbuffers::Offset<fb::Block>> blocks;
+  for (const auto& blk : build_graph(c)) {
+    std::vector<flatbuffers::Offset<fb::Op>> ops;
+    for (const auto& op : blk.ops)
+      ops.push_back(fb::CreateOpDirect(b, fb::OpKind(op.kind), op.param.c_str(), &op.dims));
+    blocks.push_back(fb::CreateBlockDirect(b, blk.name.c_str(), fb::Stage(blk.stage), fb::BlockKind(blk.kind),
+                                           blk.prefix.c_str(), blk.tokens, blk.width, blk.hidden, blk.out, blk.heads,
+                                           fb::Activation(blk.activation), &ops));
+  }
+  auto graph = fb::CreateGraphDirect(b, &blocks);
+
+  auto model = fb::CreateModel(b, kSchemaVersion, c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP,
+                               sizes, state_vec, obs_vec, sampler, tensor_vec, graph, b.CreateString(producer),
+                               b.CreateString(c.signature()));
+  fb::FinishModelBuffer(b, model);
+  // Pad the buffer to a multiple of 64 so that the data, aligned relative to
+  // the buffer's end, is aligned relative to its (page-aligned) start.
+  const std::uint8_t* p = b.GetBufferPointer();
+  std::vector<std::uint8_t> out(p, p + b.GetSize());
+  if (out.size() % 64 != 0) throw Error("internal: model buffer size " + std::to_string(out.size()) + " not 64-aligned");
+  return out;
+}
+
+void write_model_file(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw Error(path + ": cannot open for writing");
+    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    if (!f) throw Error(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw Error(path + ": cannot rename " + tmp + " into place");
+}
+
+namespace {
+
+// splitmix64: a tiny, portable generator, so a seed gives the same weights on
+// every platform and standard library.
+struct Rng {
+  std::uint64_t s;
+  std::uint64_t next() {
+    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0) * 2.0 - 1.0; }  // [-1, 1)
+};
+
+bool ends_with(const std::string& s, const char* suffix) {
+  const std::size_t n = std::char_traits<char>::length(suffix);
+  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
+}
+
+}  // namespace
+
+Weights random_weights(const Config& c, std::uint64_t seed) {
+  Weights w;
+  Rng rng{seed * 0x2545F4914F6CDD1Dull + 1};
+  // LayerNorm parameters are the 1-D weights/biases whose sibling is a norm:
+  // recognised by name, as the shapes alone do not tell a norm from a bias.
+  auto is_norm = [](const std::string& n) {
+    return n.find("norm") != std::string::npos || n.find("proj.0.") != std::string::npos ||
+           n.find("proj.3.") != std::string::npos;
+  };
+  for (const auto& s : expected_tensors(c)) {
+    WeightTensor t;
+    t.shape = s.shape;
+    std::size_t numel = 1;
+    for (auto d : s.shape) numel *= std::size_t(d);
+    t.data.resize(numel);
+    const bool norm = is_norm(s.name);
+    const bool weight = ends_with(s.name, "weight") || ends_with(s.name, "in_proj_weight");
+    double scale;
+    double offset = 0.0;
+    if (norm && ends_with(s.name, "weight")) {
+      scale = 0.1, offset = 1.0;
+    } else if (norm || !weight) {
+      scale = 0.1;  // biases and norm shifts
+    } else if (s.shape.size() == 2 && !ends_with(s.name, "embedding.weight") &&
+               !ends_with(s.name, "unknown_speed_emb.weight")) {
+      // Uniform with unit output variance for unit input: a = sqrt(3 / fan_in).
+      scale = std::sqrt(3.0 / double(s.shape[1]));
+      if (s.name.find("adaLN_modulation") != std::string::npos) scale *= 0.5;
+    } else {
+      scale = 0.5;  // embeddings
+    }
+    for (auto& v : t.data) v = float(offset + scale * rng.uniform());
+    w.emplace(s.name, std::move(t));
+  }
+  return w;
+}
+
+void set_default_normalizers(Config& c) {
+  // DP-style statistics: positions around 10 m ahead with a 20 m spread,
+  // unit-scale headings and one-hots. Real checkpoints bring their own.
+  auto stats = [](int n, std::initializer_list<float> mean, std::initializer_list<float> std) {
+    Normalizer r;
+    r.mean.assign(std::size_t(n), 0.0f);
+    r.std.assign(std::size_t(n), 1.0f);
+    std::copy(mean.begin(), mean.end(), r.mean.begin());
+    std::copy(std.begin(), std.end(), r.std.begin());
+    return r;
+  };
+  const Normalizer state = stats(4, {10, 0, 0, 0}, {20, 20, 1, 1});
+  c.state_normalizer.assign(c.arch == Arch::dfp ? 1 : std::size_t(c.dp_agents()), state);
+  c.observation_normalizer.clear();
+  c.observation_normalizer["ego_current_state"] = stats(kEgoFeatures, {10}, {20, 20, 1, 1, 20, 20, 20, 20});
+  c.observation_normalizer["neighbor_agents_past"] = stats(kAgentFeatures, {10}, {20, 20, 1, 1, 20, 20, 20, 20});
+  c.observation_normalizer["static_objects"] = stats(kStaticFeatures, {10}, {20, 20, 1, 1, 20, 20});
+  c.observation_normalizer["lanes"] = stats(kLaneFeatures, {10}, {20, 20, 20, 20, 20, 20, 20, 20});
+  c.observation_normalizer["lanes_speed_limit"] = stats(1, {0}, {20});
+  c.observation_normalizer["route_lanes"] = stats(kLaneFeatures, {10}, {20, 20, 20, 20, 20, 20, 20, 20});
+}
+
+}  // namespace dfp

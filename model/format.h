@@ -1,0 +1,44 @@
+// Writing the model file (schema/dfp_model.fbs). Reading and verifying it is
+// the runtime's job (runtime/model_file.h).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "model/config.h"
+
+namespace dfp {
+
+// The version this code writes and the newest it reads.
+inline constexpr std::uint32_t kSchemaVersion = 1;
+inline constexpr const char* kFileIdentifier = "DFPM";
+
+// fp32 weights by state-dict name (without "module.").
+struct WeightTensor {
+  std::vector<std::int64_t> shape;
+  std::vector<float> data;
+};
+using Weights = std::map<std::string, WeightTensor>;
+
+// Checks `w` against expected_tensors(c) — every tensor present with its
+// exact shape, no unknown ones unless `ignore_extra` — and returns the
+// FlatBuffers model file. dfp::Error names the tensor, the expected and the
+// actual shape.
+std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
+                                           std::vector<std::string>* ignored = nullptr);
+void write_model_file(const std::string& path, const std::vector<std::uint8_t>& bytes);
+
+// Seeded, non-degenerate random weights of any sizes: Linear weights
+// U(-1/sqrt(in), 1/sqrt(in)) scaled so activations keep unit scale, biases
+// small, LayerNorm weight near 1 — and adaLN/gates not zero, so that every
+// term of the model shows in the result (a zero-initialised DiT would ignore
+// its input). For timing and tests; they plan nonsense trajectories.
+Weights random_weights(const Config& c, std::uint64_t seed);
+
+// The normalisers of DP's published configuration (used by --random when no
+// args.json is given).
+void set_default_normalizers(Config& c);
+
+}  // namespace dfp

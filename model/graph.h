@@ -1,0 +1,49 @@
+// The graph of a DFP/DP network: the ordered blocks (and the ops inside each)
+// that the generic executor runs and the generator specialises. It is built
+// here from the sizes, written into the model file, and checked at load
+// against what this code builds — a file never tells the runtime what to run.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "model/config.h"
+
+namespace dfp {
+
+// Values equal the schema's enums (schema/dfp_model.fbs).
+enum class Stage : int { agent_encoder, static_encoder, lane_encoder, fusion, route_encoder, time_embedding, denoiser };
+enum class BlockKind : int {
+  mlp, linear, layer_norm, mixer, self_attention, dfp_dit, dp_dit, final_layer, timestep_embedder, embedding
+};
+enum class OpKind : int {
+  linear, mlp, layer_norm, modulate, attention, gelu, gelu_tanh, silu, residual, gated_residual,
+  transpose, mean_tokens, add, embedding, timestep_features
+};
+enum class Activation : int { none, gelu, gelu_tanh, silu };
+
+const char* stage_name(Stage s);
+const char* block_kind_name(BlockKind k);
+const char* op_kind_name(OpKind k);
+
+struct OpDesc {
+  OpKind kind;
+  std::string param;      // relative to the block prefix
+  std::vector<int> dims;
+  bool operator==(const OpDesc&) const = default;
+};
+
+struct BlockDesc {
+  std::string name;
+  Stage stage;
+  BlockKind kind;
+  std::string prefix;
+  int tokens = 0, width = 0, hidden = 0, out = 0, heads = 0;
+  Activation activation = Activation::none;
+  std::vector<OpDesc> ops;
+  bool operator==(const BlockDesc&) const = default;
+};
+
+std::vector<BlockDesc> build_graph(const Config& c);
+
+}  // namespace dfp

@@ -1,0 +1,15 @@
+// The one exception type of the project. Every message names the thing that
+// is wrong (file, key, tensor, field), the expected and the actual value.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace dfp {
+
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace dfp

@@ -1,0 +1,161 @@
+// The generic executor: the model's graph run block by block on the SIMD
+// kernels, for any sizes. Internal to the runtime (not installed).
+//
+// BoundWeights holds every Linear packed once at load (W^T panels the GEMM
+// streams) and pointers into the mapped file for norms and embeddings.
+// Session owns every buffer one plan needs, sized at construction for the
+// worst case (every slot valid), so plan() itself allocates nothing.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "kernels/kernels.h"
+#include "model/config.h"
+#include "model/graph.h"
+#include "runtime/planner.h"
+
+namespace dfp {
+
+class ModelFile;
+
+// 64-byte aligned float storage.
+class AlignedFloats {
+ public:
+  AlignedFloats() = default;
+  explicit AlignedFloats(std::size_t n);
+  AlignedFloats(AlignedFloats&& o) noexcept : p_(o.p_), n_(o.n_) { o.p_ = nullptr, o.n_ = 0; }
+  AlignedFloats& operator=(AlignedFloats&& o) noexcept;
+  ~AlignedFloats();
+  float* data() { return p_; }
+  const float* data() const { return p_; }
+  std::size_t size() const { return n_; }
+
+ private:
+  float* p_ = nullptr;
+  std::size_t n_ = 0;
+};
+
+namespace rt {
+
+struct Norm {
+  const float* w = nullptr;
+  const float* b = nullptr;
+  int n = 0;
+};
+struct Lin {
+  kernels::PackedLinear p;
+};
+struct Mlp {
+  Lin fc1, fc2;
+  kernels::Act act = kernels::Act::gelu_erf;
+};
+struct Mixer {
+  Norm norm1, norm2;
+  Mlp tokens, channels;
+  int n_tokens = 0, n_channels = 0;
+};
+struct Mha {
+  Lin in;   // in_proj, N = 3D: columns [0, D) q, [D, 2D) k, [2D, 3D) v
+  Lin out;  // out_proj
+};
+struct MixerEncoder {
+  Mlp channel_pre, token_pre;
+  std::vector<Mixer> blocks;
+  Lin type_emb;                           // agents
+  Lin speed_emb, traffic_emb;             // lanes
+  const float* unknown_speed = nullptr;   // lanes [128]
+  Norm norm;
+  Mlp emb_project;
+};
+struct FusionBlock {
+  Norm norm1, norm2;
+  Mha attn;
+  Mlp mlp;
+};
+struct DitBlock {
+  Lin ada;  // adaLN_modulation.1
+  Norm norm1, norm2, norm3, norm4;
+  Mha attn, cross;
+  Mlp mlp, mlp2;  // DFP: mlp; DP: mlp1 (in mlp), mlp2
+};
+struct FinalLayer {
+  Lin ada;
+  Norm norm_final, proj0, proj3;
+  Lin proj1, proj4;
+};
+
+}  // namespace rt
+
+struct BoundWeights {
+  rt::MixerEncoder agents, lanes;
+  rt::Mlp statics;
+  rt::Lin pos_emb;
+  std::vector<rt::FusionBlock> fusion;
+  rt::Norm fusion_norm;
+  rt::Mlp route_channel_pre, route_token_pre;
+  rt::Mixer route_mixer;
+  rt::Norm route_norm;
+  rt::Mlp route_emb;
+  rt::Lin t_mlp0, t_mlp2;
+  rt::Mlp preproj;
+  const float* token_embedding = nullptr;  // DFP pos_embedding [N, D]; DP agent_embedding [2, D]
+  std::vector<rt::DitBlock> dit;
+  rt::FinalLayer final_layer;
+
+  std::vector<AlignedFloats> packed;  // storage of every packed W^T
+
+  // Walks the model file's graph and binds every block's parameters.
+  static std::unique_ptr<BoundWeights> bind(const ModelFile& f);
+};
+
+// Splits work between the planner's threads. Work is divided by output
+// columns (GEMM), heads (attention) or rows (norms), never inside a
+// reduction, so the result has the same bits for any thread count.
+class Team {
+ public:
+  explicit Team(int threads) : n_(threads < 1 ? 1 : threads) {}
+  int size() const { return n_; }
+  // f(begin, end) over [0, n) in `size()` slices aligned to `align`.
+  template <class F>
+  void split(int n, int align, long work, F&& f);
+
+ private:
+  int n_;
+};
+
+class Session {
+ public:
+  Session(std::shared_ptr<const Model> model, int threads);
+  ~Session();
+  void plan(const Scene& scene, const PlanOptions& options, Plan& out);
+  int threads() const { return team_.size(); }
+
+ private:
+  struct Buffers;
+  void normalise(const Scene& scene);
+  void encode(Trace* trace);
+  void route();
+  // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
+  void condition(int rows, const double* t);
+  void denoise_dfp(int branches, const float* x, float* out);
+  void denoise_dp(const float* x, float* out);
+  void mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* out);
+  void mixer(const rt::Mixer& w, int items, float* x);
+  void mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* y, int ldy, const kernels::Epilogue& e2);
+  void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
+              int n0, int n1);
+  void layernorm(int m, const float* x, int ldx, const rt::Norm& w, const float* shift, const float* scale, int ldm,
+                 float* y, int ldy);
+  void attention(int groups, int lq, int lk, const float* q, int ldq, const float* k, int ldk, const float* v,
+                 int ldv, const std::uint8_t* key_mask, float* o, int ldo, bool shared_kv);
+
+  std::shared_ptr<const Model> model_;
+  const Config& c_;
+  const BoundWeights& w_;
+  Team team_;
+  std::unique_ptr<Buffers> b_;
+};
+
+}  // namespace dfp

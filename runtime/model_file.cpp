@@ -1,0 +1,254 @@
+#include "runtime/model_file.h"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+
+#include "model/format.h"
+#include "model/io/error.h"
+#include "model/io/tensor.h"
+#include "schema/dfp_model_generated.h"
+
+namespace dfp {
+
+namespace {
+
+const char* dtype_str(fb::DType t) {
+  switch (t) {
+    case fb::DType::F32: return "f32";
+    case fb::DType::F16: return "f16";
+    case fb::DType::BF16: return "bf16";
+  }
+  return "unknown";
+}
+
+std::vector<float> floats(const flatbuffers::Vector<float>* v) {
+  return v ? std::vector<float>(v->begin(), v->end()) : std::vector<float>{};
+}
+
+}  // namespace
+
+std::shared_ptr<const ModelFile> ModelFile::open(const std::string& path) {
+  std::shared_ptr<ModelFile> m(new ModelFile());
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
+  struct stat st;
+  if (fstat(fd, &st) != 0) {
+    ::close(fd);
+    throw Error(path + ": cannot stat: " + std::strerror(errno));
+  }
+  m->size_ = std::size_t(st.st_size);
+  if (m->size_ > 0) {
+    void* p = mmap(nullptr, m->size_, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (p == MAP_FAILED) {
+      ::close(fd);
+      throw Error(path + ": cannot map: " + std::strerror(errno));
+    }
+    m->mapping_ = p;
+    m->base_ = static_cast<const std::uint8_t*>(p);
+  }
+  ::close(fd);
+  m->load(path);
+  return m;
+}
+
+std::shared_ptr<const ModelFile> ModelFile::from_bytes(const std::uint8_t* data, std::size_t size,
+                                                       const std::string& name) {
+  std::shared_ptr<ModelFile> m(new ModelFile());
+  m->size_ = size;
+  m->owned_ = static_cast<std::uint8_t*>(std::aligned_alloc(64, (size + 63) / 64 * 64 + 64));
+  if (!m->owned_) throw Error(name + ": out of memory for " + std::to_string(size) + " bytes");
+  if (size) std::memcpy(m->owned_, data, size);
+  m->base_ = m->owned_;
+  m->load(name);
+  return m;
+}
+
+ModelFile::~ModelFile() {
+  if (mapping_) munmap(mapping_, size_);
+  std::free(owned_);
+}
+
+const TensorInfo& ModelFile::tensor_info(const std::string& name) const {
+  // tensors_ is in expected_tensors() order; a map would be faster but this
+  // runs only while binding weights at load.
+  for (const auto& t : tensors_)
+    if (t.name == name) return t;
+  throw Error(name_ + ": no tensor '" + name + "'");
+}
+
+const float* ModelFile::tensor(const std::string& name) const { return tensor_info(name).data; }
+
+void ModelFile::load(const std::string& name) {
+  name_ = name;
+  const std::string& f = name_;
+  if (size_ < 8)
+    throw Error(f + ": truncated: " + std::to_string(size_) + " bytes, expected at least 8 (a FlatBuffers header)");
+  if (!flatbuffers::BufferHasIdentifier(base_, fb::ModelIdentifier())) {
+    std::string id(reinterpret_cast<const char*>(base_ + 4), 4);
+    for (auto& ch : id)
+      if (ch < 32 || ch > 126) ch = '?';
+    throw Error(f + ": wrong file identifier '" + id + "', expected '" + kFileIdentifier + "' (not a dfp model file)");
+  }
+  if (reinterpret_cast<std::uintptr_t>(base_) % 64 != 0)
+    throw Error(f + ": buffer is not 64-byte aligned");
+  flatbuffers::Verifier::Options opts;
+  opts.max_tables = 10'000'000;
+  if (size_ >= FLATBUFFERS_MAX_BUFFER_SIZE)
+    throw Error(f + ": " + std::to_string(size_) + " bytes, expected less than " +
+                std::to_string(FLATBUFFERS_MAX_BUFFER_SIZE) + " (the FlatBuffers limit)");
+  flatbuffers::Verifier v(base_, size_, opts);
+  if (!fb::VerifyModelBuffer(v))
+    throw Error(f + ": corrupt or truncated model file (" + std::to_string(size_) +
+                " bytes): FlatBuffers verification failed");
+  const fb::Model* m = fb::GetModel(base_);
+  schema_version_ = m->schema_version();
+  if (schema_version_ == 0) throw Error(f + ": schema_version is missing (expected 1 .. " + std::to_string(kSchemaVersion) + ")");
+  if (schema_version_ > kSchemaVersion)
+    throw Error(f + ": schema version " + std::to_string(schema_version_) + " is newer than this runtime reads (" +
+                std::to_string(kSchemaVersion) + "); upgrade the runtime or re-export with this dfp-export");
+  producer_ = m->producer() ? m->producer()->str() : "";
+
+  // Sizes and statistics.
+  const fb::Sizes* s = m->sizes();
+  if (!s) throw Error(f + ": missing table 'sizes'");
+  Config& c = config_;
+  switch (m->architecture()) {
+    case fb::Architecture::DFP: c.arch = Arch::dfp; break;
+    case fb::Architecture::DP: c.arch = Arch::dp; break;
+    default:
+      throw Error(f + ": unknown architecture " + std::to_string(int(m->architecture())) + " (expected 0 = DFP or 1 = DP)");
+  }
+  c.hidden_dim = s->hidden_dim();
+  c.num_heads = s->num_heads();
+  c.encoder_depth = s->encoder_depth();
+  c.decoder_depth = s->decoder_depth();
+  c.agent_num = s->agent_num();
+  c.time_len = s->time_len();
+  c.static_objects_num = s->static_objects_num();
+  c.lane_num = s->lane_num();
+  c.lane_len = s->lane_len();
+  c.route_num = s->route_num();
+  c.route_len = s->route_len();
+  c.future_len = s->future_len();
+  c.history_len = s->history_len();
+  c.chunk_len = s->chunk_len();
+  c.chunk_stride = s->chunk_stride();
+  c.predicted_neighbor_num = s->predicted_neighbor_num();
+  // Bound every size before anything is computed from it (overflow-safe
+  // products below): the largest sane model is far inside these.
+  const int bounded[] = {c.hidden_dim, c.num_heads, c.encoder_depth, c.decoder_depth, c.agent_num, c.time_len,
+                         c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len, c.future_len,
+                         c.history_len, c.chunk_len, c.chunk_stride, c.predicted_neighbor_num};
+  for (int x : bounded)
+    if (x < 0 || x > 65536) throw Error(f + ": size " + std::to_string(x) + " out of range (expected 0 .. 65536)");
+  if (m->state_normalizer())
+    for (const auto* n : *m->state_normalizer()) c.state_normalizer.push_back({floats(n->mean()), floats(n->std())});
+  if (m->observation_normalizer())
+    for (const auto* n : *m->observation_normalizer()) {
+      const std::string key = n->key() ? n->key()->str() : "";
+      bool known = false;
+      for (const auto& k : observation_keys(c.arch))
+        if (key == k.key) {
+          known = true;
+          if (n->mean() == nullptr || n->std() == nullptr || int(n->mean()->size()) != k.features ||
+              int(n->std()->size()) != k.features)
+            throw Error(f + ": observation normaliser '" + key + "' needs " + std::to_string(k.features) +
+                        " mean and std values");
+        }
+      if (!known) throw Error(f + ": unknown observation normaliser key '" + key + "'");
+      c.observation_normalizer[key] = {floats(n->mean()), floats(n->std())};
+    }
+  if (const auto* sd = m->sampler()) {
+    c.sampler.steps = sd->steps();
+    c.sampler.cfg_weight = sd->cfg_weight();
+    c.sampler.history_anneal_beta = sd->history_anneal_beta();
+    c.sampler.init_noise_std = sd->init_noise_std();
+    c.sampler.t_0 = sd->t_0();
+    c.sampler.t_max = sd->t_max();
+  }
+  try {
+    c.validate();
+  } catch (const Error& e) {
+    throw Error(f + ": " + e.what());
+  }
+
+  // Tensors: exactly the expected set, each with its exact shape and dtype.
+  const auto* tv = m->tensors();
+  std::map<std::string, const fb::Tensor*> present;
+  if (tv)
+    for (const auto* t : *tv) {
+      if (!t->name()) throw Error(f + ": a tensor has no name");
+      if (!present.emplace(t->name()->str(), t).second)
+        throw Error(f + ": tensor '" + t->name()->str() + "' appears twice");
+    }
+  const auto specs = expected_tensors(c);
+  for (const auto& spec : specs) {
+    auto it = present.find(spec.name);
+    if (it == present.end())
+      throw Error(f + ": missing tensor '" + spec.name + "' (expected shape " + io::shape_str(spec.shape) + ", f32)");
+    const fb::Tensor* t = it->second;
+    std::vector<std::int64_t> shape;
+    if (t->shape()) shape.assign(t->shape()->begin(), t->shape()->end());
+    if (shape != spec.shape)
+      throw Error(f + ": tensor '" + spec.name + "' has shape " + io::shape_str(shape) + ", expected " +
+                  io::shape_str(spec.shape));
+    if (t->dtype() != fb::DType::F32)
+      throw Error(f + ": tensor '" + spec.name + "' has dtype " + dtype_str(t->dtype()) +
+                  ", expected f32 (this runtime executes fp32 weights)");
+    // Shapes are the expected ones, each <= 65536 * 9, so the product fits.
+    std::uint64_t numel = 1;
+    for (auto d : shape) numel *= std::uint64_t(d);
+    const std::uint64_t want = numel * 4;
+    const std::uint64_t got = t->data() ? t->data()->size() : 0;
+    if (got != want)
+      throw Error(f + ": tensor '" + spec.name + "' holds " + std::to_string(got) + " bytes, expected " +
+                  std::to_string(want) + " (shape " + io::shape_str(shape) + " x 4 bytes)");
+    const std::uint8_t* data = t->data() ? t->data()->data() : nullptr;
+    if (data && (data < base_ || data + got > base_ + size_))
+      throw Error(f + ": tensor '" + spec.name + "' data lies outside the file");
+    const std::size_t offset = std::size_t(data - base_);
+    if (offset % 64 != 0)
+      throw Error(f + ": tensor '" + spec.name + "' data at offset " + std::to_string(offset) +
+                  " is not 64-byte aligned");
+    tensors_.push_back({spec.name, shape, "f32", reinterpret_cast<const float*>(data), std::size_t(got)});
+    present.erase(it);
+  }
+  if (!present.empty())
+    throw Error(f + ": unexpected tensor '" + present.begin()->first + "' (not part of a " + arch_name(c.arch) +
+                " model of these sizes)");
+
+  // The graph must be the one this code builds for these sizes.
+  const auto want = build_graph(c);
+  const auto* g = m->graph() ? m->graph()->blocks() : nullptr;
+  const std::size_t nblocks = g ? g->size() : 0;
+  if (nblocks != want.size())
+    throw Error(f + ": graph has " + std::to_string(nblocks) + " blocks, expected " + std::to_string(want.size()) +
+                " for a " + arch_name(c.arch) + " model of these sizes");
+  for (std::size_t i = 0; i < nblocks; ++i) {
+    const fb::Block* b = g->Get(flatbuffers::uoffset_t(i));
+    BlockDesc d;
+    d.name = b->name() ? b->name()->str() : "";
+    d.stage = Stage(int(b->stage()));
+    d.kind = BlockKind(int(b->kind()));
+    d.prefix = b->prefix() ? b->prefix()->str() : "";
+    d.tokens = b->tokens(), d.width = b->width(), d.hidden = b->hidden(), d.out = b->out(), d.heads = b->heads();
+    d.activation = Activation(int(b->activation()));
+    if (b->ops())
+      for (const auto* op : *b->ops())
+        d.ops.push_back({OpKind(int(op->kind())), op->param() ? op->param()->str() : "",
+                         op->dims() ? std::vector<int>(op->dims()->begin(), op->dims()->end()) : std::vector<int>{}});
+    if (!(d == want[i]))
+      throw Error(f + ": graph block " + std::to_string(i) + " is '" + d.name + "', expected '" + want[i].name +
+                  "' (" + block_kind_name(want[i].kind) + " at " + want[i].prefix + ")");
+  }
+  graph_ = want;
+}
+
+}  // namespace dfp

@@ -1,0 +1,41 @@
+#include "runtime/planner.h"
+
+#include "model/io/error.h"
+#include "runtime/executor.h"
+#include "runtime/model_file.h"
+
+namespace dfp {
+
+std::shared_ptr<const Model> Model::load(const std::string& path) { return from_file(ModelFile::open(path)); }
+
+std::shared_ptr<const Model> Model::from_file(std::shared_ptr<const ModelFile> file) {
+  std::shared_ptr<Model> m(new Model());
+  m->file_ = std::move(file);
+  m->weights_ = BoundWeights::bind(*m->file_);
+  return m;
+}
+
+Model::~Model() = default;
+
+const Config& Model::config() const { return file_->config(); }
+
+Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : model_(std::move(model)) {
+  if (!model_) throw Error("Planner: no model");
+  if (options.threads < 1 || options.threads > 64)
+    throw Error("Planner: threads = " + std::to_string(options.threads) + ", expected 1 .. 64");
+  session_ = std::make_unique<Session>(model_, options.threads);
+}
+
+Planner::~Planner() = default;
+
+int Planner::threads() const { return session_->threads(); }
+
+Plan Planner::plan(const Scene& scene, const PlanOptions& options) {
+  Plan p;
+  plan(scene, options, p);
+  return p;
+}
+
+void Planner::plan(const Scene& scene, const PlanOptions& options, Plan& out) { session_->plan(scene, options, out); }
+
+}  // namespace dfp

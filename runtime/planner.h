@@ -1,0 +1,105 @@
+// The C++ API for embedders: load a model file once, plan every cycle.
+//
+//   auto model = dfp::Model::load("model.dfp");      // immutable, shareable
+//   dfp::Planner planner(model);                      // per-run state: arena, caches, threads
+//   dfp::Plan plan = planner.plan(scene);             // or plan(scene, options, plan) to reuse `plan`
+//
+// The C header over it is runtime/dfp.h.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/config.h"
+#include "runtime/scene.h"
+
+namespace dfp {
+
+class ModelFile;
+struct BoundWeights;
+class Session;
+
+// An immutable loaded model: the verified file and its packed weights.
+class Model {
+ public:
+  static std::shared_ptr<const Model> load(const std::string& path);
+  static std::shared_ptr<const Model> from_file(std::shared_ptr<const ModelFile> file);
+  ~Model();
+  const Config& config() const;
+  const ModelFile& file() const { return *file_; }
+  const BoundWeights& weights() const { return *weights_; }
+
+ private:
+  Model() = default;
+  std::shared_ptr<const ModelFile> file_;
+  std::unique_ptr<BoundWeights> weights_;
+};
+
+// Replaces the planner's own generator (MODEL.md section 5, "Noise tape").
+// DFP: x_T [N_F, 4L] (unscaled), eps_u and eps_g [steps+1, N_H, 4L].
+// DP: eps [P, F, 4] (unscaled).
+struct NoiseTape {
+  std::vector<float> x_T, eps_u, eps_g, eps;
+};
+
+// Intermediate tensors of one plan, for parity debugging (dfp-plan --dump)
+// and the golden tests. Recording allocates; a plan without a trace does not.
+struct Trace {
+  std::vector<float> C;                 // [Nc, D]
+  std::vector<std::uint8_t> token_invalid;  // [Nc], before mask[0] = false
+  std::vector<float> r;                 // [D]
+  std::vector<double> eval_t;           // [steps+1]
+  // Per model call k (DFP: both branches when run; DP: the one branch).
+  std::vector<std::vector<float>> u_X, u_t, u_out, g_X, g_t, g_out, state, x0_fused;
+};
+
+struct PlanOptions {
+  std::optional<float> cfg_weight;           // w; default from the model file
+  std::optional<float> history_anneal_beta;  // beta
+  std::optional<float> init_noise_std;       // sigma_init
+  std::optional<int> steps;
+  std::uint64_t seed = 0;
+  const NoiseTape* noise = nullptr;  // instead of the seeded generator
+  Trace* trace = nullptr;
+};
+
+struct TrajectoryPoint {
+  float t;        // seconds after the current step
+  float x, y;     // metres, ego frame
+  float cos_h, sin_h;
+  float heading;  // atan2(sin, cos)
+};
+
+struct Plan {
+  std::vector<TrajectoryPoint> ego;                     // F points
+  std::vector<std::vector<TrajectoryPoint>> neighbors;  // DP: predicted neighbours (P - 1) x F
+  std::vector<float> ego_norm;                          // F x 4, normalised units
+};
+
+struct PlannerOptions {
+  int threads = 2;
+};
+
+class Planner {
+ public:
+  explicit Planner(std::shared_ptr<const Model> model, PlannerOptions options = {});
+  ~Planner();
+  Planner(const Planner&) = delete;
+  Planner& operator=(const Planner&) = delete;
+
+  Plan plan(const Scene& scene, const PlanOptions& options = {});
+  // Writes into `out`, reusing its storage.
+  void plan(const Scene& scene, const PlanOptions& options, Plan& out);
+
+  const Model& model() const { return *model_; }
+  int threads() const;
+
+ private:
+  std::shared_ptr<const Model> model_;
+  std::unique_ptr<Session> session_;
+};
+
+}  // namespace dfp

@@ -1,0 +1,138 @@
+#include "runtime/scene.h"
+
+#include <cmath>
+
+#include "model/io/error.h"
+#include "model/io/readers.h"
+
+namespace dfp {
+
+std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key) {
+  if (key == "ego_current_state") return {kEgoFeatures};
+  if (key == "ego_agent_past") return {c.time_len, 4};
+  if (key == "neighbor_agents_past") return {c.agent_num, c.time_len, kAgentFeatures};
+  if (key == "static_objects") return {c.static_objects_num, kStaticFeatures};
+  if (key == "lanes") return {c.lane_num, c.lane_len, kLaneFeatures};
+  if (key == "lanes_speed_limit") return {c.lane_num, 1};
+  if (key == "lanes_has_speed_limit") return {c.lane_num, 1};
+  if (key == "route_lanes") return {c.route_num, c.route_len, kLaneFeatures};
+  throw Error("unknown scene key '" + key + "'");
+}
+
+void Scene::set(const std::string& key, std::span<const float> data, std::vector<std::int64_t> shape) {
+  std::int64_t n = 1;
+  for (auto d : shape) {
+    if (d < 0) throw Error("scene key '" + key + "': negative dimension in shape " + io::shape_str(shape));
+    n *= d;
+  }
+  if (n != std::int64_t(data.size()))
+    throw Error("scene key '" + key + "': shape " + io::shape_str(shape) + " needs " + std::to_string(n) +
+                " values, got " + std::to_string(data.size()));
+  arrays_[key] = SceneArray{std::move(shape), std::vector<float>(data.begin(), data.end())};
+}
+
+const SceneArray* Scene::find(const std::string& key) const {
+  auto it = arrays_.find(key);
+  return it == arrays_.end() ? nullptr : &it->second;
+}
+
+void Scene::validate(const Config& c) const {
+  for (const auto& k : observation_keys(c.arch)) {
+    const SceneArray* a = find(k.key);
+    auto want = scene_shape(c, k.key);
+    if (!a) throw Error(std::string("scene: missing key '") + k.key + "' (expected shape " + io::shape_str(want) + ")");
+    // ego_agent_past may carry more than x, y, cos, sin per step.
+    bool ok = a->shape == want;
+    if (!ok && std::string(k.key) == "ego_agent_past")
+      ok = a->shape.size() == 2 && a->shape[0] == want[0] && a->shape[1] >= 4;
+    if (!ok)
+      throw Error(std::string("scene: key '") + k.key + "' has shape " + io::shape_str(a->shape) + ", expected " +
+                  io::shape_str(want) + (std::string(k.key) == "ego_agent_past" ? " (or more than 4 features)" : ""));
+    for (std::size_t i = 0; i < a->data.size(); ++i)
+      if (!std::isfinite(a->data[i]))
+        throw Error(std::string("scene: key '") + k.key + "' value " + std::to_string(a->data[i]) +
+                    " at flat index " + std::to_string(i) + " is not finite");
+  }
+}
+
+Scene Scene::from_npz(const std::string& path, const Config& c) {
+  std::vector<std::string> skipped;
+  io::TensorMap m = io::read_npz(path, &skipped);
+  Scene s;
+  for (const auto& k : observation_keys(c.arch)) {
+    auto it = m.find(k.key);
+    if (it == m.end())
+      throw Error(path + ": missing key '" + k.key + "' (expected shape " + io::shape_str(scene_shape(c, k.key)) + ")");
+    std::vector<float> v = it->second.to_f32();
+    s.set(k.key, v, it->second.shape);
+  }
+  try {
+    s.validate(c);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  return s;
+}
+
+Scene Scene::worst_case(const Config& c, std::uint64_t seed) {
+  // A straight multi-lane road with traffic: every agent, object, lane and
+  // route point valid, headings unit length, values in DP's ranges.
+  std::uint64_t st = seed * 0x9E3779B97F4A7C15ull + 7;
+  auto uni = [&st]() {
+    st ^= st << 13, st ^= st >> 7, st ^= st << 17;
+    return double(st >> 11) * (1.0 / 9007199254740992.0);
+  };
+  Scene s;
+  const int T = c.time_len;
+  std::vector<float> ego(kEgoFeatures, 0.0f);
+  ego[2] = 1.0f, ego[4] = 8.0f;
+  s.set("ego_current_state", ego, {kEgoFeatures});
+  std::vector<float> past(std::size_t(T) * 4, 0.0f);
+  for (int t = 0; t < T; ++t) {
+    past[std::size_t(t) * 4 + 0] = float(-0.8 * (T - 1 - t));
+    past[std::size_t(t) * 4 + 2] = 1.0f;
+  }
+  s.set("ego_agent_past", past, {T, 4});
+  std::vector<float> ag(std::size_t(c.agent_num) * T * kAgentFeatures);
+  for (int a = 0; a < c.agent_num; ++a) {
+    const double x0 = -30 + 60 * uni(), y0 = -12 + 24 * uni(), v = 2 + 10 * uni(), h = 0.3 * (uni() - 0.5);
+    for (int t = 0; t < T; ++t) {
+      float* f = &ag[(std::size_t(a) * T + t) * kAgentFeatures];
+      const double dt = -0.1 * (T - 1 - t);
+      f[0] = float(x0 + v * std::cos(h) * dt), f[1] = float(y0 + v * std::sin(h) * dt);
+      f[2] = float(std::cos(h)), f[3] = float(std::sin(h));
+      f[4] = float(v * std::cos(h)), f[5] = float(v * std::sin(h));
+      f[6] = 2.0f, f[7] = 4.5f;
+      f[8 + a % 3] = 1.0f;
+    }
+  }
+  s.set("neighbor_agents_past", ag, {c.agent_num, T, kAgentFeatures});
+  std::vector<float> so(std::size_t(c.static_objects_num) * kStaticFeatures);
+  for (int i = 0; i < c.static_objects_num; ++i) {
+    float* f = &so[std::size_t(i) * kStaticFeatures];
+    f[0] = float(5 + 40 * uni()), f[1] = float(-8 + 16 * uni()), f[2] = 1.0f, f[4] = 1.0f, f[5] = 1.0f;
+    f[6 + i % 4] = 1.0f;
+  }
+  s.set("static_objects", so, {c.static_objects_num, kStaticFeatures});
+  auto lanes = [&](int n, int len, double spacing) {
+    std::vector<float> l(std::size_t(n) * len * kLaneFeatures);
+    for (int i = 0; i < n; ++i)
+      for (int p = 0; p < len; ++p) {
+        float* f = &l[(std::size_t(i) * len + p) * kLaneFeatures];
+        const double y = spacing * (i % 7 - 3), x = -20 + 80.0 * (i / 7) / std::max(1, n / 7) + 2.0 * p;
+        f[0] = float(x), f[1] = float(y), f[2] = 2.0f, f[3] = 0.0f;
+        f[4] = 0.0f, f[5] = 1.75f, f[6] = 0.0f, f[7] = -1.75f;
+        f[8 + (i % 4)] = 1.0f;
+      }
+    return l;
+  };
+  s.set("lanes", lanes(c.lane_num, c.lane_len, 3.5), {c.lane_num, c.lane_len, kLaneFeatures});
+  std::vector<float> sl(std::size_t(c.lane_num)), has(std::size_t(c.lane_num));
+  for (int i = 0; i < c.lane_num; ++i) sl[std::size_t(i)] = 13.9f, has[std::size_t(i)] = float(i % 5 != 0);
+  s.set("lanes_speed_limit", sl, {c.lane_num, 1});
+  s.set("lanes_has_speed_limit", has, {c.lane_num, 1});
+  s.set("route_lanes", lanes(c.route_num, c.route_len, 3.5), {c.route_num, c.route_len, kLaneFeatures});
+  return s;
+}
+
+}  // namespace dfp

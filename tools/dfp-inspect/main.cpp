@@ -1,0 +1,64 @@
+// dfp-inspect: what a model file holds — architecture, sizes, schema version,
+// sampler defaults, every tensor, the graph, and the kernel path it takes.
+#include <cstdio>
+#include <iostream>
+
+#include "model/format.h"
+#include "model/io/tensor.h"
+#include "runtime/model_file.h"
+
+int main(int argc, char** argv) {
+  if (argc != 2 || std::string(argv[1]) == "--help") {
+    std::cerr << "usage: dfp-inspect model.dfp\n";
+    return argc == 2 ? 0 : 2;
+  }
+  try {
+    auto f = dfp::ModelFile::open(argv[1]);
+    const dfp::Config& c = f->config();
+    std::printf("file            %s (%zu bytes)\n", argv[1], f->file_size());
+    std::printf("schema version  %u (this runtime reads up to %u)\n", f->schema_version(), dfp::kSchemaVersion);
+    std::printf("producer        %s\n", f->producer().c_str());
+    std::printf("architecture    %s\n", dfp::arch_name(c.arch));
+    std::printf("signature       %s\n", c.signature().c_str());
+    std::printf("kernels         generic executor (no generated kernels are compiled into this build)\n");
+    std::printf("sizes           D %d, heads %d, encoder depth %d, decoder depth %d\n", c.hidden_dim, c.num_heads,
+                c.encoder_depth, c.decoder_depth);
+    std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",
+                c.agent_num, c.time_len, c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len,
+                c.future_len);
+    if (c.arch == dfp::Arch::dfp)
+      std::printf("                history %d, chunk %d, stride %d -> N_H %d + 1 + N_F %d = %d tokens\n",
+                  c.history_len, c.chunk_len, c.chunk_stride, c.history_chunks(), c.future_chunks(), c.dfp_tokens());
+    else
+      std::printf("                predicted neighbours %d -> P = %d tokens\n", c.predicted_neighbor_num, c.dp_agents());
+    std::printf("context tokens  %d\n", c.context_tokens());
+    std::printf("sampler         steps %d, w %g, beta %g, sigma_init %g, t_0 %g, t_T %g\n", c.sampler.steps,
+                double(c.sampler.cfg_weight), double(c.sampler.history_anneal_beta), double(c.sampler.init_noise_std),
+                c.sampler.t_0, c.sampler.t_max);
+    std::size_t total = 0, params = 0;
+    std::printf("\ntensors (%zu)\n", f->tensors().size());
+    for (const auto& t : f->tensors()) {
+      std::printf("  %-72s %-14s %s %10zu B\n", t.name.c_str(), dfp::io::shape_str(t.shape).c_str(), t.dtype, t.bytes);
+      total += t.bytes;
+      params += t.bytes / 4;
+    }
+    std::printf("  total %zu parameters, %zu bytes\n", params, total);
+    std::printf("\ngraph (%zu blocks)\n", f->graph().size());
+    for (const auto& b : f->graph()) {
+      std::printf("  %-28s %-16s %-18s tokens %-5d width %-5d hidden %-5d out %-5d", b.name.c_str(),
+                  dfp::stage_name(b.stage), dfp::block_kind_name(b.kind), b.tokens, b.width, b.hidden, b.out);
+      if (b.heads) std::printf(" heads %d", b.heads);
+      std::printf("\n    ");
+      for (std::size_t i = 0; i < b.ops.size(); ++i) {
+        const auto& op = b.ops[i];
+        std::printf("%s%s", i ? " -> " : "", dfp::op_kind_name(op.kind));
+        if (!op.param.empty()) std::printf("(%s)", op.param.c_str());
+      }
+      std::printf("\n");
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "dfp-inspect: " << e.what() << "\n";
+    return 1;
+  }
+}
