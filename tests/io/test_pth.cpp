@@ -1,0 +1,359 @@
+#include <doctest/doctest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "tests/io/io_test_util.h"
+
+using namespace dfp::io;
+using namespace dfp::io::test;
+
+namespace {
+
+std::vector<float> iota_f(int n, float start = 0) {
+  std::vector<float> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) v[static_cast<std::size_t>(i)] = start + static_cast<float>(i);
+  return v;
+}
+
+// {key: tensor} state dict of one f32 tensor on storage "0".
+Pickle one_tensor(const std::string& key, std::int64_t numel, std::int64_t offset, std::vector<std::int64_t> size,
+                  std::vector<std::int64_t> stride) {
+  Pickle p;
+  p.proto().empty_dict().mark().str(key).tensor("0", numel, offset, size, stride).setitems().stop();
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("pth: dfp_small model.pth and model.safetensors agree") {
+  const TensorMap pth = read_pth(data_path("dfp_small/model.pth"));
+  const TensorMap st = read_safetensors(data_path("dfp_small/model.safetensors"));
+  CHECK(pth.size() == 202);
+  REQUIRE(pth.size() == st.size());
+  auto a = pth.begin();
+  auto b = st.begin();
+  int mismatches = 0;
+  for (; a != pth.end(); ++a, ++b) {
+    if (a->first != b->first || a->second.dtype != b->second.dtype || a->second.shape != b->second.shape ||
+        a->second.bytes != b->second.bytes) {
+      ++mismatches;
+      MESSAGE("mismatch: " << a->first << " vs " << b->first);
+    }
+    CHECK(a->first.rfind("module.", 0) == std::string::npos);
+    CHECK(a->second.dtype == DType::f32);
+    CHECK(a->second.bytes.size() == static_cast<std::size_t>(a->second.numel()) * 4);
+  }
+  CHECK(mismatches == 0);
+  REQUIRE(pth.count("decoder.decoder.dit.blocks.0.adaLN_modulation.1.weight"));
+  CHECK(pth.at("decoder.decoder.dit.blocks.0.adaLN_modulation.1.weight").shape == std::vector<std::int64_t>{1152, 128});
+}
+
+TEST_CASE("pth: dp_small model_full.pth (training checkpoint layout) reads its EMA state dict") {
+  const TensorMap m = read_pth(data_path("dp_small/model_full.pth"));
+  CHECK(m.size() == 214);
+  REQUIRE(m.count("encoder.encoder.neighbor_encoder.type_emb.weight"));
+  const RawTensor& t = m.at("encoder.encoder.neighbor_encoder.type_emb.weight");
+  CHECK(t.shape == std::vector<std::int64_t>{128, 3});
+  CHECK(t.dtype == DType::f32);
+  CHECK(t.bytes.size() == 128 * 3 * 4);
+  for (const auto& [k, v] : m) {
+    CHECK(k.rfind("module.", 0) == std::string::npos);
+    CHECK(v.bytes.size() == static_cast<std::size_t>(v.numel()) * dtype_size(v.dtype));
+  }
+}
+
+TEST_CASE("pth: views (offset, strides), shared storages, dtypes") {
+  // Storage "0": 12 floats 0..11; "1": 4 halves; "2": 3 longs.
+  Pickle p;
+  p.proto().empty_dict().put(0).mark();
+  p.str("module.full").tensor("0", 12, 0, {3, 4}, {4, 1});
+  p.str("module.t").tensor("0", 12, 1, {4, 2}, {1, 4});  // transpose-like view with offset
+  p.str("module.row").tensor("0", 12, 8, {4}, {1});       // shares storage 0
+  p.str("module.scalar").tensor("0", 12, 11, {}, {});
+  p.str("module.bcast").tensor("0", 12, 2, {2, 3}, {0, 1});  // stride 0
+  p.str("module.empty").tensor("0", 12, 0, {0, 5}, {5, 1});
+  p.str("half").tensor("1", 4, 0, {4}, {1}, "HalfStorage");
+  p.str("long").tensor("2", 3, 0, {3}, {1}, "LongStorage");
+  p.str("note").str("not a tensor");
+  p.str("n").integer(5);
+  p.setitems().stop();
+  const std::vector<std::uint16_t> halves = {0x3c00, 0xc000, 0x0001, 0x7c00};
+  const std::vector<std::int64_t> longs = {-1, 2, 1LL << 40};
+  const auto zip = pth_zip(p, {{"0", raw_bytes(iota_f(12))}, {"1", raw_bytes(halves)}, {"2", raw_bytes(longs)}});
+  const TensorMap m = read_pth(zip.data(), zip.size(), "views.pth");
+  CHECK(m.size() == 8);
+  CHECK(values_of<float>(m.at("full")) == iota_f(12));
+  CHECK(m.at("full").shape == std::vector<std::int64_t>{3, 4});
+  CHECK(values_of<float>(m.at("t")) == std::vector<float>{1, 5, 2, 6, 3, 7, 4, 8});
+  CHECK(values_of<float>(m.at("row")) == std::vector<float>{8, 9, 10, 11});
+  CHECK(values_of<float>(m.at("scalar")) == std::vector<float>{11});
+  CHECK(m.at("scalar").shape.empty());
+  CHECK(values_of<float>(m.at("bcast")) == std::vector<float>{2, 3, 4, 2, 3, 4});
+  CHECK(m.at("empty").bytes.empty());
+  CHECK(m.at("empty").shape == std::vector<std::int64_t>{0, 5});
+  CHECK(m.at("half").dtype == DType::f16);
+  CHECK(m.at("half").to_f32()[1] == -2.0f);
+  CHECK(m.at("long").dtype == DType::i64);
+  CHECK(values_of<std::int64_t>(m.at("long")) == longs);
+}
+
+TEST_CASE("pth: state dict selection and training-checkpoint values") {
+  auto sd = [](Pickle& p, const std::string& key, const std::string& storage) {
+    p.global("collections", "OrderedDict").empty_tuple().reduce().mark();
+    p.str(key).tensor(storage, 2, 0, {2}, {1});
+    p.setitems();
+    // OrderedDict._metadata, as state_dict() attaches it
+    p.empty_dict().str("_metadata").ordered_dict().mark().str("").empty_dict().str("version").integer(1).setitem();
+    p.setitems().setitem().build();
+  };
+  const std::vector<ZipMember> storages = {{"0", raw_bytes(std::vector<float>{1, 2})},
+                                           {"1", raw_bytes(std::vector<float>{3, 4})}};
+  {
+    Pickle p;
+    p.proto().empty_dict().mark();
+    p.str("epoch").integer(500).str("loss").real(0.0123).str("wandb_id").none();
+    p.str("lst").empty_list().integer(1).append().mark().integer(2).real(3.5).appends();
+    p.str("model");
+    sd(p, "module.w", "0");
+    p.str("ema_state_dict");
+    sd(p, "module.w", "1");
+    p.str("flags").boolean(true).boolean(false).none().tuple3();
+    p.setitems().stop();
+    const auto z = pth_zip(p, storages);
+    const TensorMap m = read_pth(z.data(), z.size(), "ema.pth");
+    REQUIRE(m.size() == 1);
+    CHECK(values_of<float>(m.at("w")) == std::vector<float>{3, 4});  // EMA preferred
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().mark().str("epoch").integer(3).str("model");
+    sd(p, "module.w", "0");
+    p.str("ema_state_dict").none();
+    p.setitems().stop();
+    const auto z = pth_zip(p, storages);
+    const TensorMap m = read_pth(z.data(), z.size(), "model.pth");
+    CHECK(values_of<float>(m.at("w")) == std::vector<float>{1, 2});
+  }
+  {
+    Pickle p;
+    p.proto();
+    sd(p, "w", "1");
+    p.stop();
+    const auto z = pth_zip(p, storages, "some_root");
+    CHECK(values_of<float>(read_pth(z.data(), z.size(), "plain.pth").at("w")) == std::vector<float>{3, 4});
+  }
+}
+
+TEST_CASE("pth: truncated zip") {
+  const std::vector<std::uint8_t> good = read_file(data_path("dfp_small/model.pth"));
+  const std::vector<std::uint8_t> half(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(good.size() / 2));
+  CHECK(error_of([&] { read_pth(half.data(), half.size(), "trunc.pth"); }) ==
+        "trunc.pth: cannot read zip archive: Not a zip archive");
+  const std::vector<std::uint8_t> cut(good.begin(), good.end() - 10);
+  CHECK(error_of([&] { read_pth(cut.data(), cut.size(), "cut.pth"); }) ==
+        "cut.pth: cannot read zip archive: Not a zip archive");
+  CHECK(error_of([&] { read_pth(good.data(), 0, "empty.pth"); }) ==
+        "empty.pth: cannot read zip archive: empty file");
+}
+
+TEST_CASE("pth: code-executing globals are refused and never run") {
+  const std::string marker = "/tmp/dfp_io_pwned_" + std::to_string(::getpid());
+  std::filesystem::remove(marker);
+  const std::string tail = " (only collections.OrderedDict, torch._utils._rebuild_tensor_v2 and torch.*Storage are allowed)";
+  for (const auto& [module, name] : std::vector<std::pair<std::string, std::string>>{
+           {"os", "system"}, {"posix", "system"}, {"builtins", "eval"}, {"subprocess", "call"}}) {
+    Pickle p;
+    p.proto().global(module, name).str("touch " + marker).tuple1().reduce().stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "evil.pth"); }) ==
+          "evil.pth: data.pkl: forbidden global '" + module + "." + name + "' at byte 2" + tail);
+    CHECK_FALSE(std::filesystem::exists(marker));
+  }
+  {  // inside an otherwise valid state dict
+    Pickle p;
+    p.proto().empty_dict().mark().str("w").tensor("0", 2, 0, {2}, {1});
+    const std::size_t at = p.b.size() + 6;  // after BINUNICODE 'x'
+    p.str("x").global("os", "system").str("touch " + marker).tuple1().reduce().setitems().stop();
+    const auto z = pth_zip(p, {{"0", raw_bytes(std::vector<float>{1, 2})}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "evil.pth"); }) ==
+          "evil.pth: data.pkl: forbidden global 'os.system' at byte " + std::to_string(at) + tail);
+    CHECK_FALSE(std::filesystem::exists(marker));
+  }
+  {  // an allowed global cannot be called with arbitrary arguments
+    Pickle p;
+    p.proto().global("torch", "FloatStorage").str("touch " + marker).tuple1();
+    const std::size_t at = p.b.size();
+    p.reduce().stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "evil.pth"); }) ==
+          "evil.pth: data.pkl: REDUCE: cannot call 'torch.FloatStorage' at byte " + std::to_string(at));
+  }
+  {
+    Pickle p;
+    p.proto().global("collections", "OrderedDict").str("x").tuple1();
+    const std::size_t at = p.b.size();
+    p.reduce().stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "evil.pth"); }) ==
+          "evil.pth: data.pkl: REDUCE: collections.OrderedDict called with 1 arguments, expected none at byte " +
+              std::to_string(at));
+  }
+  {
+    Pickle p;
+    p.proto().global("torch", "ComplexFloatStorage").stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "c.pth"); }) ==
+          "c.pth: data.pkl: unsupported storage type 'torch.ComplexFloatStorage' at byte 2 (RawTensor holds float, "
+          "double, half, bfloat16, long, int, short, char, byte and bool storages)");
+  }
+  CHECK_FALSE(std::filesystem::exists(marker));
+}
+
+TEST_CASE("pth: unsupported opcodes") {
+  {  // INST: instantiates module.name in protocol 0
+    Pickle p;
+    p.proto().op('i').raw("os\nsystem\n").stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "op.pth"); }) ==
+          "op.pth: data.pkl: unsupported pickle opcode 0x69 ('i') at byte 2");
+  }
+  {  // STACK_GLOBAL (protocol 4)
+    Pickle p;
+    p.proto().empty_dict().short_str("os").short_str("system").op(0x93).stop();
+    const auto z = pth_zip(p);
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "op.pth"); }) ==
+          "op.pth: data.pkl: unsupported pickle opcode 0x93 at byte 15");
+  }
+}
+
+TEST_CASE("pth: storage too small") {
+  {  // the view needs more than the storage declares
+    const auto z = pth_zip(one_tensor("module.w", 8, 0, {4, 4}, {4, 1}), {{"0", raw_bytes(iota_f(8))}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "small.pth"); }) ==
+          "small.pth: tensor 'module.w': storage 'archive/data/0' too small: the view (offset 0, size [4, 4], "
+          "stride [4, 1], f32) needs 16 x 4 = 64 bytes, the storage has 32");
+  }
+  {  // offset pushes the view past the end
+    const auto z = pth_zip(one_tensor("w", 8, 5, {4}, {1}), {{"0", raw_bytes(iota_f(8))}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "small.pth"); }) ==
+          "small.pth: tensor 'w': storage 'archive/data/0' too small: the view (offset 5, size [4], "
+          "stride [1], f32) needs 9 x 4 = 36 bytes, the storage has 32");
+  }
+  {  // the zip entry is shorter than the pickle's numel
+    const auto z = pth_zip(one_tensor("w", 8, 0, {8}, {1}), {{"0", raw_bytes(iota_f(4))}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "short.pth"); }) ==
+          "short.pth: tensor 'w': storage 'archive/data/0' holds 16 bytes, expected 32 (8 x f32)");
+  }
+  {
+    const auto z = pth_zip(one_tensor("w", 8, 0, {8}, {1}));
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "missing.pth"); }) ==
+          "missing.pth: tensor 'w': storage entry 'archive/data/0' is not in the archive");
+  }
+  {
+    const auto z = pth_zip(one_tensor("w", 8, 0, {2}, {-1}), {{"0", raw_bytes(iota_f(8))}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "neg.pth"); }) ==
+          "neg.pth: tensor 'w': invalid view (offset 0, size [2], stride [-1])");
+  }
+}
+
+TEST_CASE("pth: malformed pickles") {
+  auto err = [](const Pickle& p) {
+    const auto z = pth_zip(p);
+    return error_of([&] { read_pth(z.data(), z.size(), "m.pth"); });
+  };
+  {
+    Pickle p;
+    p.proto().empty_dict().setitem().stop();
+    CHECK(err(p) == "m.pth: data.pkl: stack underflow in SETITEM at byte 3");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().get(7).stop();
+    CHECK(err(p) == "m.pth: data.pkl: memo index 7 not defined at byte 3");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().long_get(70000).stop();
+    CHECK(err(p) == "m.pth: data.pkl: memo index 70000 not defined at byte 3");
+  }
+  {
+    Pickle p;
+    p.proto().mark().tuple().tuple().stop();
+    CHECK(err(p) == "m.pth: data.pkl: no MARK for TUPLE at byte 4");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict();
+    CHECK(err(p) == "m.pth: data.pkl: pickle ended without STOP at byte 3");
+  }
+  {
+    Pickle p;
+    p.proto().op('X').u32(1000).raw("abc");
+    CHECK(err(p) == "m.pth: data.pkl: truncated BINUNICODE (needs 1000 bytes, 3 left) at byte 2");
+  }
+  {
+    Pickle p;
+    p.proto().empty_list();
+    for (int i = 0; i < 300; ++i) p.tuple1();
+    p.stop();
+    CHECK(err(p) == "m.pth: data.pkl: nesting deeper than 256 at byte 258");
+  }
+  {  // a dict made to contain itself is harmless
+    Pickle p;
+    p.proto().empty_dict().put(0).str("self").get(0).setitem().stop();
+    CHECK(err(p) == "m.pth: data.pkl: the state dict (top-level dict) holds no tensors");
+  }
+  {
+    Pickle p;
+    p.proto().empty_list().empty_dict().build().stop();
+    CHECK(err(p) == "m.pth: data.pkl: BUILD of a dict on a list (only {'_metadata': ...} on an OrderedDict is "
+                    "accepted) at byte 4");
+  }
+  {
+    Pickle p;
+    p.proto().empty_list().stop();
+    CHECK(err(p) == "m.pth: data.pkl: top-level object is a list, expected a dict");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().str("model").integer(3).setitem().stop();
+    CHECK(err(p) == "m.pth: data.pkl: 'model' is an int, expected a dict");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().mark().str("w").global("torch._utils", "_rebuild_tensor_v2").integer(1).tuple1();
+    const std::size_t at = p.b.size();
+    p.reduce().setitems().stop();
+    CHECK(err(p) == "m.pth: data.pkl: _rebuild_tensor_v2 called with 1 arguments, expected 6 or 7 at byte " + std::to_string(at));
+  }
+}
+
+TEST_CASE("pth: archive layout errors") {
+  {
+    const auto z = build_zip({{"a/b.txt", bytes_of("hello")}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "no.pth"); }) ==
+          "no.pth: no data.pkl in the archive (not a torch.save file)");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().stop();
+    const auto z = build_zip({{"archive/data.pkl", p.b}, {"archive/byteorder", bytes_of("big")}});
+    CHECK(error_of([&] { read_pth(z.data(), z.size(), "be.pth"); }) ==
+          "be.pth: byteorder is 'big', only 'little' is supported");
+  }
+  {
+    Pickle p;
+    p.proto().empty_dict().mark().str("w").tensor("0", 2, 0, {2}, {1}).setitems().stop();
+    const auto z = build_zip({{"archive/data.pkl", p.b},
+                              {"archive/byteorder", bytes_of("little")},
+                              {"archive/data/0", raw_bytes(std::vector<float>{1, 2})}});
+    CHECK(read_pth(z.data(), z.size(), "le.pth").size() == 1);
+  }
+  {
+    const std::vector<std::uint8_t> legacy = {0x80, 0x02, 0x8a, 0x0a};
+    CHECK(error_of([&] { read_pth(legacy.data(), legacy.size(), "old.pth"); }) ==
+          "old.pth: legacy (non-zip) torch.save format is not supported; re-save with torch >= 1.6");
+  }
+}
