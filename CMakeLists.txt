@@ -17,6 +17,9 @@ option(DFP_BUILD_TESTS "Build the test suite" ON)
 option(DFP_BUILD_BENCH "Build the benchmarks" ON)
 
 find_package(xsimd 8 REQUIRED)
+# Debian's xsimd target names xtl as a link dependency although xsimd is
+# header-only and the project uses no xtl: drop it (no libxtl to link).
+set_target_properties(xsimd PROPERTIES INTERFACE_LINK_LIBRARIES "")
 find_package(FlatBuffers REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -21,7 +21,7 @@ flatbuffers::Offset<fb::Normalizer> normalizer(flatbuffers::FlatBufferBuilder& b
 }  // namespace
 
 std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
-                                           std::vector<std::string>* ignored) {
+                                           std::vector<std::string>* ignored, const WriteOptions& options) {
   c.validate();
   const auto specs = expected_tensors(c);
   std::map<std::string, const TensorSpec*> by_name;
@@ -48,11 +48,12 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
     }
 
   flatbuffers::FlatBufferBuilder b(std::size_t(64) << 20);
+  b.ForceDefaults(true);  // every scalar stored, so tools and tests can read and patch it in place
   // Tensors: data vectors first (force_align 64), sorted by name for lookup.
   std::vector<flatbuffers::Offset<fb::Tensor>> tensors;
   for (auto& s : specs) {
     const auto& t = w.at(s.name);
-    b.ForceVectorAlignment(t.data.size() * 4, 1, 64);
+    b.ForceVectorAlignment(t.data.size() * 4, 1, std::size_t(options.data_alignment));
     auto data = b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), t.data.size() * 4);
     auto shape = b.CreateVector(s.shape);
     auto name = b.CreateString(s.name);
@@ -100,7 +101,7 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   }
   auto graph = fb::CreateGraphDirect(b, &blocks);
 
-  auto model = fb::CreateModel(b, kSchemaVersion, c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP,
+  auto model = fb::CreateModel(b, options.schema_version, c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP,
                                sizes, state_vec, obs_vec, sampler, tensor_vec, graph, b.CreateString(producer),
                                b.CreateString(c.signature()));
   fb::FinishModelBuffer(b, model);
@@ -108,7 +109,7 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   // the buffer's end, is aligned relative to its (page-aligned) start.
   const std::uint8_t* p = b.GetBufferPointer();
   std::vector<std::uint8_t> out(p, p + b.GetSize());
-  if (out.size() % 64 != 0) throw Error("internal: model buffer size " + std::to_string(out.size()) + " not 64-aligned");
+  if (options.data_alignment == 64 && out.size() % 64 != 0) throw Error("internal: model buffer size " + std::to_string(out.size()) + " not 64-aligned");
   return out;
 }
 

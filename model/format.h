@@ -26,8 +26,15 @@ using Weights = std::map<std::string, WeightTensor>;
 // exact shape, no unknown ones unless `ignore_extra` — and returns the
 // FlatBuffers model file. dfp::Error names the tensor, the expected and the
 // actual shape.
+// How the writer lays the file out. The defaults are the only layout the
+// loader accepts; tests change them to build the files it must reject.
+struct WriteOptions {
+  std::uint32_t schema_version = kSchemaVersion;
+  int data_alignment = 64;
+};
 std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
-                                           std::vector<std::string>* ignored = nullptr);
+                                           std::vector<std::string>* ignored = nullptr,
+                                           const WriteOptions& options = {});
 void write_model_file(const std::string& path, const std::vector<std::uint8_t>& bytes);
 
 // Seeded, non-degenerate random weights of any sizes: Linear weights

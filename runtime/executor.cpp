@@ -375,7 +375,7 @@ void Session::mixer(const rt::Mixer& w, int items, float* x) {
 // feat [items][steps][features] -> pooled [items][128]: channel MLP, token
 // MLP, the mixer blocks, mean over tokens.
 void Session::mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* pooled) {
-  if (items == 0) return;
+  if (items <= 0) return;
   const int Ch = kMixerChannels, T = kMixerTokens;
   float* s0 = b_->s0.data();
   float* s1 = b_->s1.data();

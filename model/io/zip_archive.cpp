@@ -21,7 +21,7 @@ struct ZipErrorGuard {
 }  // namespace
 
 ZipReader::ZipReader(const std::uint8_t* data, std::size_t size, std::string name)
-    : name_(std::move(name)) {
+    : name_(std::move(name)), archive_size_(size) {
   ZipErrorGuard err;
   // libzip opens an empty buffer as an empty archive; an empty file is no archive.
   if (size == 0) throw Error(name_ + ": cannot read zip archive: empty file");
@@ -66,6 +66,20 @@ std::uint64_t ZipReader::entry_size(std::size_t i) const {
 
 std::vector<std::uint8_t> ZipReader::read(std::size_t i) const {
   const std::uint64_t size = entry_size(i);
+  {
+    // Refuse sizes no archive of this length can hold before allocating:
+    // stored data cannot exceed the archive, deflate expands at most ~1032:1.
+    zip_stat_t st;
+    zip_stat_init(&st);
+    if (zip_stat_index(za_, i, 0, &st) == 0 && (st.valid & ZIP_STAT_COMP_SIZE)) {
+      const bool stored = (st.valid & ZIP_STAT_COMP_METHOD) && st.comp_method == ZIP_CM_STORE;
+      const std::uint64_t limit = st.comp_size > archive_size_ ? 0 : stored ? st.comp_size : st.comp_size * 1100 + 4096;
+      if (size > limit)
+        throw Error(name_ + ": zip entry '" + names_[i] + "': claims " + std::to_string(size) + " bytes from " +
+                    std::to_string(st.comp_size) + " compressed bytes in an archive of " +
+                    std::to_string(archive_size_));
+    }
+  }
   zip_file_t* f = zip_fopen_index(za_, i, 0);
   if (!f) throw Error(name_ + ": zip entry '" + names_[i] + "': cannot open: " + zip_strerror(za_));
   std::unique_ptr<zip_file_t, int (*)(zip_file_t*)> guard(f, zip_fclose);
@@ -92,7 +106,7 @@ std::vector<std::uint8_t> ZipReader::read(std::size_t i) const {
   return out;
 }
 
-std::vector<std::uint8_t> build_zip(const std::vector<ZipMember>& members) {
+std::vector<std::uint8_t> build_zip(const std::vector<ZipMember>& members, bool deflate) {
   ZipErrorGuard err;
   zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &err.e);
   if (!src) throw Error(std::string("cannot create zip buffer: ") + err.str());
@@ -118,7 +132,7 @@ std::vector<std::uint8_t> build_zip(const std::vector<ZipMember>& members) {
       fail("zip member '" + m.name + "'");
     }
     const auto u = static_cast<zip_uint64_t>(idx);
-    if (zip_set_file_compression(za, u, ZIP_CM_STORE, 0) != 0) fail("zip member '" + m.name + "'");
+    if (zip_set_file_compression(za, u, deflate ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0) != 0) fail("zip member '" + m.name + "'");
     // 1980-01-01 00:00 local time: reproducible archives.
     if (zip_file_set_mtime(za, u, 315532800 + 43200, 0) != 0) fail("zip member '" + m.name + "'");
   }

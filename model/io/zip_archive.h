@@ -32,6 +32,7 @@ class ZipReader {
 
  private:
   std::string name_;
+  std::uint64_t archive_size_ = 0;
   struct zip* za_ = nullptr;
   std::vector<std::string> names_;
 };
@@ -41,7 +42,7 @@ struct ZipMember {
   std::vector<std::uint8_t> data;
 };
 
-// An archive with the members stored (no compression), fixed timestamps.
-std::vector<std::uint8_t> build_zip(const std::vector<ZipMember>& members);
+// An archive of the members, stored (or deflated), with fixed timestamps.
+std::vector<std::uint8_t> build_zip(const std::vector<ZipMember>& members, bool deflate = false);
 
 }  // namespace dfp::io

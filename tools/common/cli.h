@@ -17,11 +17,12 @@ class Args {
   Args(int argc, char** argv, std::set<std::string> flags) : flags_(std::move(flags)) {
     for (int i = 1; i < argc; ++i) {
       std::string a = argv[i];
-      if (a.rfind("--", 0) != 0) {
+      const bool short_opt = a.size() == 2 && a[0] == '-' && a[1] != '-';  // "-o"
+      if (a.rfind("--", 0) != 0 && !short_opt) {
         positional_.push_back(a);
         continue;
       }
-      std::string name = a.substr(2), value;
+      std::string name = a.substr(short_opt ? 1 : 2), value;
       if (auto eq = name.find('='); eq != std::string::npos) {
         value = name.substr(eq + 1);
         name = name.substr(0, eq);

@@ -1,0 +1,83 @@
+// Shared by the model and runtime tests: the golden cases in tests/data/
+// (a copy of ../shared/golden/, never edited) and comparison helpers.
+#pragma once
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "model/config.h"
+#include "model/export.h"
+#include "model/format.h"
+#include "model/io/readers.h"
+#include "runtime/model_file.h"
+#include "runtime/planner.h"
+
+namespace dfp::test {
+
+inline std::string data(const std::string& rel) { return std::string(DFP_TEST_DATA) + "/" + rel; }
+
+// The model file of a golden case, exported in memory from its args.json and
+// weights ("model.safetensors", "model.pth" or "model_full.pth").
+inline std::vector<std::uint8_t> export_case(const std::string& name, const std::string& weights = "model.safetensors") {
+  Config c = read_args_json(data(name + "/args.json"));
+  auto sd = read_checkpoint(data(name + "/" + weights));
+  Weights w = weights_from_state_dict(c, sd, weights, nullptr);
+  return build_model_file(c, w, "test");
+}
+
+inline std::shared_ptr<const Model> load_case(const std::string& name) {
+  static std::map<std::string, std::shared_ptr<const Model>> cache;
+  auto& m = cache[name];
+  if (!m) {
+    auto bytes = export_case(name);
+    m = Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), name));
+  }
+  return m;
+}
+
+// Golden tensors of a case, keyed "scene_<i>/<item>", widened to double.
+class Golden {
+ public:
+  explicit Golden(const std::string& name) : m_(io::read_npz(data(name + "/golden.npz"))) {}
+  std::vector<double> get(const std::string& key) const {
+    auto it = m_.find(key);
+    REQUIRE_MESSAGE(it != m_.end(), "golden key " << key);
+    return it->second.to_f64();
+  }
+  std::vector<std::int64_t> shape(const std::string& key) const { return m_.at(key).shape; }
+
+ private:
+  io::TensorMap m_;
+};
+
+inline NoiseTape noise_tape(const std::string& name) {
+  auto m = io::read_npz(data(name + "/noise.npz"));
+  NoiseTape t;
+  if (m.count("x_T")) {
+    t.x_T = m.at("x_T").to_f32();
+    t.eps_u = m.at("eps_u").to_f32();
+    t.eps_g = m.at("eps_g").to_f32();
+  } else {
+    t.eps = m.at("eps").to_f32();
+  }
+  return t;
+}
+
+// Largest |a - b|; a NaN anywhere counts as infinitely wrong.
+template <class A>
+double max_abs_diff(const A& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double m = 0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const double d = std::fabs(double(a[i]) - b[i]);
+    if (std::isnan(d)) return INFINITY;
+    m = std::max(m, d);
+  }
+  return m;
+}
+
+}  // namespace dfp::test

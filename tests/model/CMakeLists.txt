@@ -1,0 +1,1 @@
+dfp_add_test(test_model SOURCES test_config.cpp test_export.cpp LIBS dfp)

@@ -1,0 +1,2 @@
+dfp_add_test(test_loader SOURCES test_loader.cpp LIBS dfp)
+dfp_add_test(test_golden SOURCES test_golden.cpp test_determinism.cpp LIBS dfp)
