@@ -192,3 +192,21 @@ TEST_CASE("npz: bad npy headers") {
   long_header[8] = 0xff;
   CHECK(one(long_header) == "t.npz: 'a': .npy header length 255 exceeds the member size 12");
 }
+
+TEST_CASE("npz: deflated members (np.savez_compressed) and a corrupted member") {
+  const TensorMap a = read_npz(data_path("dfp_small/noise.npz"));
+  std::vector<ZipMember> members;
+  const std::vector<std::uint8_t> stored = write_npz_bytes(a);
+  ZipReader src(stored.data(), stored.size(), "stored.npz");
+  for (std::size_t i = 0; i < src.size(); ++i) members.push_back({src.entry_name(i), src.read(i)});
+  const std::vector<std::uint8_t> deflated = build_zip(members, true);
+  CHECK(deflated.size() < stored.size());
+  const TensorMap b = read_npz(deflated.data(), deflated.size(), "deflated.npz");
+  REQUIRE(b.size() == a.size());
+  for (const auto& [k, t] : a) CHECK(b.at(k).bytes == t.bytes);
+
+  // flip one data byte of the stored archive: libzip's CRC check catches it
+  std::vector<std::uint8_t> bad = stored;
+  bad[200] ^= 0x55;
+  CHECK(err(bad, "crc.npz") == "crc.npz: zip entry 'eps_g.npy': read failed: CRC error");
+}

@@ -357,3 +357,64 @@ TEST_CASE("pth: archive layout errors") {
           "old.pth: legacy (non-zip) torch.save format is not supported; re-save with torch >= 1.6");
   }
 }
+
+TEST_CASE("pth: other inert opcodes (LONG1, BINBYTES, MEMOIZE, FRAME, NEWOBJ, lists)") {
+  Pickle p;
+  p.proto().op(0x95);
+  for (int k = 0; k < 8; ++k) p.op(0);  // FRAME with a (meaningless) length
+  p.empty_dict().op(0x94);             // MEMOIZE -> memo[0]
+  p.mark();
+  p.str("w").tensor("0", 2, 0, {2}, {1});
+  p.str("neg").op(0x8a).op(2).op(0x00).op(0xff);           // LONG1 -256
+  p.str("big").op(0x8a).op(8).raw(std::string(7, '\xff')).op(0x7f);  // LONG1 2^63-1
+  p.str("zero").op(0x8a).op(0);                            // LONG1 0
+  p.str("bytes").op('C').op(3).raw("abc").str("more").op('B').u32(2).raw("xy");
+  p.str("od").global("collections", "OrderedDict").empty_tuple().op(0x81);  // NEWOBJ
+  p.str("lst").empty_list().mark().integer(1).str("a").none().appends();
+  p.str("ints").empty_dict().mark().integer(0).real(1.5).integer(70000).boolean(true).setitems();
+  p.setitems().stop();
+  const auto z = pth_zip(p, {{"0", raw_bytes(std::vector<float>{7, 8})}});
+  const TensorMap m = read_pth(z.data(), z.size(), "inert.pth");
+  REQUIRE(m.size() == 1);
+  CHECK(values_of<float>(m.at("w")) == std::vector<float>{7, 8});
+
+  auto err = [](const Pickle& q) {
+    const auto zz = pth_zip(q);
+    return error_of([&] { read_pth(zz.data(), zz.size(), "e.pth"); });
+  };
+  {
+    Pickle q;
+    q.proto().empty_dict().op(0x8a).op(9).raw(std::string(9, '\1')).stop();
+    CHECK(err(q) == "e.pth: data.pkl: LONG1 of 9 bytes does not fit 64 bits at byte 3");
+  }
+  {
+    Pickle q;
+    q.proto().empty_dict().integer(1).append().stop();
+    CHECK(err(q) == "e.pth: data.pkl: APPEND on a dict, expected a list at byte 5");
+  }
+  {
+    Pickle q;
+    q.proto().empty_dict().empty_list().integer(1).setitem().stop();
+    CHECK(err(q) == "e.pth: data.pkl: SETITEM: unsupported dict key of type list at byte 6");
+  }
+  {
+    Pickle q;
+    q.proto().global("torch._utils", "_rebuild_tensor_v2").empty_tuple().op(0x81).stop();
+    CHECK(err(q) == "e.pth: data.pkl: NEWOBJ: only collections.OrderedDict can be instantiated at byte 36");
+  }
+  {
+    Pickle q;
+    q.proto().mark().str("storage").global("torch", "FloatStorage").str("0").str("cpu").tuple().binpersid().stop();
+    CHECK(err(q) == "e.pth: data.pkl: persistent id is not a ('storage', type, key, location, numel) tuple at byte 50");
+  }
+  {
+    Pickle q;
+    q.proto().mark().str("storage").str("os.system").str("0").str("cpu").integer(1).tuple().binpersid().stop();
+    CHECK(err(q) == "e.pth: data.pkl: persistent id storage type is not a torch.*Storage at byte 46");
+  }
+  {
+    Pickle q;
+    q.op(0x80).op(6).stop();
+    CHECK(err(q) == "e.pth: data.pkl: unsupported pickle protocol 6 at byte 0");
+  }
+}

@@ -1,7 +1,10 @@
 // args.json parsing, size validation, the expected tensors of both architectures.
 #include <doctest/doctest.h>
 
+#include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "model/config.h"
 #include "model/graph.h"
@@ -78,9 +81,9 @@ TEST_CASE("args.json errors name the key and the expected value") {
         "args.json: unknown architecture 'transformer' (expected 'dfp' or 'dp')");
   CHECK(err(with("dfp_small", [](auto& j) { j["history_len"] = 30; })) ==
         "args.json: history_len = 30 does not divide into chunks of chunk_len = 20");
-  CHECK(err(with("dfp_small", [](auto& j) { j["chunk_stride"] = 15; })) ==
+  CHECK(err(with("dfp_small", [](auto& j) { j["chunk_stride"] = 7; })) ==
         "args.json: future_len = 80 does not divide into chunks: (future_len - chunk_len) = 60 is not a non-negative "
-        "multiple of chunk_stride = 15");
+        "multiple of chunk_stride = 7");
   CHECK(err(with("dfp_small", [](auto& j) { j["num_heads"] = 5; })) ==
         "args.json: hidden_dim = 128 is not divisible by num_heads = 5");
   CHECK(err(with("dp_small", [](auto& j) { j["diffusion_model_type"] = "score"; })) ==

@@ -89,7 +89,8 @@ TEST_CASE("dfp_small: every ISA path this CPU has plans within tolerance") {
   for (int i = 0; i < kernels::kIsaCount; ++i) {
     const auto isa = kernels::Isa(i);
     if (!kernels::isa_supported(isa)) continue;
-    CAPTURE(kernels::isa_name(isa));
+    const std::string isa_str = kernels::isa_name(isa);
+    CAPTURE(isa_str);
     kernels::force_isa(isa);
     const auto calls = kernels::isa_calls(isa);
     check_dfp_scene(planner, g, 0, false);

@@ -83,9 +83,9 @@ TEST_CASE("unknown architecture") {
 
 TEST_CASE("sizes that do not divide into chunks") {
   auto b = good();
-  REQUIRE(fb::GetMutableModel(b.data())->mutable_sizes()->mutate_chunk_stride(15));
+  REQUIRE(fb::GetMutableModel(b.data())->mutable_sizes()->mutate_chunk_stride(7));
   CHECK(load_error(b) == "m.dfp: future_len = 80 does not divide into chunks: (future_len - chunk_len) = 60 is not a "
-                         "non-negative multiple of chunk_stride = 15");
+                         "non-negative multiple of chunk_stride = 7");
 }
 
 TEST_CASE("missing tensor") {
