@@ -120,6 +120,7 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
     }
     if (!prev || cur->end > prev->end) prev = cur;
   }
+
   TensorMap out;
   for (const Entry& e : entries) {
     RawTensor t;
