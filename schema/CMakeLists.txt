@@ -3,7 +3,7 @@ set(DFP_SCHEMA "${CMAKE_CURRENT_SOURCE_DIR}/dfp_model.fbs")
 set(DFP_SCHEMA_HEADER "${CMAKE_CURRENT_BINARY_DIR}/schema/dfp_model_generated.h")
 add_custom_command(
   OUTPUT "${DFP_SCHEMA_HEADER}"
-  COMMAND flatbuffers::flatc --cpp --scoped-enums -o "${CMAKE_CURRENT_BINARY_DIR}/schema" "${DFP_SCHEMA}"
+  COMMAND flatbuffers::flatc --cpp --scoped-enums --gen-mutable -o "${CMAKE_CURRENT_BINARY_DIR}/schema" "${DFP_SCHEMA}"
   DEPENDS "${DFP_SCHEMA}" flatbuffers::flatc
   COMMENT "flatc: generating dfp_model_generated.h")
 add_custom_target(dfp_schema_gen DEPENDS "${DFP_SCHEMA_HEADER}")
