@@ -175,7 +175,7 @@ void for_each_isa(F&& body) {
   for (int i = 0; i < kIsaCount; ++i) {
     const Isa isa = Isa(i);
     if (!isa_supported(isa) || i > isa_cap()) {
-      MESSAGE("path ", std::string(isa_name(isa)), " not tested: ", isa_supported(isa) ? "above DFP_ISA" : "not supported here");
+      MESSAGE("path ", std::string(isa_name(isa)), " not tested: ", std::string(isa_supported(isa) ? "above DFP_ISA" : "not supported here"));
       continue;
     }
     force_isa(isa);

@@ -1,0 +1,206 @@
+// Run-time dispatch of the kernels (baseline code, no ISA flags).
+//
+// As in ONNX Runtime's MLAS platform.cpp: the table starts with the portable
+// `scalar` path, then each x86 path is switched on only after cpuid says the
+// CPU has the instructions and xgetbv says the OS saves the registers (YMM
+// state for AVX2, opmask + ZMM state for AVX-512). The active path is
+// best_isa(), or DFP_ISA at first use, or whatever force_isa() set.
+#include <atomic>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+#include "kernels/kernel-table.h"
+
+#if DFP_KERNELS_X86
+#include <cpuid.h>
+#endif
+
+namespace dfp::kernels {
+namespace {
+
+constexpr const char* kIsaNames[kIsaCount] = {"scalar", "sse4.2", "avx2", "avx512"};
+
+#if DFP_KERNELS_X86
+std::uint64_t xgetbv0() {
+  std::uint32_t lo = 0, hi = 0;
+  __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+  return lo | (std::uint64_t(hi) << 32);
+}
+
+// Bit i = Isa i the CPU and OS can run.
+std::uint32_t cpu_isa_mask() {
+  std::uint32_t mask = 1u << int(Isa::scalar);
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (!__get_cpuid(1, &a, &b, &c, &d)) return mask;
+  const bool ssse3 = c & (1u << 9), fma = c & (1u << 12), sse41 = c & (1u << 19), sse42 = c & (1u << 20);
+  const bool osxsave = c & (1u << 27), avx = c & (1u << 28);
+  if (!(ssse3 && sse41 && sse42)) return mask;
+  mask |= 1u << int(Isa::sse42);
+  if (!(osxsave && avx && fma)) return mask;
+  const std::uint64_t xcr0 = xgetbv0();
+  const bool os_ymm = (xcr0 & 0x6) == 0x6;            // XMM | YMM state
+  const bool os_zmm = (xcr0 & 0xe6) == 0xe6;          // + opmask, ZMM_Hi256, Hi16_ZMM
+  if (__get_cpuid_max(0, nullptr) < 7) return mask;
+  __cpuid_count(7, 0, a, b, c, d);
+  const bool avx2 = b & (1u << 5);
+  const bool avx512f = b & (1u << 16), avx512dq = b & (1u << 17), avx512bw = b & (1u << 30),
+             avx512vl = b & (1u << 31);
+  if (!(avx2 && os_ymm)) return mask;
+  mask |= 1u << int(Isa::avx2);
+  if (avx512f && avx512dq && avx512bw && avx512vl && os_zmm) mask |= 1u << int(Isa::avx512);
+  return mask;
+}
+#endif
+
+struct Platform {
+  const KernelTable* table[kIsaCount] = {};
+  std::uint32_t mask = 0;
+  Isa best = Isa::scalar;
+
+  Platform() {
+    static const KernelTable scalar = DFP_KERNEL_TABLE(scalar);
+    table[int(Isa::scalar)] = &scalar;
+#if DFP_KERNELS_X86
+    static const KernelTable sse42 = DFP_KERNEL_TABLE(sse42);
+    static const KernelTable avx2 = DFP_KERNEL_TABLE(avx2);
+    static const KernelTable avx512 = DFP_KERNEL_TABLE(avx512);
+    const std::uint32_t cpu = cpu_isa_mask();
+    if (cpu & (1u << int(Isa::sse42))) table[int(Isa::sse42)] = &sse42;
+    if (cpu & (1u << int(Isa::avx2))) table[int(Isa::avx2)] = &avx2;
+    if (cpu & (1u << int(Isa::avx512))) table[int(Isa::avx512)] = &avx512;
+#endif
+    for (int i = 0; i < kIsaCount; ++i) {
+      if (table[i]) {
+        mask |= 1u << i;
+        best = Isa(i);
+      }
+    }
+  }
+};
+
+const Platform& platform() {
+  static const Platform p;
+  return p;
+}
+
+// -1 until the first use resolves DFP_ISA.
+std::atomic<int> g_active{-1};
+
+struct alignas(64) CallCounter {
+  std::atomic<std::uint64_t> n{0};
+};
+CallCounter g_calls[kIsaCount];
+
+std::string names_in(std::uint32_t mask) {
+  std::string s;
+  for (int i = 0; i < kIsaCount; ++i) {
+    if (!(mask & (1u << i))) continue;
+    if (!s.empty()) s += ", ";
+    s += kIsaNames[i];
+  }
+  return s.empty() ? "none" : s;
+}
+
+bool valid(Isa isa) { return int(isa) >= 0 && int(isa) < kIsaCount; }
+
+// The table of the active path; counts the call.
+const KernelTable& use() {
+  int v = g_active.load(std::memory_order_relaxed);
+  if (v < 0) v = int(active_isa());
+  g_calls[v].n.fetch_add(1, std::memory_order_relaxed);
+  return *platform().table[v];
+}
+
+}  // namespace
+
+const char* isa_name(Isa isa) { return valid(isa) ? kIsaNames[int(isa)] : "unknown"; }
+
+bool parse_isa(const char* name, Isa* out) {
+  if (!name) return false;
+  for (int i = 0; i < kIsaCount; ++i) {
+    if (std::string(name) == kIsaNames[i]) {
+      if (out) *out = Isa(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+std::uint32_t supported_isa_mask() { return platform().mask; }
+
+bool isa_supported(Isa isa) { return valid(isa) && (platform().mask & (1u << int(isa))); }
+
+Isa best_isa() { return platform().best; }
+
+Isa isa_from_env(const char* value, std::uint32_t supported) {
+  if (!value || !*value) {
+    Isa best = Isa::scalar;
+    for (int i = 0; i < kIsaCount; ++i) {
+      if (supported & (1u << i)) best = Isa(i);
+    }
+    return best;
+  }
+  Isa isa;
+  if (!parse_isa(value, &isa)) {
+    throw std::runtime_error("DFP_ISA=\"" + std::string(value) + "\" names no ISA path (known: " +
+                             names_in((1u << kIsaCount) - 1) + "; supported here: " + names_in(supported) + ")");
+  }
+  if (!(supported & (1u << int(isa)))) {
+    throw std::runtime_error("DFP_ISA=\"" + std::string(value) + "\": the " + kIsaNames[int(isa)] +
+                             " path is not supported here (supported here: " + names_in(supported) + ")");
+  }
+  return isa;
+}
+
+Isa isa_from_env(const char* value) { return isa_from_env(value, supported_isa_mask()); }
+
+Isa active_isa() {
+  int v = g_active.load(std::memory_order_acquire);
+  if (v >= 0) return Isa(v);
+  const Isa chosen = isa_from_env(std::getenv("DFP_ISA"));
+  int expected = -1;
+  g_active.compare_exchange_strong(expected, int(chosen), std::memory_order_acq_rel);  // force_isa may have won
+  return Isa(g_active.load(std::memory_order_acquire));
+}
+
+void force_isa(Isa isa) {
+  if (!valid(isa)) {
+    throw std::invalid_argument("force_isa(Isa(" + std::to_string(int(isa)) +
+                                ")): no such ISA path (supported here: " + names_in(supported_isa_mask()) + ")");
+  }
+  if (!isa_supported(isa)) {
+    throw std::invalid_argument(std::string("force_isa(") + kIsaNames[int(isa)] + "): the " + kIsaNames[int(isa)] +
+                                " path is not supported here (supported here: " +
+                                names_in(supported_isa_mask()) + ")");
+  }
+  g_active.store(int(isa), std::memory_order_release);
+}
+
+std::uint64_t isa_calls(Isa isa) { return valid(isa) ? g_calls[int(isa)].n.load(std::memory_order_relaxed) : 0; }
+
+// The kernels: count the call, run the active path.
+
+void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0,
+          int n1) {
+  use().gemm(m, x, ldx, w, e, y, ldy, n0, n1);
+}
+
+void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,
+               const float* shift, const float* scale, int ldm, float* y, int ldy) {
+  use().layernorm(m, n, x, ldx, gamma, beta, eps, shift, scale, ldm, y, ldy);
+}
+
+void activate(Act act, int n, float* x) { use().activate(act, n, x); }
+
+void softmax(int n, float* x) { use().softmax(n, x); }
+
+void exp(int n, const float* x, float* y) { use().exp(n, x, y); }
+
+void attention(int lq, int lk, int heads, int dh, float scale, const float* q, int ldq, const float* k, int ldk,
+               const float* v, int ldv, const std::uint8_t* key_mask, float* o, int ldo, int h0, int h1,
+               float* scratch) {
+  use().attention(lq, lk, heads, dh, scale, q, ldq, k, ldk, v, ldv, key_mask, o, ldo, h0, h1, scratch);
+}
+
+}  // namespace dfp::kernels

@@ -1,0 +1,16 @@
+// f32_attention__avx512: kernels/f32-attention.h instantiated for AVX-512 F/BW/DQ/VL + FMA.
+// This unit alone is compiled with -mavx512f -mavx512bw -mavx512dq -mavx512vl -mfma (kernels/CMakeLists.txt).
+#include "kernels/f32-attention.h"
+#include "kernels/kernel-table.h"
+
+namespace dfp::kernels {
+
+template DFP_F32_ATTENTION_INSTANCE(arch_avx512);
+
+void f32_attention__avx512(int lq, int lk, int heads, int dh, float scale, const float* q, int ldq, const float* k,
+                         int ldk, const float* v, int ldv, const std::uint8_t* key_mask, float* o, int ldo, int h0,
+                         int h1, float* scratch) {
+  f32_attention{}(arch_avx512{}, lq, lk, heads, dh, scale, q, ldq, k, ldk, v, ldv, key_mask, o, ldo, h0, h1, scratch);
+}
+
+}  // namespace dfp::kernels

@@ -1,0 +1,179 @@
+// f32 GEMM with fused epilogue, Y[m, n0:n1] = epilogue(X[m, :] . W^T[:, n0:n1]),
+// for one xsimd architecture. Instantiated in kernels/f32-gemm-<isa>.cpp.
+//
+// Shape: an MR x NV register tile (MR rows of X, NV vectors of W^T columns).
+// Per k: NV loads of W^T[k][n..], MR broadcasts of X[i][k], MR*NV fma.
+//   AVX-512: up to 12 rows x 2 vectors (32 columns), 24 accumulators of 32 zmm
+//   AVX2:    up to  6 rows x 2 vectors (16 columns), 12 of 16 ymm
+//   SSE4.2:  up to  4 rows x 2 vectors ( 8 columns),  8 of 16 xmm
+// Row tiles with few rows use 4 vectors so enough fma chains stay in flight.
+// 12 rows cover the decoder's M <= 12 in one pass over the weights.
+//
+// Column blocks start at multiples of the vector width (ldw is a multiple of
+// 16, so a block never leaves the packed row and loads stay aligned); a vector
+// only partly inside [n0, n1) is finished through a stack tile and only its
+// lanes in [n0, n1) are stored. Each output value is the same sequence of
+// operations wherever it falls (fma over k = 0..K-1 from 0, + bias, act,
+// gate/accumulate), so results do not depend on n0/n1 or on how rows are tiled.
+#pragma once
+
+#include "kernels/simd.h"
+
+namespace dfp::kernels {
+
+struct f32_gemm {
+  template <class Arch>
+  void operator()(Arch, int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y,
+                  int ldy, int n0, int n1) const;
+};
+
+#define DFP_F32_GEMM_INSTANCE(A)                                                                            \
+  void f32_gemm::operator()<A>(A, int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, \
+                               float* y, int ldy, int n0, int n1) const
+
+#if DFP_KERNELS_X86
+extern template DFP_F32_GEMM_INSTANCE(arch_sse42);
+extern template DFP_F32_GEMM_INSTANCE(arch_avx2);
+extern template DFP_F32_GEMM_INSTANCE(arch_avx512);
+#endif
+
+namespace gemm_detail {
+
+template <class A>
+inline constexpr int kMaxRows = simd::width<A> >= 16 ? 12 : simd::width<A> >= 8 ? 6 : 4;
+
+template <class A>
+constexpr int vectors_for_rows(int rows) {
+  constexpr int W = simd::width<A>;
+  if (W >= 16) return rows <= 4 ? 4 : 2;
+  if (W >= 8) return rows <= 3 ? 4 : 2;
+  return rows <= 2 ? 4 : 2;
+}
+
+// acc[i][j] = sum_{k} x[i*ldx + k] * w[k*ldw + j*W], k in order, from 0.
+template <class A, int MR, int NV>
+DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw, simd::vf<A> (&acc)[MR][NV]) {
+  using V = simd::vf<A>;
+  constexpr int W = simd::width<A>;
+  const float* xr[MR];
+#pragma GCC unroll 16
+  for (int i = 0; i < MR; ++i) xr[i] = x + i * ldx;
+#pragma GCC unroll 16
+  for (int i = 0; i < MR; ++i)
+#pragma GCC unroll 8
+    for (int j = 0; j < NV; ++j) acc[i][j] = V(0.0f);
+  for (int k = 0; k < kdim; ++k) {
+    V wv[NV];
+#pragma GCC unroll 8
+    for (int j = 0; j < NV; ++j) wv[j] = simd::load<A>(w + j * W);
+    w += ldw;
+#pragma GCC unroll 16
+    for (int i = 0; i < MR; ++i) {
+      const V xb(xr[i][k]);
+#pragma GCC unroll 8
+      for (int j = 0; j < NV; ++j) acc[i][j] = simd::fmadd<A>(xb, wv[j], acc[i][j]);
+    }
+  }
+}
+
+// Epilogue of `rows` x `nvec` vectors held in t[rows][nvec*W], written to
+// columns [nc, nc + nvec*W) of y, except that only lanes [lo, hi) are
+// touched when nvec == 1 and the vector is partial. One function for full and
+// partial vectors, so both round identically.
+template <class A>
+void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias, const Epilogue& e,
+              float* y, int ldy, const float* gate) {
+  using V = simd::vf<A>;
+  constexpr int W = simd::width<A>;
+  const bool full = lo == 0 && hi == W;
+  for (int j = 0; j < nvec; ++j) {
+    const int c = nc + j * W;
+    V b(0.0f);
+    if (bias) b = full ? simd::load<A>(bias + c) : simd::load_lanes<A>(bias + c, lo, hi, 0.0f);
+    for (int i = 0; i < rows; ++i) {
+      V v = simd::load<A>(t + i * nvec * W + j * W);
+      if (bias) v = v + b;
+      v = simd::activate<A>(e.act, v);
+      float* yp = y + std::size_t(i) * ldy + c;
+      if (e.accumulate) {
+        const V y0 = full ? simd::load<A>(yp) : simd::load_lanes<A>(yp, lo, hi, 0.0f);
+        if (gate) {
+          const float* gp = gate + std::size_t(i) * e.ldg + c;
+          const V g = full ? simd::load<A>(gp) : simd::load_lanes<A>(gp, lo, hi, 0.0f);
+          v = y0 + g * v;
+        } else {
+          v = y0 + v;
+        }
+      }
+      if (full) {
+        simd::store<A>(yp, v);
+      } else {
+        simd::store_lanes<A>(yp, lo, hi, v);
+      }
+    }
+  }
+}
+
+template <class A, int MR, int NV>
+DFP_INLINE void block(int nc, int lo, int hi, const float* x, int ldx, const PackedLinear& w, const Epilogue& e,
+                      float* y, int ldy, const float* gate) {
+  constexpr int W = simd::width<A>;
+  simd::vf<A> acc[MR][NV];
+  tile<A, MR, NV>(w.k, x, ldx, w.wt + nc, w.ldw, acc);
+  alignas(64) float t[MR * NV * W];
+#pragma GCC unroll 16
+  for (int i = 0; i < MR; ++i)
+#pragma GCC unroll 8
+    for (int j = 0; j < NV; ++j) simd::store<A>(t + (i * NV + j) * W, acc[i][j]);
+  epilogue<A>(MR, NV, lo, hi, t, nc, w.bias, e, y, ldy, gate);
+}
+
+// MR rows, columns [n0, n1).
+template <class A, int MR>
+void rows(const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0, int n1,
+          const float* gate) {
+  constexpr int W = simd::width<A>;
+  constexpr int NV = vectors_for_rows<A>(MR);
+  int nc = n0 / W * W;
+  if (nc < n0) {  // leading vector only partly inside
+    const int hi = n1 - nc < W ? n1 - nc : W;
+    block<A, MR, 1>(nc, n0 - nc, hi, x, ldx, w, e, y, ldy, gate);
+    nc += W;
+  }
+  for (; nc + NV * W <= n1; nc += NV * W) block<A, MR, NV>(nc, 0, W, x, ldx, w, e, y, ldy, gate);
+  for (; nc + W <= n1; nc += W) block<A, MR, 1>(nc, 0, W, x, ldx, w, e, y, ldy, gate);
+  if (nc < n1) block<A, MR, 1>(nc, 0, n1 - nc, x, ldx, w, e, y, ldy, gate);
+}
+
+template <class A, int MR>
+DFP_INLINE void rows_tail(int r, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y,
+                          int ldy, int n0, int n1, const float* gate) {
+  if constexpr (MR >= 1) {
+    if (r == MR) {
+      rows<A, MR>(x, ldx, w, e, y, ldy, n0, n1, gate);
+    } else {
+      rows_tail<A, MR - 1>(r, x, ldx, w, e, y, ldy, n0, n1, gate);
+    }
+  }
+}
+
+}  // namespace gemm_detail
+
+template <class A>
+void f32_gemm::operator()(A, int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y,
+                          int ldy, int n0, int n1) const {
+  constexpr int MR = gemm_detail::kMaxRows<A>;
+  if (m <= 0 || n0 >= n1) return;
+  const bool gated = e.accumulate && e.gate;
+  int i = 0;
+  for (; i + MR <= m; i += MR) {
+    gemm_detail::rows<A, MR>(x + std::size_t(i) * ldx, ldx, w, e, y + std::size_t(i) * ldy, ldy, n0, n1,
+                             gated ? e.gate + std::size_t(i) * e.ldg : nullptr);
+  }
+  if (i < m) {
+    gemm_detail::rows_tail<A, MR - 1>(m - i, x + std::size_t(i) * ldx, ldx, w, e, y + std::size_t(i) * ldy, ldy,
+                                      n0, n1, gated ? e.gate + std::size_t(i) * e.ldg : nullptr);
+  }
+}
+
+}  // namespace dfp::kernels

@@ -1,0 +1,147 @@
+// Internal to kernels/: vector building blocks shared by the per-ISA kernel
+// templates (kernels/f32-*.h). Included only by translation units built with
+// an ISA's -m flags.
+//
+// Everything here is a template on the xsimd architecture A, so each ISA unit
+// instantiates its own copy under its own symbol and no code compiled for one
+// ISA can be picked by the linker for another. For the same reason the kernel
+// templates call no non-template inline function from the standard library
+// (std::min, std::sqrt, containers ...): its one out-of-line copy could come
+// from an AVX-512 unit and crash a baseline caller.
+#pragma once
+
+#include <xsimd/xsimd.hpp>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+#include <cstdint>
+#include <type_traits>
+
+#include "kernels/kernels.h"
+
+#if defined(__GNUC__)
+#define DFP_INLINE inline __attribute__((always_inline))
+#else
+#define DFP_INLINE inline
+#endif
+
+namespace dfp::kernels {
+
+// The xsimd architecture behind each ISA path.
+using arch_sse42 = xsimd::sse4_2;
+using arch_avx2 = xsimd::fma3<xsimd::avx2>;
+using arch_avx512 = xsimd::avx512bw;
+
+namespace simd {
+
+template <class A>
+using vf = xsimd::batch<float, A>;
+template <class A>
+inline constexpr int width = int(vf<A>::size);
+
+template <class A>
+DFP_INLINE vf<A> load(const float* p) {
+  return vf<A>::load_unaligned(p);
+}
+template <class A>
+DFP_INLINE void store(float* p, const vf<A>& v) {
+  v.store_unaligned(p);
+}
+
+// Lanes [lo, hi) from p[lo..hi), the others `pad`. p[i] is read only for i in [lo, hi).
+template <class A>
+DFP_INLINE vf<A> load_lanes(const float* p, int lo, int hi, float pad) {
+  alignas(64) float t[width<A>];
+  for (int i = 0; i < width<A>; ++i) t[i] = (i >= lo && i < hi) ? p[i] : pad;
+  return vf<A>::load_aligned(t);
+}
+// Stores lanes [lo, hi) of v to p[lo..hi); nothing else is written.
+template <class A>
+DFP_INLINE void store_lanes(float* p, int lo, int hi, const vf<A>& v) {
+  alignas(64) float t[width<A>];
+  v.store_aligned(t);
+  for (int i = lo; i < hi; ++i) p[i] = t[i];
+}
+
+// a * b + c, one rounding where the ISA has FMA (xsimd 8.1 has no fused
+// path for AVX-512, so it is spelled out here), mul then add on SSE4.2.
+template <class A>
+DFP_INLINE vf<A> fmadd(const vf<A>& a, const vf<A>& b, const vf<A>& c) {
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
+    return vf<A>(_mm512_fmadd_ps(a, b, c));
+  } else
+#endif
+  {
+    return xsimd::fma(a, b, c);
+  }
+}
+
+// Horizontal reductions in one fixed lane order (lane 0 first).
+template <class A>
+DFP_INLINE float hsum(const vf<A>& v) {
+  return xsimd::hadd(v);
+}
+template <class A>
+DFP_INLINE float hmax(const vf<A>& v) {
+  alignas(64) float t[width<A>];
+  v.store_aligned(t);
+  float m = t[0];
+  for (int i = 1; i < width<A>; ++i) m = t[i] > m ? t[i] : m;
+  return m;
+}
+
+// Activations, same formulas as kernels/reference.cpp. Accuracy is that of
+// xsimd's erf/tanh/exp (Cephes/Boost.SIMD, a few ulp); tests/kernels hold it.
+template <class A>
+DFP_INLINE vf<A> gelu_erf(const vf<A>& x) {
+  const vf<A> half(0.5f), one(1.0f), rsqrt2(0.70710678118654752440f);
+  return half * x * (one + xsimd::erf(x * rsqrt2));
+}
+template <class A>
+DFP_INLINE vf<A> gelu_tanh(const vf<A>& x) {
+  const vf<A> half(0.5f), one(1.0f), k0(0.79788456080286535588f), k1(0.044715f);
+  const vf<A> inner = k0 * (x + k1 * x * x * x);
+  return half * x * (one + xsimd::tanh(inner));
+}
+template <class A>
+DFP_INLINE vf<A> silu(const vf<A>& x) {
+  return x / (vf<A>(1.0f) + xsimd::exp(-x));
+}
+template <class A>
+inline vf<A> activate(Act act, const vf<A>& x) {
+  switch (act) {
+    case Act::gelu_erf: return gelu_erf<A>(x);
+    case Act::gelu_tanh: return gelu_tanh<A>(x);
+    case Act::silu: return silu<A>(x);
+    case Act::none: break;
+  }
+  return x;
+}
+
+// exp over the whole float range. xsimd 8.1's float exp returns +inf from
+// 88.376 on, short of ln(FLT_MAX) = 88.7228; there exp(x) = exp(x / 2)^2
+// (x / 2 exact, about 2.5 ulp), taken only when a lane needs it.
+template <class A>
+DFP_INLINE vf<A> exp_full(const vf<A>& x) {
+  const vf<A> y = xsimd::exp(x);
+  const auto high = x > vf<A>(88.0f);
+  if (!xsimd::any(high)) return y;
+  const vf<A> h = xsimd::exp(x * vf<A>(0.5f));
+  return xsimd::select(high, h * h, y);
+}
+
+// n-lane loops with the tail done by the same vector code on a padded copy,
+// so element i gets the same bits wherever it falls.
+template <class A, class F>
+DFP_INLINE void map(int n, const float* x, float* y, F f) {
+  constexpr int W = width<A>;
+  int i = 0;
+  for (; i + W <= n; i += W) store<A>(y + i, f(load<A>(x + i)));
+  if (i < n) store_lanes<A>(y + i, 0, n - i, f(load_lanes<A>(x + i, 0, n - i, 0.0f)));
+}
+
+}  // namespace simd
+}  // namespace dfp::kernels
