@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -451,7 +452,7 @@ void Session::normalise(const Scene& scene) {
 // ---------------------------------------------------------------------------
 // Encoder (MODEL.md section 3)
 
-void Session::encode(Trace* trace) {
+void Session::run_encoder() {
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, Nc = c.context_tokens(), T = c.time_len;
@@ -584,16 +585,7 @@ void Session::encode(Trace* trace) {
   }
   layernorm(Nc, tokens, D, w_.fusion_norm, nullptr, nullptr, 0, b.C.data(), D);
 
-  // Cross-attention keys and values of every decoder block: once per plan.
-  for (std::size_t i = 0; i < w_.dit.size(); ++i)
-    linear(Nc, b.C.data(), D, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(), 3 * D, D, 3 * D);
-
   route();
-  if (trace) {
-    trace->C.assign(b.C.data(), b.C.data() + std::size_t(Nc) * D);
-    trace->token_invalid = b.invalid;
-    trace->r.assign(b.r.data(), b.r.data() + D);
-  }
 }
 
 void Session::route() {
@@ -781,10 +773,54 @@ void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
 
 }  // namespace
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point& t) {
+  const auto now = Clock::now();
+  const double d = std::chrono::duration<double, std::milli>(now - t).count();
+  t = now;
+  return d;
+}
+
+}  // namespace
+
 void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
+  const auto t0 = Clock::now();
+  encode(scene, opt);
+  denoise(opt, out);
+  if (opt.profile) opt.profile->total = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+void Session::encode(const Scene& scene, const PlanOptions& opt) {
   const Config& c = c_;
   Buffers& b = *b_;
+  encoded_ = false;
   scene.validate(c);
+  PhaseTimes* prof = opt.profile;
+  auto t = Clock::now();
+  normalise(scene);
+  if (prof) prof->normalise = ms_since(t);
+  run_encoder();
+  if (prof) prof->encoder = ms_since(t);
+  // Cross-attention keys and values of every decoder block: once per plan,
+  // shared by every denoiser call of both branches.
+  const int D = c.hidden_dim, Nc = c.context_tokens();
+  for (std::size_t i = 0; i < w_.dit.size(); ++i)
+    linear(Nc, b.C.data(), D, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(), 3 * D, D, 3 * D);
+  if (prof) prof->caches = ms_since(t);
+  if (Trace* trace = opt.trace) {
+    trace->C.assign(b.C.data(), b.C.data() + std::size_t(Nc) * D);
+    trace->token_invalid = b.invalid;
+    trace->r.assign(b.r.data(), b.r.data() + D);
+  }
+  encoded_ = true;
+}
+
+void Session::denoise(const PlanOptions& opt, Plan& out) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
   const int steps = opt.steps.value_or(c.sampler.steps);
   if (steps < 1 || steps > 1000) throw Error("plan: steps = " + std::to_string(steps) + ": expected 1 .. 1000");
   const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
@@ -793,6 +829,12 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
   if (!std::isfinite(w) || !std::isfinite(beta) || !std::isfinite(sigma))
     throw Error("plan: cfg_weight, history_anneal_beta and init_noise_std must be finite");
   Trace* trace = opt.trace;
+  PhaseTimes* prof = opt.profile;
+  auto clock = Clock::now();
+  if (prof) {
+    prof->calls = 0;
+    prof->solver = 0;
+  }
 
   const int F = c.future_len, D = c.hidden_dim;
   (void)D;
@@ -820,9 +862,6 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
       need(tape->eps, std::size_t(c.dp_agents()) * F * 4, "eps");
     }
   }
-
-  normalise(scene);
-  encode(trace);
 
   const Schedule sched(c.sampler.t_max, c.sampler.t_0, steps);
   if (trace) trace->eval_t.assign(sched.eval_t.begin(), sched.eval_t.end());
@@ -902,8 +941,10 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
         for (int i = NH + 1; i < N; ++i) tb[i] = t;
         ++row;
       }
+      if (prof) prof->solver += ms_since(clock);
       condition(branches * N, times);
       denoise_dfp(branches, x, b.dout.data());
+      if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       const float* ou = b.dout.data();
       const float* og = b.dout.data() + (run_u ? std::size_t(N) * tok : 0);
       float* fused = b.fused.data();
@@ -929,8 +970,10 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
       }
     } else {
       std::memcpy(x, state, sizeof(float) * ssize);
+      if (prof) prof->solver += ms_since(clock);
       condition(1, &t);
       denoise_dp(x, x0);
+      if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       if (trace) {
         record(trace->u_X, x, ssize);
         trace->u_t.push_back({float(t)});
@@ -951,6 +994,8 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
     sched.update(order, tprev[0], tprev[1], sched.grid[std::size_t(target)], prev[0], prev[1], state, ssize);
     reset_current();
   }
+
+  if (prof) prof->solver += ms_since(clock);
 
   // Output: the final x0 (denoise-to-zero), stitched and de-normalised.
   out.ego.resize(std::size_t(F));
@@ -982,6 +1027,7 @@ void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
            nullptr);
     }
   }
+  if (prof) prof->stitch = ms_since(clock);
 }
 
 }  // namespace dfp

@@ -130,12 +130,14 @@ class Session {
   Session(std::shared_ptr<const Model> model, int threads);
   ~Session();
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
+  void encode(const Scene& scene, const PlanOptions& options);
+  void denoise(const PlanOptions& options, Plan& out);
   int threads() const { return team_.size(); }
 
  private:
   struct Buffers;
   void normalise(const Scene& scene);
-  void encode(Trace* trace);
+  void run_encoder();
   void route();
   // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
   void condition(int rows, const double* t);
@@ -156,6 +158,7 @@ class Session {
   const BoundWeights& w_;
   Team team_;
   std::unique_ptr<Buffers> b_;
+  bool encoded_ = false;
 };
 
 }  // namespace dfp

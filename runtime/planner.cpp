@@ -38,4 +38,8 @@ Plan Planner::plan(const Scene& scene, const PlanOptions& options) {
 
 void Planner::plan(const Scene& scene, const PlanOptions& options, Plan& out) { session_->plan(scene, options, out); }
 
+void Planner::encode(const Scene& scene, const PlanOptions& options) { session_->encode(scene, options); }
+
+void Planner::denoise(const PlanOptions& options, Plan& out) { session_->denoise(options, out); }
+
 }  // namespace dfp

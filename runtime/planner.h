@@ -56,6 +56,14 @@ struct Trace {
   std::vector<std::vector<float>> u_X, u_t, u_out, g_X, g_t, g_out, state, x0_fused;
 };
 
+// Wall time of each phase of one plan, in milliseconds (PlanOptions::profile).
+struct PhaseTimes {
+  static constexpr int kMaxCalls = 1001;  // steps + 1 <= 1001
+  double normalise = 0, encoder = 0, caches = 0, solver = 0, stitch = 0, total = 0;
+  int calls = 0;                  // denoiser evaluations (each runs every active CFG branch in one batch)
+  double denoiser[kMaxCalls] = {};
+};
+
 struct PlanOptions {
   std::optional<float> cfg_weight;           // w; default from the model file
   std::optional<float> history_anneal_beta;  // beta
@@ -64,6 +72,7 @@ struct PlanOptions {
   std::uint64_t seed = 0;
   const NoiseTape* noise = nullptr;  // instead of the seeded generator
   Trace* trace = nullptr;
+  PhaseTimes* profile = nullptr;
 };
 
 struct TrajectoryPoint {
@@ -93,6 +102,14 @@ class Planner {
   Plan plan(const Scene& scene, const PlanOptions& options = {});
   // Writes into `out`, reusing its storage.
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
+
+  // plan() in two halves, as whisper.h separates encode from decode: encode()
+  // validates and normalises the scene and caches C, r and the decoder's
+  // cross-attention K/V; denoise() samples a trajectory from that cache and
+  // may be called again with other options (w, beta, seed) without
+  // re-encoding. `options.trace`/`profile` of encode() record the encoder part.
+  void encode(const Scene& scene, const PlanOptions& options = {});
+  void denoise(const PlanOptions& options, Plan& out);
 
   const Model& model() const { return *model_; }
   int threads() const;
