@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The main job on a fresh Debian machine: install, build, make the default
+# model (random weights unless DFP_ARGS and DFP_WEIGHTS name a checkpoint),
+# plan the bundled example scene, print the trajectory and a latency
+# summary, then the benchmark of the full plan.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+bash tools/setup/deps.sh
+cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake --build build/release -j"${DFP_JOBS:-2}"
+B=build/release/tools
+model=build/release/default.dfp
+if [ -n "${DFP_ARGS:-}" ] && [ -n "${DFP_WEIGHTS:-}" ]; then
+  $B/dfp-export --args "$DFP_ARGS" --weights "$DFP_WEIGHTS" -o "$model"
+else
+  echo "(random weights: the plan is nonsense, the timing is real)"
+  $B/dfp-export --random --arch dfp --seed 1 -o "$model"
+fi
+$B/dfp-inspect "$model" | head -12
+echo "== example scene (every slot valid: the worst case)"
+$B/dfp-plan --model "$model" --worst-case --repeat 100
