@@ -23,6 +23,8 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|x86|i[3-6]86)$")
     list(APPEND DFP_KERNEL_ISA_FLAGS_avx512 -Wno-maybe-uninitialized)
   endif()
   foreach(isa sse42 avx2 avx512)
+    # One list of flags, also for other per-ISA units (bench/kernels' FMA probe).
+    set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa} "${DFP_KERNEL_ISA_FLAGS_${isa}}")
     foreach(op IN LISTS DFP_KERNEL_OPS)
       target_sources(dfp_kernels PRIVATE ${op}-${isa}.cpp)
       set_source_files_properties(${op}-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${DFP_KERNEL_ISA_FLAGS_${isa}}")

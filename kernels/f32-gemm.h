@@ -9,6 +9,7 @@
 // Row tiles with few rows use 4 vectors so enough fma chains stay in flight.
 // 12 rows cover the decoder's M <= 12 in one pass over the weights.
 //
+// Requires w.ldw = packed_ld(w.n) (a multiple of 16) as pack_linear makes it.
 // Column blocks start at multiples of the vector width (ldw is a multiple of
 // 16, so a block never leaves the packed row and loads stay aligned); a vector
 // only partly inside [n0, n1) is finished through a stack tile and only its

@@ -4,8 +4,9 @@
 // Two passes over the row in a fixed order: mean = sum(x) / n, then
 // var = sum((x - mean)^2) / n (biased), each summed in vector lanes from
 // the left with the partial last vector padded (0 for the sum, the mean for
-// the variance, so pads add exactly 0), lanes reduced left to right. Then
-// y = (x - mean) * rstd * gamma + beta, y = y * (1 + scale) + shift.
+// the variance, so pads add exactly 0), the lanes then reduced in
+// xsimd::hadd's fixed order. Then y = (x - mean) * rstd * gamma + beta,
+// y = y * (1 + scale) + shift.
 // Element i is read before y[i] is written, so x and y may alias.
 #pragma once
 

@@ -79,7 +79,7 @@ DFP_INLINE vf<A> fmadd(const vf<A>& a, const vf<A>& b, const vf<A>& c) {
   }
 }
 
-// Horizontal reductions in one fixed lane order (lane 0 first).
+// Horizontal reductions, each in one fixed lane order.
 template <class A>
 DFP_INLINE float hsum(const vf<A>& v) {
   return xsimd::hadd(v);

@@ -1,0 +1,184 @@
+// Kernel speed per ISA path (Google Benchmark). Each row is named
+// <kernel>/<isa>/<shape>; FLOP/s (or B/s) counters are rates over CPU time
+// (wall time for the 2-thread peak). Shapes are the default model's (D = 192):
+// decoder GEMMs M = 12 x K = 192 x N = 768 / 1728 / 2304 (weight-bandwidth
+// bound), encoder GEMM 2048 x 128 x 128 (compute bound).
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "kernels/kernels.h"
+
+namespace dfp::kernels::bench {
+#if DFP_KERNELS_X86
+float f32_fma_peak__sse42(std::int64_t iters);
+float f32_fma_peak__avx2(std::int64_t iters);
+float f32_fma_peak__avx512(std::int64_t iters);
+int f32_fma_peak_lanes__sse42();
+int f32_fma_peak_lanes__avx2();
+int f32_fma_peak_lanes__avx512();
+#endif
+}  // namespace dfp::kernels::bench
+
+namespace {
+
+using namespace dfp::kernels;
+
+// 64-byte aligned floats, filled with uniform [-1, 1).
+struct Buffer {
+  float* p = nullptr;
+  explicit Buffer(std::size_t n, unsigned seed = 1) {
+    p = static_cast<float*>(std::aligned_alloc(64, (n * sizeof(float) + 63) / 64 * 64));
+    std::mt19937 g(seed);
+    std::uniform_real_distribution<float> u(-1, 1);
+    for (std::size_t i = 0; i < n; ++i) p[i] = u(g);
+  }
+  ~Buffer() { std::free(p); }
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+};
+
+bool use_isa(benchmark::State& state, Isa isa) {
+  if (!isa_supported(isa)) {
+    state.SkipWithError("ISA path not supported here");
+    return false;
+  }
+  force_isa(isa);
+  return true;
+}
+
+void gemm_bench(benchmark::State& state, Isa isa, int m, int k, int n, Act act) {
+  if (!use_isa(state, isa)) return;
+  Buffer x(std::size_t(m) * k), w(std::size_t(n) * k, 2), bias(std::size_t(n), 3), y(std::size_t(m) * n);
+  Buffer wt(packed_size(n, k));
+  pack_linear(w.p, n, k, wt.p);
+  const PackedLinear pw{wt.p, bias.p, k, n, packed_ld(n)};
+  Epilogue e;
+  e.act = act;
+  for (auto _ : state) {
+    gemm(m, x.p, k, pw, e, y.p, n, 0, n);
+    benchmark::ClobberMemory();
+  }
+  state.counters["FLOP/s"] = benchmark::Counter(2.0 * m * n * k, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["weights_KiB"] = double(packed_size(n, k)) * 4 / 1024;
+}
+
+void layernorm_bench(benchmark::State& state, Isa isa, int m, int n) {
+  if (!use_isa(state, isa)) return;
+  Buffer x(std::size_t(m) * n), g(std::size_t(n), 2), b(std::size_t(n), 3), sh(std::size_t(m) * n, 4),
+      sc(std::size_t(m) * n, 5), y(std::size_t(m) * n);
+  for (auto _ : state) {
+    layernorm(m, n, x.p, n, g.p, b.p, 1e-5f, sh.p, sc.p, n, y.p, n);
+    benchmark::ClobberMemory();
+  }
+  // x, shift, scale read, y written
+  state.counters["B/s"] = benchmark::Counter(16.0 * m * n, benchmark::Counter::kIsIterationInvariantRate,
+                                             benchmark::Counter::kIs1024);
+}
+
+void attention_bench(benchmark::State& state, Isa isa, int seqs, int l, int heads, int dh) {
+  if (!use_isa(state, isa)) return;
+  const int d = heads * dh;
+  Buffer q(std::size_t(seqs) * l * d), k(std::size_t(seqs) * l * d, 2), v(std::size_t(seqs) * l * d, 3),
+      o(std::size_t(seqs) * l * d), scratch(static_cast<std::size_t>(l));
+  std::vector<std::uint8_t> mask(std::size_t(l), 0);
+  mask.back() = 1;
+  const float scale = 1.0f / std::sqrt(float(dh));
+  for (auto _ : state) {
+    for (int s = 0; s < seqs; ++s) {
+      const std::size_t at = std::size_t(s) * l * d;
+      attention(l, l, heads, dh, scale, q.p + at, d, k.p + at, d, v.p + at, d, mask.data(), o.p + at, d, 0, heads,
+                scratch.p);
+    }
+    benchmark::ClobberMemory();
+  }
+  // QK^T and PV: 2 * l * l * dh each, per head and sequence
+  state.counters["FLOP/s"] =
+      benchmark::Counter(4.0 * seqs * l * l * dh * heads, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+#if DFP_KERNELS_X86
+using PeakFn = float (*)(std::int64_t);
+
+void fma_peak_bench(benchmark::State& state, Isa isa, PeakFn fn, int lanes, int threads) {
+  if (!isa_supported(isa)) {
+    state.SkipWithError("ISA path not supported here");
+    return;
+  }
+  constexpr std::int64_t kIters = 1 << 20;
+  float sink = 0;
+  for (auto _ : state) {
+#pragma omp parallel num_threads(threads) reduction(+ : sink)
+    sink += fn(kIters);
+  }
+  benchmark::DoNotOptimize(sink);
+  state.counters["FLOP/s"] = benchmark::Counter(2.0 * kIters * lanes * threads,
+                                                benchmark::Counter::kIsIterationInvariantRate);
+}
+#endif
+
+std::string row(const char* kernel, Isa isa, const std::string& shape) {
+  return std::string(kernel) + "/" + isa_name(isa) + "/" + shape;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  benchmark::AddCustomContext("dfp_best_isa", isa_name(best_isa()));
+  benchmark::AddCustomContext("dfp_threads_per_kernel", "1 (the 2-thread rows are the FMA peak only)");
+  struct Shape {
+    int m, k, n;
+    const char* what;
+  };
+  const Shape gemms[] = {
+      {12, 192, 768, "decoder_mlp_up"}, {12, 192, 2304, "decoder_qkv_x4"}, {12, 192, 1728, "decoder_adaln_x9"},
+      {12, 768, 192, "decoder_mlp_down"}, {1, 192, 768, "m1"}, {2048, 128, 128, "encoder"},
+  };
+  for (int i = 0; i < kIsaCount; ++i) {
+    const Isa isa = Isa(i);
+    if (!isa_supported(isa)) continue;
+    for (const Shape& s : gemms) {
+      const std::string shape = std::string(s.what) + "/M:" + std::to_string(s.m) + "/K:" + std::to_string(s.k) +
+                                "/N:" + std::to_string(s.n);
+      benchmark::RegisterBenchmark(row("gemm", isa, shape).c_str(), gemm_bench, isa, s.m, s.k, s.n, Act::none);
+    }
+    benchmark::RegisterBenchmark(row("gemm", isa, "decoder_mlp_up_gelu_tanh/M:12/K:192/N:768").c_str(), gemm_bench,
+                                 isa, 12, 192, 768, Act::gelu_tanh);
+    benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:2048/N:128").c_str(), layernorm_bench, isa, 2048,
+                                 128);
+    benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:12/N:192").c_str(), layernorm_bench, isa, 12, 192);
+    benchmark::RegisterBenchmark(row("attention", isa, "encoder/seqs:64/L:32/heads:4/dh:32").c_str(),
+                                 attention_bench, isa, 64, 32, 4, 32);
+    benchmark::RegisterBenchmark(row("attention", isa, "decoder/seqs:1/L:12/heads:6/dh:32").c_str(),
+                                 attention_bench, isa, 1, 12, 6, 32);
+  }
+#if DFP_KERNELS_X86
+  using namespace dfp::kernels::bench;
+  const struct {
+    Isa isa;
+    PeakFn fn;
+    int lanes;
+  } peaks[] = {{Isa::sse42, f32_fma_peak__sse42, f32_fma_peak_lanes__sse42()},
+               {Isa::avx2, f32_fma_peak__avx2, f32_fma_peak_lanes__avx2()},
+               {Isa::avx512, f32_fma_peak__avx512, f32_fma_peak_lanes__avx512()}};
+  for (const auto& p : peaks) {
+    if (!isa_supported(p.isa)) continue;
+    for (int threads : {1, 2}) {
+      benchmark::RegisterBenchmark(row("fma_peak", p.isa, "threads:" + std::to_string(threads)).c_str(),
+                                   fma_peak_bench, p.isa, p.fn, p.lanes, threads)
+          ->UseRealTime();
+    }
+  }
+#endif
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
