@@ -2,12 +2,12 @@
 // Instantiated in kernels/f32-attention-<isa>.cpp.
 //
 // Per head h in [h0, h1) and query i:
-//   scores  s_j = scale * (Q_i . K_j) for unmasked j (dot over d in vector
-//           lanes, the partial last vector zero-padded, lanes summed in order),
-//           masked keys get -inf;
+//   scores  s_j = scale * (Q_i . K_j), W keys at a time (dot over d in vector
+//           lanes, the partial last vector zero-padded, the W keys' lanes
+//           reduced together by hsum_rows), then -inf for masked keys;
 //   softmax the f32-softmax.h row helpers on scratch[0, lk): max, exp, sum;
-//   PV      O_i = (sum_j p_j V_j) * (1 / sum), j ascending, masked keys
-//           skipped, up to 4 vectors of d accumulated in registers per pass.
+//   PV      O_i = (sum_j p_j V_j) * (1 / sum), even and odd j summed apart
+//           then added, masked keys skipped, up to 4 vectors of d per pass.
 // A query without unmasked keys gets O = 0.
 #pragma once
 
@@ -37,37 +37,64 @@ extern template DFP_F32_ATTENTION_INSTANCE(arch_avx512);
 
 namespace attention_detail {
 
+// s[t] = scale * q . k_t for the keys k_t = k + t * ldk, t in [0, nk), nk <= W:
+// one vector of dot-product lanes per key, the W of them reduced together
+// by simd::hsum_rows (lane t = key t). Lanes t >= nk repeat key nk - 1 and are
+// not stored.
 template <class A>
-DFP_INLINE float dot(int dh, const float* a, const float* b) {
+DFP_INLINE void scores(int dh, float scale, const float* q, const float* k, int ldk, int nk, float* s) {
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
-  V acc(0.0f);
+  const float* kt[W];
+#pragma GCC unroll 16
+  for (int t = 0; t < W; ++t) kt[t] = k + std::size_t(t < nk ? t : nk - 1) * ldk;
+  V acc[W];
+#pragma GCC unroll 16
+  for (int t = 0; t < W; ++t) acc[t] = V(0.0f);
   int d = 0;
-  for (; d + W <= dh; d += W) acc = simd::fmadd<A>(simd::load<A>(a + d), simd::load<A>(b + d), acc);
-  if (d < dh) {
-    acc = simd::fmadd<A>(simd::load_lanes<A>(a + d, 0, dh - d, 0.0f), simd::load_lanes<A>(b + d, 0, dh - d, 0.0f),
-                         acc);
+  for (; d + W <= dh; d += W) {
+    const V qv = simd::load<A>(q + d);
+#pragma GCC unroll 16
+    for (int t = 0; t < W; ++t) acc[t] = simd::fmadd<A>(qv, simd::load<A>(kt[t] + d), acc[t]);
   }
-  return simd::hsum<A>(acc);
+  if (d < dh) {
+    const V qv = simd::load_lanes<A>(q + d, 0, dh - d, 0.0f);
+#pragma GCC unroll 16
+    for (int t = 0; t < W; ++t) acc[t] = simd::fmadd<A>(qv, simd::load_lanes<A>(kt[t] + d, 0, dh - d, 0.0f), acc[t]);
+  }
+  const V r = simd::hsum_rows<A>(acc) * V(scale);
+  if (nk == W) {
+    simd::store<A>(s, r);
+  } else {
+    simd::store_lanes<A>(s, 0, nk, r);
+  }
 }
 
-// o[0, NV*W) = inv * sum_j p[j] v[j*ldv + 0, NV*W) over unmasked j.
+// o[0, NV*W) = inv * sum_j p[j] v[j*ldv + 0, NV*W) over unmasked j: even and
+// odd j in two sets of accumulators (two fma chains per vector instead of
+// one, so the fma latency is hidden), added at the end.
 template <class A, int NV>
 DFP_INLINE void pv(int lk, const float* p, const std::uint8_t* mask, const float* v, int ldv, float inv, float* o) {
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
-  V acc[NV];
+  V acc[2][NV];
 #pragma GCC unroll 4
-  for (int t = 0; t < NV; ++t) acc[t] = V(0.0f);
-  for (int j = 0; j < lk; ++j) {
-    if (mask && mask[j]) continue;
+  for (int t = 0; t < NV; ++t) acc[0][t] = acc[1][t] = V(0.0f);
+  auto add = [&](int j, V (&a)[NV]) {
+    if (mask && mask[j]) return;
     const V pj(p[j]);
     const float* vj = v + std::size_t(j) * ldv;
 #pragma GCC unroll 4
-    for (int t = 0; t < NV; ++t) acc[t] = simd::fmadd<A>(pj, simd::load<A>(vj + t * W), acc[t]);
+    for (int t = 0; t < NV; ++t) a[t] = simd::fmadd<A>(pj, simd::load<A>(vj + t * W), a[t]);
+  };
+  int j = 0;
+  for (; j + 2 <= lk; j += 2) {
+    add(j, acc[0]);
+    add(j + 1, acc[1]);
   }
+  if (j < lk) add(j, acc[0]);
 #pragma GCC unroll 4
-  for (int t = 0; t < NV; ++t) simd::store<A>(o + t * W, acc[t] * V(inv));
+  for (int t = 0; t < NV; ++t) simd::store<A>(o + t * W, (acc[0][t] + acc[1][t]) * V(inv));
 }
 
 // The same for the last n < W columns.
@@ -104,8 +131,11 @@ void f32_attention::operator()(A, int lq, int lk, int heads, int dh, float scale
         continue;
       }
       const float* qi = q + std::size_t(i) * ldq + hc;
-      for (int j = 0; j < lk; ++j) {
-        scratch[j] = (key_mask && key_mask[j]) ? ninf : dot<A>(dh, qi, k + std::size_t(j) * ldk + hc) * scale;
+      for (int j = 0; j < lk; j += W) {
+        scores<A>(dh, scale, qi, k + std::size_t(j) * ldk + hc, ldk, lk - j < W ? lk - j : W, scratch + j);
+      }
+      if (key_mask) {
+        for (int j = 0; j < lk; ++j) scratch[j] = key_mask[j] ? ninf : scratch[j];
       }
       const float mx = softmax_detail::row_max<A>(lk, scratch);
       const float inv = 1.0f / softmax_detail::exp_sub_sum<A>(lk, scratch, mx);

@@ -93,6 +93,33 @@ DFP_INLINE float hmax(const vf<A>& v) {
   return m;
 }
 
+// Lane t = sum of the lanes of rows[t], t < W (a transposed reduction).
+// xsimd 8.1's AVX-512 haddp returns its lanes out of order
+// ([0 1 4 5 2 3 6 7 8 9 12 13 ...]), so AVX-512 folds each row to 8 lanes
+// and reduces those with AVX hadd itself.
+template <class A>
+DFP_INLINE vf<A> hsum_rows(const vf<A>* rows) {
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
+    auto eight = [&](int r0) {
+      __m256 h[8];
+      for (int t = 0; t < 8; ++t) {
+        const __m512 v = rows[r0 + t];
+        h[t] = _mm256_add_ps(_mm512_castps512_ps256(v), _mm512_extractf32x8_ps(v, 1));
+      }
+      const __m256 u0 = _mm256_hadd_ps(_mm256_hadd_ps(h[0], h[1]), _mm256_hadd_ps(h[2], h[3]));
+      const __m256 u1 = _mm256_hadd_ps(_mm256_hadd_ps(h[4], h[5]), _mm256_hadd_ps(h[6], h[7]));
+      // u0 = [r0 r1 r2 r3 | r0 r1 r2 r3] (low, high 128-bit halves), u1 for rows 4..7
+      return _mm256_add_ps(_mm256_permute2f128_ps(u0, u1, 0x20), _mm256_permute2f128_ps(u0, u1, 0x31));
+    };
+    return vf<A>(_mm512_insertf32x8(_mm512_castps256_ps512(eight(0)), eight(8), 1));
+  } else
+#endif
+  {
+    return xsimd::haddp(rows);
+  }
+}
+
 // Activations, same formulas as kernels/reference.cpp. Accuracy is that of
 // xsimd's erf/tanh/exp (Cephes/Boost.SIMD, a few ulp); tests/kernels hold it.
 template <class A>
