@@ -52,6 +52,10 @@ constexpr int vectors_for_rows(int rows) {
 }
 
 // acc[i][j] = sum_{k} x[i*ldx + k] * w[k*ldw + j*W], k in order, from 0.
+// Meanwhile the same rows of the next column block (the next NV*W columns)
+// are prefetched into L2: their lines sit next to the ones loaded now, so
+// the walk down W^T stays ahead of its misses when W streams from L3 or DRAM
+// (prefetches never fault, past the end they are dropped).
 template <class A, int MR, int NV>
 DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw, simd::vf<A> (&acc)[MR][NV]) {
   using V = simd::vf<A>;
@@ -67,6 +71,8 @@ DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw,
     V wv[NV];
 #pragma GCC unroll 8
     for (int j = 0; j < NV; ++j) wv[j] = simd::load<A>(w + j * W);
+#pragma GCC unroll 4
+    for (int j = 0; j < NV * W; j += 16) __builtin_prefetch(w + NV * W + j, 0, 2);
     w += ldw;
 #pragma GCC unroll 16
     for (int i = 0; i < MR; ++i) {
