@@ -1,7 +1,5 @@
 #include "runtime/executor.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -61,9 +59,15 @@ struct Binder {
     return l;
   }
   rt::Mlp mlp(const std::string& p, Act act) { return {lin(p + "fc1."), lin(p + "fc2."), act}; }
+  rt::TokenMlp token_mlp(const std::string& p) {
+    const auto& w1 = f.tensor_info(p + "fc1.weight");
+    const auto& w2 = f.tensor_info(p + "fc2.weight");
+    return {w1.data, t(p + "fc1.bias"), w2.data, t(p + "fc2.bias"), int(w1.shape[1]), int(w1.shape[0]),
+            int(w2.shape[0])};
+  }
   rt::Mha mha(const std::string& p) { return {lin(p, "in_proj_weight", "in_proj_bias"), lin(p + "out_proj.")}; }
   rt::Mixer mixer(const BlockDesc& b) {
-    return {norm(b.prefix + "norm1."), norm(b.prefix + "norm2."), mlp(b.prefix + "tokens_mlp.", Act::gelu_erf),
+    return {norm(b.prefix + "norm1."), norm(b.prefix + "norm2."), token_mlp(b.prefix + "tokens_mlp."),
             mlp(b.prefix + "channels_mlp.", Act::gelu_erf), b.tokens, b.width};
   }
 };
@@ -96,7 +100,7 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
       case Stage::agent_encoder:
       case Stage::lane_encoder:
         if (ends_with(n, ".channel_pre_project")) enc->channel_pre = b.mlp(blk.prefix, act_of(blk.activation));
-        else if (ends_with(n, ".token_pre_project")) enc->token_pre = b.mlp(blk.prefix, act_of(blk.activation));
+        else if (ends_with(n, ".token_pre_project")) enc->token_pre = b.token_mlp(blk.prefix);
         else if (blk.kind == BlockKind::mixer) enc->blocks.push_back(b.mixer(blk));
         else if (ends_with(n, ".type_emb")) enc->type_emb = b.lin(blk.prefix);
         else if (ends_with(n, ".speed_limit_emb")) enc->speed_emb = b.lin(blk.prefix);
@@ -116,7 +120,7 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
         break;
       case Stage::route_encoder:
         if (ends_with(n, ".channel_pre_project")) w->route_channel_pre = b.mlp(blk.prefix, Act::gelu_erf);
-        else if (ends_with(n, ".token_pre_project")) w->route_token_pre = b.mlp(blk.prefix, Act::gelu_erf);
+        else if (ends_with(n, ".token_pre_project")) w->route_token_pre = b.token_mlp(blk.prefix);
         else if (blk.kind == BlockKind::mixer) w->route_mixer = b.mixer(blk);
         else if (blk.kind == BlockKind::layer_norm) w->route_norm = b.norm(blk.prefix);
         else w->route_emb = b.mlp(blk.prefix, Act::gelu_erf);
@@ -159,33 +163,6 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
 }
 
 // ---------------------------------------------------------------------------
-// Threads
-
-namespace {
-// Below this many multiply-adds an op runs on one thread: the fork costs more
-// than it saves.
-constexpr long kMinParallelWork = 1L << 15;
-}  // namespace
-
-template <class F>
-void Team::split(int n, int align, long work, F&& f) {
-  int nth = n_;
-  const int chunks = (n + align - 1) / align;
-  if (work < kMinParallelWork || chunks < 2) nth = 1;
-  nth = std::min(nth, chunks);
-  if (nth <= 1) {
-    f(0, n, 0);
-    return;
-  }
-#pragma omp parallel num_threads(nth)
-  {
-    const int i = omp_get_thread_num(), t = omp_get_num_threads();
-    const int b = std::min(n, chunks * i / t * align), e = std::min(n, chunks * (i + 1) / t * align);
-    if (b < e) f(b, e, i);
-  }
-}
-
-// ---------------------------------------------------------------------------
 // Buffers of one session, sized for the worst case at construction.
 
 struct Session::Buffers {
@@ -201,14 +178,14 @@ struct Session::Buffers {
   // Denoiser.
   AlignedFloats dx, dout, h, y, sy, tfeat, ttmp, mod, a, dqkv, dq, do_, dhidden, fin;
   std::vector<std::uint8_t> dmask;
-  std::vector<AlignedFloats> scratch;  // per thread, attention scores
+  std::vector<AlignedFloats> scratch, tz, th;  // per thread
   // Sampler.
   AlignedFloats state, x0, prev0, prev1, hist, cur, noise_T, noise_u, noise_g, fused, stitched;
   std::vector<double> times;
 };
 
-Session::Session(std::shared_ptr<const Model> model, int threads)
-    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(threads),
+Session::Session(std::shared_ptr<const Model> model, int threads, const std::vector<int>& cores)
+    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(threads, cores),
       b_(std::make_unique<Buffers>()) {
   const Config& c = c_;
   Buffers& b = *b_;
@@ -262,7 +239,14 @@ Session::Session(std::shared_ptr<const Model> model, int threads)
   b.dhidden = AlignedFloats(M * std::max(4 * D, kPreprojHidden));
   b.fin = AlignedFloats(M * 4 * D);
   b.dmask.resize(M);
-  for (int i = 0; i < team_.size(); ++i) b.scratch.emplace_back(std::size_t(std::max<std::size_t>(Nc, M)) + 16);
+  // Per thread: attention scores, and the [tokens][channels] pair of
+  // buffers of a token MLP.
+  const std::size_t item = std::size_t(std::max(kMixerTokens * kMixerChannels, kRouteTokens * kRouteChannels));
+  for (int i = 0; i < team_.size(); ++i) {
+    b.scratch.emplace_back(std::size_t(std::max<std::size_t>(Nc, M)) + 16);
+    b.tz.emplace_back(item);
+    b.th.emplace_back(item);
+  }
 
   const int steps_max = 1000;
   (void)steps_max;
@@ -287,9 +271,20 @@ Session::~Session() = default;
 void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const Epilogue& e, float* y, int ldy, int n0,
                      int n1) {
   if (m <= 0 || n1 <= n0) return;
-  team_.split(n1 - n0, kernels::kPackAlign, long(m) * (n1 - n0) * w.p.k, [&](int b, int en, int) {
-    kernels::gemm(m, x, ldx, w.p, e, y, ldy, n0 + b, n0 + en);
-  });
+  const long work = long(m) * (n1 - n0) * w.p.k;
+  if (m >= 32 * team_.size()) {
+    // Tall (encoder): each thread streams its rows against all the weights.
+    team_.split(m, 8, work, [&](int b, int en, int) {
+      Epilogue eb = e;
+      if (eb.gate) eb.gate += std::size_t(b) * e.ldg;
+      kernels::gemm(en - b, x + std::size_t(b) * ldx, ldx, w.p, eb, y + std::size_t(b) * ldy, ldy, n0, n1);
+    });
+  } else {
+    // Short (decoder): each thread reads half the weights, by output columns.
+    team_.split(n1 - n0, kernels::kPackAlign, work, [&](int b, int en, int) {
+      kernels::gemm(m, x, ldx, w.p, e, y, ldy, n0 + b, n0 + en);
+    });
+  }
 }
 
 void Session::mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* y, int ldy, const Epilogue& e2) {
@@ -335,42 +330,55 @@ void Session::attention(int groups, int lq, int lk, const float* q, int ldq, con
 
 namespace {
 
-// [items][r][c] -> [items][c][r]
-void transpose(int items, int r, int c, const float* x, float* y) {
-  for (int i = 0; i < items; ++i) {
-    const float* xi = x + std::size_t(i) * r * c;
-    float* yi = y + std::size_t(i) * r * c;
-    for (int a = 0; a < r; ++a)
-      for (int b = 0; b < c; ++b) yi[std::size_t(b) * r + a] = xi[std::size_t(a) * c + b];
-  }
-}
-
 bool any_nonzero(const float* x, int n) {
   for (int i = 0; i < n; ++i)
     if (x[i] != 0.0f) return true;
   return false;
 }
 
+// y[m, :] += bias[m] for m < rows.
+void add_row_bias(int rows, int cols, const float* bias, float* y) {
+  for (int m = 0; m < rows; ++m) {
+    float* r = y + std::size_t(m) * cols;
+    const float b = bias[m];
+    for (int c = 0; c < cols; ++c) r[c] += b;
+  }
+}
+
+// Mean over `tokens` rows of `channels` columns, in row order.
+void mean_rows(int tokens, int channels, const float* x, float* out) {
+  for (int c = 0; c < channels; ++c) out[c] = 0.0f;
+  for (int t = 0; t < tokens; ++t) {
+    const float* row = x + std::size_t(t) * channels;
+    for (int c = 0; c < channels; ++c) out[c] += row[c];
+  }
+  for (int c = 0; c < channels; ++c) out[c] /= float(tokens);
+}
+
 }  // namespace
 
-// x [items][tokens][channels] in place: DP's MixerBlock.
-void Session::mixer(const rt::Mixer& w, int items, float* x) {
-  const int T = w.n_tokens, Ch = w.n_channels, rows = items * T;
-  float* z = b_->s1.data();
-  float* zt = b_->s2.data();
-  layernorm(rows, x, Ch, w.norm1, nullptr, nullptr, 0, z, Ch);
-  transpose(items, T, Ch, z, zt);
-  mlp(items * Ch, zt, T, w.tokens, z, T, Epilogue{});  // z <- tokens_mlp(zt) [items][Ch][T]
-  for (int i = 0; i < items; ++i) {
-    float* xi = x + std::size_t(i) * T * Ch;
-    const float* ui = z + std::size_t(i) * T * Ch;
-    for (int t = 0; t < T; ++t)
-      for (int ch = 0; ch < Ch; ++ch) xi[std::size_t(t) * Ch + ch] += ui[std::size_t(ch) * T + t];
-  }
-  layernorm(rows, x, Ch, w.norm2, nullptr, nullptr, 0, z, Ch);
-  Epilogue acc;
-  acc.accumulate = true;
-  mlp(rows, z, Ch, w.channels, x, Ch, acc);
+// One item, one thread: y (+)= W2 . gelu(W1 . z + b1) + b2 with z
+// [in][channels]. The weights [out][in] are the GEMM's left operand and the
+// activations its right one, already in the [K][N] layout the kernel reads.
+void Session::token_mlp(const rt::TokenMlp& w, int channels, const float* z, float* hid, float* y, bool accumulate) {
+  kernels::PackedLinear zb{z, nullptr, w.in, channels, channels};
+  kernels::gemm(w.hidden, w.w1, w.in, zb, Epilogue{}, hid, channels, 0, channels);
+  add_row_bias(w.hidden, channels, w.b1, hid);
+  kernels::activate(kernels::Act::gelu_erf, w.hidden * channels, hid);
+  kernels::PackedLinear hb{hid, nullptr, w.hidden, channels, channels};
+  Epilogue e;
+  e.accumulate = accumulate;
+  if (accumulate) add_row_bias(w.out, channels, w.b2, y);
+  kernels::gemm(w.out, w.w2, w.hidden, hb, e, y, channels, 0, channels);
+  if (!accumulate) add_row_bias(w.out, channels, w.b2, y);
+}
+
+// The token half of DP's MixerBlock on one item x [tokens][channels]:
+// x += tokens_mlp(norm1(x)^T)^T, computed as W . norm1(x) without transposes.
+void Session::mixer_item(const rt::Mixer& w, float* x, float* z, float* hid) {
+  kernels::layernorm(w.n_tokens, w.n_channels, x, w.n_channels, w.norm1.w, w.norm1.b, 1e-5f, nullptr, nullptr, 0, z,
+                     w.n_channels);
+  token_mlp(w.tokens, w.n_channels, z, hid, x, true);
 }
 
 // feat [items][steps][features] -> pooled [items][128]: channel MLP, token
@@ -378,25 +386,29 @@ void Session::mixer(const rt::Mixer& w, int items, float* x) {
 void Session::mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* pooled) {
   if (items <= 0) return;
   const int Ch = kMixerChannels, T = kMixerTokens;
-  float* s0 = b_->s0.data();
-  float* s1 = b_->s1.data();
-  mlp(items * steps, b_->feat.data(), features, w.channel_pre, s0, Ch, Epilogue{});  // [items][steps][Ch]
-  transpose(items, steps, Ch, s0, s1);                                               // [items][Ch][steps]
-  mlp(items * Ch, s1, steps, w.token_pre, s0, T, Epilogue{});                        // [items][Ch][T]
-  float* x = b_->s2.data();
-  transpose(items, Ch, T, s0, x);  // [items][T][Ch]
-  // mixer() uses s1 and s2 as scratch: move x to s0.
-  std::memcpy(s0, x, sizeof(float) * std::size_t(items) * T * Ch);
-  for (const auto& blk : w.blocks) mixer(blk, items, s0);
-  for (int i = 0; i < items; ++i) {
-    float* p = pooled + std::size_t(i) * Ch;
-    for (int ch = 0; ch < Ch; ++ch) p[ch] = 0.0f;
-    for (int t = 0; t < T; ++t) {
-      const float* row = s0 + (std::size_t(i) * T + t) * Ch;
-      for (int ch = 0; ch < Ch; ++ch) p[ch] += row[ch];
-    }
-    for (int ch = 0; ch < Ch; ++ch) p[ch] /= float(T);
+  Buffers& b = *b_;
+  float* pre = b.s0.data();  // [items][steps][Ch]
+  float* x = b.s1.data();    // [items][T][Ch]
+  float* z = b.s2.data();    // [items][T][Ch]
+  mlp(items * steps, b.feat.data(), features, w.channel_pre, pre, Ch, Epilogue{});
+  const std::size_t is = std::size_t(T) * Ch;
+  const long item_work = long(T) * Ch * (steps + T);
+  team_.split(items, 1, long(items) * item_work, [&](int i0, int i1, int th) {
+    for (int i = i0; i < i1; ++i)
+      token_mlp(w.token_pre, Ch, pre + std::size_t(i) * steps * Ch, b.th[std::size_t(th)].data(), x + i * is, false);
+  });
+  Epilogue acc;
+  acc.accumulate = true;
+  for (const auto& blk : w.blocks) {
+    team_.split(items, 1, long(items) * 2 * T * T * Ch, [&](int i0, int i1, int th) {
+      for (int i = i0; i < i1; ++i)
+        mixer_item(blk, x + i * is, b.tz[std::size_t(th)].data(), b.th[std::size_t(th)].data());
+    });
+    // The channel half over every item at once: x += channels_mlp(norm2(x)).
+    layernorm(items * T, x, Ch, blk.norm2, nullptr, nullptr, 0, z, Ch);
+    mlp(items * T, z, Ch, blk.channels, x, Ch, acc);
   }
+  for (int i = 0; i < items; ++i) mean_rows(T, Ch, x + i * is, pooled + std::size_t(i) * Ch);
 }
 
 // ---------------------------------------------------------------------------
@@ -603,20 +615,17 @@ void Session::route() {
     return;
   }
   const int Ch = kRouteChannels, T = kRouteTokens;
-  float* s0 = b.s0.data();
-  float* s1 = b.s1.data();
-  mlp(RP, b.route_pts.data(), 4, w_.route_channel_pre, s0, Ch, Epilogue{});  // [RP][Ch]
-  transpose(1, RP, Ch, s0, s1);                                              // [Ch][RP]
-  mlp(Ch, s1, RP, w_.route_token_pre, s0, T, Epilogue{});                    // [Ch][T]
-  float* x = b.s2.data();
-  transpose(1, Ch, T, s0, x);
-  std::memcpy(s0, x, sizeof(float) * std::size_t(T) * Ch);
-  mixer(w_.route_mixer, 1, s0);
+  float* pre = b.s0.data();  // [RP][Ch]
+  float* x = b.s1.data();    // [T][Ch]
+  mlp(RP, b.route_pts.data(), 4, w_.route_channel_pre, pre, Ch, Epilogue{});
+  token_mlp(w_.route_token_pre, Ch, pre, b.th[0].data(), x, false);
+  mixer_item(w_.route_mixer, x, b.tz[0].data(), b.th[0].data());
+  Epilogue acc;
+  acc.accumulate = true;
+  layernorm(T, x, Ch, w_.route_mixer.norm2, nullptr, nullptr, 0, b.s2.data(), Ch);
+  mlp(T, b.s2.data(), Ch, w_.route_mixer.channels, x, Ch, acc);
   float* pooled = b.pooled.data();
-  for (int ch = 0; ch < Ch; ++ch) pooled[ch] = 0.0f;
-  for (int t = 0; t < T; ++t)
-    for (int ch = 0; ch < Ch; ++ch) pooled[ch] += s0[std::size_t(t) * Ch + ch];
-  for (int ch = 0; ch < Ch; ++ch) pooled[ch] /= float(T);
+  mean_rows(T, Ch, x, pooled);
   layernorm(1, pooled, Ch, w_.route_norm, nullptr, nullptr, 0, pooled, Ch);
   mlp(1, pooled, Ch, w_.route_emb, b.r.data(), D, Epilogue{});
 }

@@ -15,6 +15,7 @@
 #include "model/config.h"
 #include "model/graph.h"
 #include "runtime/planner.h"
+#include "runtime/team.h"
 
 namespace dfp {
 
@@ -51,9 +52,17 @@ struct Mlp {
   Lin fc1, fc2;
   kernels::Act act = kernels::Act::gelu_erf;
 };
+// An MLP over the token axis, run as W . Z on a [tokens][channels] item:
+// the weights [out][in] are the left operand as stored (no transposes of the
+// activations), the biases are per output row.
+struct TokenMlp {
+  const float *w1 = nullptr, *b1 = nullptr, *w2 = nullptr, *b2 = nullptr;
+  int in = 0, hidden = 0, out = 0;
+};
 struct Mixer {
   Norm norm1, norm2;
-  Mlp tokens, channels;
+  TokenMlp tokens;
+  Mlp channels;
   int n_tokens = 0, n_channels = 0;
 };
 struct Mha {
@@ -61,7 +70,8 @@ struct Mha {
   Lin out;  // out_proj
 };
 struct MixerEncoder {
-  Mlp channel_pre, token_pre;
+  Mlp channel_pre;
+  TokenMlp token_pre;
   std::vector<Mixer> blocks;
   Lin type_emb;                           // agents
   Lin speed_emb, traffic_emb;             // lanes
@@ -94,7 +104,8 @@ struct BoundWeights {
   rt::Lin pos_emb;
   std::vector<rt::FusionBlock> fusion;
   rt::Norm fusion_norm;
-  rt::Mlp route_channel_pre, route_token_pre;
+  rt::Mlp route_channel_pre;
+  rt::TokenMlp route_token_pre;
   rt::Mixer route_mixer;
   rt::Norm route_norm;
   rt::Mlp route_emb;
@@ -110,29 +121,15 @@ struct BoundWeights {
   static std::unique_ptr<BoundWeights> bind(const ModelFile& f);
 };
 
-// Splits work between the planner's threads. Work is divided by output
-// columns (GEMM), heads (attention) or rows (norms), never inside a
-// reduction, so the result has the same bits for any thread count.
-class Team {
- public:
-  explicit Team(int threads) : n_(threads < 1 ? 1 : threads) {}
-  int size() const { return n_; }
-  // f(begin, end) over [0, n) in `size()` slices aligned to `align`.
-  template <class F>
-  void split(int n, int align, long work, F&& f);
-
- private:
-  int n_;
-};
-
 class Session {
  public:
-  Session(std::shared_ptr<const Model> model, int threads);
+  Session(std::shared_ptr<const Model> model, int threads, const std::vector<int>& cores);
   ~Session();
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
   void encode(const Scene& scene, const PlanOptions& options);
   void denoise(const PlanOptions& options, Plan& out);
   int threads() const { return team_.size(); }
+  const std::vector<int>& cores() const { return team_.cores(); }
 
  private:
   struct Buffers;
@@ -144,10 +141,14 @@ class Session {
   void denoise_dfp(int branches, const float* x, float* out);
   void denoise_dp(const float* x, float* out);
   void mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* out);
-  void mixer(const rt::Mixer& w, int items, float* x);
+  void mixer_item(const rt::Mixer& w, float* x, float* z, float* hid);
+  void token_mlp(const rt::TokenMlp& w, int channels, const float* z, float* hid, float* y, bool accumulate);
   void mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* y, int ldy, const kernels::Epilogue& e2);
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
               int n0, int n1);
+  // One thread's share of linear() over rows [0, m), all columns.
+  static void linear_rows(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y,
+                          int ldy);
   void layernorm(int m, const float* x, int ldx, const rt::Norm& w, const float* shift, const float* scale, int ldm,
                  float* y, int ldy);
   void attention(int groups, int lq, int lk, const float* q, int ldq, const float* k, int ldk, const float* v,

@@ -23,8 +23,16 @@ Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : m
   if (!model_) throw Error("Planner: no model");
   if (options.threads < 1 || options.threads > 64)
     throw Error("Planner: threads = " + std::to_string(options.threads) + ", expected 1 .. 64");
-  session_ = std::make_unique<Session>(model_, options.threads);
+  std::vector<int> cores = options.cores;
+  if (options.pin && cores.empty()) {
+    const std::vector<int> allowed = allowed_cpus();
+    if (int(allowed.size()) >= options.threads) cores.assign(allowed.begin(), allowed.begin() + options.threads);
+  }
+  if (!options.pin) cores.clear();
+  session_ = std::make_unique<Session>(model_, options.threads, cores);
 }
+
+const std::vector<int>& Planner::cores() const { return session_->cores(); }
 
 Planner::~Planner() = default;
 

@@ -90,6 +90,13 @@ struct Plan {
 
 struct PlannerOptions {
   int threads = 2;
+  // Pin each planner thread to one CPU: member 0 is the thread that
+  // constructs the Planner (and must call plan()), the others are the
+  // planner's own. `cores` names the CPUs; empty = the first `threads` CPUs
+  // this process may use. No pinning when `pin` is false, or when fewer CPUs
+  // than threads are allowed.
+  bool pin = true;
+  std::vector<int> cores;
 };
 
 class Planner {
@@ -113,6 +120,8 @@ class Planner {
 
   const Model& model() const { return *model_; }
   int threads() const;
+  // The CPUs the threads are pinned to (empty: not pinned).
+  const std::vector<int>& cores() const;
 
  private:
   std::shared_ptr<const Model> model_;

@@ -1,11 +1,55 @@
 #include "runtime/scene.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
 
 namespace dfp {
+
+namespace {
+
+// Beyond these a value is no scene DP was trained on: a frame error, a unit
+// error (cm, lat/lon) or a corrupted message, never traffic.
+constexpr double kMaxPosition = 1000.0;      // metres from the ego, |x| and |y|
+constexpr double kHeadingTolerance = 0.1;    // allowed | |(cos, sin)| - 1 |
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+// "neighbor_agents_past[3][20]": the indices of row `row` over every axis but
+// the last (the features); a 1-D array is one row and keeps its bare key.
+std::string row_name(const std::string& key, const std::vector<std::int64_t>& shape, std::size_t row) {
+  std::vector<std::int64_t> idx(shape.size() - 1);
+  for (std::size_t d = idx.size(); d-- > 0;) {
+    idx[d] = std::int64_t(row % std::size_t(shape[d]));
+    row /= std::size_t(shape[d]);
+  }
+  std::string s = key;
+  for (auto i : idx) s += "[" + std::to_string(i) + "]";
+  return s;
+}
+
+// What validate() checks in the rows of a key beyond finiteness (MODEL.md
+// section 2). A row whose first `kinematic` features are all zero is padding
+// and skips the heading check: agents and static objects may keep their type
+// one-hot on padded steps. Lanes' features 2, 3 are direction vectors, not
+// unit headings.
+struct RowRule {
+  const char* key;
+  int kinematic;  // leading features that decide padding; 0 = the whole row
+  bool heading;   // features 2, 3 are (cos, sin)
+};
+constexpr RowRule kRowRules[] = {
+    {"ego_current_state", 0, true}, {"ego_agent_past", 0, true}, {"neighbor_agents_past", 8, true},
+    {"static_objects", 6, true},    {"lanes", 0, false},          {"route_lanes", 0, false},
+};
+
+}  // namespace
 
 std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key) {
   if (key == "ego_current_state") return {kEgoFeatures};
@@ -37,6 +81,8 @@ const SceneArray* Scene::find(const std::string& key) const {
 }
 
 void Scene::validate(const Config& c) const {
+  // Presence, shape and finiteness of every key first, so that the checks
+  // below read only well-shaped, finite arrays.
   for (const auto& k : observation_keys(c.arch)) {
     const SceneArray* a = find(k.key);
     auto want = scene_shape(c, k.key);
@@ -53,6 +99,33 @@ void Scene::validate(const Config& c) const {
         throw Error(std::string("scene: key '") + k.key + "' value " + std::to_string(a->data[i]) +
                     " at flat index " + std::to_string(i) + " is not finite");
   }
+  // Values no real scene holds: positions absurdly far away, headings that
+  // are not unit vectors, a speed-limit flag that is not a flag.
+  const bool dfp = c.arch == Arch::dfp;
+  for (const RowRule& r : kRowRules) {
+    if (!dfp && std::string(r.key) == "ego_agent_past") continue;
+    const SceneArray& a = *find(r.key);
+    const std::size_t nf = std::size_t(a.shape.back());
+    const std::size_t kin = r.kinematic ? std::size_t(r.kinematic) : nf;
+    for (std::size_t row = 0; row * nf < a.data.size(); ++row) {
+      const float* f = &a.data[row * nf];
+      if (std::fabs(f[0]) > kMaxPosition || std::fabs(f[1]) > kMaxPosition)
+        throw Error("scene: " + row_name(r.key, a.shape, row) + ": position (x, y) = (" + num(f[0]) + ", " +
+                    num(f[1]) + ") is more than " + num(kMaxPosition) + " m from the ego");
+      if (!r.heading) continue;
+      bool padding = true;
+      for (std::size_t i = 0; i < kin; ++i) padding = padding && f[i] == 0.0f;
+      const double norm = std::hypot(double(f[2]), double(f[3]));
+      if (!padding && std::fabs(norm - 1.0) > kHeadingTolerance)
+        throw Error("scene: " + row_name(r.key, a.shape, row) + ": heading (cos, sin) = (" + num(f[2]) + ", " +
+                    num(f[3]) + ") has length " + num(norm) + ", expected 1 +- " + num(kHeadingTolerance));
+    }
+  }
+  const SceneArray& has = *find("lanes_has_speed_limit");
+  for (std::size_t i = 0; i < has.data.size(); ++i)
+    if (has.data[i] != 0.0f && has.data[i] != 1.0f)
+      throw Error("scene: " + row_name("lanes_has_speed_limit", has.shape, i) + "[0] = " + num(has.data[i]) +
+                  ", expected 0 or 1");
 }
 
 Scene Scene::from_npz(const std::string& path, const Config& c) {

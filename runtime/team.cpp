@@ -1,0 +1,103 @@
+#include "runtime/team.h"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <string>
+
+#include "model/io/error.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define DFP_PAUSE() _mm_pause()
+#else
+#define DFP_PAUSE() std::atomic_signal_fence(std::memory_order_seq_cst)
+#endif
+
+namespace dfp {
+
+namespace {
+
+// How long a worker spins for the next op before it sleeps on the epoch
+// (a futex): long enough to span the gaps between the ops of one plan,
+// short enough that an idle planner costs nothing between 10 Hz cycles.
+constexpr int kSpinIterations = 1 << 17;
+
+void pin(pthread_t t, int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  const int rc = pthread_setaffinity_np(t, sizeof(set), &set);
+  if (rc != 0) throw Error("cannot pin a planner thread to CPU " + std::to_string(cpu) + ": " + std::strerror(rc));
+}
+
+}  // namespace
+
+std::vector<int> allowed_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return cpus;
+  for (int i = 0; i < CPU_SETSIZE; ++i)
+    if (CPU_ISSET(i, &set)) cpus.push_back(i);
+  return cpus;
+}
+
+Team::Team(int threads, const std::vector<int>& cores) : n_(std::max(1, threads)), cores_(cores) {
+  if (!cores_.empty() && int(cores_.size()) != n_)
+    throw Error("planner: " + std::to_string(cores_.size()) + " cores given for " + std::to_string(n_) + " threads");
+  if (!cores_.empty()) pin(pthread_self(), cores_[0]);
+  threads_.reserve(std::size_t(n_ - 1));
+  for (int i = 1; i < n_; ++i) {
+    threads_.emplace_back([this, i] { worker(i); });
+    if (!cores_.empty()) pin(threads_.back().native_handle(), cores_[std::size_t(i)]);
+  }
+}
+
+Team::~Team() {
+  stop_.store(true, std::memory_order_relaxed);
+  epoch_.fetch_add(1, std::memory_order_release);
+  epoch_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void Team::run(int nth, void* ctx, Fn fn) {
+  ctx_ = ctx;
+  fn_ = fn;
+  nth_ = nth;
+  done_.store(0, std::memory_order_relaxed);
+  epoch_.fetch_add(1, std::memory_order_release);
+  // Wakes workers that fell asleep; no system call when none waits.
+  epoch_.notify_all();
+  fn(ctx, 0);
+  // Every worker acknowledges every job, also those with nothing to do, so
+  // the next job never races a slow worker still reading this one.
+  while (done_.load(std::memory_order_acquire) != n_ - 1) DFP_PAUSE();
+}
+
+void Team::worker(int id) {
+  // Epoch 0 is the constructor's: a job published before this thread got
+  // here (epoch already 1) is still seen as new.
+  std::uint32_t seen = 0;
+  for (;;) {
+    std::uint32_t e;
+    int spins = 0;
+    while ((e = epoch_.load(std::memory_order_acquire)) == seen) {
+      if (++spins < kSpinIterations) {
+        DFP_PAUSE();
+      } else {
+        epoch_.wait(seen, std::memory_order_acquire);
+        spins = 0;
+      }
+    }
+    seen = e;
+    if (stop_.load(std::memory_order_relaxed)) return;
+    if (id < nth_) fn_(ctx_, id);
+    done_.fetch_add(1, std::memory_order_acq_rel);
+  }
+}
+
+}  // namespace dfp

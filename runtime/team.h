@@ -1,0 +1,76 @@
+// One team of threads for the whole life of a planner: created at load,
+// optionally pinned, woken at the start of a plan, spinning between ops
+// inside it and asleep outside it. The calling thread is member 0; there is
+// no fork/join per op and no thread creation or allocation after start-up.
+//
+// Work is split by the caller of run(): an op divides its output columns,
+// heads, rows or items into `size()` contiguous slices, never a reduction,
+// so any thread count gives the same bits.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+namespace dfp {
+
+class Team {
+ public:
+  // cores: CPU of each member (member 0 = the constructing thread); empty =
+  // no pinning. Throws dfp::Error when a CPU cannot be used.
+  Team(int threads, const std::vector<int>& cores);
+  ~Team();
+  Team(const Team&) = delete;
+  Team& operator=(const Team&) = delete;
+
+  int size() const { return n_; }
+  const std::vector<int>& cores() const { return cores_; }
+
+  // f(begin, end, member) over [0, n) in size() slices aligned to `align`;
+  // runs on the caller alone when `work` (multiply-adds) is too small to
+  // repay a hand-off.
+  template <class F>
+  void split(int n, int align, long work, F&& f) {
+    const int chunks = (n + align - 1) / align;
+    int nth = (work < kMinParallelWork || chunks < 2) ? 1 : (n_ < chunks ? n_ : chunks);
+    if (nth <= 1) {
+      f(0, n, 0);
+      return;
+    }
+    struct Ctx {
+      F* f;
+      int n, align, chunks, nth;
+    } ctx{&f, n, align, chunks, nth};
+    run(nth, &ctx, [](void* p, int i) {
+      auto& c = *static_cast<Ctx*>(p);
+      const int b = std::min(c.n, c.chunks * i / c.nth * c.align);
+      const int e = std::min(c.n, c.chunks * (i + 1) / c.nth * c.align);
+      if (b < e) (*c.f)(b, e, i);
+    });
+  }
+
+  // Below this many multiply-adds an op runs on one thread.
+  static constexpr long kMinParallelWork = 1L << 14;
+
+ private:
+  using Fn = void (*)(void*, int);
+  void run(int nth, void* ctx, Fn fn);
+  void worker(int id);
+
+  int n_;
+  std::vector<int> cores_;
+  std::vector<std::thread> threads_;
+  // The job being run: published by epoch_ (release), acknowledged by done_.
+  void* ctx_ = nullptr;
+  Fn fn_ = nullptr;
+  int nth_ = 0;
+  alignas(64) std::atomic<std::uint32_t> epoch_{0};
+  alignas(64) std::atomic<int> done_{0};
+  std::atomic<bool> stop_{false};
+};
+
+// The CPUs this process may run on, in order (sched_getaffinity).
+std::vector<int> allowed_cpus();
+
+}  // namespace dfp
