@@ -9,9 +9,11 @@
 // Row tiles with few rows use 4 vectors so enough fma chains stay in flight.
 // 12 rows cover the decoder's M <= 12 in one pass over the weights.
 //
-// Requires w.ldw = packed_ld(w.n) (a multiple of 16) as pack_linear makes it.
-// Column blocks start at multiples of the vector width (ldw is a multiple of
-// 16, so a block never leaves the packed row and loads stay aligned); a vector
+// W^T as pack_linear makes it (ldw = packed_ld(n)) is read in full vectors;
+// any other ldw >= n also works (e.g. activations as the right operand), the
+// right-edge vector then loaded lane-exact so no column past n is read.
+// Column blocks start at multiples of the vector width (with ldw = packed_ld(n)
+// a block never leaves the packed row and its loads are aligned); a vector
 // only partly inside [n0, n1) is finished through a stack tile and only its
 // lanes in [n0, n1) are stored. Each output value is the same sequence of
 // operations wherever it falls (fma over k = 0..K-1 from 0, + bias, act,
@@ -56,8 +58,11 @@ constexpr int vectors_for_rows(int rows) {
 // are prefetched into L2: their lines sit next to the ones loaded now, so
 // the walk down W^T stays ahead of its misses when W streams from L3 or DRAM
 // (prefetches never fault, past the end they are dropped).
-template <class A, int MR, int NV>
-DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw, simd::vf<A> (&acc)[MR][NV]) {
+// kEdge: only the first `edge` columns exist (a right operand not padded to
+// packed_ld), so they are loaded lane-exact.
+template <class A, int MR, int NV, bool kEdge = false>
+DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw, simd::vf<A> (&acc)[MR][NV],
+                     int edge = 0) {
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
   const float* xr[MR];
@@ -70,7 +75,7 @@ DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw,
   for (int k = 0; k < kdim; ++k) {
     V wv[NV];
 #pragma GCC unroll 8
-    for (int j = 0; j < NV; ++j) wv[j] = simd::load<A>(w + j * W);
+    for (int j = 0; j < NV; ++j) wv[j] = kEdge ? simd::load_first<A>(w + j * W, edge) : simd::load<A>(w + j * W);
 #pragma GCC unroll 4
     for (int j = 0; j < NV * W; j += 16) __builtin_prefetch(w + NV * W + j, 0, 2);
     w += ldw;
@@ -121,12 +126,12 @@ void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const 
   }
 }
 
-template <class A, int MR, int NV>
+template <class A, int MR, int NV, bool kEdge = false>
 DFP_INLINE void block(int nc, int lo, int hi, const float* x, int ldx, const PackedLinear& w, const Epilogue& e,
                       float* y, int ldy, const float* gate) {
   constexpr int W = simd::width<A>;
   simd::vf<A> acc[MR][NV];
-  tile<A, MR, NV>(w.k, x, ldx, w.wt + nc, w.ldw, acc);
+  tile<A, MR, NV, kEdge>(w.k, x, ldx, w.wt + nc, w.ldw, acc, w.n - nc);
   alignas(64) float t[MR * NV * W];
 #pragma GCC unroll 16
   for (int i = 0; i < MR; ++i)
@@ -141,15 +146,25 @@ void rows(const float* x, int ldx, const PackedLinear& w, const Epilogue& e, flo
           const float* gate) {
   constexpr int W = simd::width<A>;
   constexpr int NV = vectors_for_rows<A>(MR);
+  // A vector only partly inside [n0, n1): full loads when W^T is padded as
+  // pack_linear pads it, lane-exact ones when it is not and the vector
+  // reaches past column n.
+  const bool padded = w.ldw == packed_ld(w.n);
+  auto partial = [&](int nc, int lo, int hi) {
+    if (padded || nc + W <= w.n) {
+      block<A, MR, 1>(nc, lo, hi, x, ldx, w, e, y, ldy, gate);
+    } else {
+      block<A, MR, 1, true>(nc, lo, hi, x, ldx, w, e, y, ldy, gate);
+    }
+  };
   int nc = n0 / W * W;
   if (nc < n0) {  // leading vector only partly inside
-    const int hi = n1 - nc < W ? n1 - nc : W;
-    block<A, MR, 1>(nc, n0 - nc, hi, x, ldx, w, e, y, ldy, gate);
+    partial(nc, n0 - nc, n1 - nc < W ? n1 - nc : W);
     nc += W;
   }
   for (; nc + NV * W <= n1; nc += NV * W) block<A, MR, NV>(nc, 0, W, x, ldx, w, e, y, ldy, gate);
   for (; nc + W <= n1; nc += W) block<A, MR, 1>(nc, 0, W, x, ldx, w, e, y, ldy, gate);
-  if (nc < n1) block<A, MR, 1>(nc, 0, n1 - nc, x, ldx, w, e, y, ldy, gate);
+  if (nc < n1) partial(nc, 0, n1 - nc);
 }
 
 template <class A, int MR>

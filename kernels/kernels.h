@@ -75,6 +75,9 @@ struct Epilogue {
 
 // Y[m, n] for m in [0, M), n in [n0, n1). The sum over k runs k = 0..K-1 in
 // order (one fma per k), then bias, act, gate/residual.
+// w.wt may also be any row-major [K][ldw] matrix with ldw >= n (say,
+// activations as the right operand): no column past n is read then, and the
+// right-edge vector costs a masked load per k.
 void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
           int n0, int n1);
 

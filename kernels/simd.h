@@ -12,7 +12,7 @@
 
 #include <xsimd/xsimd.hpp>
 
-#if defined(__AVX512F__)
+#if defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 
@@ -56,6 +56,23 @@ DFP_INLINE vf<A> load_lanes(const float* p, int lo, int hi, float pad) {
   alignas(64) float t[width<A>];
   for (int i = 0; i < width<A>; ++i) t[i] = (i >= lo && i < hi) ? p[i] : pad;
   return vf<A>::load_aligned(t);
+}
+// Lanes [0, n) from p[0..n), the others 0, for 0 <= n <= W; nothing at or
+// past p[n] is touched (masked loads where the ISA has them).
+template <class A>
+DFP_INLINE vf<A> load_first(const float* p, int n) {
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
+    return vf<A>(_mm512_maskz_loadu_ps(__mmask16((1u << n) - 1u), p));
+  }
+#endif
+#if defined(__AVX2__)
+  if constexpr (std::is_base_of_v<xsimd::avx2, A>) {
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    return vf<A>(_mm256_maskload_ps(p, _mm256_cmpgt_epi32(_mm256_set1_epi32(n), lane)));
+  }
+#endif
+  return load_lanes<A>(p, 0, n, 0.0f);
 }
 // Stores lanes [lo, hi) of v to p[lo..hi); nothing else is written.
 template <class A>

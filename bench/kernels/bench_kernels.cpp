@@ -54,18 +54,44 @@ bool use_isa(benchmark::State& state, Isa isa) {
   return true;
 }
 
-void gemm_bench(benchmark::State& state, Isa isa, int m, int k, int n, Act act) {
+// `streamed`: cycle through enough copies of the weights (64 MiB) that each
+// call reads them from DRAM/L3, as a model whose weights outgrow the caches
+// does; otherwise one copy stays in L2 across iterations. `threads` > 1 splits
+// the columns [0, N) (decoder) or the rows (M >= 256) between OpenMP threads.
+void gemm_bench(benchmark::State& state, Isa isa, int m, int k, int n, Act act, bool streamed, int threads) {
   if (!use_isa(state, isa)) return;
-  Buffer x(std::size_t(m) * k), w(std::size_t(n) * k, 2), bias(std::size_t(n), 3), y(std::size_t(m) * n);
-  Buffer wt(packed_size(n, k));
-  pack_linear(w.p, n, k, wt.p);
-  const PackedLinear pw{wt.p, bias.p, k, n, packed_ld(n)};
+  Buffer x(std::size_t(m) * k), w(std::size_t(n) * k, 2), bias(static_cast<std::size_t>(n), 3), y(std::size_t(m) * n);
+  const std::size_t wbytes = packed_size(n, k) * sizeof(float);
+  const int copies = streamed ? int((64u << 20) / wbytes + 1) : 1;
+  std::vector<float*> wts;
+  for (int c = 0; c < copies; ++c) {
+    wts.push_back(static_cast<float*>(std::aligned_alloc(64, wbytes)));
+    pack_linear(w.p, n, k, wts.back());
+  }
   Epilogue e;
   e.act = act;
+  int c = 0;
   for (auto _ : state) {
-    gemm(m, x.p, k, pw, e, y.p, n, 0, n);
+    const PackedLinear pw{wts[c], bias.p, k, n, packed_ld(n)};
+    c = c + 1 == copies ? 0 : c + 1;
+    if (threads == 1) {
+      gemm(m, x.p, k, pw, e, y.p, n, 0, n);
+    } else {
+#pragma omp parallel num_threads(threads)
+      {
+        const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        if (m >= 256) {
+          const int r0 = m * t / nt, r1 = m * (t + 1) / nt;
+          gemm(r1 - r0, x.p + std::size_t(r0) * k, k, pw, e, y.p + std::size_t(r0) * n, n, 0, n);
+        } else {
+          const int c0 = n * t / nt / 16 * 16, c1 = t + 1 == nt ? n : n * (t + 1) / nt / 16 * 16;
+          gemm(m, x.p, k, pw, e, y.p, n, c0, c1);
+        }
+      }
+    }
     benchmark::ClobberMemory();
   }
+  for (float* p : wts) std::free(p);
   state.counters["FLOP/s"] = benchmark::Counter(2.0 * m * n * k, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["weights_KiB"] = double(packed_size(n, k)) * 4 / 1024;
 }
@@ -133,7 +159,7 @@ std::string row(const char* kernel, Isa isa, const std::string& shape) {
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   benchmark::AddCustomContext("dfp_best_isa", isa_name(best_isa()));
-  benchmark::AddCustomContext("dfp_threads_per_kernel", "1 (the 2-thread rows are the FMA peak only)");
+  benchmark::AddCustomContext("dfp_threads", "1 unless the row says threads:2 (OpenMP, wall-clock rates)");
   struct Shape {
     int m, k, n;
     const char* what;
@@ -148,10 +174,19 @@ int main(int argc, char** argv) {
     for (const Shape& s : gemms) {
       const std::string shape = std::string(s.what) + "/M:" + std::to_string(s.m) + "/K:" + std::to_string(s.k) +
                                 "/N:" + std::to_string(s.n);
-      benchmark::RegisterBenchmark(row("gemm", isa, shape).c_str(), gemm_bench, isa, s.m, s.k, s.n, Act::none);
+      benchmark::RegisterBenchmark(row("gemm", isa, shape).c_str(), gemm_bench, isa, s.m, s.k, s.n, Act::none, false, 1);
+      if (s.m <= 12 && s.m > 1) {
+        benchmark::RegisterBenchmark(row("gemm", isa, shape + "/streamed").c_str(), gemm_bench, isa, s.m, s.k, s.n,
+                                     Act::none, true, 1);
+      }
+      if (isa == best_isa() && (s.m == 2048 || s.n == 768)) {
+        benchmark::RegisterBenchmark(row("gemm", isa, shape + "/threads:2").c_str(), gemm_bench, isa, s.m, s.k,
+                                     s.n, Act::none, false, 2)
+            ->UseRealTime();
+      }
     }
     benchmark::RegisterBenchmark(row("gemm", isa, "decoder_mlp_up_gelu_tanh/M:12/K:192/N:768").c_str(), gemm_bench,
-                                 isa, 12, 192, 768, Act::gelu_tanh);
+                                 isa, 12, 192, 768, Act::gelu_tanh, false, 1);
     benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:2048/N:128").c_str(), layernorm_bench, isa, 2048,
                                  128);
     benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:12/N:192").c_str(), layernorm_bench, isa, 12, 192);

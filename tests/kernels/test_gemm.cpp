@@ -28,6 +28,7 @@ struct Variant {
   bool bias = false;
   Mode mode = Mode::store;
   int ldx_pad = 0, ldy_pad = 0, ldg_pad = 0;
+  int ldw_pad = -1;  // -1: pack_linear's W^T; >= 0: a plain [K][N + ldw_pad] right operand
 };
 
 // Everything a gemm call reads, with NaN in every stride gap of x and the
@@ -41,8 +42,8 @@ struct Problem {
   Out y;
 
   Problem(Shape s_, Variant v_, Rng& rng)
-      : s(s_), v(v_), ldx(s.k + v.ldx_pad), ldy(s.n + v.ldy_pad), ldg(s.n + v.ldg_pad), ldw(packed_ld(s.n)),
-        w(std::size_t(s.n) * s.k), x(std::size_t(s.m - 1) * ldx + s.k), wt(packed_size(s.n, s.k)),
+      : s(s_), v(v_), ldx(s.k + v.ldx_pad), ldy(s.n + v.ldy_pad), ldg(s.n + v.ldg_pad), ldw(v.ldw_pad < 0 ? packed_ld(s.n) : s.n + v.ldw_pad),
+        w(std::size_t(s.n) * s.k), x(std::size_t(s.m - 1) * ldx + s.k), wt(v.ldw_pad < 0 ? packed_size(s.n, s.k) : std::size_t(s.k - 1) * ldw + s.n),
         bias(static_cast<std::size_t>(s.n)), gate(std::size_t(s.m - 1) * ldg + s.n), y(std::size_t(s.m - 1) * ldy + s.n) {
     for (int i = 0; i < s.m; ++i) {
       for (int c = 0; c < ldx && std::size_t(i) * ldx + c < x.size(); ++c) {
@@ -54,7 +55,14 @@ struct Problem {
     }
     rng.fill(w, w.size(), -1, 1);
     rng.fill(bias, bias.size(), -1, 1);
-    pack_linear(w.data(), s.n, s.k, wt.data());
+    if (v.ldw_pad < 0) {
+      pack_linear(w.data(), s.n, s.k, wt.data());
+    } else {  // just the K x N values, NaN in the row gaps, the buffer ending at the last one
+      for (std::size_t i = 0; i < wt.size(); ++i) {
+        const int c = int(i % std::size_t(ldw)), k = int(i / std::size_t(ldw));
+        wt[i] = c < s.n ? w[std::size_t(c) * s.k + k] : sentinel();
+      }
+    }
     const bool acc = v.mode == Mode::accumulate || v.mode == Mode::gated;
     for (int i = 0; i < s.m; ++i) {
       for (int c = 0; c < s.n; ++c) y[std::size_t(i) * ldy + c] = acc ? rng.uniform(-3, 3) : sentinel();
@@ -85,7 +93,8 @@ struct Problem {
 std::string describe(const Problem& p) {
   std::ostringstream s;
   s << "M=" << p.s.m << " K=" << p.s.k << " N=" << p.s.n << " act=" << act_name(p.v.act) << " bias=" << p.v.bias
-    << " mode=" << mode_name(p.v.mode) << " ldx=" << p.ldx << " ldy=" << p.ldy << " ldg=" << p.ldg;
+    << " mode=" << mode_name(p.v.mode) << " ldx=" << p.ldx << " ldy=" << p.ldy << " ldg=" << p.ldg
+    << " ldw=" << p.ldw;
   return s.str();
 }
 
@@ -263,6 +272,27 @@ TEST_CASE("gemm: empty calls write nothing") {
     gemm(p.s.m, p.x.data(), p.ldx, p.packed(), p.epilogue(), p.y.data(), p.ldy, 17, 17);
     gemm(0, p.x.data(), p.ldx, p.packed(), p.epilogue(), p.y.data(), p.ldy, 0, 40);
     CHECK(p.y.changed_outside([](std::size_t) { return false; }) == 0);
+  });
+}
+
+}  // namespace dfp::kernels::test
+
+namespace dfp::kernels::test {
+
+TEST_CASE("gemm: a right operand not padded to packed_ld (ldw = N, N + 3) is read only within N columns") {
+  for_each_isa([&](Isa) {
+    Rng rng(9);
+    Mismatches mm, bits;
+    int i = 0;
+    for (Shape s : {Shape{3, 5, 1}, {7, 9, 20}, {12, 16, 33}, {13, 7, 47}, {2, 31, 64}, {5, 64, 65}, {33, 20, 17}}) {
+      for (int pad : {0, 3}) {
+        Variant v = variant_number(i++, rng);
+        v.ldw_pad = pad;
+        run(s, v, rng, mm, bits);
+      }
+    }
+    DFP_CHECK_MISMATCHES(mm);
+    DFP_CHECK_MISMATCHES(bits);
   });
 }
 
