@@ -47,3 +47,10 @@ if(DFP_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# libFuzzer targets of every parser (clang): cmake --preset fuzz, then
+# tools/setup/fuzz.sh. Off by default; see tests/fuzz/CMakeLists.txt.
+option(DFP_BUILD_FUZZERS "Build the libFuzzer targets (clang, the fuzz preset)" OFF)
+if(DFP_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()

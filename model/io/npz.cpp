@@ -19,12 +19,21 @@ namespace dfp::io {
 
 namespace {
 
+// A dict entry. Not std::pair<std::string, Lit>: a pair of an incomplete type
+// is ill-formed, and clang with libstdc++ rejects it (gcc accepts it).
+struct LitField;
+
 struct Lit {
   enum Kind { str, integer, boolean, none, tuple, list, dict } kind = none;
   std::string s;
   std::int64_t i = 0;
-  std::vector<Lit> items;                           // tuple / list
-  std::vector<std::pair<std::string, Lit>> fields;  // dict (string keys only)
+  std::vector<Lit> items;       // tuple / list
+  std::vector<LitField> fields;  // dict (string keys only)
+};
+
+struct LitField {
+  std::string key;
+  Lit value;
 };
 
 class LitParser {
@@ -146,7 +155,7 @@ class LitParser {
         if (p_ >= t_.size() || (t_[p_] != '\'' && t_[p_] != '"')) fail("expected a string key, found " + describe());
         std::string k = string_lit();
         expect(':');
-        v.fields.emplace_back(std::move(k), value(depth + 1));
+        v.fields.push_back(LitField{std::move(k), value(depth + 1)});
         comma = eat(',');
       }
     } else {

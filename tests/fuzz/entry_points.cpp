@@ -1,0 +1,90 @@
+#include "tests/fuzz/entry_points.h"
+
+#include <string>
+
+#include "model/io/error.h"
+#include "model/io/readers.h"
+#include "runtime/model_file.h"
+#include "runtime/scene.h"
+
+namespace dfp::fuzz {
+
+namespace {
+
+// Reads every value, so that a reader returning a view past its buffer or a
+// tensor whose bytes do not match its shape is caught (by ASan, or here).
+void touch(const io::TensorMap& m) {
+  for (const auto& [key, t] : m) {
+    const std::vector<float> v = t.to_f32();
+    if (std::int64_t(v.size()) != t.numel())
+      throw std::logic_error(key + ": " + std::to_string(v.size()) + " values for shape " + io::shape_str(t.shape));
+  }
+}
+
+template <class F>
+bool accepted(F&& f) {
+  try {
+    f();
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+}  // namespace
+
+bool model_file(const std::uint8_t* data, std::size_t size) {
+  return accepted([&] {
+    auto f = ModelFile::from_bytes(data, size, "fuzz.dfp");
+    // First and last value of every tensor: the loader's bounds checks hold.
+    volatile float sink = 0;
+    for (const auto& t : f->tensors())
+      if (t.bytes >= 4) sink = sink + t.data[0] + t.data[t.bytes / 4 - 1];
+    (void)sink;
+  });
+}
+
+bool pth(const std::uint8_t* data, std::size_t size) {
+  return accepted([&] { touch(io::read_pth(data, size, "fuzz.pth")); });
+}
+
+bool safetensors(const std::uint8_t* data, std::size_t size) {
+  return accepted([&] { touch(io::read_safetensors(data, size, "fuzz.safetensors")); });
+}
+
+bool args_json(const std::uint8_t* data, std::size_t size) {
+  return accepted([&] {
+    const Config c = parse_args_json(std::string(reinterpret_cast<const char*>(data), size), "args.json");
+    (void)c.signature();
+  });
+}
+
+Config scene_config(Arch arch) {
+  Config c;
+  c.arch = arch;
+  c.agent_num = 3, c.time_len = 3, c.static_objects_num = 2;
+  c.lane_num = 3, c.lane_len = 2, c.route_num = 2, c.route_len = 2;
+  return c;
+}
+
+bool npz_scene(const std::uint8_t* data, std::size_t size) {
+  io::TensorMap m;
+  if (!accepted([&] { m = io::read_npz(data, size, "fuzz.npz"); })) return false;
+  bool any = false;
+  for (Arch arch : {Arch::dfp, Arch::dp}) {
+    any = accepted([&] {
+      // As Scene::from_npz does, from memory.
+      const Config c = scene_config(arch);
+      Scene s;
+      for (const auto& k : observation_keys(c.arch)) {
+        auto it = m.find(k.key);
+        if (it == m.end()) throw Error(std::string("fuzz.npz: missing key '") + k.key + "'");
+        s.set(k.key, it->second.to_f32(), it->second.shape);
+      }
+      s.validate(c);
+    }) || any;
+  }
+  return any;
+}
+
+}  // namespace dfp::fuzz

@@ -1,0 +1,48 @@
+// One function per fuzzed parser, shared by the libFuzzer targets
+// (tests/fuzz/fuzz_<target>.cpp, clang, tools/setup/fuzz.sh) and the replay
+// test of the normal build (tests/reliability/test_fuzz_regressions.cpp), so
+// a crash input is replayed through exactly the code that found it.
+//
+// Each function feeds the bytes to the public entry point a user calls and
+// touches what it returns. A dfp::Error is the expected outcome of a bad
+// input: it is caught and reported as `false`. Anything else — another
+// exception, a crash, a sanitizer report, a hang — is a bug.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "model/config.h"
+
+namespace dfp::fuzz {
+
+// runtime/model_file.h: ModelFile::from_bytes.
+bool model_file(const std::uint8_t* data, std::size_t size);
+// model/io/readers.h: io::read_pth (buffer overload).
+bool pth(const std::uint8_t* data, std::size_t size);
+// model/io/readers.h: io::read_safetensors (buffer overload).
+bool safetensors(const std::uint8_t* data, std::size_t size);
+// model/config.h: parse_args_json.
+bool args_json(const std::uint8_t* data, std::size_t size);
+// model/io/readers.h: io::read_npz (buffer overload), then a Scene built from
+// it as Scene::from_npz does, validated against scene_config(dfp) and (dp).
+bool npz_scene(const std::uint8_t* data, std::size_t size);
+
+// The small configuration the npz_scene target checks scenes against (the
+// seeds in corpus/npz_scene/ are scenes of these sizes).
+Config scene_config(Arch arch);
+
+struct Target {
+  const char* name;  // the folder under corpus/ and regressions/
+  bool (*run)(const std::uint8_t*, std::size_t);
+  std::size_t max_len;  // the -max_len tools/setup/fuzz.sh passes
+};
+inline constexpr Target kTargets[] = {
+    {"model_file", model_file, 256 * 1024},
+    {"pth", pth, 16 * 1024},
+    {"safetensors", safetensors, 4 * 1024},
+    {"args_json", args_json, 16 * 1024},
+    {"npz_scene", npz_scene, 16 * 1024},
+};
+
+}  // namespace dfp::fuzz

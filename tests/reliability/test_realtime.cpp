@@ -1,0 +1,105 @@
+// dfp::lock_memory(): the errors name RLIMIT_MEMLOCK. Each case runs in a
+// forked child (this executable starts no threads, so the child may
+// allocate), which lowers its own limit and drops its privileges first.
+#include <doctest/doctest.h>
+
+#include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <optional>
+#include <string>
+
+#include "model/io/error.h"
+#include "runtime/realtime.h"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define DFP_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DFP_ASAN 1
+#endif
+#endif
+
+namespace {
+
+// Runs lock_memory() in a child whose RLIMIT_MEMLOCK is `limit` bytes (if
+// given) and, if it was root and `drop_privileges`, that runs as nobody (no
+// CAP_IPC_LOCK). Returns the error message, "locked" on success, or
+// "child: ..." when the child could not set itself up.
+std::string lock_in_child(std::optional<rlim_t> limit, bool drop_privileges) {
+  int fds[2];
+  REQUIRE(pipe(fds) == 0);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    close(fds[0]);
+    std::string msg;
+    struct rlimit rl = {limit.value_or(0), limit.value_or(0)};
+    if (limit && setrlimit(RLIMIT_MEMLOCK, &rl) != 0) {
+      msg = std::string("child: setrlimit: ") + std::strerror(errno);
+    } else if (drop_privileges && geteuid() == 0 && (setgid(65534) != 0 || setuid(65534) != 0)) {
+      msg = std::string("child: setuid: ") + std::strerror(errno);
+    } else {
+      try {
+        dfp::lock_memory();
+        msg = "locked";
+        dfp::unlock_memory();
+      } catch (const dfp::Error& e) {
+        msg = e.what();
+      }
+    }
+    if (write(fds[1], msg.data(), msg.size()) < 0) _exit(2);
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string msg;
+  char buf[512];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, std::size_t(n));
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  CHECK(WIFEXITED(status));
+  return msg;
+}
+
+}  // namespace
+
+TEST_CASE("lock_memory without permission: EPERM naming RLIMIT_MEMLOCK") {
+  const std::string e = lock_in_child(0, true);
+  if (e.rfind("child: ", 0) == 0) {
+    MESSAGE("skipped: " << e);
+    return;
+  }
+  CAPTURE(e);
+  CHECK(e.rfind("lock_memory: mlockall(MCL_CURRENT | MCL_FUTURE) failed: EPERM (", 0) == 0);
+  CHECK(e.find("RLIMIT_MEMLOCK is 0 bytes (hard limit 0 bytes) and the process lacks CAP_IPC_LOCK") != std::string::npos);
+  CHECK(e.find("ulimit -l") != std::string::npos);
+}
+
+TEST_CASE("lock_memory over the limit: ENOMEM naming RLIMIT_MEMLOCK") {
+  const std::string e = lock_in_child(4096, true);
+  if (e.rfind("child: ", 0) == 0) {
+    MESSAGE("skipped: " << e);
+    return;
+  }
+  CAPTURE(e);
+  CHECK(e.rfind("lock_memory: mlockall(MCL_CURRENT | MCL_FUTURE) failed: ENOMEM (", 0) == 0);
+  CHECK(e.find("the process maps more memory than RLIMIT_MEMLOCK is 4096 bytes (hard limit 4096 bytes) allows") !=
+        std::string::npos);
+}
+
+#ifndef DFP_ASAN
+// Under ASan mlockall would try to lock terabytes of shadow memory.
+TEST_CASE("lock_memory locks where the limit or CAP_IPC_LOCK allows it") {
+  const std::string e = lock_in_child(std::nullopt, false);
+  if (e != "locked") {
+    // This machine's limit is too low for the test process: the error must say so.
+    MESSAGE("not locked here: " << e);
+    CHECK(e.find("RLIMIT_MEMLOCK") != std::string::npos);
+  }
+}
+#endif
