@@ -1,6 +1,6 @@
 // Kernel speed per ISA path (Google Benchmark). Each row is named
 // <kernel>/<isa>/<shape>; FLOP/s (or B/s) counters are rates over CPU time
-// (wall time for the 2-thread peak). Shapes are the default model's (D = 192):
+// (wall time for the 2-thread rows). Shapes are the default model's (D = 192):
 // decoder GEMMs M = 12 x K = 192 x N = 768 / 1728 / 2304 (weight-bandwidth
 // bound), encoder GEMM 2048 x 128 x 128 (compute bound).
 #include <benchmark/benchmark.h>
@@ -207,9 +207,9 @@ int main(int argc, char** argv) {
   for (const auto& p : peaks) {
     if (!isa_supported(p.isa)) continue;
     for (int threads : {1, 2}) {
-      benchmark::RegisterBenchmark(row("fma_peak", p.isa, "threads:" + std::to_string(threads)).c_str(),
-                                   fma_peak_bench, p.isa, p.fn, p.lanes, threads)
-          ->UseRealTime();
+      auto* b = benchmark::RegisterBenchmark(row("fma_peak", p.isa, "threads:" + std::to_string(threads)).c_str(),
+                                             fma_peak_bench, p.isa, p.fn, p.lanes, threads);
+      if (threads > 1) b->UseRealTime();  // one thread: CPU time, robust to a shared machine
     }
   }
 #endif
