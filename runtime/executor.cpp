@@ -176,7 +176,10 @@ struct Session::Buffers {
   std::vector<AlignedFloats> kv;  // per decoder block [Nc, 3D]: columns [D, 3D) hold K and V of C
   AlignedFloats r, route_pts;
   // Denoiser.
-  AlignedFloats dx, dout, h, y, sy, tfeat, ttmp, mod, a, dqkv, dq, do_, dhidden, fin;
+  AlignedFloats dx, dout, h, y, sy, tfeat, ttmp, a, dqkv, dq, do_, dhidden, fin;
+  AlignedFloats mtab, ftab, gates, px, hp, hcur;  // modulation tables, per-row gates, preproj cache
+  std::vector<int> rowt;                          // table row of each denoiser row
+  std::vector<double> rtimes;                     // time of each denoiser row
   std::vector<std::uint8_t> dmask;
   std::vector<AlignedFloats> scratch, tz, th;  // per thread
   // Sampler.
@@ -184,9 +187,14 @@ struct Session::Buffers {
   std::vector<double> times;
 };
 
-Session::Session(std::shared_ptr<const Model> model, int threads, const std::vector<int>& cores)
-    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(threads, cores),
+Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
+    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(options.threads, cores),
       b_(std::make_unique<Buffers>()) {
+  recompute_ = options.recompute;
+  max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
+  if (max_steps_ > PhaseTimes::kMaxCalls - 1)
+    throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +
+                std::to_string(PhaseTimes::kMaxCalls - 1));
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, Nc = c.context_tokens(), T = c.time_len;
@@ -227,11 +235,23 @@ Session::Session(std::shared_ptr<const Model> model, int threads, const std::vec
   b.dx = AlignedFloats(M * tok);
   b.dout = AlignedFloats(M * tok);
   b.h = AlignedFloats(M * D);
-  b.y = AlignedFloats(M * D);
-  b.sy = AlignedFloats(M * D);
-  b.tfeat = AlignedFloats(M * kTimeFeatures);
-  b.ttmp = AlignedFloats(M * D);
-  b.mod = AlignedFloats(M * 9 * D);
+  // Every time of a plan's schedule (DFP: 1, 0, and t_k, t_k^beta per call).
+  table_rows_ = std::max(int(M), c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
+  const std::size_t TR = std::size_t(table_rows_);
+  b.y = AlignedFloats(TR * D);
+  b.sy = AlignedFloats(TR * D);
+  b.tfeat = AlignedFloats(TR * kTimeFeatures);
+  b.ttmp = AlignedFloats(TR * D);
+  b.mtab = AlignedFloats(std::size_t(c.decoder_depth) * TR * std::size_t(ada_width()));
+  b.ftab = AlignedFloats(TR * 2 * D);
+  b.gates = AlignedFloats(M * 3 * D);
+  b.px = AlignedFloats(M * tok);
+  b.hp = AlignedFloats(M * D);
+  b.hcur = AlignedFloats(std::size_t(D));
+  b.rowt.assign(M, 0);
+  b.rtimes.assign(M, 0.0);
+  b.times.assign(TR, 0.0);
+  sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
   b.a = AlignedFloats(M * D);
   b.dqkv = AlignedFloats(M * 3 * D);
   b.dq = AlignedFloats(M * 3 * D);
@@ -248,8 +268,6 @@ Session::Session(std::shared_ptr<const Model> model, int threads, const std::vec
     b.th.emplace_back(item);
   }
 
-  const int steps_max = 1000;
-  (void)steps_max;
   b.state = AlignedFloats(M * tok);
   b.x0 = AlignedFloats(M * tok);
   b.prev0 = AlignedFloats(M * tok);
@@ -671,56 +689,121 @@ Epilogue gated(const float* gate, int ldg) {
 
 }  // namespace
 
-// x [branches * N][4L] with the times already conditioned (condition()).
-void Session::denoise_dfp(int branches, const float* x, float* out) {
+int Session::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
+
+float* Session::block_table(std::size_t blk) {
+  return b_->mtab.data() + blk * std::size_t(table_rows_) * std::size_t(ada_width());
+}
+
+// Every block's adaLN modulation and the final layer's (shift, scale) for
+// `rows` conditioned times (b.sy), into the tables: one batched GEMM per
+// block instead of one per denoiser call.
+void Session::modulation_tables(int rows) {
+  const int D = c_.hidden_dim, A = ada_width();
+  for (std::size_t blk = 0; blk < w_.dit.size(); ++blk)
+    linear(rows, b_->sy.data(), D, w_.dit[blk].ada, Epilogue{}, block_table(blk), A, 0, A);
+  linear(rows, b_->sy.data(), D, w_.final_layer.ada, Epilogue{}, b_->ftab.data(), 2 * D, 0, 2 * D);
+}
+
+// LayerNorm of h, modulated per row by table row rowt[r] (shift at column
+// `shift`, scale at `shift + D` of a row of `ld` floats). Rows that share a
+// time share a table row: each run is one call with the row broadcast.
+void Session::layernorm_modulated(int m, const float* h, const rt::Norm& w, const float* table, int ld, int shift,
+                                  const int* rowt, float* out) {
+  const int D = c_.hidden_dim;
+  for (int r0 = 0; r0 < m;) {
+    int r1 = r0 + 1;
+    while (r1 < m && rowt[r1] == rowt[r0]) ++r1;
+    const float* row = table + std::size_t(rowt[r0]) * ld;
+    kernels::layernorm(r1 - r0, D, h + std::size_t(r0) * D, D, w.w, w.b, 1e-5f, row + shift, row + shift + D, 0,
+                       out + std::size_t(r0) * D, D);
+    r0 = r1;
+  }
+}
+
+// x [branches * N][4L]: branch rows [history; current; futures]. The
+// current token's preproj is cached per plan (b.hcur) and the futures',
+// the same in both branches, computed once per call; with `recompute_`
+// every row is computed as is.
+void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim(), Nc = c.context_tokens();
+  const int NH = c.history_chunks(), NF = c.future_chunks();
   float* h = b.h.data();
-  mlp(M, x, tok, w_.preproj, h, D, Epilogue{});
+  if (recompute_) {
+    mlp(M, x, tok, w_.preproj, h, D, Epilogue{});
+  } else {
+    // Rows [history of each branch; futures], then assembled.
+    float* px = b.px.data();
+    for (int br = 0; br < branches; ++br)
+      std::memcpy(px + std::size_t(br) * NH * tok, x + std::size_t(br) * N * tok, sizeof(float) * NH * tok);
+    std::memcpy(px + std::size_t(branches) * NH * tok, x + std::size_t(NH + 1) * tok, sizeof(float) * NF * tok);
+    const int P = branches * NH + NF;
+    float* hp = b.hp.data();
+    mlp(P, px, tok, w_.preproj, hp, D, Epilogue{});
+    for (int br = 0; br < branches; ++br)
+      for (int i = 0; i < N; ++i) {
+        const float* src = i < NH ? hp + std::size_t(br * NH + i) * D
+                           : i == NH ? b.hcur.data()
+                                     : hp + std::size_t(branches * NH + i - NH - 1) * D;
+        std::memcpy(h + std::size_t(br * N + i) * D, src, sizeof(float) * D);
+      }
+  }
   for (int i = 0; i < M; ++i) {
     const float* e = w_.token_embedding + std::size_t(i % N) * D;
     float* hi = h + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) hi[d] += e[d];
   }
-  const int lm = 9 * D;
-  float* mod = b.mod.data();
+  const int A = ada_width();
+  float* gates = b.gates.data();  // [M][3D]: gate1, gate2, gate3 of each row
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     const rt::DitBlock& w = w_.dit[blk];
-    linear(M, b.sy.data(), D, w.ada, Epilogue{}, mod, lm, 0, lm);
+    const float* tab = block_table(blk);
+    for (int r = 0; r < M; ++r) {
+      const float* row = tab + std::size_t(rowt[r]) * A;
+      float* g = gates + std::size_t(r) * 3 * D;
+      std::memcpy(g, row + 2 * D, sizeof(float) * D);
+      std::memcpy(g + D, row + 5 * D, sizeof(float) * D);
+      std::memcpy(g + 2 * D, row + 8 * D, sizeof(float) * D);
+    }
     // Self-attention over the N tokens of each branch.
-    layernorm(M, h, D, w.norm1, mod, mod + D, lm, b.a.data(), D);
+    layernorm_modulated(M, h, w.norm1, tab, A, 0, rowt, b.a.data());
     linear(M, b.a.data(), D, w.attn.in, Epilogue{}, b.dqkv.data(), 3 * D, 0, 3 * D);
     attention(branches, N, N, b.dqkv.data(), 3 * D, b.dqkv.data() + D, 3 * D, b.dqkv.data() + 2 * D, 3 * D, nullptr,
               b.do_.data(), D, false);
-    linear(M, b.do_.data(), D, w.attn.out, gated(mod + 2 * D, lm), h, D, 0, D);
+    linear(M, b.do_.data(), D, w.attn.out, gated(gates, 3 * D), h, D, 0, D);
     // Cross-attention over the cached K/V of C (no key mask, as in DP).
-    layernorm(M, h, D, w.norm2, mod + 3 * D, mod + 4 * D, lm, b.a.data(), D);
+    layernorm_modulated(M, h, w.norm2, tab, A, 3 * D, rowt, b.a.data());
     linear(M, b.a.data(), D, w.cross.in, Epilogue{}, b.dq.data(), D, 0, D);
     attention(1, M, Nc, b.dq.data(), D, b.kv[blk].data() + D, 3 * D, b.kv[blk].data() + 2 * D, 3 * D, nullptr,
               b.do_.data(), D, true);
-    linear(M, b.do_.data(), D, w.cross.out, gated(mod + 5 * D, lm), h, D, 0, D);
+    linear(M, b.do_.data(), D, w.cross.out, gated(gates + D, 3 * D), h, D, 0, D);
     // MLP.
-    layernorm(M, h, D, w.norm3, mod + 6 * D, mod + 7 * D, lm, b.a.data(), D);
+    layernorm_modulated(M, h, w.norm3, tab, A, 6 * D, rowt, b.a.data());
     Epilogue e1;
     e1.act = w.mlp.act;
     linear(M, b.a.data(), D, w.mlp.fc1, e1, b.dhidden.data(), 4 * D, 0, 4 * D);
-    linear(M, b.dhidden.data(), 4 * D, w.mlp.fc2, gated(mod + 8 * D, lm), h, D, 0, D);
+    linear(M, b.dhidden.data(), 4 * D, w.mlp.fc2, gated(gates + 2 * D, 3 * D), h, D, 0, D);
   }
-  // Final layer.
-  const rt::FinalLayer& f = w_.final_layer;
-  linear(M, b.sy.data(), D, f.ada, Epilogue{}, mod, 2 * D, 0, 2 * D);
-  layernorm(M, h, D, f.norm_final, mod, mod + D, 2 * D, b.a.data(), D);
-  layernorm(M, b.a.data(), D, f.proj0, nullptr, nullptr, 0, b.a.data(), D);
-  Epilogue gt;
-  gt.act = kernels::Act::gelu_tanh;
-  linear(M, b.a.data(), D, f.proj1, gt, b.fin.data(), 4 * D, 0, 4 * D);
-  layernorm(M, b.fin.data(), 4 * D, f.proj3, nullptr, nullptr, 0, b.fin.data(), 4 * D);
-  linear(M, b.fin.data(), 4 * D, f.proj4, Epilogue{}, out, tok, 0, tok);
+  final_layer(M, rowt, out);
 }
 
-// x [P][(1+F)*4], one time for every token (condition() with one row).
-void Session::denoise_dp(const float* x, float* out) {
+void Session::final_layer(int m, const int* rowt, float* out) {
+  const int D = c_.hidden_dim, tok = c_.token_dim();
+  Buffers& b = *b_;
+  const rt::FinalLayer& f = w_.final_layer;
+  layernorm_modulated(m, b.h.data(), f.norm_final, b.ftab.data(), 2 * D, 0, rowt, b.a.data());
+  layernorm(m, b.a.data(), D, f.proj0, nullptr, nullptr, 0, b.a.data(), D);
+  Epilogue gt;
+  gt.act = kernels::Act::gelu_tanh;
+  linear(m, b.a.data(), D, f.proj1, gt, b.fin.data(), 4 * D, 0, 4 * D);
+  layernorm(m, b.fin.data(), 4 * D, f.proj3, nullptr, nullptr, 0, b.fin.data(), 4 * D);
+  linear(m, b.fin.data(), 4 * D, f.proj4, Epilogue{}, out, tok, 0, tok);
+}
+
+// x [P][(1+F)*4], one time for every token: table row `tidx` broadcast.
+void Session::denoise_dp(const float* x, int tidx, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, M = c.dp_agents(), tok = c.token_dim(), Nc = c.context_tokens();
@@ -731,13 +814,13 @@ void Session::denoise_dp(const float* x, float* out) {
     float* hi = h + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) hi[d] += e[d];
   }
-  // One time for every token: the modulation rows are broadcast (ld 0).
-  const int lm = 6 * D;
-  float* mod = b.mod.data();
-  Epilogue acc;
+  const int A = ada_width();
+  int* rowt = b.rowt.data();
+  for (int r = 0; r < M; ++r) rowt[r] = tidx;
+  Epilogue store;  // DP's cross-attention and mlp2 replace h: no residual
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     const rt::DitBlock& w = w_.dit[blk];
-    linear(1, b.sy.data(), D, w.ada, Epilogue{}, mod, lm, 0, lm);
+    const float* mod = block_table(blk) + std::size_t(tidx) * A;
     layernorm(M, h, D, w.norm1, mod, mod + D, 0, b.a.data(), D);
     linear(M, b.a.data(), D, w.attn.in, Epilogue{}, b.dqkv.data(), 3 * D, 0, 3 * D);
     attention(1, M, M, b.dqkv.data(), 3 * D, b.dqkv.data() + D, 3 * D, b.dqkv.data() + 2 * D, 3 * D, b.dmask.data(),
@@ -748,26 +831,17 @@ void Session::denoise_dp(const float* x, float* out) {
     e1.act = w.mlp.act;
     linear(M, b.a.data(), D, w.mlp.fc1, e1, b.dhidden.data(), 4 * D, 0, 4 * D);
     linear(M, b.dhidden.data(), 4 * D, w.mlp.fc2, gated(mod + 5 * D, 0), h, D, 0, D);
-    // Without residuals: h = cross_attn(norm3 h, C, C); h = mlp2(norm4 h).
     layernorm(M, h, D, w.norm3, nullptr, nullptr, 0, b.a.data(), D);
     linear(M, b.a.data(), D, w.cross.in, Epilogue{}, b.dq.data(), D, 0, D);
     attention(1, M, Nc, b.dq.data(), D, b.kv[blk].data() + D, 3 * D, b.kv[blk].data() + 2 * D, 3 * D, nullptr,
               b.do_.data(), D, true);
-    linear(M, b.do_.data(), D, w.cross.out, acc, h, D, 0, D);
+    linear(M, b.do_.data(), D, w.cross.out, store, h, D, 0, D);
     layernorm(M, h, D, w.norm4, nullptr, nullptr, 0, b.a.data(), D);
     e1.act = w.mlp2.act;
     linear(M, b.a.data(), D, w.mlp2.fc1, e1, b.dhidden.data(), 4 * D, 0, 4 * D);
-    linear(M, b.dhidden.data(), 4 * D, w.mlp2.fc2, acc, h, D, 0, D);
+    linear(M, b.dhidden.data(), 4 * D, w.mlp2.fc2, store, h, D, 0, D);
   }
-  const rt::FinalLayer& f = w_.final_layer;
-  linear(1, b.sy.data(), D, f.ada, Epilogue{}, mod, 2 * D, 0, 2 * D);
-  layernorm(M, h, D, f.norm_final, mod, mod + D, 0, b.a.data(), D);
-  layernorm(M, b.a.data(), D, f.proj0, nullptr, nullptr, 0, b.a.data(), D);
-  Epilogue gt;
-  gt.act = kernels::Act::gelu_tanh;
-  linear(M, b.a.data(), D, f.proj1, gt, b.fin.data(), 4 * D, 0, 4 * D);
-  layernorm(M, b.fin.data(), 4 * D, f.proj3, nullptr, nullptr, 0, b.fin.data(), 4 * D);
-  linear(M, b.fin.data(), 4 * D, f.proj4, Epilogue{}, out, tok, 0, tok);
+  final_layer(M, rowt, out);
 }
 
 // ---------------------------------------------------------------------------
@@ -779,10 +853,6 @@ template <class V>
 void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
   dst.emplace_back(src, src + n);
 }
-
-}  // namespace
-
-namespace {
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point& t) {
@@ -817,6 +887,12 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
   const int D = c.hidden_dim, Nc = c.context_tokens();
   for (std::size_t i = 0; i < w_.dit.size(); ++i)
     linear(Nc, b.C.data(), D, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(), 3 * D, D, 3 * D);
+  if (c.arch == Arch::dfp) {
+    // The current chunk is the same clean token in every call of both branches.
+    const int L = c.chunk_len, tok = c.token_dim();
+    for (int p = 0; p < L; ++p) std::memcpy(b.px.data() + p * 4, b.cur.data(), 4 * sizeof(float));
+    mlp(1, b.px.data(), tok, w_.preproj, b.hcur.data(), D, Epilogue{});
+  }
   if (prof) prof->caches = ms_since(t);
   if (Trace* trace = opt.trace) {
     trace->C.assign(b.C.data(), b.C.data() + std::size_t(Nc) * D);
@@ -831,7 +907,9 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   Buffers& b = *b_;
   if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
   const int steps = opt.steps.value_or(c.sampler.steps);
-  if (steps < 1 || steps > 1000) throw Error("plan: steps = " + std::to_string(steps) + ": expected 1 .. 1000");
+  if (steps < 1 || steps > max_steps_)
+    throw Error("plan: steps = " + std::to_string(steps) + ": expected 1 .. " + std::to_string(max_steps_) +
+                " (PlannerOptions::max_steps)");
   const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
   const float beta = opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta);
   const float sigma = opt.init_noise_std.value_or(c.sampler.init_noise_std);
@@ -845,8 +923,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
     prof->solver = 0;
   }
 
-  const int F = c.future_len, D = c.hidden_dim;
-  (void)D;
+  const int F = c.future_len;
   const int tok = c.token_dim();
   const bool dfp = c.arch == Arch::dfp;
   const int NH = dfp ? c.history_chunks() : 0, NF = dfp ? c.future_chunks() : 0, N = c.denoiser_tokens();
@@ -872,8 +949,31 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
     }
   }
 
-  const Schedule sched(c.sampler.t_max, c.sampler.t_0, steps);
+  Schedule& sched = sched_;
+  sched.reset(c.sampler.t_max, c.sampler.t_0, steps);
   if (trace) trace->eval_t.assign(sched.eval_t.begin(), sched.eval_t.end());
+
+  // Every time of the known schedule, conditioned and modulated in one
+  // batched pass: DFP table rows 0 = unguided history (t = 1), 1 = current
+  // (t = 0), 2 + 2k = futures at call k, 3 + 2k = guided history t_k^beta;
+  // DP row k = call k.
+  double* times = b.times.data();
+  if (!recompute_) {
+    int n = 0;
+    if (dfp) {
+      times[n++] = 1.0;
+      times[n++] = 0.0;
+      for (int k = 0; k <= steps; ++k) {
+        times[n++] = sched.eval_t[std::size_t(k)];
+        times[n++] = std::pow(sched.eval_t[std::size_t(k)], double(beta));
+      }
+    } else {
+      for (int k = 0; k <= steps; ++k) times[n++] = sched.eval_t[std::size_t(k)];
+    }
+    condition(n, times);
+    modulation_tables(n);
+    if (prof) prof->caches += ms_since(clock);
+  }
 
   float* state = b.state.data();
   const float* cur = b.cur.data();
@@ -912,9 +1012,8 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   float* x0 = b.x0.data();  // fused x0 of the state rows
   float* prev[2] = {b.prev0.data(), b.prev1.data()};  // x0 at the last two grid points (prev[0] newest)
   double tprev[2] = {0, 0};
-  double* times = nullptr;
-  b.times.resize(std::size_t(2 * N));  // no allocation after the first plan
-  times = b.times.data();
+  int* rowt = b.rowt.data();
+  double* rtimes = b.rtimes.data();  // per-row times (trace, recompute)
 
   for (int k = 0; k <= steps; ++k) {
     const double t = sched.eval_t[std::size_t(k)];
@@ -938,21 +1037,32 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
       for (int br = 0; br < 2; ++br) {
         if ((br == 0 && !run_u) || (br == 1 && !run_g)) continue;
         float* xb = x + std::size_t(row) * N * tok;
-        double* tb = times + row * N;
+        double* tb = rtimes + row * N;
+        int* rb = rowt + row * N;
         if (br == 0) {
           std::memcpy(xb, eu, sizeof(float) * hsize);
         } else {
           for (std::size_t i = 0; i < hsize; ++i) xb[i] = float(ah * double(b.hist.data()[i]) + sh * double(eg[i]));
         }
         std::memcpy(xb + hsize, state, sizeof(float) * ssize);
-        for (int i = 0; i < NH; ++i) tb[i] = br == 0 ? 1.0 : th;
-        tb[NH] = 0.0;
-        for (int i = NH + 1; i < N; ++i) tb[i] = t;
+        for (int i = 0; i < NH; ++i) tb[i] = br == 0 ? 1.0 : th, rb[i] = br == 0 ? 0 : 3 + 2 * k;
+        tb[NH] = 0.0, rb[NH] = 1;
+        for (int i = NH + 1; i < N; ++i) tb[i] = t, rb[i] = 2 + 2 * k;
         ++row;
       }
+      const int M = branches * N;
       if (prof) prof->solver += ms_since(clock);
-      condition(branches * N, times);
-      denoise_dfp(branches, x, b.dout.data());
+      if (recompute_) {
+        // Everything from scratch, row by row: the reference the caches
+        // must equal bit for bit.
+        for (std::size_t i = 0; i < w_.dit.size(); ++i)
+          linear(c.context_tokens(), b.C.data(), c.hidden_dim, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(),
+                 3 * c.hidden_dim, c.hidden_dim, 3 * c.hidden_dim);
+        condition(M, rtimes);
+        modulation_tables(M);
+        for (int r = 0; r < M; ++r) rowt[r] = r;
+      }
+      denoise_dfp(branches, x, rowt, b.dout.data());
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       const float* ou = b.dout.data();
       const float* og = b.dout.data() + (run_u ? std::size_t(N) * tok : 0);
@@ -966,13 +1076,13 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
       if (trace) {
         if (run_u) {
           record(trace->u_X, x, all);
-          trace->u_t.emplace_back(times, times + N);
+          trace->u_t.emplace_back(rtimes, rtimes + N);
           record(trace->u_out, ou, all);
         }
         if (run_g) {
           const std::size_t go = run_u ? all : 0;
           record(trace->g_X, x + go, all);
-          trace->g_t.emplace_back(times + (run_u ? N : 0), times + (run_u ? 2 * N : N));
+          trace->g_t.emplace_back(rtimes + (run_u ? N : 0), rtimes + (run_u ? 2 * N : N));
           record(trace->g_out, og, all);
         }
         record(trace->x0_fused, fused, all);
@@ -980,8 +1090,16 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
     } else {
       std::memcpy(x, state, sizeof(float) * ssize);
       if (prof) prof->solver += ms_since(clock);
-      condition(1, &t);
-      denoise_dp(x, x0);
+      int tidx = k;
+      if (recompute_) {
+        for (std::size_t i = 0; i < w_.dit.size(); ++i)
+          linear(c.context_tokens(), b.C.data(), c.hidden_dim, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(),
+                 3 * c.hidden_dim, c.hidden_dim, 3 * c.hidden_dim);
+        condition(1, &t);
+        modulation_tables(1);
+        tidx = 0;
+      }
+      denoise_dp(x, tidx, x0);
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       if (trace) {
         record(trace->u_X, x, ssize);
@@ -1003,7 +1121,6 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
     sched.update(order, tprev[0], tprev[1], sched.grid[std::size_t(target)], prev[0], prev[1], state, ssize);
     reset_current();
   }
-
   if (prof) prof->solver += ms_since(clock);
 
   // Output: the final x0 (denoise-to-zero), stitched and de-normalised.

@@ -15,6 +15,7 @@
 #include "model/config.h"
 #include "model/graph.h"
 #include "runtime/planner.h"
+#include "runtime/schedule.h"
 #include "runtime/team.h"
 
 namespace dfp {
@@ -123,7 +124,7 @@ struct BoundWeights {
 
 class Session {
  public:
-  Session(std::shared_ptr<const Model> model, int threads, const std::vector<int>& cores);
+  Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores);
   ~Session();
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
   void encode(const Scene& scene, const PlanOptions& options);
@@ -138,8 +139,14 @@ class Session {
   void route();
   // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
   void condition(int rows, const double* t);
-  void denoise_dfp(int branches, const float* x, float* out);
-  void denoise_dp(const float* x, float* out);
+  int ada_width() const;
+  float* block_table(std::size_t block);
+  void modulation_tables(int rows);
+  void layernorm_modulated(int m, const float* h, const rt::Norm& w, const float* table, int ld, int shift,
+                           const int* rowt, float* out);
+  void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
+  void denoise_dp(const float* x, int tidx, float* out);
+  void final_layer(int m, const int* rowt, float* out);
   void mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* out);
   void mixer_item(const rt::Mixer& w, float* x, float* z, float* hid);
   void token_mlp(const rt::TokenMlp& w, int channels, const float* z, float* hid, float* y, bool accumulate);
@@ -160,6 +167,10 @@ class Session {
   Team team_;
   std::unique_ptr<Buffers> b_;
   bool encoded_ = false;
+  bool recompute_ = false;  // PlannerOptions::recompute
+  int max_steps_ = 0;
+  int table_rows_ = 0;      // rows of the modulation tables
+  Schedule sched_;
 };
 
 }  // namespace dfp

@@ -195,7 +195,14 @@ void ModelFile::load(const std::string& name) {
       throw Error(f + ": missing tensor '" + spec.name + "' (expected shape " + io::shape_str(spec.shape) + ", f32)");
     const fb::Tensor* t = it->second;
     std::vector<std::int64_t> shape;
-    if (t->shape()) shape.assign(t->shape()->begin(), t->shape()->end());
+    if (t->shape()) {
+      // The verifier checks a vector's 4-byte length field, not that 8-byte
+      // elements are 8-byte aligned (reading them otherwise is undefined);
+      // the writer always aligns them.
+      if (reinterpret_cast<std::uintptr_t>(t->shape()->Data()) % alignof(std::int64_t) != 0)
+        throw Error(f + ": tensor '" + spec.name + "' has a misaligned shape vector (corrupt model file)");
+      shape.assign(t->shape()->begin(), t->shape()->end());
+    }
     if (shape != spec.shape)
       throw Error(f + ": tensor '" + spec.name + "' has shape " + io::shape_str(shape) + ", expected " +
                   io::shape_str(spec.shape));

@@ -29,7 +29,7 @@ Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : m
     if (int(allowed.size()) >= options.threads) cores.assign(allowed.begin(), allowed.begin() + options.threads);
   }
   if (!options.pin) cores.clear();
-  session_ = std::make_unique<Session>(model_, options.threads, cores);
+  session_ = std::make_unique<Session>(model_, options, cores);
 }
 
 const std::vector<int>& Planner::cores() const { return session_->cores(); }

@@ -97,6 +97,13 @@ struct PlannerOptions {
   // than threads are allowed.
   bool pin = true;
   std::vector<int> cores;
+  // Largest `steps` a plan may ask for: the per-plan caches are sized for it
+  // at construction (0 = max(20, the model's steps)).
+  int max_steps = 0;
+  // Testing: recompute every cache (cross-attention K/V, time embeddings,
+  // modulation vectors, preproj of shared tokens) in every denoiser call.
+  // Gives the same bits as the cached path, slower.
+  bool recompute = false;
 };
 
 class Planner {

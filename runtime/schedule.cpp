@@ -21,7 +21,7 @@ double Schedule::inverse_lambda(double l) {
   return u / (std::sqrt(kBeta0 * kBeta0 + u) + kBeta0) / (kBeta1 - kBeta0);
 }
 
-Schedule::Schedule(double t_max, double t_0, int steps) {
+void Schedule::reset(double t_max, double t_0, int steps) {
   const double lT = lambda(t_max), l0 = lambda(t_0);
   grid.resize(std::size_t(steps) + 1);
   for (int k = 0; k <= steps; ++k) grid[std::size_t(k)] = inverse_lambda(lT + (l0 - lT) * double(k) / double(steps));

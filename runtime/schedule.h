@@ -17,7 +17,10 @@ struct Schedule {
 
   // Grid g_0 .. g_steps from t_max to t_0, uniform in lambda; eval_t is the
   // time of each of the steps + 1 model calls (g_0 .. g_{steps-1}, then t_0).
-  Schedule(double t_max, double t_0, int steps);
+  Schedule() = default;
+  Schedule(double t_max, double t_0, int steps) { reset(t_max, t_0, steps); }
+  // Recomputes the grid; allocates only when steps exceeds every earlier one.
+  void reset(double t_max, double t_0, int steps);
 
   static double log_alpha(double t) { return -0.25 * t * t * (kBeta1 - kBeta0) - 0.5 * t * kBeta0; }
   static double alpha(double t);
