@@ -109,6 +109,14 @@ void Document::begin_group(const std::string& id) {
   ++open_groups_;
 }
 
+void Document::begin_clipped_group(const std::string& id, double x, double y, double w, double h) {
+  const std::string clip = "clip" + std::to_string(++clips_);
+  body_ += "<defs><clipPath id=\"" + clip + "\"><rect x=\"" + num(x) + "\" y=\"" + num(y) + "\" width=\"" + num(w) +
+           "\" height=\"" + num(h) + "\"/></clipPath></defs>\n";
+  body_ += "<g" + (id.empty() ? std::string() : " id=\"" + escape(id) + "\"") + " clip-path=\"url(#" + clip + ")\">\n";
+  ++open_groups_;
+}
+
 void Document::end_group() {
   if (open_groups_ == 0) return;
   body_ += "</g>\n";

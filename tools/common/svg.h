@@ -47,8 +47,10 @@ class Document {
             const std::string& fill = "#222");
   // <title> of the document (shown as the tab name).
   void title(const std::string& t);
-  // <g> ... </g> around what follows; `id` may be empty.
+  // <g> ... </g> around what follows; `id` may be empty. With a clip
+  // rectangle, what the group draws outside it is not shown.
   void begin_group(const std::string& id = "");
+  void begin_clipped_group(const std::string& id, double x, double y, double w, double h);
   void end_group();
 
   // The complete document. Open groups are closed.
@@ -61,6 +63,7 @@ class Document {
   std::string title_;
   std::string body_;
   int open_groups_ = 0;
+  int clips_ = 0;
 };
 
 // Linear map of a data rectangle [x0, x1] x [y0, y1] onto a pixel rectangle

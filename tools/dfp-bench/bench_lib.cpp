@@ -492,7 +492,7 @@ std::string latency_svg(const Report& head, const Report* base) {
   const double pw = 440, ph = 220, top = 92, left = 10;
   svg::Document doc(left * 2 + cols * pw, top + rows * ph + 10);
   doc.title("dfp-bench latency: " + head.meta.signature);
-  doc.text(left + 4, 20, "dfp-bench latency per phase (percentile plot)", 15);
+  doc.text(left + 4, 20, "dfp-bench latency per phase (percentile plot, tail scale)", 15);
   doc.text(left + 4, 38,
            "head: " + head.meta.commit + "  " + head.meta.signature + "  " + head.meta.isa + ", " +
                std::to_string(head.meta.threads) + " threads, " + head.meta.pinning,
@@ -537,7 +537,12 @@ std::string latency_svg(const Report& head, const Report* base) {
     if (!(hi >= lo)) lo = 0, hi = 1;
     if (hi - lo < 1e-6) lo -= 0.001, hi += 0.001;
     const double pad = (hi - lo) * 0.05;
-    f.x0 = 0, f.x1 = 100, f.y0 = std::max(0.0, lo - pad), f.y1 = hi + pad;
+    // x is the tail scale -log10(1 - q) of the quantile q (HdrHistogram's
+    // percentile plot): p50 at 0.3, p90 at 1, p99 at 2, the maximum of n
+    // samples at log10(n), so the tail gets as much room as the body.
+    std::size_t nmax = 2;
+    for (const auto& [v, st] : lines) nmax = std::max(nmax, v.size());
+    f.x0 = 0, f.x1 = std::log10(double(nmax)), f.y0 = std::max(0.0, lo - pad), f.y1 = hi + pad;
     doc.begin_group("phase-" + phases[k]);
     doc.rect(f.left, f.top, f.width, f.height, {"#999", "#fafafa", 1});
     doc.text(x0 + pw / 2, y0 + 14, phases[k] + " [ms]", 13, "middle");
@@ -545,20 +550,23 @@ std::string latency_svg(const Report& head, const Report* base) {
       doc.line(f.left, f.py(t), f.left + f.width, f.py(t), {"#e0e0e0", "none", 1});
       doc.text(f.left - 4, f.py(t) + 4, fmt("%.4g", t), 10, "end");
     }
-    for (double t : {0.0, 50.0, 90.0, 99.0, 100.0}) {
-      doc.line(f.px(t), f.top, f.px(t), f.top + f.height, {"#e0e0e0", "none", 1});
-      doc.text(f.px(t), f.top + f.height + 13, t == 0 ? "min" : t == 100 ? "max" : "p" + fmt("%g", t), 10, "middle");
+    const std::pair<double, const char*> xt[] = {{0.0, "min"}, {0.30103, "p50"}, {1.0, "p90"}, {2.0, "p99"},
+                                                 {3.0, "p99.9"}, {4.0, "p99.99"}};
+    for (const auto& [x, label] : xt) {
+      if (x > f.x1 - 0.15 && x != 0) continue;  // leave room for "max"
+      doc.line(f.px(x), f.top, f.px(x), f.top + f.height, {"#e0e0e0", "none", 1});
+      doc.text(f.px(x), f.top + f.height + 13, label, 10, "middle");
     }
+    doc.text(f.px(f.x1), f.top + f.height + 13, "max", 10, "middle");
     for (const auto& [v, st] : lines) {
       if (v.empty()) continue;
-      // At most ~200 points: the curve at every half percentile plus the tail ends.
+      // 200 points evenly spaced on the tail scale of this line (its max at log10(n)).
       std::vector<std::pair<double, double>> pts;
-      const int m = std::min<int>(int(v.size()), 201);
-      for (int i = 0; i < m; ++i) {
-        const double p = m == 1 ? 0 : 100.0 * i / (m - 1);
-        pts.push_back({f.px(p), f.py(percentile(v, p))});
+      const double xend = std::log10(double(std::max<std::size_t>(v.size(), 2)));
+      for (int i = 0; i < 200; ++i) {
+        const double x = xend * i / 199, q = i == 199 ? 1.0 : 1 - std::pow(10.0, -x);
+        pts.push_back({f.px(x), f.py(percentile(v, 100 * q))});
       }
-      if (m == 1) pts.push_back({f.px(100), pts[0].second});
       doc.polyline(pts, st);
     }
     doc.end_group();

@@ -1,7 +1,9 @@
 // dfp-plan: plans one scene with a model file and prints, or writes as JSON
 // or CSV, the trajectory; --dump writes the intermediate tensors for parity
-// debugging; --repeat N times N plans and prints a latency summary.
+// debugging; --repeat N times N plans and prints a latency summary; --svg
+// draws the scene and the plan (--branches: also both CFG branches alone).
 #include <algorithm>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include "model/io/readers.h"
 #include "runtime/planner.h"
 #include "tools/common/cli.h"
+#include "tools/common/svg.h"
 
 namespace {
 
@@ -27,6 +30,8 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --threads T         planner threads (default 2)
   --repeat N          plan N times and print latency percentiles
   --quiet             print no trajectory
+  --svg plan.svg      draw the scene (lanes, route, agents, static objects, ego history) and the plan
+  --branches          with --svg: also the unguided (w=0) and guided (w=1) plans, same seed
 The ISA path can be forced with DFP_ISA=scalar|sse4.2|avx2|avx512.
 )";
 
@@ -52,17 +57,218 @@ dfp::io::RawTensor stack(const std::vector<std::vector<float>>& rows, std::vecto
   return raw(all, inner);
 }
 
+// ---- the picture (--svg) ---------------------------------------------------
+//
+// The scene in the ego frame (x forward to the right, y left upwards, metres
+// on both axes at one scale): lanes with their boundaries, route lanes under
+// them, agents as oriented boxes (w, l = features 6, 7) with their past,
+// static objects as boxes (w, l = features 4, 5), the ego history, and the
+// plan; with --branches also the unguided (w = 0) and guided (w = 1) plans.
+
+using Pts = std::vector<std::pair<double, double>>;
+
+struct Curve {
+  std::string label, colour;
+  const std::vector<dfp::TrajectoryPoint>* points;
+};
+
+// Rows [n][row_len] of `key` (C order), or nullptr when absent.
+const float* rows(const dfp::Scene& s, const char* key, std::size_t min_size) {
+  const dfp::SceneArray* a = s.find(key);
+  return a && a->data.size() >= min_size ? a->data.data() : nullptr;
+}
+
+bool nonzero(const float* f, int n) {
+  for (int i = 0; i < n; ++i)
+    if (f[i] != 0) return true;
+  return false;
+}
+
+void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Scene& scene,
+                    const std::vector<Curve>& plans, const std::vector<std::vector<dfp::TrajectoryPoint>>& neighbors,
+                    const std::string& caption) {
+  namespace svg = dfp::svg;
+  const int T = c.time_len;
+  const float* ego_past = c.arch == dfp::Arch::dfp ? rows(scene, "ego_agent_past", std::size_t(T) * 4) : nullptr;
+  const dfp::SceneArray* ep = scene.find("ego_agent_past");
+  const int ego_w = ep && ep->shape.size() == 2 ? int(ep->shape[1]) : 4;
+  const float* agents = rows(scene, "neighbor_agents_past", std::size_t(c.agent_num) * T * dfp::kAgentFeatures);
+  const float* statics = rows(scene, "static_objects", std::size_t(c.static_objects_num) * dfp::kStaticFeatures);
+  const float* lanes = rows(scene, "lanes", std::size_t(c.lane_num) * c.lane_len * dfp::kLaneFeatures);
+  const float* route = rows(scene, "route_lanes", std::size_t(c.route_num) * c.route_len * dfp::kLaneFeatures);
+  const float* ego_now = rows(scene, "ego_current_state", 4);
+
+  // The view: the plans, the ego history and the agents' current boxes, plus a margin.
+  double x0 = -10, x1 = 10, y0 = -10, y1 = 10;
+  auto grow = [&](double x, double y) {
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  };
+  for (const auto& p : plans)
+    for (const auto& q : *p.points) grow(q.x, q.y);
+  if (ego_past)
+    for (int t = 0; t < T; ++t) grow(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
+  if (agents)
+    for (int a = 0; a < c.agent_num; ++a) {
+      const float* f = agents + (std::size_t(a) * T + (T - 1)) * dfp::kAgentFeatures;
+      if (nonzero(f, dfp::kAgentFeatures)) grow(f[0], f[1]);
+    }
+  // Keep it readable when a random model plans far away: at most 300 m across.
+  x0 = std::max(x0, -150.0), x1 = std::min(x1, 150.0), y0 = std::max(y0, -150.0), y1 = std::min(y1, 150.0);
+  x0 -= 10, x1 += 10, y0 -= 10, y1 += 10;
+  const double W = 900, plot_h_max = 640;
+  svg::Frame f;
+  f.left = 10, f.top = 50, f.width = W - 20;
+  f.height = std::clamp(f.width * (y1 - y0) / (x1 - x0), 240.0, plot_h_max);
+  // One scale for both axes: widen the data rectangle to the pixel aspect.
+  const double want = (x1 - x0) / f.width * f.height, cy = (y0 + y1) / 2;
+  if (want > y1 - y0)
+    y0 = cy - want / 2, y1 = cy + want / 2;
+  else {
+    const double wx = (y1 - y0) / f.height * f.width, cx = (x0 + x1) / 2;
+    x0 = cx - wx / 2, x1 = cx + wx / 2;
+  }
+  f.x0 = x0, f.x1 = x1, f.y0 = y0, f.y1 = y1;
+  const double s = f.sx();
+
+  svg::Document doc(W, f.top + f.height + 40);
+  doc.title("dfp-plan: " + c.signature());
+  doc.text(14, 20, "dfp-plan: scene and plan in the ego frame (x forward, y left; metres)", 14);
+  doc.text(14, 38, caption, 11);
+  doc.rect(f.left, f.top, f.width, f.height, {"#bbb", "#fcfcfc", 1});
+  // Metre grid every 10 or 20 m.
+  for (double t : svg::ticks(x0, x1, 10)) {
+    doc.line(f.px(t), f.top, f.px(t), f.top + f.height, {"#eee", "none", 1});
+    doc.text(f.px(t), f.top + f.height + 13, std::to_string(int(std::lround(t))), 9, "middle", "#888");
+  }
+  for (double t : svg::ticks(y0, y1, 6)) doc.line(f.left, f.py(t), f.left + f.width, f.py(t), {"#eee", "none", 1});
+
+  doc.begin_clipped_group("scene", f.left, f.top, f.width, f.height);
+  auto lane_set = [&](const float* L, int n, int len, const std::string& id, const svg::Style& centre,
+                      bool boundaries) {
+    if (!L) return;
+    doc.begin_group(id);
+    for (int i = 0; i < n; ++i) {
+      Pts mid, left, right;
+      for (int k = 0; k < len; ++k) {
+        const float* p = L + (std::size_t(i) * len + k) * dfp::kLaneFeatures;
+        if (!nonzero(p, 8)) continue;
+        mid.push_back({f.px(p[0]), f.py(p[1])});
+        left.push_back({f.px(p[0] + p[4]), f.py(p[1] + p[5])});
+        right.push_back({f.px(p[0] + p[6]), f.py(p[1] + p[7])});
+      }
+      if (mid.size() < 2) continue;
+      if (boundaries) {
+        doc.polyline(left, {"#c8c8c8", "none", 1});
+        doc.polyline(right, {"#c8c8c8", "none", 1});
+      }
+      doc.polyline(mid, centre);
+    }
+    doc.end_group();
+  };
+  lane_set(route, c.route_num, c.route_len, "route", {"#b5e3b5", "none", std::max(3.0, 3.5 * s), 0.8}, false);
+  lane_set(lanes, c.lane_num, c.lane_len, "lanes", {"#9a9a9a", "none", 1, -1, "6 4"}, true);
+
+  if (statics) {
+    doc.begin_group("static-objects");
+    for (int i = 0; i < c.static_objects_num; ++i) {
+      const float* o = statics + std::size_t(i) * dfp::kStaticFeatures;
+      if (!nonzero(o, dfp::kStaticFeatures)) continue;
+      const double h = std::atan2(o[3], o[2]) * 180 / M_PI;
+      doc.box(f.px(o[0]), f.py(o[1]), std::max(0.5, double(o[5])) * s, std::max(0.5, double(o[4])) * s, h,
+              {"#7f5f3f", "#d9c6a5", 1});
+    }
+    doc.end_group();
+  }
+  if (agents) {
+    doc.begin_group("agents");
+    for (int a = 0; a < c.agent_num; ++a) {
+      const float* track = agents + std::size_t(a) * T * dfp::kAgentFeatures;
+      Pts past;
+      for (int t = 0; t < T; ++t) {
+        const float* p = track + std::size_t(t) * dfp::kAgentFeatures;
+        if (nonzero(p, dfp::kAgentFeatures)) past.push_back({f.px(p[0]), f.py(p[1])});
+      }
+      const float* now = track + std::size_t(T - 1) * dfp::kAgentFeatures;
+      if (past.size() >= 2) doc.polyline(past, {"#6a8caf", "none", 1.2});
+      if (!nonzero(now, dfp::kAgentFeatures)) continue;
+      const double h = std::atan2(now[3], now[2]) * 180 / M_PI;
+      doc.box(f.px(now[0]), f.py(now[1]), std::max(0.5, double(now[7])) * s, std::max(0.5, double(now[6])) * s, h,
+              {"#2f5d8a", "#a9c4e0", 1});
+    }
+    for (const auto& n : neighbors) {  // DP's predicted neighbour futures
+      Pts p;
+      for (const auto& q : n) p.push_back({f.px(q.x), f.py(q.y)});
+      if (p.size() >= 2) doc.polyline(p, {"#2f5d8a", "none", 1, 0.8, "3 2"});
+    }
+    doc.end_group();
+  }
+
+  doc.begin_group("ego");
+  if (ego_past) {
+    Pts hist;
+    for (int t = 0; t < T; ++t) {
+      const float* p = ego_past + std::size_t(t) * ego_w;
+      if (nonzero(p, 4)) hist.push_back({f.px(p[0]), f.py(p[1])});
+    }
+    if (hist.size() >= 2) doc.polyline(hist, {"#444", "none", 2.5});
+  }
+  // The scene carries no ego size: a nominal 4.8 m x 2.0 m car.
+  const double ex = ego_now ? ego_now[0] : 0, ey = ego_now ? ego_now[1] : 0;
+  const double eh = ego_now ? std::atan2(ego_now[3], ego_now[2]) * 180 / M_PI : 0;
+  doc.box(f.px(ex), f.py(ey), 4.8 * s, 2.0 * s, eh, {"#222", "#f2c14e", 1.5});
+  doc.end_group();
+
+  doc.begin_group("plans");
+  for (const auto& p : plans) {
+    Pts pts = {{f.px(ex), f.py(ey)}};
+    for (const auto& q : *p.points) pts.push_back({f.px(q.x), f.py(q.y)});
+    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 3.0 : 2.0});
+  }
+  doc.end_group();
+
+  doc.end_group();  // scene
+
+  // Legend, top right inside the plot.
+  struct Item {
+    std::string label;
+    svg::Style style;
+    bool box;
+  };
+  std::vector<Item> items;
+  for (const auto& p : plans) items.push_back({p.label, {p.colour, "none", 3}, false});
+  items.push_back({"ego history", {"#444", "none", 2.5}, false});
+  items.push_back({"ego (nominal 4.8 x 2 m)", {"#222", "#f2c14e", 1}, true});
+  if (agents) items.push_back({"agents and their past", {"#2f5d8a", "#a9c4e0", 1}, true});
+  if (statics) items.push_back({"static objects", {"#7f5f3f", "#d9c6a5", 1}, true});
+  if (lanes) items.push_back({"lane centres and boundaries", {"#9a9a9a", "none", 1, -1, "6 4"}, false});
+  if (route) items.push_back({"route lanes", {"#b5e3b5", "none", 6}, false});
+  const double lw = 220, lh = 18.0 * double(items.size()) + 10, lx = f.left + f.width - lw - 8, ly = f.top + 8;
+  doc.begin_group("legend");
+  doc.rect(lx, ly, lw, lh, {"#bbb", "white", 1, 0.92});
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const double y = ly + 16 + 18.0 * double(i);
+    if (items[i].box)
+      doc.rect(lx + 10, y - 9, 24, 10, items[i].style);
+    else
+      doc.line(lx + 10, y - 4, lx + 34, y - 4, items[i].style);
+    doc.text(lx + 42, y, items[i].label, 11);
+  }
+  doc.end_group();
+  doc.save(path);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
-    dfp::cli::Args a(argc, argv, {"help", "worst-case", "quiet"});
+    dfp::cli::Args a(argc, argv, {"help", "worst-case", "quiet", "branches"});
     if (a.has("help") || argc == 1) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
     }
     a.only({"help", "model", "scene", "worst-case", "json", "csv", "seed", "w", "beta", "steps", "sigma-init",
-            "noise", "dump", "threads", "repeat", "quiet"});
+            "noise", "dump", "threads", "repeat", "quiet", "svg", "branches"});
     if (!a.has("model")) throw std::invalid_argument("missing --model");
     auto model = dfp::Model::load(a.get("model"));
     const dfp::Config& c = model->config();
@@ -162,6 +368,27 @@ int main(int argc, char** argv) {
             f << n + 1 << "," << p.t << "," << p.x << "," << p.y << "," << p.heading << "\n";
       }
       if (!f) throw dfp::Error(a.get("csv") + ": write failed");
+    }
+    if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
+    if (a.has("svg")) {
+      char wbuf[32];
+      std::snprintf(wbuf, sizeof wbuf, "%g", double(opt.cfg_weight.value_or(c.sampler.cfg_weight)));
+      std::vector<Curve> curves = {{std::string("plan (w = ") + wbuf + ")", "#d62728", &plan.ego}};
+      dfp::Plan unguided, guided;
+      if (a.has("branches")) {
+        dfp::PlanOptions b = opt;
+        b.trace = nullptr;
+        b.cfg_weight = 0.0f;
+        planner.plan(scene, b, unguided);
+        b.cfg_weight = 1.0f;
+        planner.plan(scene, b, guided);
+        curves.push_back({"unguided branch (w = 0)", "#1f77b4", &unguided.ego});
+        curves.push_back({"guided branch (w = 1)", "#2ca02c", &guided.ego});
+      }
+      const std::string caption = std::string(dfp::arch_name(c.arch)) + " " + c.signature() + ", seed " +
+                                  std::to_string(opt.seed) +
+                                  (a.has("scene") ? ", scene " + a.get("scene") : std::string(", worst-case scene"));
+      write_plan_svg(a.get("svg"), c, scene, curves, plan.neighbors, caption);
     }
     if (a.has("dump")) {
       dfp::io::TensorMap m;
