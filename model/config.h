@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -47,7 +48,7 @@ struct Config {
   // DFP: one entry (ego). DP: one per predicted agent (P entries).
   std::vector<Normalizer> state_normalizer;
   // Keyed by the .npz key.
-  std::map<std::string, Normalizer> observation_normalizer;
+  std::map<std::string, Normalizer, std::less<>> observation_normalizer;
   SamplerDefaults sampler;
 
   // Derived sizes.
@@ -80,7 +81,8 @@ struct ObservationKey {
   int features;
   bool normalized;  // has stats in args.json
 };
-std::vector<ObservationKey> observation_keys(Arch a);
+// A static table: no allocation (plan() validates scenes with it).
+std::span<const ObservationKey> observation_keys(Arch a);
 
 struct TensorSpec {
   std::string name;

@@ -1,5 +1,6 @@
 #include "runtime/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -51,16 +52,34 @@ constexpr RowRule kRowRules[] = {
 
 }  // namespace
 
+namespace {
+
+// The expected shape of `key` into d[0..3); returns the rank (0: unknown key).
+// No allocation: validate() runs inside plan().
+int scene_dims(const Config& c, std::string_view key, std::int64_t d[3]) {
+  auto set = [d](std::initializer_list<std::int64_t> v) {
+    int n = 0;
+    for (auto x : v) d[n++] = x;
+    return n;
+  };
+  if (key == "ego_current_state") return set({kEgoFeatures});
+  if (key == "ego_agent_past") return set({c.time_len, 4});
+  if (key == "neighbor_agents_past") return set({c.agent_num, c.time_len, kAgentFeatures});
+  if (key == "static_objects") return set({c.static_objects_num, kStaticFeatures});
+  if (key == "lanes") return set({c.lane_num, c.lane_len, kLaneFeatures});
+  if (key == "lanes_speed_limit") return set({c.lane_num, 1});
+  if (key == "lanes_has_speed_limit") return set({c.lane_num, 1});
+  if (key == "route_lanes") return set({c.route_num, c.route_len, kLaneFeatures});
+  return 0;
+}
+
+}  // namespace
+
 std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key) {
-  if (key == "ego_current_state") return {kEgoFeatures};
-  if (key == "ego_agent_past") return {c.time_len, 4};
-  if (key == "neighbor_agents_past") return {c.agent_num, c.time_len, kAgentFeatures};
-  if (key == "static_objects") return {c.static_objects_num, kStaticFeatures};
-  if (key == "lanes") return {c.lane_num, c.lane_len, kLaneFeatures};
-  if (key == "lanes_speed_limit") return {c.lane_num, 1};
-  if (key == "lanes_has_speed_limit") return {c.lane_num, 1};
-  if (key == "route_lanes") return {c.route_num, c.route_len, kLaneFeatures};
-  throw Error("unknown scene key '" + key + "'");
+  std::int64_t d[3];
+  const int n = scene_dims(c, key, d);
+  if (n == 0) throw Error("unknown scene key '" + key + "'");
+  return std::vector<std::int64_t>(d, d + n);
 }
 
 void Scene::set(const std::string& key, std::span<const float> data, std::vector<std::int64_t> shape) {
@@ -75,7 +94,7 @@ void Scene::set(const std::string& key, std::span<const float> data, std::vector
   arrays_[key] = SceneArray{std::move(shape), std::vector<float>(data.begin(), data.end())};
 }
 
-const SceneArray* Scene::find(const std::string& key) const {
+const SceneArray* Scene::find(std::string_view key) const {
   auto it = arrays_.find(key);
   return it == arrays_.end() ? nullptr : &it->second;
 }
@@ -85,15 +104,18 @@ void Scene::validate(const Config& c) const {
   // below read only well-shaped, finite arrays.
   for (const auto& k : observation_keys(c.arch)) {
     const SceneArray* a = find(k.key);
-    auto want = scene_shape(c, k.key);
-    if (!a) throw Error(std::string("scene: missing key '") + k.key + "' (expected shape " + io::shape_str(want) + ")");
+    std::int64_t want[3];
+    const int rank = scene_dims(c, k.key, want);
+    const bool ego_past = std::string_view(k.key) == "ego_agent_past";
+    if (!a)
+      throw Error(std::string("scene: missing key '") + k.key + "' (expected shape " +
+                  io::shape_str(scene_shape(c, k.key)) + ")");
+    bool ok = int(a->shape.size()) == rank && std::equal(a->shape.begin(), a->shape.end(), want);
     // ego_agent_past may carry more than x, y, cos, sin per step.
-    bool ok = a->shape == want;
-    if (!ok && std::string(k.key) == "ego_agent_past")
-      ok = a->shape.size() == 2 && a->shape[0] == want[0] && a->shape[1] >= 4;
+    if (!ok && ego_past) ok = a->shape.size() == 2 && a->shape[0] == want[0] && a->shape[1] >= 4;
     if (!ok)
       throw Error(std::string("scene: key '") + k.key + "' has shape " + io::shape_str(a->shape) + ", expected " +
-                  io::shape_str(want) + (std::string(k.key) == "ego_agent_past" ? " (or more than 4 features)" : ""));
+                  io::shape_str(scene_shape(c, k.key)) + (ego_past ? " (or more than 4 features)" : ""));
     for (std::size_t i = 0; i < a->data.size(); ++i)
       if (!std::isfinite(a->data[i]))
         throw Error(std::string("scene: key '") + k.key + "' value " + std::to_string(a->data[i]) +
@@ -103,7 +125,7 @@ void Scene::validate(const Config& c) const {
   // are not unit vectors, a speed-limit flag that is not a flag.
   const bool dfp = c.arch == Arch::dfp;
   for (const RowRule& r : kRowRules) {
-    if (!dfp && std::string(r.key) == "ego_agent_past") continue;
+    if (!dfp && std::string_view(r.key) == "ego_agent_past") continue;
     const SceneArray& a = *find(r.key);
     const std::size_t nf = std::size_t(a.shape.back());
     const std::size_t kin = r.kinematic ? std::size_t(r.kinematic) : nf;

@@ -7,6 +7,7 @@
 #include <map>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "model/config.h"
@@ -22,8 +23,8 @@ class Scene {
  public:
   // Copies `data` (C order, shape `shape`) under `key`.
   void set(const std::string& key, std::span<const float> data, std::vector<std::int64_t> shape);
-  const SceneArray* find(const std::string& key) const;
-  const std::map<std::string, SceneArray>& arrays() const { return arrays_; }
+  const SceneArray* find(std::string_view key) const;  // no allocation
+  const std::map<std::string, SceneArray, std::less<>>& arrays() const { return arrays_; }
 
   // Reads the keys the architecture uses from a DP .npz; bool arrays
   // (lanes_has_speed_limit) become 0/1, non-numeric ones (map_name, token)
@@ -40,7 +41,7 @@ class Scene {
   void validate(const Config& c) const;
 
  private:
-  std::map<std::string, SceneArray> arrays_;
+  std::map<std::string, SceneArray, std::less<>> arrays_;
 };
 
 // Expected shape of every key for the model's sizes.

@@ -84,3 +84,23 @@ TEST_CASE("scene npz errors name the key and the expected shape") {
                        (test::data("dp_small/scene_0.npz") + ": missing key 'ego_agent_past' (expected shape [21, 4])").c_str(),
                        Error);
 }
+
+TEST_CASE("the cached path gives the same bits as recomputing everything per call") {
+  for (const char* name : {"dfp_small", "dp_small"}) {
+    CAPTURE(name);
+    auto model = test::load_case(name);
+    PlannerOptions rec;
+    rec.recompute = true;
+    Planner cached(model), recomputed(model, rec);
+    for (int i = 0; i < 4; ++i) {
+      Scene scene = Scene::from_npz(test::data(std::string(name) + "/scene_" + std::to_string(i) + ".npz"),
+                                    model->config());
+      for (float w : {0.2f, 0.0f, 1.0f}) {
+        PlanOptions o;
+        o.seed = 11 + std::uint64_t(i);
+        o.cfg_weight = w;
+        CHECK(same_bits(cached.plan(scene, o), recomputed.plan(scene, o)));
+      }
+    }
+  }
+}
