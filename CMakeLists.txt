@@ -54,3 +54,6 @@ option(DFP_BUILD_FUZZERS "Build the libFuzzer targets (clang, the fuzz preset)" 
 if(DFP_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Installation and the CMake package (find_package(dfp)).
+include(cmake/DfpInstall.cmake)
