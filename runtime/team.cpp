@@ -25,6 +25,8 @@ namespace {
 // (a futex): long enough to span the gaps between the ops of one plan,
 // short enough that an idle planner costs nothing between 10 Hz cycles.
 constexpr int kSpinIterations = 1 << 17;
+// How long the caller spins for the others to finish an op before it yields.
+constexpr int kWaitSpins = 1 << 12;
 
 void pin(pthread_t t, int cpu) {
   cpu_set_t set;
@@ -75,7 +77,17 @@ void Team::run(int nth, void* ctx, Fn fn) {
   fn(ctx, 0);
   // Every worker acknowledges every job, also those with nothing to do, so
   // the next job never races a slow worker still reading this one.
-  while (done_.load(std::memory_order_acquire) != n_ - 1) DFP_PAUSE();
+  // Spin: on dedicated cores the others finish within microseconds. Past
+  // the spin budget a member was preempted (a shared machine): yield rather
+  // than burn the CPU it may be waiting for.
+  for (int spins = 0; done_.load(std::memory_order_acquire) != n_ - 1;) {
+    if (++spins < kWaitSpins) {
+      DFP_PAUSE();
+    } else {
+      sched_yield();
+      spins = 0;
+    }
+  }
 }
 
 void Team::worker(int id) {

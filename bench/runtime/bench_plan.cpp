@@ -1,0 +1,235 @@
+// Latency of the planner on the default DFP size (or --model / DFP_BENCH_MODEL):
+// the fp32 FMA peak of this machine measured in the same binary, the
+// encoder, one denoiser call with both CFG branches, the full plan with
+// w = 0.2, the unguided plan, on a worst-case scene (every slot valid) and
+// a typical one (golden scene_0), for 1 and 2 threads, with the cached
+// planner against the recompute-everything baseline. Counters: GFLOP/s and
+// the fraction of the in-run 2-thread FMA peak ("peak_frac").
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <thread>
+#include <vector>
+
+#include "kernels/kernels.h"
+#include "model/format.h"
+#include "model/io/readers.h"
+#include "runtime/model_file.h"
+#include "runtime/planner.h"
+
+namespace dfp::kernels::bench {
+float f32_fma_peak__avx512(std::int64_t iters);
+float f32_fma_peak__avx2(std::int64_t iters);
+int f32_fma_peak_lanes__avx512();
+int f32_fma_peak_lanes__avx2();
+}  // namespace dfp::kernels::bench
+
+namespace {
+
+using namespace dfp;
+
+std::shared_ptr<const Model> g_model;
+Scene g_worst, g_typical;
+double g_peak1 = 0, g_peak2 = 0;  // GFLOP/s, best ISA, 1 and 2 threads
+
+// Peak of the best ISA with `threads` threads running the probe at once (wall time).
+double measure_peak(int threads) {
+  using namespace dfp::kernels::bench;
+  using Fn = float (*)(std::int64_t);
+  Fn fn = nullptr;
+  int lanes = 0;
+  if (kernels::isa_supported(kernels::Isa::avx512)) fn = f32_fma_peak__avx512, lanes = f32_fma_peak_lanes__avx512();
+  else if (kernels::isa_supported(kernels::Isa::avx2)) fn = f32_fma_peak__avx2, lanes = f32_fma_peak_lanes__avx2();
+  if (!fn) return 0;
+  const std::int64_t iters = 20'000'000;
+  double best = 0;
+  for (int rep = 0; rep < 5; ++rep) {
+    auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::thread> ts;
+    std::vector<float> sink(static_cast<std::size_t>(threads));
+    for (int i = 0; i < threads; ++i) ts.emplace_back([&, i] { sink[std::size_t(i)] = fn(iters); });
+    for (auto& t : ts) t.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    benchmark::DoNotOptimize(sink.data());
+    best = std::max(best, 2.0 * double(iters) * lanes * threads / s / 1e9);
+  }
+  return best;
+}
+
+// Multiply-adds x 2 of the encoder on a scene with `agents`, `statics`, `lanes` valid.
+double encoder_flops(const Config& c, int agents, int statics, int lanes) {
+  const double D = c.hidden_dim, T = kMixerTokens, Ch = kMixerChannels, Nc = c.context_tokens();
+  auto mixer = [](double t, double ch) { return 2 * t * t * ch + 2 * t * ch * ch; };
+  auto item = [&](double steps, double feat) {
+    return steps * (feat * Ch + Ch * Ch) + T * steps * Ch + T * T * Ch + c.encoder_depth * mixer(T, Ch) + Ch * D +
+           D * D;
+  };
+  const double RP = double(c.route_num) * c.route_len, RT = kRouteTokens, RC = kRouteChannels;
+  double f = agents * item(c.time_len, 9) + lanes * item(c.lane_len, 8) + statics * (10 * D + D * D);
+  f += Nc * 7 * D + c.encoder_depth * Nc * (12 * D * D + 2 * Nc * D) + c.decoder_depth * Nc * 2 * D * D;
+  f += RP * (4 * RC + RC * RC) + RT * RP * RC + RT * RT * RC + mixer(RT, RC) + RC * D + D * D;
+  return 2 * f;
+}
+
+// One DFP denoiser call with `branches` branches (cached path).
+double call_flops(const Config& c, int branches) {
+  const double D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim(), Nc = c.context_tokens();
+  const double P = branches * c.history_chunks() + c.future_chunks();
+  double f = P * (tok * kPreprojHidden + kPreprojHidden * D);
+  f += c.decoder_depth * (M * 14 * D * D + 2 * branches * N * N * D + 2 * M * Nc * D);
+  f += M * (4 * D * D + 4 * D * tok);
+  return 2 * f;
+}
+
+double plan_flops(const Config& c, const Scene& s, int branches) {
+  int agents = 0, statics = 0, lanes = 0;
+  auto valid_rows = [&](const char* key, int rows, int per_row, int check) {
+    const SceneArray* a = s.find(key);
+    int n = 0;
+    for (int r = 0; r < rows; ++r) {
+      bool any = false;
+      for (int i = 0; i < per_row && !any; ++i)
+        for (int f = 0; f < check; ++f) any |= a->data[(std::size_t(r) * per_row + i) * a->shape.back() + f] != 0;
+      n += any;
+    }
+    return n;
+  };
+  agents = valid_rows("neighbor_agents_past", c.agent_num, c.time_len, 8);
+  statics = valid_rows("static_objects", c.static_objects_num, 1, kStaticFeatures);
+  lanes = valid_rows("lanes", c.lane_num, c.lane_len, 8);
+  return encoder_flops(c, agents, statics, lanes) + (c.sampler.steps + 1) * call_flops(c, branches);
+}
+
+void counters(benchmark::State& st, double flops) {
+  st.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+  st.counters["peak_GFLOP/s"] = g_peak2;
+}
+
+void BM_peak(benchmark::State& st) {
+  for (auto _ : st) benchmark::DoNotOptimize(st.range(0) == 1 ? g_peak1 : g_peak2);
+  st.counters["GFLOP/s"] = st.range(0) == 1 ? g_peak1 : g_peak2;
+  st.SetLabel(kernels::isa_name(kernels::active_isa()));
+}
+
+const Scene& scene_of(int which) { return which == 0 ? g_worst : g_typical; }
+const char* scene_name(int which) { return which == 0 ? "worst" : "typical"; }
+
+// args: scene (0 worst, 1 typical), threads, recompute
+void BM_encoder(benchmark::State& st) {
+  PlannerOptions po;
+  po.threads = int(st.range(1));
+  Planner p(g_model, po);
+  const Scene& s = scene_of(int(st.range(0)));
+  for (auto _ : st) p.encode(s);
+  const double f = plan_flops(g_model->config(), s, 0);
+  counters(st, f);
+  st.counters["peak_frac"] = benchmark::Counter(f / 1e9 / g_peak2, benchmark::Counter::kIsIterationInvariantRate);
+  st.SetLabel(scene_name(int(st.range(0))));
+}
+
+// One denoiser call with both branches: median call time of full plans,
+// reported as manual time.
+void BM_denoiser_call(benchmark::State& st) {
+  PlannerOptions po;
+  po.threads = int(st.range(1));
+  po.recompute = st.range(2) != 0;
+  Planner p(g_model, po);
+  const Scene& s = scene_of(int(st.range(0)));
+  PhaseTimes prof;
+  PlanOptions o;
+  o.profile = &prof;
+  Plan plan;
+  p.plan(s, o, plan);
+  for (auto _ : st) {
+    p.denoise(o, plan);
+    std::vector<double> calls(prof.denoiser, prof.denoiser + prof.calls);
+    std::nth_element(calls.begin(), calls.begin() + calls.size() / 2, calls.end());
+    st.SetIterationTime(calls[calls.size() / 2] / 1e3);
+  }
+  counters(st, call_flops(g_model->config(), 2));
+  st.SetLabel(po.recompute ? "recompute" : "cached");
+}
+
+// args: scene, threads, recompute, w*10
+void BM_plan(benchmark::State& st) {
+  PlannerOptions po;
+  po.threads = int(st.range(1));
+  po.recompute = st.range(2) != 0;
+  Planner p(g_model, po);
+  const Scene& s = scene_of(int(st.range(0)));
+  PlanOptions o;
+  o.cfg_weight = float(st.range(3)) / 10.0f;
+  Plan plan;
+  for (auto _ : st) p.plan(s, o, plan);
+  const int branches = st.range(3) == 0 || st.range(3) == 10 ? 1 : 2;
+  counters(st, plan_flops(g_model->config(), s, branches));
+  st.SetLabel(std::string(scene_name(int(st.range(0)))) + (po.recompute ? " recompute" : " cached") +
+              (branches == 1 ? " unguided" : " cfg"));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string model = std::getenv("DFP_BENCH_MODEL") ? std::getenv("DFP_BENCH_MODEL") : "";
+  std::string typical = std::string(DFP_SOURCE_DIR) + "/tests/data/dfp_small/scene_0.npz";
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--model=", 0) == 0) model = a.substr(8);
+    else if (a.rfind("--scene=", 0) == 0) typical = a.substr(8);
+    else rest.push_back(argv[i]);
+  }
+  if (model.empty()) {
+    // The default DFP size with random weights (timing does not depend on them).
+    Config c;
+    set_default_normalizers(c);
+    c.predicted_neighbor_num = 0;
+    auto bytes = build_model_file(c, random_weights(c, 1), "bench_plan");
+    g_model = Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), "default"));
+  } else {
+    g_model = Model::load(model);
+  }
+  const Config& c = g_model->config();
+  g_worst = Scene::worst_case(c);
+  // The typical scene is golden scene_0 (a small case): its agents and lanes
+  // fill the first slots of the default size, the rest stays padding.
+  {
+    const io::TensorMap small = io::read_npz(typical);
+    for (const auto& [key, arr] : g_worst.arrays()) {
+      SceneArray dst = arr;
+      std::fill(dst.data.begin(), dst.data.end(), 0.0f);
+      if (auto it = small.find(key); it != small.end()) {
+        // The leading rows that fit (the trailing dimensions agree).
+        const std::vector<float> src = it->second.to_f32();
+        const std::size_t n = std::min(src.size(), dst.data.size());
+        std::copy(src.begin(), src.begin() + std::ptrdiff_t(n), dst.data.begin());
+      }
+      g_typical.set(key, dst.data, dst.shape);
+    }
+  }
+  g_peak1 = measure_peak(1);
+  g_peak2 = measure_peak(2);
+  std::fprintf(stderr, "model %s, ISA %s, FMA peak %.1f GFLOP/s (1 thread), %.1f (2 threads)\n",
+               c.signature().c_str(), kernels::isa_name(kernels::active_isa()), g_peak1, g_peak2);
+
+  benchmark::RegisterBenchmark("fma_peak", BM_peak)->Arg(1)->Arg(2)->Iterations(1);
+  for (int threads : {1, 2}) {
+    for (int sc : {0, 1}) benchmark::RegisterBenchmark("encoder", BM_encoder)->Args({sc, threads})->Unit(benchmark::kMillisecond);
+    for (int rec : {0, 1})
+      benchmark::RegisterBenchmark("denoiser_call_both_branches", BM_denoiser_call)
+          ->Args({0, threads, rec})
+          ->UseManualTime()
+          ->Unit(benchmark::kMicrosecond);
+    for (int sc : {0, 1})
+      for (int rec : {0, 1})
+        benchmark::RegisterBenchmark("plan_cfg", BM_plan)->Args({sc, threads, rec, 2})->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark("plan_unguided", BM_plan)->Args({0, threads, 0, 0})->Unit(benchmark::kMillisecond);
+  }
+  int n = int(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
