@@ -1,0 +1,32 @@
+# dfp-bench's library, the SVG writer, the tools' command lines and the
+# installed package (find_package(dfp) from another project).
+dfp_add_test(test_tools_bench SOURCES test_bench.cpp LIBS dfp_bench_lib)
+dfp_add_test(test_tools_svg SOURCES test_svg.cpp LIBS dfp_bench_lib dfp_svg)
+
+# A tiny random model for the command-line tests.
+set(DFP_TOOLS_TEST_DIR "${CMAKE_CURRENT_BINARY_DIR}/work")
+file(MAKE_DIRECTORY "${DFP_TOOLS_TEST_DIR}")
+add_test(NAME tools_tiny_model
+         COMMAND dfp-export --random --arch dfp --hidden_dim 64 --num_heads 2 --encoder_depth 1 --decoder_depth 1
+                 --agent_num 4 --lane_num 6 --route_num 2 --seed 3 -o "${DFP_TOOLS_TEST_DIR}/tiny.dfp")
+set_tests_properties(tools_tiny_model PROPERTIES FIXTURES_SETUP dfp_tiny_model)
+
+# dfp-bench and dfp-plan --svg end to end; leaves the pictures that
+# test_tools_svg checks for well-formedness and element counts.
+add_test(NAME tools_cli
+         COMMAND "${CMAKE_COMMAND}" -DBENCH=$<TARGET_FILE:dfp-bench> -DPLAN=$<TARGET_FILE:dfp-plan>
+                 -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp -DWORK=${DFP_TOOLS_TEST_DIR}
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/tools_cli.cmake")
+set_tests_properties(tools_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model FIXTURES_SETUP dfp_tool_pictures
+                                          TIMEOUT 120)
+set_tests_properties(test_tools_svg PROPERTIES FIXTURES_REQUIRED dfp_tool_pictures)
+target_compile_definitions(test_tools_svg PRIVATE DFP_TOOLS_TEST_DIR="${DFP_TOOLS_TEST_DIR}")
+
+# cmake --install into a temporary prefix, then configure, build and run
+# examples/embed against it with find_package(dfp): what an embedder does.
+add_test(NAME tools_install_embed
+         COMMAND "${CMAKE_COMMAND}" -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-embed "-DGENERATOR=${CMAKE_GENERATOR}"
+                 -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
+set_tests_properties(tools_install_embed PROPERTIES TIMEOUT 300)
