@@ -4,10 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstdio>
 #include <cstring>
+#include <mutex>
 
 #include "model/io/error.h"
 #include "runtime/model_file.h"
+#include "runtime/generated.h"
 #include "runtime/schedule.h"
 
 namespace dfp {
@@ -182,6 +185,7 @@ struct Session::Buffers {
   std::vector<double> rtimes;                     // time of each denoiser row
   std::vector<std::uint8_t> dmask;
   std::vector<AlignedFloats> scratch, tz, th;  // per thread
+  std::vector<float*> scratch_ptrs;
   // Sampler.
   AlignedFloats state, x0, prev0, prev1, hist, cur, noise_T, noise_u, noise_g, fused, stitched;
   std::vector<double> times;
@@ -191,6 +195,21 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
     : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(options.threads, cores),
       b_(std::make_unique<Buffers>()) {
   recompute_ = options.recompute;
+  if (options.kernels != KernelPath::generic) gen_ = gen::find(c_.signature());
+  if (options.kernels == KernelPath::generated && !gen_)
+    throw Error("planner: no generated kernels for " + c_.signature() +
+                " in this build (rebuild with -DDFP_KERNEL_MODELS=<model.dfp>)");
+  if (options.kernels == KernelPath::automatic && !gen_) {
+    // Said once per signature and process.
+    static std::mutex mu;
+    static std::vector<std::string> told;
+    std::lock_guard<std::mutex> lock(mu);
+    if (std::find(told.begin(), told.end(), c_.signature()) == told.end()) {
+      told.push_back(c_.signature());
+      std::fprintf(stderr, "dfp: no generated kernels for %s in this build; running the generic path\n",
+                   c_.signature().c_str());
+    }
+  }
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
   if (max_steps_ > PhaseTimes::kMaxCalls - 1)
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +
@@ -264,6 +283,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   const std::size_t item = std::size_t(std::max(kMixerTokens * kMixerChannels, kRouteTokens * kRouteChannels));
   for (int i = 0; i < team_.size(); ++i) {
     b.scratch.emplace_back(std::size_t(std::max<std::size_t>(Nc, M)) + 16);
+    b.scratch_ptrs.push_back(nullptr);
     b.tz.emplace_back(item);
     b.th.emplace_back(item);
   }
@@ -282,6 +302,8 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
 }
 
 Session::~Session() = default;
+
+const char* Session::kernel_path() const { return gen_ ? gen_->generator : "generic"; }
 
 // ---------------------------------------------------------------------------
 // Op wrappers: split the work, call the kernels.
@@ -394,6 +416,10 @@ void Session::token_mlp(const rt::TokenMlp& w, int channels, const float* z, flo
 // The token half of DP's MixerBlock on one item x [tokens][channels]:
 // x += tokens_mlp(norm1(x)^T)^T, computed as W . norm1(x) without transposes.
 void Session::mixer_item(const rt::Mixer& w, float* x, float* z, float* hid) {
+  if (gen_ && gen_->mixer_tokens) {
+    gen_->mixer_tokens({&w, x, z, hid});
+    return;
+  }
   kernels::layernorm(w.n_tokens, w.n_channels, x, w.n_channels, w.norm1.w, w.norm1.b, 1e-5f, nullptr, nullptr, 0, z,
                      w.n_channels);
   token_mlp(w.tokens, w.n_channels, z, hid, x, true);
@@ -689,6 +715,16 @@ Epilogue gated(const float* gate, int ldg) {
 
 }  // namespace
 
+gen::DitCall Session::dit_call(std::size_t blk, int branches, int tokens, const int* rowt,
+                               const std::uint8_t* key_mask) {
+  Buffers& b = *b_;
+  std::vector<AlignedFloats>& sc = b.scratch;
+  for (std::size_t i = 0; i < sc.size(); ++i) b.scratch_ptrs[i] = sc[i].data();
+  return {&w_.dit[blk], branches, tokens, branches * tokens, b.h.data(), block_table(blk), ada_width(), rowt,
+          b.kv[blk].data(), c_.context_tokens(), key_mask, b.a.data(), b.dqkv.data(), b.dq.data(), b.do_.data(),
+          b.dhidden.data(), b.gates.data(), b.scratch_ptrs.data(), &team_};
+}
+
 int Session::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
 
 float* Session::block_table(std::size_t blk) {
@@ -767,6 +803,10 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
       std::memcpy(g + D, row + 5 * D, sizeof(float) * D);
       std::memcpy(g + 2 * D, row + 8 * D, sizeof(float) * D);
     }
+    if (gen_ && gen_->dit_block) {
+      gen_->dit_block(dit_call(blk, branches, N, rowt, nullptr));
+      continue;
+    }
     // Self-attention over the N tokens of each branch.
     layernorm_modulated(M, h, w.norm1, tab, A, 0, rowt, b.a.data());
     linear(M, b.a.data(), D, w.attn.in, Epilogue{}, b.dqkv.data(), 3 * D, 0, 3 * D);
@@ -793,6 +833,10 @@ void Session::final_layer(int m, const int* rowt, float* out) {
   const int D = c_.hidden_dim, tok = c_.token_dim();
   Buffers& b = *b_;
   const rt::FinalLayer& f = w_.final_layer;
+  if (gen_ && gen_->final_layer) {
+    gen_->final_layer({&f, m, b.h.data(), b.ftab.data(), rowt, b.a.data(), b.fin.data(), out, &team_});
+    return;
+  }
   layernorm_modulated(m, b.h.data(), f.norm_final, b.ftab.data(), 2 * D, 0, rowt, b.a.data());
   layernorm(m, b.a.data(), D, f.proj0, nullptr, nullptr, 0, b.a.data(), D);
   Epilogue gt;
@@ -820,6 +864,10 @@ void Session::denoise_dp(const float* x, int tidx, float* out) {
   Epilogue store;  // DP's cross-attention and mlp2 replace h: no residual
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     const rt::DitBlock& w = w_.dit[blk];
+    if (gen_ && gen_->dit_block) {
+      gen_->dit_block(dit_call(blk, 1, M, rowt, b.dmask.data()));
+      continue;
+    }
     const float* mod = block_table(blk) + std::size_t(tidx) * A;
     layernorm(M, h, D, w.norm1, mod, mod + D, 0, b.a.data(), D);
     linear(M, b.a.data(), D, w.attn.in, Epilogue{}, b.dqkv.data(), 3 * D, 0, 3 * D);

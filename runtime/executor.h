@@ -122,6 +122,11 @@ struct BoundWeights {
   static std::unique_ptr<BoundWeights> bind(const ModelFile& f);
 };
 
+namespace gen {
+struct KernelSet;
+struct DitCall;
+}  // namespace gen
+
 class Session {
  public:
   Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores);
@@ -131,6 +136,7 @@ class Session {
   void denoise(const PlanOptions& options, Plan& out);
   int threads() const { return team_.size(); }
   const std::vector<int>& cores() const { return team_.cores(); }
+  const char* kernel_path() const;
 
  private:
   struct Buffers;
@@ -140,6 +146,7 @@ class Session {
   // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
   void condition(int rows, const double* t);
   int ada_width() const;
+  gen::DitCall dit_call(std::size_t block, int branches, int tokens, const int* rowt, const std::uint8_t* key_mask);
   float* block_table(std::size_t block);
   void modulation_tables(int rows);
   void layernorm_modulated(int m, const float* h, const rt::Norm& w, const float* table, int ld, int shift,
@@ -171,6 +178,7 @@ class Session {
   int max_steps_ = 0;
   int table_rows_ = 0;      // rows of the modulation tables
   Schedule sched_;
+  const gen::KernelSet* gen_ = nullptr;  // generated kernels for this signature, if any
 };
 
 }  // namespace dfp

@@ -34,6 +34,8 @@ Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : m
 
 const std::vector<int>& Planner::cores() const { return session_->cores(); }
 
+const char* Planner::kernel_path() const { return session_->kernel_path(); }
+
 Planner::~Planner() = default;
 
 int Planner::threads() const { return session_->threads(); }

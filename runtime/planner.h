@@ -88,8 +88,15 @@ struct Plan {
   std::vector<float> ego_norm;                          // F x 4, normalised units
 };
 
+// Which kernels run the blocks: the generated, size-specialised ones when
+// this build has them for the model's signature (automatic; otherwise the
+// generic path, said once on stderr), or one path forced (generated: an
+// error when there are none).
+enum class KernelPath { automatic, generic, generated };
+
 struct PlannerOptions {
   int threads = 2;
+  KernelPath kernels = KernelPath::automatic;
   // Pin each planner thread to one CPU: member 0 is the thread that
   // constructs the Planner (and must call plan()), the others are the
   // planner's own. `cores` names the CPUs; empty = the first `threads` CPUs
@@ -129,6 +136,8 @@ class Planner {
   int threads() const;
   // The CPUs the threads are pinned to (empty: not pinned).
   const std::vector<int>& cores() const;
+  // "generated (<generator>)" or "generic".
+  const char* kernel_path() const;
 
  private:
   std::shared_ptr<const Model> model_;

@@ -1,0 +1,7 @@
+// The empty registry of a build without generated kernels.
+#include "runtime/generated.h"
+
+namespace dfp::gen::detail {
+extern const KernelSet* const kSets[] = {nullptr};
+extern const int kSetCount = 0;
+}  // namespace dfp::gen::detail
