@@ -25,7 +25,7 @@ TEST_CASE("svg: a document is well-formed with the expected elements") {
   d.rect(1, 2, 3, 4, {"black", "red", 1});
   d.box(100, 100, 40, 20, 30, {"black", "blue"});
   d.polyline({{0, 0}, {10, 10}, {20, 5}}, {"green", "none", 2, 0.5, "4 2"});
-  d.polyline({{0.126, -0.004}}, {"green"});
+  d.polyline({{0.126, -0.04}}, {"green"});
   d.end_group();
   d.begin_clipped_group("clipped", 0, 0, 50, 50);
   d.line(0, 0, 100, 100, {"#123456"});
@@ -49,7 +49,7 @@ TEST_CASE("svg: a document is well-formed with the expected elements") {
   CHECK(r.count.at("title") == 1);
   CHECK(s.find("xmlns=\"http://www.w3.org/2000/svg\"") != std::string::npos);
   CHECK(s.find("latency &lt; 5 ms &amp; &quot;p99&quot;") != std::string::npos);
-  CHECK(s.find("points=\"0.13,0\"") != std::string::npos);  // two decimals, no "-0"
+  CHECK(s.find("points=\"0.1,0\"") != std::string::npos);  // one decimal, no "-0"
   CHECK(s.find("stroke-dasharray=\"4 2\"") != std::string::npos);
   CHECK(s.find("rotate(-30)") != std::string::npos);          // counter-clockwise on screen
 }

@@ -10,11 +10,12 @@ namespace dfp::svg {
 
 namespace {
 
-// Locale-independent, at most two decimals, no trailing zeros: "12.5", "-3", "0.07".
+// Locale-independent, at most one decimal (a tenth of a pixel), no trailing
+// zeros: "12.5", "-3", "0.1".
 std::string num(double v) {
   if (!std::isfinite(v)) v = 0;
   char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, 2);
+  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, 1);
   std::string s(buf, r.ptr);
   if (s.find('.') != std::string::npos) {
     while (s.back() == '0') s.pop_back();

@@ -560,11 +560,11 @@ std::string latency_svg(const Report& head, const Report* base) {
     doc.text(f.px(f.x1), f.top + f.height + 13, "max", 10, "middle");
     for (const auto& [v, st] : lines) {
       if (v.empty()) continue;
-      // 200 points evenly spaced on the tail scale of this line (its max at log10(n)).
+      // 120 points evenly spaced on the tail scale of this line (its max at log10(n)).
       std::vector<std::pair<double, double>> pts;
       const double xend = std::log10(double(std::max<std::size_t>(v.size(), 2)));
-      for (int i = 0; i < 200; ++i) {
-        const double x = xend * i / 199, q = i == 199 ? 1.0 : 1 - std::pow(10.0, -x);
+      for (int i = 0; i < 120; ++i) {
+        const double x = xend * i / 119, q = i == 119 ? 1.0 : 1 - std::pow(10.0, -x);
         pts.push_back({f.px(x), f.py(percentile(v, 100 * q))});
       }
       doc.polyline(pts, st);

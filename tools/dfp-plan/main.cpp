@@ -269,6 +269,7 @@ int main(int argc, char** argv) {
     }
     a.only({"help", "model", "scene", "worst-case", "json", "csv", "seed", "w", "beta", "steps", "sigma-init",
             "noise", "dump", "threads", "repeat", "quiet", "svg", "branches"});
+    if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
     if (!a.has("model")) throw std::invalid_argument("missing --model");
     auto model = dfp::Model::load(a.get("model"));
     const dfp::Config& c = model->config();
@@ -369,7 +370,6 @@ int main(int argc, char** argv) {
       }
       if (!f) throw dfp::Error(a.get("csv") + ": write failed");
     }
-    if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
     if (a.has("svg")) {
       char wbuf[32];
       std::snprintf(wbuf, sizeof wbuf, "%g", double(opt.cfg_weight.value_or(c.sampler.cfg_weight)));
