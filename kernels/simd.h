@@ -139,10 +139,37 @@ DFP_INLINE vf<A> hsum_rows(const vf<A>* rows) {
 
 // Activations, same formulas as kernels/reference.cpp. Accuracy is that of
 // xsimd's erf/tanh/exp (Cephes/Boost.SIMD, a few ulp); tests/kernels hold it.
+// erf in two branches of one polynomial each (N. Juffa's erff, < 1 ulp per
+// branch): about half the work of xsimd::erf, which evaluates three ranges
+// per lane; GELU in the encoder's GEMM epilogues is where it is measured
+// (perf: the epilogue was 14% of a plan with xsimd::erf).
+template <class A>
+DFP_INLINE vf<A> erf_fast(const vf<A>& a) {
+  using V = vf<A>;
+  const V t = xsimd::abs(a), s = a * a;
+  // |a| > 0.927734375: erf = 1 - exp(p(t)).
+  V r = fmadd<A>(V(-1.72853470e-5f), t, V(3.83197126e-4f));
+  V u = fmadd<A>(V(-3.88396438e-3f), t, V(2.42546219e-2f));
+  r = fmadd<A>(r, s, u);
+  r = fmadd<A>(r, t, V(-1.06777877e-1f));
+  r = fmadd<A>(r, t, V(-6.34846687e-1f));
+  r = fmadd<A>(r, t, V(-1.28717512e-1f));
+  r = fmadd<A>(r, t, -t);
+  const V big = xsimd::copysign(V(1.0f) - xsimd::exp(r), a);
+  // |a| <= 0.927734375: odd polynomial.
+  V p = V(-5.96761703e-4f);
+  p = fmadd<A>(p, s, V(4.99119423e-3f));
+  p = fmadd<A>(p, s, V(-2.67681349e-2f));
+  p = fmadd<A>(p, s, V(1.12819925e-1f));
+  p = fmadd<A>(p, s, V(-3.76125336e-1f));
+  p = fmadd<A>(p, s, V(1.28379166e-1f));
+  const V small = fmadd<A>(p, a, a);
+  return xsimd::select(t > V(0.927734375f), big, small);
+}
 template <class A>
 DFP_INLINE vf<A> gelu_erf(const vf<A>& x) {
   const vf<A> half(0.5f), one(1.0f), rsqrt2(0.70710678118654752440f);
-  return half * x * (one + xsimd::erf(x * rsqrt2));
+  return half * x * (one + erf_fast<A>(x * rsqrt2));
 }
 template <class A>
 DFP_INLINE vf<A> gelu_tanh(const vf<A>& x) {
