@@ -1,5 +1,6 @@
 #include "model/config.h"
 
+#include <climits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -14,44 +15,74 @@ namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw Error(msg); }
 
-}  // namespace
+// The loader's bound on every size (runtime/model_file.cpp): far above any
+// real model, low enough that no size arithmetic in int overflows.
+constexpr int kMaxSize = 65536;
 
-void Config::validate() const {
+// The sizes part of Config::validate(), which parse_args_json also runs before
+// it sizes anything (the state normalisers) by them.
+void check_sizes(const Config& c) {
   const std::pair<const char*, int> positive[] = {
-      {"hidden_dim", hidden_dim},     {"num_heads", num_heads},
-      {"encoder_depth", encoder_depth}, {"decoder_depth", decoder_depth},
-      {"agent_num", agent_num},       {"time_len", time_len},
-      {"lane_num", lane_num},         {"lane_len", lane_len},
-      {"route_num", route_num},       {"route_len", route_len},
-      {"future_len", future_len},
+      {"hidden_dim", c.hidden_dim},       {"num_heads", c.num_heads},
+      {"encoder_depth", c.encoder_depth}, {"decoder_depth", c.decoder_depth},
+      {"agent_num", c.agent_num},         {"time_len", c.time_len},
+      {"lane_num", c.lane_num},           {"lane_len", c.lane_len},
+      {"route_num", c.route_num},         {"route_len", c.route_len},
+      {"future_len", c.future_len},
   };
   for (auto& [name, v] : positive)
     if (v <= 0) fail(std::string("size ") + name + " = " + std::to_string(v) + ": expected a positive number");
-  if (static_objects_num < 0)
-    fail("size static_objects_num = " + std::to_string(static_objects_num) + ": expected >= 0");
-  if (hidden_dim % num_heads != 0)
-    fail("hidden_dim = " + std::to_string(hidden_dim) + " is not divisible by num_heads = " + std::to_string(num_heads));
-  if (lane_len < 1) fail("lane_len must be >= 1");
+  const std::pair<const char*, int> bounded[] = {
+      {"hidden_dim", c.hidden_dim},       {"num_heads", c.num_heads},
+      {"encoder_depth", c.encoder_depth}, {"decoder_depth", c.decoder_depth},
+      {"agent_num", c.agent_num},         {"time_len", c.time_len},
+      {"static_objects_num", c.static_objects_num},
+      {"lane_num", c.lane_num},           {"lane_len", c.lane_len},
+      {"route_num", c.route_num},         {"route_len", c.route_len},
+      {"future_len", c.future_len},       {"history_len", c.history_len},
+      {"chunk_len", c.chunk_len},         {"chunk_stride", c.chunk_stride},
+      {"predicted_neighbor_num", c.predicted_neighbor_num},
+  };
+  for (auto& [name, v] : bounded)
+    if (v > kMaxSize)
+      fail(std::string("size ") + name + " = " + std::to_string(v) + ": expected at most " + std::to_string(kMaxSize));
+  if (std::int64_t(c.route_num) * c.route_len > kMaxSize)
+    fail("route_num * route_len = " + std::to_string(std::int64_t(c.route_num) * c.route_len) +
+         ": expected at most " + std::to_string(kMaxSize) + " route points");
+  if (c.static_objects_num < 0)
+    fail("size static_objects_num = " + std::to_string(c.static_objects_num) + ": expected >= 0");
+  if (c.hidden_dim % c.num_heads != 0)
+    fail("hidden_dim = " + std::to_string(c.hidden_dim) + " is not divisible by num_heads = " + std::to_string(c.num_heads));
+  if (c.lane_len < 1) fail("lane_len must be >= 1");
+  if (c.arch == Arch::dfp) {
+    if (c.chunk_len <= 0) fail("size chunk_len = " + std::to_string(c.chunk_len) + ": expected a positive number");
+    if (c.chunk_stride <= 0 || c.chunk_stride > c.chunk_len)
+      fail("chunk_stride = " + std::to_string(c.chunk_stride) + ": expected 1 .. chunk_len = " + std::to_string(c.chunk_len));
+    if (c.history_len < 0 || c.history_len % c.chunk_len != 0)
+      fail("history_len = " + std::to_string(c.history_len) + " does not divide into chunks of chunk_len = " +
+           std::to_string(c.chunk_len));
+    if (c.history_len >= c.time_len)
+      fail("history_len = " + std::to_string(c.history_len) + " needs time_len >= " + std::to_string(c.history_len + 1) +
+           ", got time_len = " + std::to_string(c.time_len));
+    if (c.future_len < c.chunk_len || (c.future_len - c.chunk_len) % c.chunk_stride != 0)
+      fail("future_len = " + std::to_string(c.future_len) + " does not divide into chunks: (future_len - chunk_len) = " +
+           std::to_string(c.future_len - c.chunk_len) + " is not a non-negative multiple of chunk_stride = " +
+           std::to_string(c.chunk_stride));
+  } else {
+    if (c.predicted_neighbor_num < 0 || c.predicted_neighbor_num > c.agent_num)
+      fail("predicted_neighbor_num = " + std::to_string(c.predicted_neighbor_num) + ": expected 0 .. agent_num = " +
+           std::to_string(c.agent_num));
+  }
+}
+
+}  // namespace
+
+void Config::validate() const {
+  check_sizes(*this);
   if (arch == Arch::dfp) {
-    if (chunk_len <= 0) fail("size chunk_len = " + std::to_string(chunk_len) + ": expected a positive number");
-    if (chunk_stride <= 0 || chunk_stride > chunk_len)
-      fail("chunk_stride = " + std::to_string(chunk_stride) + ": expected 1 .. chunk_len = " + std::to_string(chunk_len));
-    if (history_len < 0 || history_len % chunk_len != 0)
-      fail("history_len = " + std::to_string(history_len) + " does not divide into chunks of chunk_len = " +
-           std::to_string(chunk_len));
-    if (history_len + 1 > time_len)
-      fail("history_len = " + std::to_string(history_len) + " needs time_len >= " + std::to_string(history_len + 1) +
-           ", got time_len = " + std::to_string(time_len));
-    if (future_len < chunk_len || (future_len - chunk_len) % chunk_stride != 0)
-      fail("future_len = " + std::to_string(future_len) + " does not divide into chunks: (future_len - chunk_len) = " +
-           std::to_string(future_len - chunk_len) + " is not a non-negative multiple of chunk_stride = " +
-           std::to_string(chunk_stride));
     if (state_normalizer.size() != 1)
       fail("dfp: expected 1 state normaliser (ego), got " + std::to_string(state_normalizer.size()));
   } else {
-    if (predicted_neighbor_num < 0 || predicted_neighbor_num > agent_num)
-      fail("predicted_neighbor_num = " + std::to_string(predicted_neighbor_num) + ": expected 0 .. agent_num = " +
-           std::to_string(agent_num));
     if (int(state_normalizer.size()) != dp_agents())
       fail("dp: expected " + std::to_string(dp_agents()) + " state normalisers (1 + predicted_neighbor_num), got " +
            std::to_string(state_normalizer.size()));
@@ -99,6 +130,10 @@ int get_int(const json& j, const char* key, const std::string& name) {
   auto it = j.find(key);
   if (it == j.end()) fail(name + ": missing size '" + key + "' (expected an integer)");
   if (!it->is_number_integer()) fail(name + ": '" + key + "' must be an integer, got " + it->dump());
+  // get<int>() would silently wrap 4294967312 to 16.
+  if (it->is_number_unsigned() ? it->get<std::uint64_t>() > std::uint64_t(INT_MAX)
+                               : it->get<std::int64_t>() < INT_MIN || it->get<std::int64_t>() > INT_MAX)
+    fail(name + ": '" + key + "' = " + it->dump() + " does not fit a 32-bit integer");
   return it->get<int>();
 }
 
@@ -195,6 +230,12 @@ Config parse_args_json(const std::string& text, const std::string& name) {
   c.sampler.steps = get_int_or(j, "diffusion_steps", 10, name);
   c.sampler.init_noise_std = float(get_num_or(j, "init_noise_std", 0.5, name));
 
+  // Sizes first: the state normalisers below are counted by them.
+  try {
+    check_sizes(c);
+  } catch (const Error& e) {
+    fail(name + ": " + e.what());
+  }
   if (!j.contains("state_normalizer")) fail(name + ": missing 'state_normalizer' (expected mean/std of x, y, cos, sin)");
   Normalizer s = read_normalizer(j["state_normalizer"], name + ": state_normalizer");
   const std::size_t agents = c.arch == Arch::dfp ? 1 : std::size_t(c.dp_agents());

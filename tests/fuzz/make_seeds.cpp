@@ -284,8 +284,19 @@ void npz_seeds() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 3 && std::string(argv[1]) == "--max-len") {
+    // tools/setup/fuzz.sh reads each target's -max_len here (entry_points.h).
+    for (const auto& t : fuzz::kTargets)
+      if (t.name == std::string(argv[2])) {
+        std::cout << t.max_len << "\n";
+        return 0;
+      }
+    std::cerr << "dfp-fuzz-seeds: unknown target '" << argv[2] << "'\n";
+    return 2;
+  }
   if (argc != 2) {
-    std::cerr << "usage: dfp-fuzz-seeds OUT_DIR   (writes OUT_DIR/<target>/...)\n";
+    std::cerr << "usage: dfp-fuzz-seeds OUT_DIR          writes the seeds into OUT_DIR/<target>/\n"
+                 "       dfp-fuzz-seeds --max-len TARGET  prints the -max_len of a target\n";
     return 2;
   }
   try {

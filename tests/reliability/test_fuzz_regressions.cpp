@@ -12,6 +12,8 @@
 #include <fstream>
 #include <iterator>
 
+#include "model/io/error.h"
+#include "runtime/model_file.h"
 #include "tests/fuzz/entry_points.h"
 
 namespace fs = std::filesystem;
@@ -57,4 +59,46 @@ TEST_CASE("fuzz regressions and seeds replay without a crash") {
     CHECK_MESSAGE(!files_in(root / "corpus" / t.name).empty(), "every target has seeds");
   }
   MESSAGE("replayed " << replayed << " inputs");
+}
+
+namespace {
+
+std::string error_of(void (*f)(const std::vector<std::uint8_t>&), const std::vector<std::uint8_t>& bytes) {
+  try {
+    f(bytes);
+  } catch (const dfp::Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+std::vector<std::uint8_t> regression(const std::string& rel) {
+  return read_all(fs::path(DFP_FUZZ_DIR) / "regressions" / rel);
+}
+
+void load_model(const std::vector<std::uint8_t>& b) { dfp::ModelFile::from_bytes(b.data(), b.size(), "m.dfp"); }
+void parse_args(const std::vector<std::uint8_t>& b) {
+  dfp::parse_args_json(std::string(b.begin(), b.end()), "args.json");
+}
+
+}  // namespace
+
+TEST_CASE("each regression input gets its own clear error") {
+  {  // found by fuzz_model_file: UBSan, misaligned int64 load in the shape accessor
+    const std::string e = error_of(load_model, regression("model_file/misaligned_shape_vector.dfp"));
+    CHECK(e.rfind("m.dfp: tensor '", 0) == 0);
+    CHECK(e.find("' has a misaligned shape vector (corrupt model file)") != std::string::npos);
+  }
+  // Found by review, confirmed by the fuzz targets (UBSan signed overflow,
+  // std::length_error), kept as regressions.
+  CHECK(error_of(load_model, regression("model_file/route_points_overflow.dfp")) ==
+        "m.dfp: route_num * route_len = 4294967296: expected at most 65536 route points");
+  CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_int_max.json")) ==
+        "args.json: size predicted_neighbor_num = 2147483647: expected at most 65536");
+  CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_negative.json")) ==
+        "args.json: predicted_neighbor_num = -5: expected 0 .. agent_num = 2");
+  CHECK(error_of(parse_args, regression("args_json/history_len_int_max.json")) ==
+        "args.json: size history_len = 2147483647: expected at most 65536");
+  CHECK(error_of(parse_args, regression("args_json/hidden_dim_wraps_to_16.json")) ==
+        "args.json: 'hidden_dim' = 4294967312 does not fit a 32-bit integer");
 }

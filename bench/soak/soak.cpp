@@ -1,0 +1,220 @@
+// dfp-soak: plans continuously and checks that nothing drifts — resident
+// memory must not grow and the p99 latency of the last tenth of the plans
+// must stay within a bound of the first tenth's. Exit 0 = pass, 1 = fail.
+//
+// Each plan varies the seed and alternates the worst-case scene (every slot
+// valid) with a perturbed copy (positions and speeds moved, headings kept
+// unit), reusing one Plan. Resident memory is read from /proc/self/statm
+// (without allocating) after the warm-up, at every tenth and at the end.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "kernels/kernels.h"
+#include "model/io/error.h"
+#include "runtime/planner.h"
+#include "runtime/realtime.h"
+#include "tools/common/cli.h"
+
+namespace {
+
+const char* kUsage = R"(usage: dfp-soak --model model.dfp [options]
+  --plans N          plans after the warm-up (default 100000)
+  --warmup W         plans before the first memory sample (default 1000; --quick 500)
+  --max-seconds S    stop after S seconds of measured plans (default none; --quick 25)
+  --p99-bound R      fail if p99(last tenth) > R * p99(first tenth) (default 1.05; --quick 1.5)
+  --rss-tolerance P  fail if resident memory grew by more than P pages (default 8)
+  --threads T        planner threads (default 2)
+  --mlock            lock all memory first (dfp::lock_memory; needs RLIMIT_MEMLOCK or CAP_IPC_LOCK)
+  --quick            the CI run on a tiny model: ~25 s, a looser latency bound (shared CI
+                     machines are noisy), the same strict memory check
+  --json out.json    write the summary as JSON
+The ISA path can be forced with DFP_ISA=scalar|sse4.2|avx2|avx512.
+)";
+
+// Resident pages (the second field of /proc/self/statm), read into a stack
+// buffer so that sampling allocates nothing.
+long resident_pages() {
+  const int fd = ::open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  char buf[128];
+  const ssize_t n = ::read(fd, buf, sizeof buf - 1);
+  ::close(fd);
+  if (n <= 0) return -1;
+  buf[n] = 0;
+  char* end = nullptr;
+  std::strtol(buf, &end, 10);  // size
+  return std::strtol(end, nullptr, 10);
+}
+
+// The worst case with every valid row moved: positions by up to 0.5 m,
+// agents' speeds by up to 10 %. Headings stay unit vectors.
+dfp::Scene perturbed(const dfp::Scene& s) {
+  std::uint64_t st = 0x5EEDull;
+  auto uni = [&st]() {  // xorshift64, [-1, 1)
+    st ^= st << 13, st ^= st >> 7, st ^= st << 17;
+    return double(st >> 11) * (2.0 / 9007199254740992.0) - 1.0;
+  };
+  dfp::Scene out = s;
+  for (const auto& [key, a] : s.arrays()) {
+    if (key == "lanes_speed_limit" || key == "lanes_has_speed_limit" || key == "ego_current_state") continue;
+    const std::size_t nf = std::size_t(a.shape.back());
+    std::vector<float> d = a.data;
+    for (std::size_t r = 0; r * nf < d.size(); ++r) {
+      float* f = &d[r * nf];
+      if (std::all_of(f, f + nf, [](float v) { return v == 0.0f; })) continue;  // padding
+      f[0] += float(0.5 * uni()), f[1] += float(0.5 * uni());
+      if (key == "neighbor_agents_past") {
+        const float k = float(1.0 + 0.1 * uni());
+        f[4] *= k, f[5] *= k;
+      }
+    }
+    out.set(key, d, a.shape);
+  }
+  return out;
+}
+
+double percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(p / 100.0 * double(v.size())))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    dfp::cli::Args a(argc, argv, {"help", "quick", "mlock"});
+    if (a.has("help") || argc == 1) {
+      std::cout << kUsage;
+      return a.has("help") ? 0 : 2;
+    }
+    a.only({"help", "model", "plans", "warmup", "max-seconds", "p99-bound", "rss-tolerance", "threads", "mlock",
+            "quick", "json"});
+    if (!a.has("model")) throw std::invalid_argument("missing --model");
+    const bool quick = a.has("quick");
+    const long plans = a.integer("plans", 100000);
+    const long warmup = a.integer("warmup", quick ? 500 : 1000);
+    const double max_seconds = a.number("max-seconds", quick ? 25.0 : 0.0);
+    const double p99_bound = a.number("p99-bound", quick ? 1.5 : 1.05);
+    const long rss_tolerance = a.integer("rss-tolerance", 8);
+    if (plans < 10) throw std::invalid_argument("--plans must be at least 10 (the checks compare tenths)");
+    if (warmup < 0) throw std::invalid_argument("--warmup must be >= 0");
+
+    if (a.has("mlock")) {
+      dfp::lock_memory();  // before the model and the planner map anything
+      std::printf("memory locked (mlockall MCL_CURRENT | MCL_FUTURE)\n");
+    }
+    auto model = dfp::Model::load(a.get("model"));
+    const dfp::Config& c = model->config();
+    dfp::PlannerOptions po;
+    po.threads = int(a.integer("threads", 2));
+    dfp::Planner planner(model, po);
+    const dfp::Scene scenes[2] = {dfp::Scene::worst_case(c), perturbed(dfp::Scene::worst_case(c))};
+    for (const auto& s : scenes) s.validate(c);
+
+    std::printf("dfp-soak: %s %s, %d threads, %s path; %ld warm-up plans, then %ld%s\n", dfp::arch_name(c.arch),
+                c.signature().c_str(), planner.threads(), dfp::kernels::isa_name(dfp::kernels::active_isa()), warmup,
+                plans, max_seconds > 0 ? (" (at most " + std::to_string(int(max_seconds)) + " s)").c_str() : "");
+    std::fflush(stdout);
+
+    // Everything the loop touches exists before the first memory sample.
+    std::vector<double> ms(std::size_t(plans), 0.0);
+    long rss[11] = {};
+    dfp::Plan out;
+    dfp::PlanOptions opt;
+    for (long i = 0; i < warmup; ++i) {
+      opt.seed = std::uint64_t(1000000 + i);
+      planner.plan(scenes[i % 2], opt, out);
+    }
+    const long page = sysconf(_SC_PAGESIZE);
+    const long rss0 = resident_pages();
+    long n = 0;
+    int samples = 0;
+    const auto start = std::chrono::steady_clock::now();
+    for (; n < plans; ++n) {
+      opt.seed = std::uint64_t(n);
+      const auto t0 = std::chrono::steady_clock::now();
+      planner.plan(scenes[n % 2], opt, out);
+      const auto t1 = std::chrono::steady_clock::now();
+      ms[std::size_t(n)] = std::chrono::duration<double, std::milli>(t1 - t0).count();
+      // Ten memory samples: at every tenth of the plans, or of the time limit.
+      const double elapsed = std::chrono::duration<double>(t1 - start).count();
+      const bool tenth_done = max_seconds > 0 ? elapsed >= max_seconds * (samples + 1) / 10
+                                              : (n + 1) % std::max(1L, plans / 10) == 0;
+      if (tenth_done && samples < 10) rss[samples++] = resident_pages();
+      if (max_seconds > 0 && elapsed > max_seconds) {
+        ++n;
+        break;
+      }
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const long rss1 = resident_pages();
+    if (n < 10) throw dfp::Error("only " + std::to_string(n) + " plans in " + std::to_string(max_seconds) +
+                                 " s: too few to compare tenths (raise --max-seconds)");
+
+    ms.resize(std::size_t(n));
+    const std::size_t tenth = std::size_t(n) / 10;
+    const std::vector<double> first(ms.begin(), ms.begin() + std::ptrdiff_t(tenth));
+    const std::vector<double> last(ms.end() - std::ptrdiff_t(tenth), ms.end());
+    const double p99_first = percentile(first, 99), p99_last = percentile(last, 99);
+    const double ratio = p99_last / p99_first;
+    const long growth = rss1 - rss0;
+    long peak = rss1;
+    for (int k = 0; k < samples; ++k) peak = std::max(peak, rss[k]);
+
+    std::printf("plans %ld in %.1f s (%.0f per s)\n", n, seconds, double(n) / seconds);
+    std::printf("latency [ms]: all p50 %.3f p99 %.3f max %.3f | first tenth p50 %.3f p99 %.3f | last tenth p50 %.3f "
+                "p99 %.3f\n",
+                percentile(ms, 50), percentile(ms, 99), *std::max_element(ms.begin(), ms.end()), percentile(first, 50),
+                p99_first, percentile(last, 50), p99_last);
+    std::printf("resident memory [KiB]: after warm-up %ld, at the end %ld, peak %ld; growth %ld pages (%ld KiB)\n",
+                rss0 * page / 1024, rss1 * page / 1024, peak * page / 1024, growth, growth * page / 1024);
+    std::printf("resident pages at each tenth:");
+    for (int k = 0; k < samples; ++k) std::printf(" %ld", rss[k]);
+    std::printf("\n");
+
+    const bool rss_ok = rss0 > 0 && growth <= rss_tolerance && peak - rss0 <= rss_tolerance;
+    const bool latency_ok = ratio <= p99_bound;
+    std::printf("memory: %s (growth %ld pages, peak +%ld, tolerance %ld)\n", rss_ok ? "ok" : "FAIL", growth,
+                peak - rss0, rss_tolerance);
+    std::printf("latency: %s (p99 last / first tenth = %.3f, bound %.2f%s)\n", latency_ok ? "ok" : "FAIL", ratio,
+                p99_bound, quick ? ", the loose --quick bound for noisy CI machines" : "");
+    if (a.has("json")) {
+      nlohmann::json j = {{"signature", c.signature()},
+                          {"threads", planner.threads()},
+                          {"isa", dfp::kernels::isa_name(dfp::kernels::active_isa())},
+                          {"plans", n},
+                          {"seconds", seconds},
+                          {"p50_ms", percentile(ms, 50)},
+                          {"p99_ms", percentile(ms, 99)},
+                          {"p99_first_tenth_ms", p99_first},
+                          {"p99_last_tenth_ms", p99_last},
+                          {"p99_ratio", ratio},
+                          {"p99_bound", p99_bound},
+                          {"rss_after_warmup_pages", rss0},
+                          {"rss_end_pages", rss1},
+                          {"rss_peak_pages", peak},
+                          {"rss_tolerance_pages", rss_tolerance},
+                          {"pass", rss_ok && latency_ok}};
+      std::ofstream f(a.get("json"));
+      f << j.dump(1) << "\n";
+      if (!f) throw dfp::Error(a.get("json") + ": write failed");
+    }
+    std::printf("dfp-soak: %s\n", rss_ok && latency_ok ? "PASS" : "FAIL");
+    return rss_ok && latency_ok ? 0 : 1;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "dfp-soak: " << e.what() << "\n" << kUsage;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "dfp-soak: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Fuzzes every parser: builds the libFuzzer targets (cmake --preset fuzz:
+# clang, ASan + UBSan, build/fuzz) and runs each for DFP_FUZZ_SECONDS
+# (default 60) from the committed seeds in tests/fuzz/corpus/<target>/ and
+# the regressions in tests/fuzz/regressions/<target>/. New inputs go to the
+# scratch corpus build/fuzz/corpus/<target>/, never into the source tree.
+#
+# Fails if any target crashes, trips a sanitizer, leaks, exceeds the memory
+# limit (-rss_limit_mb) or hangs on one input (-timeout). The input is left in
+# build/fuzz/findings/<target>/ (crash-*, leak-*, oom-*, timeout-*): fix the
+# bug, copy the input into tests/fuzz/regressions/<target>/ (the replay test
+# in tests/reliability/ runs it in every build) and say so in the commit.
+#
+#   DFP_FUZZ_SECONDS=600 DFP_FUZZ_TARGETS="pth npz_scene" tools/setup/fuzz.sh
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+secs=${DFP_FUZZ_SECONDS:-60}
+read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene}"
+jobs=${DFP_JOBS:-2}
+rss_mb=${DFP_FUZZ_RSS_MB:-2048}
+
+# The fuzz build configures the whole project with clang, whose OpenMP
+# runtime is libomp (the fuzzers themselves use no OpenMP).
+if ! dpkg-query -W -f='${Status}' libomp-dev 2>/dev/null | grep -q "install ok installed"; then
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends libomp-dev
+fi
+
+cmake --preset fuzz >/dev/null
+cmake --build --preset fuzz -j"$jobs"
+B=build/fuzz/tests/fuzz
+
+failed=()
+printf '%-12s %8s %10s %6s %6s  %s\n' target seconds executions cov corpus result
+for t in "${targets[@]}"; do
+  max_len=$("$B/dfp-fuzz-seeds" --max-len "$t")
+  work=build/fuzz/corpus/$t
+  findings=build/fuzz/findings/$t
+  log=build/fuzz/fuzz_$t.log
+  rm -rf "$findings"  # only this run's inputs: a failure lists them
+  mkdir -p "$work" "$findings"
+  dirs=("$work" "tests/fuzz/corpus/$t")
+  [ -d "tests/fuzz/regressions/$t" ] && dirs+=("tests/fuzz/regressions/$t")
+  start=$SECONDS
+  rc=0
+  "$B/fuzz_$t" -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb="$rss_mb" -malloc_limit_mb="$rss_mb" \
+    -timeout=25 -print_final_stats=1 -artifact_prefix="$findings/" "${dirs[@]}" >"$log" 2>&1 || rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2 || true)
+  corp=$(find "$work" -type f | wc -l)
+  if [ "$rc" -eq 0 ]; then
+    result=ok
+  else
+    result="FAILED (exit $rc): $(ls "$findings" | head -3 | tr '\n' ' ')"
+    failed+=("$t")
+  fi
+  printf '%-12s %8s %10s %6s %6s  %s\n' "$t" $((SECONDS - start)) "${execs:-?}" "${cov:-?}" "$corp" "$result"
+done
+
+if ((${#failed[@]})); then
+  for t in "${failed[@]}"; do
+    echo "---- fuzz_$t (build/fuzz/fuzz_$t.log, inputs in build/fuzz/findings/$t/)"
+    grep -E -A25 '^==[0-9]+==ERROR|runtime error|deadly signal|Timeout|out-of-memory|terminate called' \
+      "build/fuzz/fuzz_$t.log" | head -60
+  done
+  echo "fuzz: ${#failed[@]} target(s) failed: ${failed[*]}"
+  exit 1
+fi
+echo "fuzz: every target ran ${secs} s without a crash"
