@@ -36,6 +36,7 @@ add_subdirectory(schema)
 add_subdirectory(kernels)
 add_subdirectory(model)
 add_subdirectory(runtime)
+add_subdirectory(codegen)
 add_subdirectory(tools)
 
 if(DFP_BUILD_TESTS)

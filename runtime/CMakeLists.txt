@@ -5,6 +5,6 @@ target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE OpenMP::OpenMP_CX
 target_sources(dfp PRIVATE realtime.cpp)  # runtime/realtime.h: lock_memory()
 # The registry of generated kernels: codegen/ adds the generated one when
 # DFP_KERNEL_MODELS names models; otherwise the empty one.
-if(NOT DFP_KERNEL_MODELS)
+if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
   target_sources(dfp PRIVATE generated_none.cpp)
 endif()

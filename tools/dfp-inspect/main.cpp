@@ -5,6 +5,7 @@
 
 #include "model/format.h"
 #include "model/io/tensor.h"
+#include "runtime/generated.h"
 #include "runtime/model_file.h"
 
 int main(int argc, char** argv) {
@@ -20,7 +21,10 @@ int main(int argc, char** argv) {
     std::printf("producer        %s\n", f->producer().c_str());
     std::printf("architecture    %s\n", dfp::arch_name(c.arch));
     std::printf("signature       %s\n", c.signature().c_str());
-    std::printf("kernels         generic executor (no generated kernels are compiled into this build)\n");
+    if (const dfp::gen::KernelSet* k = dfp::gen::find(c.signature()))
+      std::printf("kernels         generated (%s)\n", k->generator);
+    else
+      std::printf("kernels         generic executor (no generated kernels for this signature in this build)\n");
     std::printf("sizes           D %d, heads %d, encoder depth %d, decoder depth %d\n", c.hidden_dim, c.num_heads,
                 c.encoder_depth, c.decoder_depth);
     std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",

@@ -1,0 +1,77 @@
+# dfp-codegen, the host program that writes size-specialised kernels, and the
+# build of its output (docs/codegen.md).
+#
+# DFP_KERNEL_MODELS   unset: the default DFP and DP sizes, the two golden
+#                     sizes (tests/data/*_small) and the tests' odd size;
+#                     a list: kernels for those models (model.dfp paths, or
+#                     entries "args=<args.json>" / "sizes=<key=value,...>");
+#                     set to "": no generated kernels (runtime/generated_none.cpp).
+#
+# The model file reader is compiled in directly (runtime/model_file.cpp needs
+# only model/ and the schema): linking the dfp library would make the
+# generator depend on its own output.
+add_executable(dfp-codegen main.cpp ${PROJECT_SOURCE_DIR}/runtime/model_file.cpp)
+target_link_libraries(dfp-codegen PRIVATE dfp_model)
+target_include_directories(dfp-codegen PRIVATE "${PROJECT_SOURCE_DIR}")
+
+if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
+  set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
+  return()
+endif()
+
+if(DEFINED DFP_KERNEL_MODELS)
+  set(models ${DFP_KERNEL_MODELS})
+  set(default_models OFF)
+else()
+  set(golden "${PROJECT_SOURCE_DIR}/tests/data")
+  set(models
+      "sizes=arch=dfp"                                  # the default DFP size
+      "sizes=arch=dp"                                   # the default DP size
+      "args=${golden}/dfp_small/args.json"              # the golden cases
+      "args=${golden}/dp_small/args.json"
+      # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
+      "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
+  set(default_models ON)
+endif()
+
+set(gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
+set(tmp_dir "${CMAKE_CURRENT_BINARY_DIR}/generated.tmp")
+set(outputs "${gen_dir}/kernel_sets.inc" "${gen_dir}/registry.cpp")
+set(tmp_outputs "${tmp_dir}/kernel_sets.inc" "${tmp_dir}/registry.cpp")
+set(sources "${gen_dir}/registry.cpp")
+set(inputs)
+set(args)
+set(i 0)
+foreach(m IN LISTS models)
+  if(m MATCHES "^sizes=")
+    list(APPEND args "${m}")
+  elseif(m MATCHES "^args=(.*)$")
+    get_filename_component(f "${CMAKE_MATCH_1}" ABSOLUTE)
+    list(APPEND args "args=${f}")
+    list(APPEND inputs "${f}")
+  else()
+    get_filename_component(f "${m}" ABSOLUTE)
+    list(APPEND args "${f}")
+    list(APPEND inputs "${f}")
+  endif()
+  list(APPEND outputs "${gen_dir}/gen_set_${i}.cpp")
+  list(APPEND tmp_outputs "${tmp_dir}/gen_set_${i}.cpp")
+  list(APPEND sources "${gen_dir}/gen_set_${i}.cpp")
+  math(EXPR i "${i} + 1")
+endforeach()
+
+# Generate into a scratch directory, then copy only the files whose content
+# changed, so an unchanged kernel is not recompiled.
+add_custom_command(
+  OUTPUT ${outputs}
+  COMMAND ${CMAKE_COMMAND} -E make_directory "${tmp_dir}" "${gen_dir}"
+  COMMAND dfp-codegen -o "${tmp_dir}" ${args}
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${tmp_outputs} "${gen_dir}"
+  DEPENDS dfp-codegen ${inputs}
+  COMMENT "dfp-codegen: kernels for ${i} model size(s)"
+  VERBATIM)
+add_custom_target(dfp_generated_kernels DEPENDS ${outputs})
+add_dependencies(dfp dfp_generated_kernels)
+target_sources(dfp PRIVATE ${sources})
+set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "${gen_dir}")
+set_property(GLOBAL PROPERTY DFP_GENERATED_DEFAULT_MODELS ${default_models})
