@@ -54,33 +54,45 @@ Team::Team(int threads, const std::vector<int>& cores) : n_(std::max(1, threads)
   if (!cores_.empty()) pin(pthread_self(), cores_[0]);
   threads_.reserve(std::size_t(n_ - 1));
   for (int i = 1; i < n_; ++i) {
-    threads_.emplace_back([this, i] { worker(i); });
+    threads_.emplace_back([this] { worker(); });
     if (!cores_.empty()) pin(threads_.back().native_handle(), cores_[std::size_t(i)]);
   }
 }
 
 Team::~Team() {
-  stop_.store(true, std::memory_order_relaxed);
-  epoch_.fetch_add(1, std::memory_order_release);
+  stop_.store(true, std::memory_order_release);
+  epoch_.store(++serial_, std::memory_order_release);
   epoch_.notify_all();
   for (auto& t : threads_) t.join();
+}
+
+int Team::claim(std::uint32_t epoch) {
+  std::uint64_t s = state_.load(std::memory_order_acquire);
+  for (;;) {
+    if (std::uint32_t(s >> 32) != epoch) return -1;
+    const int slices = int((s >> 16) & 0xffff), next = int(s & 0xffff);
+    if (next >= slices) return -1;
+    if (state_.compare_exchange_weak(s, s + 1, std::memory_order_acq_rel, std::memory_order_acquire)) return next;
+  }
 }
 
 void Team::run(int nth, void* ctx, Fn fn) {
   ctx_ = ctx;
   fn_ = fn;
-  nth_ = nth;
+  const std::uint32_t e = ++serial_;
   done_.store(0, std::memory_order_relaxed);
-  epoch_.fetch_add(1, std::memory_order_release);
+  state_.store(std::uint64_t(e) << 32 | std::uint64_t(nth) << 16, std::memory_order_release);
+  epoch_.store(e, std::memory_order_release);
   // Wakes workers that fell asleep; no system call when none waits.
   epoch_.notify_all();
-  fn(ctx, 0);
-  // Every worker acknowledges every job, also those with nothing to do, so
-  // the next job never races a slow worker still reading this one.
-  // Spin: on dedicated cores the others finish within microseconds. Past
-  // the spin budget a member was preempted (a shared machine): yield rather
-  // than burn the CPU it may be waiting for.
-  for (int spins = 0; done_.load(std::memory_order_acquire) != n_ - 1;) {
+  for (int k; (k = claim(e)) >= 0;) {
+    fn(ctx, k);
+    done_.fetch_add(1, std::memory_order_acq_rel);
+  }
+  // Every slice is claimed; wait for those others hold. On dedicated cores
+  // they finish within microseconds; past the spin budget a member was
+  // preempted mid-slice: yield rather than burn the CPU it may need.
+  for (int spins = 0; done_.load(std::memory_order_acquire) != nth;) {
     if (++spins < kWaitSpins) {
       DFP_PAUSE();
     } else {
@@ -90,9 +102,9 @@ void Team::run(int nth, void* ctx, Fn fn) {
   }
 }
 
-void Team::worker(int id) {
+void Team::worker() {
   // Epoch 0 is the constructor's: a job published before this thread got
-  // here (epoch already 1) is still seen as new.
+  // here is still seen as new.
   std::uint32_t seen = 0;
   for (;;) {
     std::uint32_t e;
@@ -106,9 +118,11 @@ void Team::worker(int id) {
       }
     }
     seen = e;
-    if (stop_.load(std::memory_order_relaxed)) return;
-    if (id < nth_) fn_(ctx_, id);
-    done_.fetch_add(1, std::memory_order_acq_rel);
+    if (stop_.load(std::memory_order_acquire)) return;
+    for (int k; (k = claim(e)) >= 0;) {
+      fn_(ctx_, k);
+      done_.fetch_add(1, std::memory_order_acq_rel);
+    }
   }
 }
 

@@ -5,7 +5,9 @@
 //
 // Work is split by the caller of run(): an op divides its output columns,
 // heads, rows or items into `size()` contiguous slices, never a reduction,
-// so any thread count gives the same bits.
+// so any thread count gives the same bits. Each slice is claimed by whichever
+// member gets to it first, the caller included: a member that was preempted
+// (a shared machine) costs its slice's time, not a scheduler time slice per op.
 #pragma once
 
 #include <atomic>
@@ -27,7 +29,8 @@ class Team {
   int size() const { return n_; }
   const std::vector<int>& cores() const { return cores_; }
 
-  // f(begin, end, member) over [0, n) in size() slices aligned to `align`;
+  // f(begin, end, slice) over [0, n) in size() slices aligned to `align`
+  // (`slice` indexes per-slice scratch);
   // runs on the caller alone when `work` (multiply-adds) is too small to
   // repay a hand-off.
   template <class F>
@@ -56,17 +59,21 @@ class Team {
  private:
   using Fn = void (*)(void*, int);
   void run(int nth, void* ctx, Fn fn);
-  void worker(int id);
+  void worker();
+  // Claims the next slice of job `epoch`; -1 when none is left or the job is over.
+  int claim(std::uint32_t epoch);
 
   int n_;
   std::vector<int> cores_;
   std::vector<std::thread> threads_;
-  // The job being run: published by epoch_ (release), acknowledged by done_.
+  // The job being run. ctx_/fn_ are written before the job is published and
+  // read only by a member holding a claimed, unfinished slice of it.
   void* ctx_ = nullptr;
   Fn fn_ = nullptr;
-  int nth_ = 0;
-  alignas(64) std::atomic<std::uint32_t> epoch_{0};
-  alignas(64) std::atomic<int> done_{0};
+  std::uint32_t serial_ = 0;                              // epoch of the last job (caller only)
+  alignas(64) std::atomic<std::uint64_t> state_{0};        // epoch << 32 | slices << 16 | next slice
+  alignas(64) std::atomic<std::uint32_t> epoch_{0};        // what sleeping workers wait on
+  alignas(64) std::atomic<int> done_{0};                   // finished slices of the job
   std::atomic<bool> stop_{false};
 };
 
