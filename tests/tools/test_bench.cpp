@@ -247,3 +247,19 @@ TEST_CASE("bench: machine facts") {
   CHECK(d.size() == 20);
   CHECK(d.back() == 'Z');
 }
+
+TEST_CASE("bench: --gate limits which phases can fail; the others are still reported") {
+  bench::Report base = report(1.0, 50), head = report(1.0, 51);
+  // Work moved into "caches": slower there, the whole plan unchanged.
+  for (auto& s : head.scenes)
+    for (auto& v : s.phases[3].samples_ms) v *= 1.5;
+  bench::CompareOptions o;
+  CHECK(bench::compare(base, head, o).regression());
+  o.gate = {"plan"};
+  const bench::Comparison c = bench::compare(base, head, o);
+  CHECK_FALSE(c.regression());
+  bool reported = false;
+  for (const auto& d : c.phases) reported = reported || (d.phase == "caches" && d.slower && !d.gated);
+  CHECK(reported);
+  CHECK(bench::compare_table(c, base, head, o).find("not gated") != std::string::npos);
+}

@@ -433,7 +433,9 @@ Comparison compare(const Report& base, const Report& head, const CompareOptions&
       // One stream per phase, so adding a phase does not change the others' verdicts.
       d.ratio = median_ratio(bp->samples_ms, hp.samples_ms, o.resamples, o.confidence, o.seed + 0x1000 * ++k);
       const bool big = std::abs(d.head.p50 - d.base.p50) >= o.min_delta_ms;
-      d.regression = big && d.ratio.lo > 1 + o.threshold;
+      d.gated = o.gate.empty() || std::find(o.gate.begin(), o.gate.end(), d.phase) != o.gate.end();
+      d.slower = big && d.ratio.lo > 1 + o.threshold;
+      d.regression = d.gated && d.slower;
       d.improvement = big && d.ratio.hi < 1 - o.threshold;
       c.phases.push_back(std::move(d));
     }
@@ -458,7 +460,12 @@ std::string compare_table(const Comparison& c, const Report& base, const Report&
       scene = d.scene;
       out += "\nscene " + scene + "  (median ratio head/base, " + fmt("%g", o.confidence * 100) +
              "% bootstrap interval, " + std::to_string(o.resamples) + " resamples; threshold " +
-             fmt("%g", o.threshold * 100) + "%)\n";
+             fmt("%g", o.threshold * 100) + "%";
+      if (!o.gate.empty()) {
+        out += "; gate:";
+        for (const auto& g : o.gate) out += " " + g;
+      }
+      out += ")\n";
       std::snprintf(line, sizeof line, "  %-13s %9s %9s %9s | %9s %9s %9s | %7s %17s  %s\n", "phase [ms]", "base p50",
                     "p90", "p99", "head p50", "p90", "p99", "ratio", "interval", "verdict");
       out += line;
@@ -466,6 +473,8 @@ std::string compare_table(const Comparison& c, const Report& base, const Report&
     std::string verdict = "ok";
     if (d.regression)
       verdict = "REGRESSION (" + fmt("%+.1f", (d.ratio.ratio - 1) * 100) + "%)";
+    else if (d.slower)
+      verdict = "slower (" + fmt("%+.1f", (d.ratio.ratio - 1) * 100) + "%, not gated)";
     else if (d.improvement)
       verdict = "faster (" + fmt("%+.1f", (d.ratio.ratio - 1) * 100) + "%)";
     char iv[64];

@@ -131,6 +131,10 @@ struct CompareOptions {
   double confidence = 0.95;
   std::uint64_t seed = 1;
   double min_delta_ms = 0;
+  // Phases that can fail the gate (empty: all); the others are compared and
+  // reported only. Work moved from one phase to another slows the one it
+  // moved to: gate on "plan" alone to judge only the whole.
+  std::vector<std::string> gate;
 };
 
 struct Interval {
@@ -146,6 +150,8 @@ struct PhaseDiff {
   Interval ratio;
   bool regression = false;
   bool improvement = false;  // interval's upper bound below 1 - threshold
+  bool gated = true;         // may fail the gate (CompareOptions::gate)
+  bool slower = false;       // beyond the threshold, gated or not
 };
 struct Comparison {
   std::vector<PhaseDiff> phases;

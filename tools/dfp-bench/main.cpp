@@ -3,6 +3,7 @@
 // stored baseline. The statistics and formats live in bench_lib.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -39,6 +40,8 @@ Regression gate:
                       interval of median(head)/median(base) exceeds 1 + threshold
   --confidence 0.95 --resamples 2000 --min-delta-ms 0   (the interval, and an
                       absolute floor below which a difference never fails)
+  --gate plan,encoder only these phases can fail the gate (default: all); the
+                      others are still compared and shown
   --report head.json  compare this stored report instead of running
 Exit status: 0 ok, 1 a phase regressed, 2 usage or other error.
 A progress bar goes to stderr when it is a terminal.
@@ -70,6 +73,19 @@ std::vector<int> int_list(const std::string& s, const char* option) {
     if (item.empty() || *end || x < 0)
       throw std::invalid_argument(std::string("option --") + option + " expects CPU numbers like 0,1, got '" + s + "'");
     v.push_back(int(x));
+    i = j + 1;
+  }
+  return v;
+}
+
+// "a,b" -> {"a", "b"}.
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> v;
+  std::size_t i = 0;
+  while (i <= s.size()) {
+    std::size_t j = s.find(',', i);
+    if (j == std::string::npos) j = s.size();
+    if (j > i) v.push_back(s.substr(i, j - i));
     i = j + 1;
   }
   return v;
@@ -126,13 +142,20 @@ int main(int argc, char** argv) {
     }
     a.only({"help", "model", "scene", "no-worst-case", "runs", "warmup", "threads", "cores", "no-pin", "deadline-ms",
             "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "confidence", "resamples",
-            "min-delta-ms", "report"});
+            "min-delta-ms", "report", "gate"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     bench::CompareOptions co;
     co.threshold = percent(a.get("threshold", "5%"));
     co.confidence = a.number("confidence", 0.95);
     co.resamples = int(a.integer("resamples", 2000));
     co.min_delta_ms = a.number("min-delta-ms", 0);
+    if (a.has("gate")) {
+      for (const std::string& g : split(a.get("gate"))) {
+        if (std::find(std::begin(bench::kPhases), std::end(bench::kPhases), g) == std::end(bench::kPhases))
+          throw std::invalid_argument("--gate: unknown phase '" + g + "' (phases: plan, normalise, encoder, caches, denoiser, denoiser_sum, solver, stitch)");
+        co.gate.push_back(g);
+      }
+    }
     if (!(co.confidence > 0 && co.confidence < 1)) throw std::invalid_argument("--confidence must be in (0, 1)");
     if (co.resamples < 1) throw std::invalid_argument("--resamples must be at least 1");
 

@@ -11,6 +11,7 @@
 #   DFP_BENCH_ARGS  more dfp-bench options for both runs (default "--runs 200 --warmup 20";
 #                   e.g. "--runs 500 --scene typical.npz --threads 2")
 #   DFP_THRESHOLD   allowed slow-down per phase (default 5%)
+#   DFP_COMPARE_ARGS more options for the comparison only (e.g. "--gate plan --min-delta-ms 0.01")
 #   DFP_REGRESS_DIR work directory (default build/regress): the worktrees and builds
 #                   stay there and are reused, so the next run builds incrementally
 #   DFP_JOBS        build parallelism (default 2)
@@ -18,7 +19,7 @@
 # Exit status: dfp-bench's: 0 no regression, 1 regression, 2 error.
 set -euo pipefail
 if [ $# -lt 1 ] || [ $# -gt 2 ]; then
-  sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 fi
 repo=$(git rev-parse --show-toplevel)
@@ -28,6 +29,7 @@ work=$(cd "$work" && pwd)
 jobs=${DFP_JOBS:-2}
 args=${DFP_BENCH_ARGS:---runs 200 --warmup 20}
 threshold=${DFP_THRESHOLD:-5%}
+compare_args=${DFP_COMPARE_ARGS:-}
 
 # build SIDE REV: a worktree at REV in $work/SIDE-src, built in $work/SIDE-build.
 build() {
@@ -67,7 +69,7 @@ echo "== head run and comparison" >&2
 set +e
 # shellcheck disable=SC2086
 "$work/head-build/tools/dfp-bench/dfp-bench" --model "$model" $args --json "$work/head.json" --quiet \
-  --compare "$work/base.json" --threshold "$threshold" --svg "$work/compare.svg"
+  --compare "$work/base.json" --threshold "$threshold" --svg "$work/compare.svg" $compare_args
 status=$?
 set -e
 echo "(reports: $work/base.json $work/head.json; picture: $work/compare.svg)" >&2
