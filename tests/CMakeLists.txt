@@ -15,7 +15,7 @@ function(dfp_add_test name)
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
-foreach(area kernels io model runtime tools c reliability)
+foreach(area kernels io model runtime tools c reliability codegen)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt")
     add_subdirectory(${area})
   endif()
