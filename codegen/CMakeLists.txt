@@ -3,8 +3,8 @@
 #
 # DFP_KERNEL_MODELS   unset: the default DFP and DP sizes, the two golden
 #                     sizes (tests/data/*_small) and the tests' odd size;
-#                     a list: kernels for those models (model.dfp paths, or
-#                     entries "args=<args.json>" / "sizes=<key=value,...>");
+#                     a list: kernels for those models as well (model.dfp
+#                     paths, or entries "args=<args.json>" / "sizes=<key=value,...>");
 #                     set to "": no generated kernels (runtime/generated_none.cpp).
 #
 # The model file reader is compiled in directly (runtime/model_file.cpp needs
@@ -19,21 +19,19 @@ if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
   return()
 endif()
 
+# Named models come in addition to the defaults, which the tests need.
+set(golden "${PROJECT_SOURCE_DIR}/tests/data")
+set(models
+    "sizes=arch=dfp"                                  # the default DFP size
+    "sizes=arch=dp"                                   # the default DP size
+    "args=${golden}/dfp_small/args.json"              # the golden cases
+    "args=${golden}/dp_small/args.json"
+    # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
+    "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
+set(default_models ON)
 if(DEFINED DFP_KERNEL_MODELS)
-  set(models ${DFP_KERNEL_MODELS})
-  set(default_models OFF)
-else()
-  set(golden "${PROJECT_SOURCE_DIR}/tests/data")
-  set(models
-      "sizes=arch=dfp"                                  # the default DFP size
-      "sizes=arch=dp"                                   # the default DP size
-      "args=${golden}/dfp_small/args.json"              # the golden cases
-      "args=${golden}/dp_small/args.json"
-      # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
-      "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
-  set(default_models ON)
+  list(APPEND models ${DFP_KERNEL_MODELS})
 endif()
-
 set(gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
 set(tmp_dir "${CMAKE_CURRENT_BINARY_DIR}/generated.tmp")
 set(outputs "${gen_dir}/kernel_sets.inc" "${gen_dir}/registry.cpp")
