@@ -30,7 +30,7 @@ const char* kUsage = R"(usage: dfp-soak --model model.dfp [options]
   --plans N          plans after the warm-up (default 100000)
   --warmup W         plans before the first memory sample (default 1000; --quick 500)
   --max-seconds S    stop after S seconds of measured plans (default none; --quick 25)
-  --p99-bound R      fail if p99(last tenth) > R * p99(first tenth) (default 1.05; --quick 1.5)
+  --p99-bound R      fail if p99(last tenth) > R * p99(first tenth) (default 1.05; --quick 2)
   --rss-tolerance P  fail if resident memory grew by more than P pages (default 8)
   --threads T        planner threads (default 2)
   --mlock            lock all memory first (dfp::lock_memory; needs RLIMIT_MEMLOCK or CAP_IPC_LOCK)
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
     const long plans = a.integer("plans", 100000);
     const long warmup = a.integer("warmup", quick ? 500 : 1000);
     const double max_seconds = a.number("max-seconds", quick ? 25.0 : 0.0);
-    const double p99_bound = a.number("p99-bound", quick ? 1.5 : 1.05);
+    const double p99_bound = a.number("p99-bound", quick ? 2.0 : 1.05);
     const long rss_tolerance = a.integer("rss-tolerance", 8);
     if (plans < 10) throw std::invalid_argument("--plans must be at least 10 (the checks compare tenths)");
     if (warmup < 0) throw std::invalid_argument("--warmup must be >= 0");

@@ -1,6 +1,8 @@
 // dfp::lock_memory(): the errors name RLIMIT_MEMLOCK. Each case runs in a
 // forked child (this executable starts no threads, so the child may
 // allocate), which lowers its own limit and drops its privileges first.
+// AddressSanitizer intercepts mlockall as a no-op that succeeds (locking its
+// shadow memory would be ruinous), so under ASan there is nothing to test.
 #include <doctest/doctest.h>
 
 #include <sys/mman.h>
@@ -24,6 +26,7 @@
 #endif
 #endif
 
+#ifndef DFP_ASAN
 namespace {
 
 // Runs lock_memory() in a child whose RLIMIT_MEMLOCK is `limit` bytes (if
@@ -92,8 +95,6 @@ TEST_CASE("lock_memory over the limit: ENOMEM naming RLIMIT_MEMLOCK") {
         std::string::npos);
 }
 
-#ifndef DFP_ASAN
-// Under ASan mlockall would try to lock terabytes of shadow memory.
 TEST_CASE("lock_memory locks where the limit or CAP_IPC_LOCK allows it") {
   const std::string e = lock_in_child(std::nullopt, false);
   if (e != "locked") {
@@ -102,4 +103,6 @@ TEST_CASE("lock_memory locks where the limit or CAP_IPC_LOCK allows it") {
     CHECK(e.find("RLIMIT_MEMLOCK") != std::string::npos);
   }
 }
+#else
+TEST_CASE("lock_memory under ASan") { MESSAGE("skipped: ASan makes mlockall a no-op"); }
 #endif

@@ -11,3 +11,38 @@ cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_COMPILE_
 cmake --build build/release -j"$jobs"
 echo "== unit, golden and tool tests"
 ctest --test-dir build/release --output-on-failure -j1
+
+# --- Reliability (docs/reliability.md): sanitizers, fuzzing, soak. ---
+timings=("deps + release build + tests: $SECONDS s")
+step_name=""
+step_start=$SECONDS
+end_step() {
+  if [ -n "$step_name" ]; then timings+=("$step_name: $((SECONDS - step_start)) s"); fi
+  step_name=""
+}
+step() {  # step "header": ends the previous step's timing, prints the header
+  end_step
+  step_name=$1
+  step_start=$SECONDS
+  echo "== $1"
+}
+print_timings() {
+  end_step
+  echo "== step timings"
+  printf '  %s\n' "${timings[@]}"
+  echo "  total: $SECONDS s"
+}
+trap print_timings EXIT
+
+step "build (asan-ubsan preset: gcc -fsanitize=address,undefined, -O1 -g, build/asan)"
+cmake --preset asan-ubsan >/dev/null
+cmake --build --preset asan-ubsan -j"$jobs"
+step "unit, golden and tool tests under ASan + UBSan"
+ctest --preset asan-ubsan
+step "fuzz every parser (libFuzzer, ${DFP_FUZZ_SECONDS:-60} s each)"
+bash tools/setup/fuzz.sh
+step "soak (quick: tiny random model, ~25 s)"
+soak_model=build/release/soak-tiny.dfp
+build/release/tools/dfp-export --random --hidden_dim 16 --num_heads 2 --encoder_depth 1 --decoder_depth 1 \
+  --agent_num 2 --lane_num 2 --route_num 1 --static_objects_num 1 -o "$soak_model"
+build/release/bench/soak/dfp-soak --model "$soak_model" --quick
