@@ -132,12 +132,13 @@ std::vector<std::uint8_t> shared_data_model(const Config& c) {
   return {p, p + b.GetSize()};
 }
 
+// Named *.dfp.bin: the repository ignores *.dfp (built model files).
 void model_seeds() {
   const auto dfp = shared_data_model(tiny_config(Arch::dfp));
   const auto dp = shared_data_model(tiny_config(Arch::dp));
-  write("model_file", "valid_tiny_dfp.dfp", dfp);
-  write("model_file", "valid_tiny_dp.dfp", dp);
-  write("model_file", "header_only.dfp", {dfp.begin(), dfp.begin() + 64});
+  write("model_file", "valid_tiny_dfp.dfp.bin", dfp);
+  write("model_file", "valid_tiny_dp.dfp.bin", dp);
+  write("model_file", "header_only.dfp.bin", {dfp.begin(), dfp.begin() + 64});
 }
 
 // --- .pth ---

@@ -85,13 +85,13 @@ void parse_args(const std::vector<std::uint8_t>& b) {
 
 TEST_CASE("each regression input gets its own clear error") {
   {  // found by fuzz_model_file: UBSan, misaligned int64 load in the shape accessor
-    const std::string e = error_of(load_model, regression("model_file/misaligned_shape_vector.dfp"));
+    const std::string e = error_of(load_model, regression("model_file/misaligned_shape_vector.dfp.bin"));
     CHECK(e.rfind("m.dfp: tensor '", 0) == 0);
     CHECK(e.find("' has a misaligned shape vector (corrupt model file)") != std::string::npos);
   }
   // Found by review, confirmed by the fuzz targets (UBSan signed overflow,
   // std::length_error), kept as regressions.
-  CHECK(error_of(load_model, regression("model_file/route_points_overflow.dfp")) ==
+  CHECK(error_of(load_model, regression("model_file/route_points_overflow.dfp.bin")) ==
         "m.dfp: route_num * route_len = 4294967296: expected at most 65536 route points");
   CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_int_max.json")) ==
         "args.json: size predicted_neighbor_num = 2147483647: expected at most 65536");
