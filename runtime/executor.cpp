@@ -626,6 +626,12 @@ void Session::run_encoder() {
   b.mask = b.invalid;
   b.mask[0] = 0;
   for (const auto& blk : w_.fusion) {
+    if (gen_ && gen_->fusion_block) {
+      for (std::size_t i = 0; i < b.scratch.size(); ++i) b.scratch_ptrs[i] = b.scratch[i].data();
+      gen_->fusion_block({&blk, Nc, tokens, b.mask.data(), b.z.data(), b.qkv.data(), b.attn_o.data(),
+                          b.hidden.data(), b.scratch_ptrs.data(), &team_});
+      continue;
+    }
     layernorm(Nc, tokens, D, blk.norm1, nullptr, nullptr, 0, b.z.data(), D);
     // Queries from norm1(x); keys and values from the un-normalised x.
     linear(Nc, b.z.data(), D, blk.attn.in, Epilogue{}, b.qkv.data(), 3 * D, 0, D);

@@ -57,12 +57,29 @@ struct MixerItemCall {
   float* hid;  // [tokens][channels]
 };
 
+// One fusion block of the encoder (DP's SelfAttentionBlock) on
+// x [tokens][D]: x += out_proj(attn(norm1(x) Wq, x Wk, x Wv, key_mask));
+// x += mlp(norm2(x)) with GELU (erf). Keys and values are the
+// un-normalised x; key_mask[j] = 1 ignores token j (mask[0] is 0).
+struct FusionCall {
+  const rt::FusionBlock* w;
+  int tokens;
+  float* x;
+  const std::uint8_t* key_mask;
+  float *z, *qkv, *o, *hidden;  // scratch [tokens][D], [tokens][3D], [tokens][D], [tokens][4D]
+  float* const* attn_scratch;   // per slice, >= tokens floats
+  Team* team;
+};
+
 struct KernelSet {
   const char* signature;  // Config::signature() of the sizes it was generated for
   const char* generator;  // "dfp-codegen <version>"
   void (*dit_block)(const DitCall&);
   void (*final_layer)(const FinalCall&);
   void (*mixer_tokens)(const MixerItemCall&);
+  // Appended after the first version: a set that leaves it null (or an
+  // older generator's aggregate initialiser) runs the generic fusion block.
+  void (*fusion_block)(const FusionCall&) = nullptr;
 };
 
 // The set compiled in for `signature`, or nullptr.
