@@ -3,7 +3,8 @@
 //   dfp-codegen -o DIR  MODEL...       MODEL = path.dfp | args=path/args.json | sizes=key=value,...
 //
 // For each model i it writes DIR/gen_set_<i>.cpp (one KernelSet: the DiT
-// block, the final layer, the mixer token-MLP item, every size a constexpr),
+// block, the final layer, the mixer token-MLP item, the encoder's fusion
+// block, every size a constexpr),
 // then DIR/kernel_sets.inc (the X-macro list of the sets, which feeds the
 // registry, the tests and the benchmarks) and DIR/registry.cpp (the
 // dfp::gen::detail::kSets table). Fusion is decided here, from the sizes,
@@ -209,6 +210,7 @@ void emit_header(Out& o, const Sizes& s, int index) {
             "Regenerate: cmake -DDFP_KERNEL_MODELS=<model.dfp;...> (docs/codegen.md).");
   o.line();
   o.line("#include <algorithm>");
+  o.line("#include <atomic>");
   o.line("#include <cstddef>");
   o.line("#include <cstdint>");
   o.line();
@@ -216,6 +218,12 @@ void emit_header(Out& o, const Sizes& s, int index) {
   o.line("#include \"runtime/generated.h\"");
   o.line();
   o.line("namespace dfp::gen::set" + S(index) + " {");
+  o.line();
+  o.comment("Calls of this set's fusion_block since start-up: lets a test prove that\n"
+            "the executor took the generated fusion block (tests/codegen).");
+  o.line("extern std::atomic<std::uint64_t> fusion_block_calls;");
+  o.line("std::atomic<std::uint64_t> fusion_block_calls{0};");
+  o.line();
   o.line("namespace {");
   o.line();
   o.line("using kernels::Act;");
@@ -226,7 +234,7 @@ void emit_header(Out& o, const Sizes& s, int index) {
   o.line("[[maybe_unused]] constexpr int kHeads = " + S(s.heads) + ";      // num_heads");
   o.line("[[maybe_unused]] constexpr int kDh = " + S(s.dh) + ";        // D / heads");
   o.line("[[maybe_unused]] constexpr int kH4 = " + S(s.H4) + ";       // MLP hidden, 4D");
-  o.line("[[maybe_unused]] constexpr int kNc = " + S(s.Nc) + ";       // context tokens (cross-attention keys)");
+  o.line("[[maybe_unused]] constexpr int kNc = " + S(s.Nc) + ";       // context tokens (cross-attention keys, encoder tokens)");
   o.line("[[maybe_unused]] constexpr int kTokens = " + S(s.N) + ";     // denoiser tokens per branch");
   o.line("[[maybe_unused]] constexpr int kTokenDim = " + S(s.tok) + ";  // final layer output width");
   o.line("[[maybe_unused]] constexpr int kAda = " + S(s.A) + ";      // modulation table row: " + (s.dfp ? "9" : "6") + " x D");
@@ -498,15 +506,80 @@ void emit_mixer(Out& o, const Sizes& s) {
   o.line();
 }
 
+void emit_fusion(Out& o, const Sizes& s) {
+  // Rows of one tile of the MLP step: the widest GEMM register tile (12 rows)
+  // so the row split and the tiles keep whole register tiles.
+  const int rb = row_block(s.Nc, s.D);
+  o.comment("Encoder fusion block (DP's SelfAttentionBlock) on x [kNc][kD], kNc = " + S(s.Nc) + " tokens:\n"
+            "x += out_proj(attn(norm1(x) Wq, x Wk, x Wv, key_mask)); x += mlp(norm2(x)).\n"
+            "Two team steps (one barrier between them):\n"
+            " 1. split by heads: norm1 on " + S(rb) + "-row L1 tiles -> the Q columns of this\n"
+            "    thread's heads; the K and V columns of those heads from the\n"
+            "    un-normalised x; then the masked self-attention of those heads;\n"
+            " 2. split by rows (whole tiles): per " + S(rb) + "-row tile, out_proj with\n"
+            "    x += (.) in the epilogue, norm2 of the finished rows on an L1 tile ->\n"
+            "    fc1 with bias + GELU (erf) in the epilogue -> fc2 with x += (.) in the\n"
+            "    epilogue. A row's MLP needs only that row, so there is no barrier\n"
+            "    between out_proj and the MLP.\n"
+            "Every reduction is inside one kernel call over one row or one output,\n"
+            "so 1 and 2 threads (and the generic path) give the same bits.");
+  o.line("void fusion_block(const FusionCall& c) {");
+  o.line("if (c.tokens != kNc) __builtin_trap();  // the encoder always runs kNc tokens");
+  o.line("fusion_block_calls.fetch_add(1, std::memory_order_relaxed);");
+  o.line("const rt::FusionBlock& w = *c.w;");
+  o.line("Team& team = *c.team;");
+  o.line("float* const x = c.x;");
+  o.line("Epilogue plain;");
+  o.line("Epilogue acc;");
+  o.line("acc.accumulate = true;");
+  o.line("Epilogue act;");
+  o.line("act.act = Act::gelu_erf;");
+  o.line("constexpr long kProj = long(kNc) * kD * kD;");
+  o.line();
+  o.comment("1. norm1 -> Q, x -> K, V (this thread's heads) -> masked self-attention.");
+  o.line("team.split(kHeads, 1, 3 * kProj + 2L * kNc * kNc * kD, [&](int h0, int h1, int th) {");
+  o.line("alignas(64) float tile[" + S(rb) + " * kD];");
+  o.line("for (int r0 = 0; r0 < kNc; r0 += " + S(rb) + ") {");
+  o.line("const int r1 = std::min(kNc, r0 + " + S(rb) + ");");
+  o.line("const float* xr = x + std::size_t(r0) * kD;");
+  o.line("float* qr = c.qkv + std::size_t(r0) * 3 * kD;");
+  o.line("kernels::layernorm(r1 - r0, kD, xr, kD, w.norm1.w, w.norm1.b, kEps, nullptr, nullptr, 0, tile, kD);");
+  o.line("kernels::gemm(r1 - r0, tile, kD, w.attn.in.p, plain, qr, 3 * kD, h0 * kDh, h1 * kDh);");
+  o.line("kernels::gemm(r1 - r0, xr, kD, w.attn.in.p, plain, qr, 3 * kD, kD + h0 * kDh, kD + h1 * kDh);");
+  o.line("kernels::gemm(r1 - r0, xr, kD, w.attn.in.p, plain, qr, 3 * kD, 2 * kD + h0 * kDh, 2 * kD + h1 * kDh);");
+  o.line("}");
+  o.line("for (int hd = h0; hd < h1; ++hd)");
+  o.line("  kernels::attention(kNc, kNc, kHeads, kDh, kScale, c.qkv, 3 * kD, c.qkv + kD, 3 * kD, c.qkv + 2 * kD, 3 * kD,");
+  o.line("                     c.key_mask, c.o, kD, hd, hd + 1, c.attn_scratch[th]);");
+  o.line("});");
+  o.comment("2. by rows: out_proj + residual, norm2 -> fc1 + GELU (erf) -> fc2 + residual.");
+  o.line("team.split(kNc, " + S(rb) + ", 9 * kProj, [&](int b, int e, int) {");
+  o.line("alignas(64) float tile[" + S(rb) + " * kD];");
+  o.line("for (int r0 = b; r0 < e; r0 += " + S(rb) + ") {");
+  o.line("const int m = std::min(e, r0 + " + S(rb) + ") - r0;");
+  o.line("float* xr = x + std::size_t(r0) * kD;");
+  o.line("float* hr = c.hidden + std::size_t(r0) * kH4;");
+  o.line("kernels::gemm(m, c.o + std::size_t(r0) * kD, kD, w.attn.out.p, acc, xr, kD, 0, kD);");
+  o.line("kernels::layernorm(m, kD, xr, kD, w.norm2.w, w.norm2.b, kEps, nullptr, nullptr, 0, tile, kD);");
+  o.line("kernels::gemm(m, tile, kD, w.mlp.fc1.p, act, hr, kH4, 0, kH4);");
+  o.line("kernels::gemm(m, hr, kH4, w.mlp.fc2.p, acc, xr, kD, 0, kD);");
+  o.line("}");
+  o.line("});");
+  o.line("}");
+  o.line();
+}
+
 std::string generate_set(const Sizes& s, int index) {
   Out o;
   emit_header(o, s, index);
   emit_dit(o, s);
   emit_final(o, s);
   emit_mixer(o, s);
+  emit_fusion(o, s);
   o.line("}  // namespace");
   o.line();
-  o.line("extern const KernelSet kSet = {\"" + s.sig + "\", \"" + kGenerator + "\", dit_block, final_layer, mixer_tokens};");
+  o.line("extern const KernelSet kSet = {\"" + s.sig + "\", \"" + kGenerator +
+         "\", dit_block, final_layer, mixer_tokens, fusion_block};");
   o.line();
   o.line("}  // namespace dfp::gen::set" + S(index));
   return o.str();
