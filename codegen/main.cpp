@@ -516,11 +516,12 @@ void emit_fusion(Out& o, const Sizes& s) {
             " 1. split by heads: norm1 on " + S(rb) + "-row L1 tiles -> the Q columns of this\n"
             "    thread's heads; the K and V columns of those heads from the\n"
             "    un-normalised x; then the masked self-attention of those heads;\n"
-            " 2. split by rows (whole tiles): per " + S(rb) + "-row tile, out_proj with\n"
-            "    x += (.) in the epilogue, norm2 of the finished rows on an L1 tile ->\n"
-            "    fc1 with bias + GELU (erf) in the epilogue -> fc2 with x += (.) in the\n"
-            "    epilogue. A row's MLP needs only that row, so there is no barrier\n"
-            "    between out_proj and the MLP.\n"
+            " 2. split by rows (whole " + S(rb) + "-row tiles): out_proj of this thread's rows\n"
+            "    with x += (.) in the epilogue; norm2 of those rows on " + S(rb) + "-row L1 tiles ->\n"
+            "    fc1 with bias + GELU (erf) in the epilogue; fc2 of the rows with\n"
+            "    x += (.) in the epilogue. A row's MLP needs only that row, so there is\n"
+            "    no barrier between out_proj and the MLP; each weight matrix is\n"
+            "    streamed over all of the thread's rows while it is in L2.\n"
             "Every reduction is inside one kernel call over one row or one output,\n"
             "so 1 and 2 threads (and the generic path) give the same bits.");
   o.line("void fusion_block(const FusionCall& c) {");
@@ -554,16 +555,17 @@ void emit_fusion(Out& o, const Sizes& s) {
   o.line("});");
   o.comment("2. by rows: out_proj + residual, norm2 -> fc1 + GELU (erf) -> fc2 + residual.");
   o.line("team.split(kNc, " + S(rb) + ", 9 * kProj, [&](int b, int e, int) {");
+  o.line("float* const xb = x + std::size_t(b) * kD;");
+  o.line("float* const hb = c.hidden + std::size_t(b) * kH4;");
+  o.line("kernels::gemm(e - b, c.o + std::size_t(b) * kD, kD, w.attn.out.p, acc, xb, kD, 0, kD);");
   o.line("alignas(64) float tile[" + S(rb) + " * kD];");
   o.line("for (int r0 = b; r0 < e; r0 += " + S(rb) + ") {");
   o.line("const int m = std::min(e, r0 + " + S(rb) + ") - r0;");
-  o.line("float* xr = x + std::size_t(r0) * kD;");
-  o.line("float* hr = c.hidden + std::size_t(r0) * kH4;");
-  o.line("kernels::gemm(m, c.o + std::size_t(r0) * kD, kD, w.attn.out.p, acc, xr, kD, 0, kD);");
-  o.line("kernels::layernorm(m, kD, xr, kD, w.norm2.w, w.norm2.b, kEps, nullptr, nullptr, 0, tile, kD);");
-  o.line("kernels::gemm(m, tile, kD, w.mlp.fc1.p, act, hr, kH4, 0, kH4);");
-  o.line("kernels::gemm(m, hr, kH4, w.mlp.fc2.p, acc, xr, kD, 0, kD);");
+  o.line("kernels::layernorm(m, kD, x + std::size_t(r0) * kD, kD, w.norm2.w, w.norm2.b, kEps, nullptr, nullptr, 0, tile,");
+  o.line("                   kD);");
+  o.line("kernels::gemm(m, tile, kD, w.mlp.fc1.p, act, c.hidden + std::size_t(r0) * kH4, kH4, 0, kH4);");
   o.line("}");
+  o.line("kernels::gemm(e - b, hb, kH4, w.mlp.fc2.p, acc, xb, kD, 0, kD);");
   o.line("});");
   o.line("}");
   o.line();

@@ -1,6 +1,7 @@
 // Generated (codegen/dfp-codegen) vs generic kernels at the default DFP and
 // DP sizes: one DiT block, one final layer, one mixer token-MLP item, one
-// denoiser call and one encoder pass, on 1 and 2 threads.
+// encoder fusion block, one denoiser call and one encoder pass, on 1 and 2
+// threads.
 //
 //   bench_codegen --benchmark_min_time=0.5 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 //
@@ -144,6 +145,50 @@ void generic_mixer(const gen::MixerItemCall& c) {
   kernels::gemm(t.out, t.w2, t.hidden, hb, acc, c.x, C, 0, C);
 }
 
+// The generic encoder fusion block (Session::run_encoder's loop body, with
+// Session::linear's split rule: rows when m >= 32 x threads, else columns;
+// Session::layernorm by rows; Session::attention by heads).
+void enc_linear(Team& t, int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y,
+                int ldy, int n0, int n1) {
+  const long work = long(m) * (n1 - n0) * w.p.k;
+  if (m >= 32 * t.size()) {
+    t.split(m, 8, work, [&](int b, int en, int) {
+      kernels::gemm(en - b, x + std::size_t(b) * ldx, ldx, w.p, e, y + std::size_t(b) * ldy, ldy, n0, n1);
+    });
+  } else {
+    t.split(n1 - n0, kernels::kPackAlign, work,
+            [&](int b, int en, int) { kernels::gemm(m, x, ldx, w.p, e, y, ldy, n0 + b, n0 + en); });
+  }
+}
+void enc_layernorm(Team& t, int m, const float* x, const rt::Norm& w, float* y) {
+  t.split(m, 1, long(m) * w.n * 4, [&](int b, int e, int) {
+    kernels::layernorm(e - b, w.n, x + std::size_t(b) * w.n, w.n, w.w, w.b, 1e-5f, nullptr, nullptr, 0,
+                       y + std::size_t(b) * w.n, w.n);
+  });
+}
+void generic_fusion(const gen::FusionCall& c, const Config& cfg) {
+  Team& t = *c.team;
+  const rt::FusionBlock& w = *c.w;
+  const int D = cfg.hidden_dim, Nc = c.tokens, H = cfg.num_heads, dh = D / H;
+  const float scale = float(1.0 / std::sqrt(double(dh)));
+  kernels::Epilogue acc;
+  acc.accumulate = true;
+  enc_layernorm(t, Nc, c.x, w.norm1, c.z);
+  enc_linear(t, Nc, c.z, D, w.attn.in, {}, c.qkv, 3 * D, 0, D);
+  enc_linear(t, Nc, c.x, D, w.attn.in, {}, c.qkv, 3 * D, D, 3 * D);
+  t.split(H, 1, long(H) * Nc * Nc * dh * 2, [&](int b, int e, int th) {
+    for (int h = b; h < e; ++h)
+      kernels::attention(Nc, Nc, H, dh, scale, c.qkv, 3 * D, c.qkv + D, 3 * D, c.qkv + 2 * D, 3 * D, c.key_mask, c.o,
+                         D, h, h + 1, c.attn_scratch[th]);
+  });
+  enc_linear(t, Nc, c.o, D, w.attn.out, acc, c.x, D, 0, D);
+  enc_layernorm(t, Nc, c.x, w.norm2, c.z);
+  kernels::Epilogue e1;
+  e1.act = w.mlp.act;
+  enc_linear(t, Nc, c.z, D, w.mlp.fc1, e1, c.hidden, 4 * D, 0, 4 * D);
+  enc_linear(t, Nc, c.hidden, 4 * D, w.mlp.fc2, acc, c.x, D, 0, D);
+}
+
 struct BlockBufs {
   std::vector<float> h, table, kv, gates, a, qkv, q, o, hid, out;
   std::vector<int> rowt;
@@ -224,6 +269,37 @@ void BM_mixer_tokens(benchmark::State& st) {
   st.SetLabel(gen ? "generated" : "generic");
 }
 
+// One encoder fusion block on Nc = agents + statics + lanes tokens (DFP
+// default: 32 + 5 + 70), some keys masked as a real scene masks them.
+void BM_fusion_block(benchmark::State& st) {
+  auto m = model_of(Arch::dfp);
+  const Config& c = m->config();
+  const bool gen = st.range(0) != 0;
+  Team team(int(st.range(1)), {});
+  const int D = c.hidden_dim, Nc = c.context_tokens();
+  const std::vector<float> x0 = randn(std::size_t(Nc) * D, 1, 6);
+  std::vector<float> x = x0;
+  AlignedFloats z(std::size_t(Nc) * D), qkv(std::size_t(Nc) * 3 * D), o(std::size_t(Nc) * D),
+      hid(std::size_t(Nc) * 4 * D);
+  std::vector<std::uint8_t> mask(std::size_t(Nc), 0);
+  for (int j = 1; j < Nc; ++j) mask[std::size_t(j)] = std::uint8_t(j % 5 == 4);
+  std::vector<AlignedFloats> sc;
+  std::vector<float*> scp;
+  for (int i = 0; i < team.size(); ++i) sc.emplace_back(std::size_t(Nc) + 16);
+  for (auto& s : sc) scp.push_back(s.data());
+  gen::FusionCall call{&m->weights().fusion[0], Nc, x.data(), mask.data(), z.data(), qkv.data(), o.data(), hid.data(),
+                       scp.data(), &team};
+  const gen::KernelSet& k = set_of(c);
+  if (!k.fusion_block) throw std::runtime_error("no generated fusion block for " + c.signature());
+  for (auto _ : st) {
+    std::memcpy(x.data(), x0.data(), x0.size() * sizeof(float));  // x stays bounded
+    if (gen) k.fusion_block(call);
+    else generic_fusion(call, c);
+    benchmark::DoNotOptimize(x.data());
+  }
+  st.SetLabel(gen ? "generated" : "generic");
+}
+
 PlannerOptions opts(bool gen, int threads) {
   PlannerOptions o;
   o.kernels = gen ? KernelPath::generated : KernelPath::generic;
@@ -272,6 +348,7 @@ int main(int argc, char** argv) {
     for (int gen : {0, 1}) {
       benchmark::RegisterBenchmark("dit_block/dfp_default", BM_dit_block)->Args({gen, threads})->Unit(benchmark::kMicrosecond);
       benchmark::RegisterBenchmark("final_layer/dfp_default", BM_final_layer)->Args({gen, threads})->Unit(benchmark::kMicrosecond);
+      benchmark::RegisterBenchmark("fusion_block/dfp_default", BM_fusion_block)->Args({gen, threads})->Unit(benchmark::kMicrosecond);
       if (threads == 1)
         benchmark::RegisterBenchmark("mixer_tokens/64x128", BM_mixer_tokens)->Args({gen, 1})->Unit(benchmark::kMicrosecond);
       for (int arch : {0, 1})
