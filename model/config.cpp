@@ -176,7 +176,13 @@ Normalizer read_normalizer(const json& j, const std::string& what) {
 Config parse_args_json(const std::string& text, const std::string& name) {
   json j;
   try {
-    j = json::parse(text);
+    // DP's args.json nests 5 deep. Without a bound, a deep one overflows the
+    // stack in flatten() or when an error message dumps it.
+    constexpr int kMaxDepth = 64;
+    j = json::parse(text, [&](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth) fail(name + ": JSON nests deeper than " + std::to_string(kMaxDepth) + " levels");
+      return true;
+    });
   } catch (const json::exception& e) {
     fail(name + ": not valid JSON: " + e.what());
   }

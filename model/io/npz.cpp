@@ -234,6 +234,13 @@ bool read_npy(const std::vector<std::uint8_t>& m, const std::string& where, RawT
   if (hlen > m.size() - pre)
     throw Error(where + ": .npy header length " + std::to_string(hlen) + " exceeds the member size " +
                 std::to_string(m.size()));
+  // numpy.load refuses headers over 10000 bytes unless told the file is
+  // trusted; real ones are under 200. A larger one only costs memory (the
+  // parser holds every item of a 16 MB header that deflates to 16 KB).
+  constexpr std::uint64_t kMaxHeader = 10000;
+  if (hlen > kMaxHeader)
+    throw Error(where + ": .npy header length " + std::to_string(hlen) + " exceeds " + std::to_string(kMaxHeader) +
+                " bytes (numpy.load's limit for untrusted files)");
   const std::string text(reinterpret_cast<const char*>(m.data() + pre), static_cast<std::size_t>(hlen));
   const Lit h = LitParser(text, where).parse_header();
   if (h.kind != Lit::dict) throw Error(where + ": bad .npy header: not a dict: " + detail::quote(text.substr(0, 160)));

@@ -30,7 +30,10 @@ namespace dfp::io {
 namespace {
 
 constexpr int kMaxDepth = 256;               // nesting of containers
-constexpr std::size_t kMaxObjects = 8u << 20;  // values created by one pickle
+// Values created by one pickle. A training checkpoint with its optimizer
+// state makes tens of thousands; each value costs ~100 bytes, and a deflated
+// data.pkl of 18 KB can ask for millions (8M took 1.2 GB and 11 s under ASan).
+constexpr std::size_t kMaxObjects = 1u << 20;
 
 enum class Kind : std::uint8_t { none, boolean, integer, real, str, bytes, list, tuple, dict, global, storage, tensor };
 
@@ -164,7 +167,16 @@ class Machine {
   }
 
   // --- stack ---
-  void push(int v) { stack_.push_back(v); }
+  // The stack, the marks and the memo take no new value per opcode, so they
+  // get the same budget as the values (a deflated pickle repeats opcodes).
+  void push(int v) {
+    if (stack_.size() >= kMaxObjects) fail("stack deeper than " + std::to_string(kMaxObjects));
+    stack_.push_back(v);
+  }
+  void mark() {
+    if (marks_.size() >= kMaxObjects) fail("more than " + std::to_string(kMaxObjects) + " MARKs");
+    marks_.push_back(stack_.size());
+  }
   std::size_t fence() const { return marks_.empty() ? 0 : marks_.back(); }
   int pop(const char* op) {
     if (stack_.size() <= fence()) fail(std::string("stack underflow in ") + op);
@@ -240,6 +252,8 @@ class Machine {
 
   void memo_put(std::uint64_t idx) {
     if (stack_.empty()) fail("stack underflow in memo put");
+    if (memo_.size() >= kMaxObjects && !memo_.count(idx))
+      fail("more than " + std::to_string(kMaxObjects) + " memo entries");
     memo_[idx] = stack_.back();
   }
   void memo_get(std::uint64_t idx) {
@@ -402,7 +416,7 @@ int Machine::run() {
         if (stack_.empty()) fail("stack underflow in STOP");
         return stack_.back();
       }
-      case '(': marks_.push_back(stack_.size()); break;  // MARK
+      case '(': mark(); break;                            // MARK
       case '}': push(new_value(Kind::dict)); break;      // EMPTY_DICT
       case ']': push(new_value(Kind::list)); break;      // EMPTY_LIST
       case ')': push(make_tuple({})); break;             // EMPTY_TUPLE

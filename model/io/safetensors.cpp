@@ -47,7 +47,14 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
 
   json header;
   try {
-    header = json::parse(hbeg, hend);
+    // A header nests 3 deep. Without a bound, a deep one ("shape": [[[[...)
+    // overflows the stack when an error message dumps it.
+    constexpr int kMaxDepth = 64;
+    header = json::parse(hbeg, hend, [&](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth)
+        throw Error(name + ": header nests deeper than " + std::to_string(kMaxDepth) + " levels");
+      return true;
+    });
   } catch (const json::exception& e) {
     throw Error(name + ": header is not valid JSON: " + e.what());
   }

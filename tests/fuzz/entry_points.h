@@ -37,12 +37,15 @@ struct Target {
   bool (*run)(const std::uint8_t*, std::size_t);
   std::size_t max_len;  // the -max_len tools/setup/fuzz.sh passes
 };
+// -max_len: above the seeds and above the sizes at which the bugs found by
+// review showed (16-20 KB pickle and .npy bombs, JSON nested 10000 deep); the
+// fuzzer starts short and grows inputs towards it (-len_control).
 inline constexpr Target kTargets[] = {
     {"model_file", model_file, 256 * 1024},
-    {"pth", pth, 16 * 1024},
-    {"safetensors", safetensors, 4 * 1024},
-    {"args_json", args_json, 16 * 1024},
-    {"npz_scene", npz_scene, 16 * 1024},
+    {"pth", pth, 64 * 1024},
+    {"safetensors", safetensors, 64 * 1024},
+    {"args_json", args_json, 32 * 1024},
+    {"npz_scene", npz_scene, 64 * 1024},
 };
 
 }  // namespace dfp::fuzz

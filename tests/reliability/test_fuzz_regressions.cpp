@@ -13,6 +13,7 @@
 #include <iterator>
 
 #include "model/io/error.h"
+#include "model/io/readers.h"
 #include "runtime/model_file.h"
 #include "tests/fuzz/entry_points.h"
 
@@ -77,6 +78,11 @@ std::vector<std::uint8_t> regression(const std::string& rel) {
 }
 
 void load_model(const std::vector<std::uint8_t>& b) { dfp::ModelFile::from_bytes(b.data(), b.size(), "m.dfp"); }
+void read_pth(const std::vector<std::uint8_t>& b) { dfp::io::read_pth(b.data(), b.size(), "bomb.pth"); }
+void read_npz(const std::vector<std::uint8_t>& b) { dfp::io::read_npz(b.data(), b.size(), "bomb.npz"); }
+void read_safetensors(const std::vector<std::uint8_t>& b) {
+  dfp::io::read_safetensors(b.data(), b.size(), "deep.safetensors");
+}
 void parse_args(const std::vector<std::uint8_t>& b) {
   dfp::parse_args_json(std::string(b.begin(), b.end()), "args.json");
 }
@@ -101,4 +107,21 @@ TEST_CASE("each regression input gets its own clear error") {
         "args.json: size history_len = 2147483647: expected at most 65536");
   CHECK(error_of(parse_args, regression("args_json/hidden_dim_wraps_to_16.json")) ==
         "args.json: 'hidden_dim' = 4294967312 does not fit a 32-bit integer");
+  // Review: 16-18 KB deflated pickles that repeat one opcode took 1.2-1.5 GB
+  // and 11-13 s (under ASan) before the reader's 8M-object cap; the cap is
+  // now 1M and covers the memo, the stack and the marks too.
+  CHECK(error_of(read_pth, regression("pth/deflated_values_bomb.pth"))
+            .rfind("bomb.pth: data.pkl: more than 1048576 objects at byte ", 0) == 0);
+  CHECK(error_of(read_pth, regression("pth/deflated_memoize_bomb.pth"))
+            .rfind("bomb.pth: data.pkl: more than 1048576 memo entries at byte ", 0) == 0);
+  // Review: a 16 KB deflated .npz whose .npy header is 16 MB of "0," took
+  // 1.1 GB and 9 s (under ASan) in the header parser.
+  CHECK(error_of(read_npz, regression("npz_scene/deflated_huge_header.npz")) ==
+        "bomb.npz: 'lanes': .npy header length 16000056 exceeds 10000 bytes (numpy.load's limit for untrusted files)");
+  // Review: JSON nested 10000 deep (20 KB) overflowed the stack under ASan
+  // (2M deep crashed dfp-export in release), dumping it for an error message.
+  CHECK(error_of(read_safetensors, regression("safetensors/shape_nested_10000_deep.safetensors")) ==
+        "deep.safetensors: header nests deeper than 64 levels");
+  CHECK(error_of(parse_args, regression("args_json/hidden_dim_nested_10000_deep.json")) ==
+        "args.json: JSON nests deeper than 64 levels");
 }
