@@ -1,6 +1,7 @@
 #include "model/config.h"
 
 #include <climits>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -98,6 +99,28 @@ void Config::validate() const {
       if (!(s > 0.0f)) fail("state_normalizer.std: expected every value > 0, got " + std::to_string(s));
   if (sampler.steps < 1 || sampler.steps > 1000)
     fail("diffusion_steps = " + std::to_string(sampler.steps) + ": expected 1 .. 1000");
+  // Non-finite statistics or sampler values would plan NaN trajectories
+  // without an error (a model file carries them all).
+  auto finite = [](const std::vector<float>& v, const std::string& what) {
+    for (float x : v)
+      if (!std::isfinite(x)) fail(what + ": expected finite values, got " + std::to_string(x));
+  };
+  for (auto& [key, n] : observation_normalizer) {
+    finite(n.mean, "observation_normalizer." + key + ".mean");
+    finite(n.std, "observation_normalizer." + key + ".std");
+  }
+  for (std::size_t i = 0; i < state_normalizer.size(); ++i) {
+    finite(state_normalizer[i].mean, "state_normalizer[" + std::to_string(i) + "].mean");
+    finite(state_normalizer[i].std, "state_normalizer[" + std::to_string(i) + "].std");
+  }
+  if (!std::isfinite(sampler.cfg_weight) || !std::isfinite(sampler.history_anneal_beta))
+    fail("sampler: cfg_weight = " + std::to_string(sampler.cfg_weight) + ", history_anneal_beta = " +
+         std::to_string(sampler.history_anneal_beta) + ": expected finite numbers");
+  if (!(std::isfinite(sampler.init_noise_std) && sampler.init_noise_std >= 0.0f))
+    fail("sampler: init_noise_std = " + std::to_string(sampler.init_noise_std) + ": expected a finite number >= 0");
+  if (!(sampler.t_0 > 0.0 && sampler.t_0 < sampler.t_max && sampler.t_max <= 1.0))
+    fail("sampler: t_0 = " + std::to_string(sampler.t_0) + ", t_max = " + std::to_string(sampler.t_max) +
+         ": expected 0 < t_0 < t_max <= 1 (DPM-Solver's times)");
 }
 
 std::string Config::signature() const {
