@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Fuzzes every parser: builds the libFuzzer targets (cmake --preset fuzz:
 # clang, ASan + UBSan, build/fuzz) and runs each for DFP_FUZZ_SECONDS
-# (default 60) from the committed seeds in tests/fuzz/corpus/<target>/ and
-# the regressions in tests/fuzz/regressions/<target>/. New inputs go to the
-# scratch corpus build/fuzz/corpus/<target>/, never into the source tree.
+# (default 60) from the committed seeds in tests/fuzz/corpus/<target>/ (and
+# what earlier runs found, in build/fuzz/corpus/<target>/, where new inputs
+# go: never into the source tree).
 #
 # Fails if any target crashes, trips a sanitizer, leaks, exceeds the memory
 # limit (-rss_limit_mb) or hangs on one input (-timeout). The input is left in
@@ -40,8 +40,9 @@ for t in "${targets[@]}"; do
   log=build/fuzz/fuzz_$t.log
   rm -rf "$findings"  # only this run's inputs: a failure lists them
   mkdir -p "$work" "$findings"
+  # The regressions are not fuzzed from (some are deliberately slow bombs):
+  # the replay test runs them in the gcc and asan-ubsan builds.
   dirs=("$work" "tests/fuzz/corpus/$t")
-  [ -d "tests/fuzz/regressions/$t" ] && dirs+=("tests/fuzz/regressions/$t")
   start=$SECONDS
   rc=0
   "$B/fuzz_$t" -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb="$rss_mb" -malloc_limit_mb="$rss_mb" \
