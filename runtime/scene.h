@@ -37,7 +37,10 @@ class Scene {
   static Scene worst_case(const Config& c, std::uint64_t seed = 1);
 
   // Throws dfp::Error naming the key, the index and the value when a key is
-  // missing, misshaped, or holds NaN/Inf.
+  // missing or misshaped, holds NaN/Inf, a heading (cos, sin) of a non-padding
+  // row is not a unit vector (+- 0.1), a position lies more than 1000 m away,
+  // or lanes_has_speed_limit is not 0/1. Allocates nothing when the scene is
+  // good (plan() calls it).
   void validate(const Config& c) const;
 
  private:
