@@ -19,3 +19,5 @@ fi
 $B/dfp-inspect "$model" | head -12
 echo "== example scene (every slot valid: the worst case)"
 $B/dfp-plan --model "$model" --worst-case --repeat 100
+echo "== benchmark: latency per phase over 200 plans (worst case)"
+build/release/tools/dfp-bench/dfp-bench --model "$model" --runs 200 --warmup 10
