@@ -38,7 +38,9 @@ void pin(pthread_t t, int cpu) {
 
 }  // namespace
 
-std::vector<int> allowed_cpus() {
+namespace {
+
+std::vector<int> cpus_of_calling_thread() {
   cpu_set_t set;
   CPU_ZERO(&set);
   std::vector<int> cpus;
@@ -47,6 +49,15 @@ std::vector<int> allowed_cpus() {
     if (CPU_ISSET(i, &set)) cpus.push_back(i);
   return cpus;
 }
+
+// Captured when the library is loaded, before any planner pinned a thread:
+// a planner pins its constructing thread, and a later planner asking that
+// thread's affinity would see one CPU and put its workers beside it.
+const std::vector<int> kStartupCpus = cpus_of_calling_thread();
+
+}  // namespace
+
+std::vector<int> allowed_cpus() { return kStartupCpus.empty() ? cpus_of_calling_thread() : kStartupCpus; }
 
 Team::Team(int threads, const std::vector<int>& cores) : n_(std::max(1, threads)), cores_(cores) {
   if (!cores_.empty() && int(cores_.size()) != n_)
