@@ -91,10 +91,11 @@ DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw,
 // Epilogue of `rows` x `nvec` vectors held in t[rows][nvec*W], written to
 // columns [nc, nc + nvec*W) of y, except that only lanes [lo, hi) are
 // touched when nvec == 1 and the vector is partial. One function for full and
-// partial vectors, so both round identically.
-template <class A>
-void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias, const Epilogue& e,
-              float* y, int ldy, const float* gate) {
+// partial vectors, so both round identically. `act` is the activation,
+// inlined: the switch on Epilogue::act is taken once per tile, not per vector.
+template <class A, class F>
+DFP_INLINE void epilogue_with(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias,
+                              const Epilogue& e, float* y, int ldy, const float* gate, F act) {
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
   const bool full = lo == 0 && hi == W;
@@ -105,7 +106,7 @@ void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const 
     for (int i = 0; i < rows; ++i) {
       V v = simd::load<A>(t + i * nvec * W + j * W);
       if (bias) v = v + b;
-      v = simd::activate<A>(e.act, v);
+      v = act(v);
       float* yp = y + std::size_t(i) * ldy + c;
       if (e.accumulate) {
         const V y0 = full ? simd::load<A>(yp) : simd::load_lanes<A>(yp, lo, hi, 0.0f);
@@ -123,6 +124,25 @@ void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const 
         simd::store_lanes<A>(yp, lo, hi, v);
       }
     }
+  }
+}
+
+template <class A>
+void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias, const Epilogue& e,
+              float* y, int ldy, const float* gate) {
+  using V = simd::vf<A>;
+  switch (e.act) {
+    case Act::none:
+      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate, [](const V& v) { return v; });
+    case Act::gelu_erf:
+      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
+                              [](const V& v) { return simd::gelu_erf<A>(v); });
+    case Act::gelu_tanh:
+      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
+                              [](const V& v) { return simd::gelu_tanh<A>(v); });
+    case Act::silu:
+      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
+                              [](const V& v) { return simd::silu<A>(v); });
   }
 }
 

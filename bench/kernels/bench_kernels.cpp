@@ -109,6 +109,21 @@ void layernorm_bench(benchmark::State& state, Isa isa, int m, int n) {
                                              benchmark::Counter::kIs1024);
 }
 
+// In-place activation of n floats in [-6, 6) (the range GELU inputs take).
+void activate_bench(benchmark::State& state, Isa isa, Act act, int n) {
+  if (!use_isa(state, isa)) return;
+  Buffer src(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) src.p[i] *= 6.0f;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::memcpy(x.p, src.p, sizeof(float) * std::size_t(n));
+    state.ResumeTiming();
+    activate(act, n, x.p);
+    benchmark::ClobberMemory();
+  }
+  state.counters["elements/s"] = benchmark::Counter(double(n), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void attention_bench(benchmark::State& state, Isa isa, int seqs, int l, int heads, int dh) {
   if (!use_isa(state, isa)) return;
   const int d = heads * dh;
@@ -187,6 +202,11 @@ int main(int argc, char** argv) {
     }
     benchmark::RegisterBenchmark(row("gemm", isa, "decoder_mlp_up_gelu_tanh/M:12/K:192/N:768").c_str(), gemm_bench,
                                  isa, 12, 192, 768, Act::gelu_tanh, false, 1);
+    for (Act act : {Act::gelu_erf, Act::gelu_tanh, Act::silu}) {
+      const char* name = act == Act::gelu_erf ? "gelu_erf" : act == Act::gelu_tanh ? "gelu_tanh" : "silu";
+      benchmark::RegisterBenchmark(row("activate", isa, std::string(name) + "/n:9216").c_str(), activate_bench, isa,
+                                   act, 9216);
+    }
     benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:2048/N:128").c_str(), layernorm_bench, isa, 2048,
                                  128);
     benchmark::RegisterBenchmark(row("layernorm", isa, "adaln/M:12/N:192").c_str(), layernorm_bench, isa, 12, 192);
