@@ -462,35 +462,23 @@ void emit_final(Out& o, const Sizes& s) {
 void emit_mixer(Out& o, const Sizes& s) {
   o.comment("Token half of a MixerBlock on one item x [kT][kC], on the calling thread:\n"
             "x += W2 . gelu(W1 . norm1(x) + b1) + b2 with row biases. norm1 (over the\n"
-            "channels) feeds the right operand of W1, so it is needed whole (z); the\n"
-            "fc1 output is finished (row bias + GELU) in blocks of 16 rows while they\n"
-            "are in L1, and fc2 accumulates into x in its epilogue.");
+            "channels) feeds the right operand of W1, so it is needed whole (z); fc1\n"
+            "adds its row bias and applies GELU in the GEMM epilogue, fc2 adds its row\n"
+            "bias and accumulates into x there.");
   o.line("template <int kT, int kC, int kHid>");
   o.line("void mixer_tokens_shape(const MixerItemCall& c) {");
   o.line("const rt::Mixer& w = *c.w;");
   o.line("const rt::TokenMlp& t = w.tokens;");
   o.line("kernels::layernorm(kT, kC, c.x, kC, w.norm1.w, w.norm1.b, kEps, nullptr, nullptr, 0, c.z, kC);");
   o.line("const kernels::PackedLinear zb{c.z, nullptr, kT, kC, kC};");
-  o.line("[[maybe_unused]] constexpr int kRb = 16;");
-  o.line("for (int r0 = 0; r0 < kHid; r0 += kRb) {");
-  o.line("const int r1 = std::min(kHid, r0 + kRb);");
-  o.line("float* hr = c.hid + std::size_t(r0) * kC;");
-  o.line("kernels::gemm(r1 - r0, t.w1 + std::size_t(r0) * kT, kT, zb, Epilogue{}, hr, kC, 0, kC);");
-  o.line("for (int r = r0; r < r1; ++r) {");
-  o.line("float* row = c.hid + std::size_t(r) * kC;");
-  o.line("const float b = t.b1[r];");
-  o.line("for (int ch = 0; ch < kC; ++ch) row[ch] += b;");
-  o.line("}");
-  o.line("kernels::activate(Act::gelu_erf, (r1 - r0) * kC, hr);");
-  o.line("}");
-  o.line("for (int r = 0; r < kT; ++r) {");
-  o.line("float* row = c.x + std::size_t(r) * kC;");
-  o.line("const float b = t.b2[r];");
-  o.line("for (int ch = 0; ch < kC; ++ch) row[ch] += b;");
-  o.line("}");
+  o.line("Epilogue up;");
+  o.line("up.act = Act::gelu_erf;");
+  o.line("up.row_bias = t.b1;");
+  o.line("kernels::gemm(kHid, t.w1, kT, zb, up, c.hid, kC, 0, kC);");
   o.line("const kernels::PackedLinear hb{c.hid, nullptr, kHid, kC, kC};");
   o.line("Epilogue acc;");
   o.line("acc.accumulate = true;");
+  o.line("acc.row_bias = t.b2;");
   o.line("kernels::gemm(kT, t.w2, kHid, hb, acc, c.x, kC, 0, kC);");
   o.line("}");
   o.line();

@@ -1,7 +1,7 @@
 // f32_gemm__scalar: the portable GEMM path. Plain C++ in float: a 4 x 16
 // tile of accumulators (the compiler may vectorise along n, never along k),
 // k = 0..K-1 in order from 0 with a multiply and an add per k, then bias,
-// act, gate/accumulate. The ragged-edge tiles run the same per-element
+// row bias, act, gate/accumulate. The ragged-edge tiles run the same per-element
 // arithmetic, so any [n0, n1) split gives the same bits.
 #include <cstddef>
 
@@ -34,6 +34,7 @@ void tile(int rows, int cols, int nc, const float* x, int ldx, const PackedLinea
     for (int j = 0; j < cols; ++j) {
       float v = acc[i][j];
       if (w.bias) v += w.bias[nc + j];
+      if (e.row_bias) v += e.row_bias[i];
       v = scalar::activate(e.act, v);
       if (e.accumulate) v = gate ? yr[j] + gate[std::size_t(i) * e.ldg + nc + j] * v : yr[j] + v;
       yr[j] = v;
@@ -46,7 +47,9 @@ void tile(int rows, int cols, int nc, const float* x, int ldx, const PackedLinea
 void f32_gemm__scalar(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
                       int n0, int n1) {
   if (m <= 0 || n0 >= n1) return;
+  Epilogue ei = e;  // row_bias moved to the row tile's first row
   for (int i = 0; i < m; i += kRows) {
+    if (e.row_bias) ei.row_bias = e.row_bias + i;
     const int rows = m - i < kRows ? m - i : kRows;
     const float* xi = x + std::size_t(i) * ldx;
     float* yi = y + std::size_t(i) * ldy;
@@ -54,9 +57,9 @@ void f32_gemm__scalar(int m, const float* x, int ldx, const PackedLinear& w, con
     for (int nc = n0; nc < n1; nc += kCols) {
       const int cols = n1 - nc < kCols ? n1 - nc : kCols;
       if (rows == kRows && cols == kCols) {
-        tile<kRows, kCols>(rows, cols, nc, xi, ldx, w, e, yi, ldy, gi);
+        tile<kRows, kCols>(rows, cols, nc, xi, ldx, w, ei, yi, ldy, gi);
       } else {
-        tile<0, 0>(rows, cols, nc, xi, ldx, w, e, yi, ldy, gi);
+        tile<0, 0>(rows, cols, nc, xi, ldx, w, ei, yi, ldy, gi);
       }
     }
   }

@@ -106,6 +106,7 @@ DFP_INLINE void epilogue_with(int rows, int nvec, int lo, int hi, const float* t
     for (int i = 0; i < rows; ++i) {
       V v = simd::load<A>(t + i * nvec * W + j * W);
       if (bias) v = v + b;
+      if (e.row_bias) v = v + V(e.row_bias[i]);
       v = act(v);
       float* yp = y + std::size_t(i) * ldy + c;
       if (e.accumulate) {
@@ -207,13 +208,16 @@ void f32_gemm::operator()(A, int m, const float* x, int ldx, const PackedLinear&
   constexpr int MR = gemm_detail::kMaxRows<A>;
   if (m <= 0 || n0 >= n1) return;
   const bool gated = e.accumulate && e.gate;
+  Epilogue ei = e;  // row_bias moved to the row tile's first row
   int i = 0;
   for (; i + MR <= m; i += MR) {
-    gemm_detail::rows<A, MR>(x + std::size_t(i) * ldx, ldx, w, e, y + std::size_t(i) * ldy, ldy, n0, n1,
+    if (e.row_bias) ei.row_bias = e.row_bias + i;
+    gemm_detail::rows<A, MR>(x + std::size_t(i) * ldx, ldx, w, ei, y + std::size_t(i) * ldy, ldy, n0, n1,
                              gated ? e.gate + std::size_t(i) * e.ldg : nullptr);
   }
   if (i < m) {
-    gemm_detail::rows_tail<A, MR - 1>(m - i, x + std::size_t(i) * ldx, ldx, w, e, y + std::size_t(i) * ldy, ldy,
+    if (e.row_bias) ei.row_bias = e.row_bias + i;
+    gemm_detail::rows_tail<A, MR - 1>(m - i, x + std::size_t(i) * ldx, ldx, w, ei, y + std::size_t(i) * ldy, ldy,
                                       n0, n1, gated ? e.gate + std::size_t(i) * e.ldg : nullptr);
   }
 }

@@ -64,17 +64,21 @@ struct PackedLinear {
   int ldw = 0;
 };
 
-// What the GEMM does with v = sum_k x[m,k] w[n,k] (+ bias[n]) before storing:
+// What the GEMM does with v = sum_k x[m,k] w[n,k] (+ bias[n]) (+ row_bias[m])
+// before storing:
 //   v = act(v);  y = accumulate ? y + (gate ? gate[m*ldg+n] : 1) * v : v
+// row_bias is the bias of a token MLP computed as W . Z (weights on the left):
+// one value per output row.
 struct Epilogue {
   Act act = Act::none;
+  const float* row_bias = nullptr;
   const float* gate = nullptr;
   int ldg = 0;
   bool accumulate = false;
 };
 
 // Y[m, n] for m in [0, M), n in [n0, n1). The sum over k runs k = 0..K-1 in
-// order (one fma per k), then bias, act, gate/residual.
+// order (one fma per k), then bias, row bias, act, gate/residual.
 // w.wt may also be any row-major [K][ldw] matrix with ldw >= n (say,
 // activations as the right operand): no column past n is read then, and the
 // right-edge vector costs a masked load per k.

@@ -28,6 +28,7 @@ void linear(int m, const float* x, int ldx, const float* w, int n, int k, const 
       double s = 0.0;
       for (int kk = 0; kk < k; ++kk) s += double(x[std::size_t(i) * ldx + kk]) * double(w[std::size_t(j) * k + kk]);
       if (bias) s += double(bias[j]);
+      if (e.row_bias) s += double(e.row_bias[i]);
       double v = act(e.act, s);
       float& out = y[std::size_t(i) * ldy + j];
       if (e.accumulate) {

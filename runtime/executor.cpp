@@ -376,15 +376,6 @@ bool any_nonzero(const float* x, int n) {
   return false;
 }
 
-// y[m, :] += bias[m] for m < rows.
-void add_row_bias(int rows, int cols, const float* bias, float* y) {
-  for (int m = 0; m < rows; ++m) {
-    float* r = y + std::size_t(m) * cols;
-    const float b = bias[m];
-    for (int c = 0; c < cols; ++c) r[c] += b;
-  }
-}
-
 // Mean over `tokens` rows of `channels` columns, in row order.
 void mean_rows(int tokens, int channels, const float* x, float* out) {
   for (int c = 0; c < channels; ++c) out[c] = 0.0f;
@@ -402,15 +393,15 @@ void mean_rows(int tokens, int channels, const float* x, float* out) {
 // activations its right one, already in the [K][N] layout the kernel reads.
 void Session::token_mlp(const rt::TokenMlp& w, int channels, const float* z, float* hid, float* y, bool accumulate) {
   kernels::PackedLinear zb{z, nullptr, w.in, channels, channels};
-  kernels::gemm(w.hidden, w.w1, w.in, zb, Epilogue{}, hid, channels, 0, channels);
-  add_row_bias(w.hidden, channels, w.b1, hid);
-  kernels::activate(kernels::Act::gelu_erf, w.hidden * channels, hid);
+  Epilogue up;
+  up.act = kernels::Act::gelu_erf;
+  up.row_bias = w.b1;
+  kernels::gemm(w.hidden, w.w1, w.in, zb, up, hid, channels, 0, channels);
   kernels::PackedLinear hb{hid, nullptr, w.hidden, channels, channels};
   Epilogue e;
   e.accumulate = accumulate;
-  if (accumulate) add_row_bias(w.out, channels, w.b2, y);
+  e.row_bias = w.b2;
   kernels::gemm(w.out, w.w2, w.hidden, hb, e, y, channels, 0, channels);
-  if (!accumulate) add_row_bias(w.out, channels, w.b2, y);
 }
 
 // The token half of DP's MixerBlock on one item x [tokens][channels]:

@@ -133,15 +133,14 @@ void generic_mixer(const gen::MixerItemCall& c) {
   const int T = w.n_tokens, C = w.n_channels;
   kernels::layernorm(T, C, c.x, C, w.norm1.w, w.norm1.b, 1e-5f, nullptr, nullptr, 0, c.z, C);
   kernels::PackedLinear zb{c.z, nullptr, t.in, C, C};
-  kernels::gemm(t.hidden, t.w1, t.in, zb, {}, c.hid, C, 0, C);
-  for (int m = 0; m < t.hidden; ++m)
-    for (int ch = 0; ch < C; ++ch) c.hid[std::size_t(m) * C + ch] += t.b1[m];
-  kernels::activate(kernels::Act::gelu_erf, t.hidden * C, c.hid);
-  for (int m = 0; m < t.out; ++m)
-    for (int ch = 0; ch < C; ++ch) c.x[std::size_t(m) * C + ch] += t.b2[m];
+  kernels::Epilogue up;
+  up.act = kernels::Act::gelu_erf;
+  up.row_bias = t.b1;
+  kernels::gemm(t.hidden, t.w1, t.in, zb, up, c.hid, C, 0, C);
   kernels::PackedLinear hb{c.hid, nullptr, t.hidden, C, C};
   kernels::Epilogue acc;
   acc.accumulate = true;
+  acc.row_bias = t.b2;
   kernels::gemm(t.out, t.w2, t.hidden, hb, acc, c.x, C, 0, C);
 }
 

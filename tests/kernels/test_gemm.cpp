@@ -26,6 +26,7 @@ struct Shape {
 struct Variant {
   Act act = Act::none;
   bool bias = false;
+  bool row_bias = false;
   Mode mode = Mode::store;
   int ldx_pad = 0, ldy_pad = 0, ldg_pad = 0;
   int ldw_pad = -1;  // -1: pack_linear's W^T; >= 0: a plain [K][N + ldw_pad] right operand
@@ -38,13 +39,13 @@ struct Problem {
   Variant v;
   int ldx, ldy, ldg, ldw;
   std::vector<float> w;  // [N][K], unpacked (the reference's layout)
-  Guarded<float> x, wt, bias, gate;
+  Guarded<float> x, wt, bias, row_bias, gate;
   Out y;
 
   Problem(Shape s_, Variant v_, Rng& rng)
       : s(s_), v(v_), ldx(s.k + v.ldx_pad), ldy(s.n + v.ldy_pad), ldg(s.n + v.ldg_pad), ldw(v.ldw_pad < 0 ? packed_ld(s.n) : s.n + v.ldw_pad),
         w(std::size_t(s.n) * s.k), x(std::size_t(s.m - 1) * ldx + s.k), wt(v.ldw_pad < 0 ? packed_size(s.n, s.k) : std::size_t(s.k - 1) * ldw + s.n),
-        bias(static_cast<std::size_t>(s.n)), gate(std::size_t(s.m - 1) * ldg + s.n), y(std::size_t(s.m - 1) * ldy + s.n) {
+        bias(static_cast<std::size_t>(s.n)), row_bias(static_cast<std::size_t>(s.m)), gate(std::size_t(s.m - 1) * ldg + s.n), y(std::size_t(s.m - 1) * ldy + s.n) {
     for (int i = 0; i < s.m; ++i) {
       for (int c = 0; c < ldx && std::size_t(i) * ldx + c < x.size(); ++c) {
         x[std::size_t(i) * ldx + c] = c < s.k ? rng.uniform(-1, 1) : sentinel();
@@ -55,6 +56,7 @@ struct Problem {
     }
     rng.fill(w, w.size(), -1, 1);
     rng.fill(bias, bias.size(), -1, 1);
+    rng.fill(row_bias, row_bias.size(), -1, 1);
     if (v.ldw_pad < 0) {
       pack_linear(w.data(), s.n, s.k, wt.data());
     } else {  // just the K x N values, NaN in the row gaps, the buffer ending at the last one
@@ -74,6 +76,7 @@ struct Problem {
   Epilogue epilogue() const {
     Epilogue e;
     e.act = v.act;
+    if (v.row_bias) e.row_bias = row_bias.data();
     e.accumulate = v.mode == Mode::accumulate || v.mode == Mode::gated;
     if (v.mode == Mode::gated || v.mode == Mode::gate_ignored) {
       e.gate = gate.data();
@@ -92,7 +95,7 @@ struct Problem {
 
 std::string describe(const Problem& p) {
   std::ostringstream s;
-  s << "M=" << p.s.m << " K=" << p.s.k << " N=" << p.s.n << " act=" << act_name(p.v.act) << " bias=" << p.v.bias
+  s << "M=" << p.s.m << " K=" << p.s.k << " N=" << p.s.n << " act=" << act_name(p.v.act) << " bias=" << p.v.bias << " row_bias=" << p.v.row_bias
     << " mode=" << mode_name(p.v.mode) << " ldx=" << p.ldx << " ldy=" << p.ldy << " ldg=" << p.ldg
     << " ldw=" << p.ldw;
   return s.str();
@@ -114,6 +117,7 @@ void check_against_reference(Problem& p, Mismatches& mm) {
   for (int i = 0; i < p.s.m; ++i) {
     for (int c = 0; c < p.s.n; ++c) {
       double mag = pw.bias ? std::fabs(double(pw.bias[c])) : 0.0, v = pw.bias ? double(pw.bias[c]) : 0.0;
+      if (e.row_bias) mag += std::fabs(double(e.row_bias[i])), v += double(e.row_bias[i]);
       for (int k = 0; k < p.s.k; ++k) {
         const double xw = double(p.x[std::size_t(i) * p.ldx + k]) * double(p.w[std::size_t(c) * p.s.k + k]);
         mag += std::fabs(xw);
@@ -157,6 +161,7 @@ void run(Shape s, Variant v, Rng& rng, Mismatches& mm, Mismatches& bits) {
        [&] {
          Epilogue er = e;
          if (er.gate) er.gate += std::size_t(r) * er.ldg;
+         if (er.row_bias) er.row_bias += r;
          return er;
        }(),
        p.y.data() + std::size_t(r) * p.ldy, p.ldy, 0, s.n);
@@ -180,6 +185,7 @@ Variant variant_number(int i, Rng& rng) {
   v.ldx_pad = kPads[rng.below(6)];
   v.ldy_pad = kPads[rng.below(6)];
   v.ldg_pad = kPads[rng.below(6)];
+  v.row_bias = rng.below(2) == 1;
   return v;
 }
 
@@ -243,7 +249,7 @@ TEST_CASE("gemm: every epilogue on tile-straddling shapes") {
   });
 }
 
-TEST_CASE("gemm: model shapes (decoder M=6..12 x 192 x 768, encoder 2048 x 128 x 128, wide K)") {
+TEST_CASE("gemm: model shapes (decoder M=6..12 x 192 x 768, encoder 2048 x 128 x 128, wide K, token MLPs with a row bias)") {
   for_each_isa([&](Isa) {
     Rng rng(3);
     Mismatches mm, bits;
@@ -260,6 +266,15 @@ TEST_CASE("gemm: model shapes (decoder M=6..12 x 192 x 768, encoder 2048 x 128 x
     v.act = Act::gelu_erf;
     v.mode = Mode::accumulate;
     run({257, 1152, 21}, v, rng, mm, bits);
+    // Token MLPs as W . Z: activations as the right operand, a bias per row.
+    v = Variant{};
+    v.row_bias = true;
+    v.act = Act::gelu_erf;
+    v.ldw_pad = 0;
+    run({64, 21, 128}, v, rng, mm, bits);
+    v.act = Act::none;
+    v.mode = Mode::accumulate;
+    run({32, 64, 64}, v, rng, mm, bits);
     DFP_CHECK_MISMATCHES(mm);
     DFP_CHECK_MISMATCHES(bits);
   });
