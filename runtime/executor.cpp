@@ -287,6 +287,10 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
     b.tz.emplace_back(item);
     b.th.emplace_back(item);
   }
+  for (int i = 0; i < team_.size(); ++i) {
+    b.scratch_ptrs[std::size_t(i)] = b.scratch[std::size_t(i)].data();
+    solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
+  }
 
   b.state = AlignedFloats(M * tok);
   b.x0 = AlignedFloats(M * tok);
@@ -317,6 +321,7 @@ void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const Epi
     team_.split(m, 8, work, [&](int b, int en, int) {
       Epilogue eb = e;
       if (eb.gate) eb.gate += std::size_t(b) * e.ldg;
+      if (eb.row_bias) eb.row_bias += b;
       kernels::gemm(en - b, x + std::size_t(b) * ldx, ldx, w.p, eb, y + std::size_t(b) * ldy, ldy, n0, n1);
     });
   } else {
@@ -618,7 +623,6 @@ void Session::run_encoder() {
   b.mask[0] = 0;
   for (const auto& blk : w_.fusion) {
     if (gen_ && gen_->fusion_block) {
-      for (std::size_t i = 0; i < b.scratch.size(); ++i) b.scratch_ptrs[i] = b.scratch[i].data();
       gen_->fusion_block({&blk, Nc, tokens, b.mask.data(), b.z.data(), b.qkv.data(), b.attn_o.data(),
                           b.hidden.data(), b.scratch_ptrs.data(), &team_});
       continue;
@@ -715,8 +719,6 @@ Epilogue gated(const float* gate, int ldg) {
 gen::DitCall Session::dit_call(std::size_t blk, int branches, int tokens, const int* rowt,
                                const std::uint8_t* key_mask) {
   Buffers& b = *b_;
-  std::vector<AlignedFloats>& sc = b.scratch;
-  for (std::size_t i = 0; i < sc.size(); ++i) b.scratch_ptrs[i] = sc[i].data();
   return {&w_.dit[blk], branches, tokens, branches * tokens, b.h.data(), block_table(blk), ada_width(), rowt,
           b.kv[blk].data(), c_.context_tokens(), key_mask, b.a.data(), b.dqkv.data(), b.dq.data(), b.do_.data(),
           b.dhidden.data(), b.gates.data(), b.scratch_ptrs.data(), &team_};
@@ -788,18 +790,26 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
     float* hi = h + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) hi[d] += e[d];
   }
+  if (by_branch(branches)) {
+    // One team step for every block and the final layer: each member runs a
+    // whole branch (its rows need no other row after the preproj), on a
+    // one-member team, so no hand-off per op. Same bits as the column split:
+    // every kernel's result per row does not depend on the rows beside it.
+    team_.split(branches, 1, long(M) * 16 * D * D * c.decoder_depth, [&](int b0, int b1, int slice) {
+      for (int br = b0; br < b1; ++br) generated_rows(br * N, N, rowt, out, *solo_[std::size_t(slice)], slice);
+    });
+    return;
+  }
+  if (gen_ && gen_->dit_block && gen_->final_layer) {
+    generated_rows(0, M, rowt, out, team_, 0);
+    return;
+  }
   const int A = ada_width();
   float* gates = b.gates.data();  // [M][3D]: gate1, gate2, gate3 of each row
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     const rt::DitBlock& w = w_.dit[blk];
     const float* tab = block_table(blk);
-    for (int r = 0; r < M; ++r) {
-      const float* row = tab + std::size_t(rowt[r]) * A;
-      float* g = gates + std::size_t(r) * 3 * D;
-      std::memcpy(g, row + 2 * D, sizeof(float) * D);
-      std::memcpy(g + D, row + 5 * D, sizeof(float) * D);
-      std::memcpy(g + 2 * D, row + 8 * D, sizeof(float) * D);
-    }
+    copy_gates(blk, 0, M, rowt);
     if (gen_ && gen_->dit_block) {
       gen_->dit_block(dit_call(blk, branches, N, rowt, nullptr));
       continue;
@@ -824,6 +834,46 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
     linear(M, b.dhidden.data(), 4 * D, w.mlp.fc2, gated(gates + 2 * D, 3 * D), h, D, 0, D);
   }
   final_layer(M, rowt, out);
+}
+
+// DFP: each member takes whole branches when there are as many branches as
+// members and the generated blocks exist (they take any team).
+bool Session::by_branch(int branches) const {
+  return c_.arch == Arch::dfp && branches > 1 && branches == team_.size() && gen_ && gen_->dit_block &&
+         gen_->final_layer;
+}
+
+// Row r's gate1, gate2, gate3 from table row rowt[r] of block `blk`, rows [r0, r0 + rows).
+void Session::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
+  const int D = c_.hidden_dim, A = ada_width();
+  const float* tab = block_table(blk);
+  for (int r = r0; r < r0 + rows; ++r) {
+    const float* row = tab + std::size_t(rowt[r]) * A;
+    float* g = b_->gates.data() + std::size_t(r) * 3 * D;
+    std::memcpy(g, row + 2 * D, sizeof(float) * D);
+    std::memcpy(g + D, row + 5 * D, sizeof(float) * D);
+    std::memcpy(g + 2 * D, row + 8 * D, sizeof(float) * D);
+  }
+}
+
+// The generated DiT blocks and final layer on rows [r0, r0 + rows) of h
+// (whole branches), split over `team`; `slice` picks the attention scratch
+// of a one-member team.
+void Session::generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int slice) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, N = c.dfp_tokens();
+  const std::size_t R = std::size_t(r0);
+  float* const* scratch = b.scratch_ptrs.data() + (&team == &team_ ? 0 : slice);
+  for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
+    copy_gates(blk, r0, rows, rowt);
+    gen_->dit_block({&w_.dit[blk], rows / N, N, rows, b.h.data() + R * D, block_table(blk), ada_width(), rowt + r0,
+                     b.kv[blk].data(), c.context_tokens(), nullptr, b.a.data() + R * D, b.dqkv.data() + R * 3 * D,
+                     b.dq.data() + R * D, b.do_.data() + R * D, b.dhidden.data() + R * 4 * D,
+                     b.gates.data() + R * 3 * D, scratch, &team});
+  }
+  gen_->final_layer({&w_.final_layer, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0, b.a.data() + R * D,
+                     b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
 }
 
 void Session::final_layer(int m, const int* rowt, float* out) {

@@ -152,6 +152,9 @@ class Session {
   void layernorm_modulated(int m, const float* h, const rt::Norm& w, const float* table, int ld, int shift,
                            const int* rowt, float* out);
   void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
+  bool by_branch(int branches) const;
+  void copy_gates(std::size_t block, int r0, int rows, const int* rowt);
+  void generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int slice);
   void denoise_dp(const float* x, int tidx, float* out);
   void final_layer(int m, const int* rowt, float* out);
   void mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* out);
@@ -172,6 +175,9 @@ class Session {
   const Config& c_;
   const BoundWeights& w_;
   Team team_;
+  // One one-member team per member of team_ (no threads): the team a member
+  // passes to the generated blocks when it runs a whole branch alone.
+  std::vector<std::unique_ptr<Team>> solo_;
   std::unique_ptr<Buffers> b_;
   bool encoded_ = false;
   bool recompute_ = false;  // PlannerOptions::recompute
