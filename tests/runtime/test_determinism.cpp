@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <cstring>
+#include <string>
 
 #include "tests/common/cases.h"
 
@@ -40,6 +41,17 @@ TEST_CASE("seeded plans are bit-reproducible across runs and thread counts") {
     // The worst case (every slot valid) too: the largest GEMMs split most.
     Scene worst = Scene::worst_case(model->config());
     CHECK(same_bits(p1.plan(worst, o), p2.plan(worst, o)));
+    // With both CFG branches, 2 threads on the generated kernels give each
+    // member a whole branch; the generic path splits every op by columns
+    // or heads instead: all three agree.
+    PlannerOptions generic = two;
+    generic.kernels = KernelPath::generic;
+    Planner pg(model, generic);
+    o.cfg_weight = 0.2f;
+    const Plan g2 = pg.plan(scene, o), b1 = p1.plan(scene, o), b2 = p2.plan(scene, o);
+    CHECK(same_bits(g2, b1));
+    CHECK(same_bits(g2, b2));
+    if (std::string(name) == "dfp_small") CHECK(std::string(p2.kernel_path()) != "generic");
   }
 }
 
