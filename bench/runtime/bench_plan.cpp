@@ -3,8 +3,10 @@
 // encoder, one denoiser call with both CFG branches, the full plan with
 // w = 0.2, the unguided plan, on a worst-case scene (every slot valid) and
 // a typical one (golden scene_0), for 1 and 2 threads, with the cached
-// planner against the recompute-everything baseline. Counters: GFLOP/s and
-// the fraction of the in-run 2-thread FMA peak ("peak_frac").
+// planner against the recompute-everything baseline and the generated
+// kernels against the generic path. Counters: GFLOP/s, the fraction of the
+// in-run 2-thread FMA peak ("peak_frac"), and for plans the median encoder,
+// caches and denoiser-call time of the iterations (the per-phase profile).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -152,21 +154,41 @@ void BM_denoiser_call(benchmark::State& st) {
   st.SetLabel(po.recompute ? "recompute" : "cached");
 }
 
-// args: scene, threads, recompute, w*10
+// args: scene, threads, recompute, w*10, generic kernels (0: the generated
+// ones when the build has them, 1: the generic path)
 void BM_plan(benchmark::State& st) {
   PlannerOptions po;
   po.threads = int(st.range(1));
   po.recompute = st.range(2) != 0;
+  if (st.range(4) != 0) po.kernels = KernelPath::generic;
   Planner p(g_model, po);
   const Scene& s = scene_of(int(st.range(0)));
   PlanOptions o;
   o.cfg_weight = float(st.range(3)) / 10.0f;
+  PhaseTimes prof;
+  o.profile = &prof;
   Plan plan;
-  for (auto _ : st) p.plan(s, o, plan);
+  // Per-phase medians over the iterations (the profile of the plans timed).
+  std::vector<double> enc, caches, den;
+  for (auto _ : st) {
+    p.plan(s, o, plan);
+    enc.push_back(prof.encoder);
+    caches.push_back(prof.caches);
+    double sum = 0;
+    for (int i = 0; i < prof.calls; ++i) sum += prof.denoiser[i];
+    den.push_back(sum);
+  }
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  st.counters["encoder_ms"] = median(enc);
+  st.counters["caches_ms"] = median(caches);
+  st.counters["denoiser_ms"] = median(den);
   const int branches = st.range(3) == 0 || st.range(3) == 10 ? 1 : 2;
   counters(st, plan_flops(g_model->config(), s, branches));
   st.SetLabel(std::string(scene_name(int(st.range(0)))) + (po.recompute ? " recompute" : " cached") +
-              (branches == 1 ? " unguided" : " cfg"));
+              (branches == 1 ? " unguided" : " cfg") + " " + p.kernel_path());
 }
 
 }  // namespace
@@ -224,8 +246,11 @@ int main(int argc, char** argv) {
           ->Unit(benchmark::kMicrosecond);
     for (int sc : {0, 1})
       for (int rec : {0, 1})
-        benchmark::RegisterBenchmark("plan_cfg", BM_plan)->Args({sc, threads, rec, 2})->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark("plan_unguided", BM_plan)->Args({0, threads, 0, 0})->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark("plan_cfg", BM_plan)->Args({sc, threads, rec, 2, 0})->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark("plan_cfg_generic_kernels", BM_plan)
+        ->Args({0, threads, 0, 2, 1})
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark("plan_unguided", BM_plan)->Args({0, threads, 0, 0, 0})->Unit(benchmark::kMillisecond);
   }
   int n = int(rest.size());
   benchmark::Initialize(&n, rest.data());
