@@ -298,7 +298,7 @@ void emit_dit(Out& o, const Sizes& s) {
                          "    heads per branch (scores, softmax, PV in one kernel call per head);\n"
                          " 2. out_proj with h += gate1 * (.) in the GEMM epilogue, by columns;\n"
                          " 3. norm2 + adaLN(shift2, scale2) -> Q GEMM of this thread's heads ->\n"
-                         "    cross-attention over the cached K/V of C;\n"
+                         "    cross-attention over the plan's cached K^T and V of C (attention_kt);\n"
                          " 4. cross out_proj, h += gate2 * (.) in the epilogue, by columns;\n"
                          " 5. norm3 + adaLN(shift3, scale3) -> fc1, bias + GELU_tanh epilogue;\n"
                          " 6. fc2, h += gate3 * (.) in the epilogue, by columns.")
@@ -309,7 +309,8 @@ void emit_dit(Out& o, const Sizes& s) {
                          " 3. norm2 + adaLN(shift_mlp, scale_mlp) -> mlp1.fc1, bias + GELU_tanh epilogue;\n"
                          " 4. mlp1.fc2, h += gate_mlp * (.) in the epilogue, by columns;\n"
                          " 5. norm3 -> cross Q GEMM of this thread's heads -> cross-attention over\n"
-                         "    the cached K/V; then out_proj storing h (no residual), by columns;\n"
+                         "    the cached K^T and V (attention_kt); then out_proj storing h (no\n"
+                         "    residual), by columns;\n"
                          " 6. norm4 -> mlp2.fc1 (GELU_tanh) by columns; mlp2.fc2 storing h.")) +
             "\nNo normalised copy of h goes through memory: each thread normalises\n"
             "blocks of " + S(rbD) + " rows into a stack tile.");
@@ -372,9 +373,8 @@ void emit_dit(Out& o, const Sizes& s) {
     o.line("team.split(kHeads, 1, kProj + 2L * kRows * kNc * kD, [&](int h0, int h1, int th) {");
     emit_norm_gemm(o, 0, "kRows", "h", norm, table, shift, "kD",
                    {{"w.cross.in.p", "c.q", "kD", "plain", "h0 * kDh", "h1 * kDh"}}, rbD);
-    o.line("for (int hd = h0; hd < h1; ++hd)");
-    o.line("  kernels::attention(kRows, kNc, kHeads, kDh, kScale, c.q, kD, c.kv + kD, 3 * kD, c.kv + 2 * kD, 3 * kD,");
-    o.line("                     nullptr, c.o, kD, hd, hd + 1, c.attn_scratch[th]);");
+    o.line("kernels::attention_kt(kRows, kNc, kDh, kScale, c.q, kD, c.kt, c.ldkt, c.kv + 2 * kD, 3 * kD, c.o, kD, h0, h1,");
+    o.line("                      c.attn_scratch[th]);");
     o.line("});");
     o.line("team.split(kD, kAlign, kProj, [&](int n0, int n1, int) {");
     o.line("kernels::gemm(kRows, c.o, kD, w.cross.out.p, " + ep + ", h, kD, n0, n1);");

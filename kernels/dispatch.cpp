@@ -203,4 +203,25 @@ void attention(int lq, int lk, int heads, int dh, float scale, const float* q, i
   use().attention(lq, lk, heads, dh, scale, q, ldq, k, ldk, v, ldv, key_mask, o, ldo, h0, h1, scratch);
 }
 
+void transpose(int rows, int cols, const float* x, int ldx, float* y, int ldy) {
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) y[std::size_t(c) * ldy + r] = x[std::size_t(r) * ldx + c];
+}
+
+// Composed of the dispatched kernels above (each counts its own call).
+void attention_kt(int lq, int lk, int dh, float scale, const float* q, int ldq, const float* kt, int ldkt,
+                  const float* v, int ldv, float* o, int ldo, int h0, int h1, float* scratch) {
+  for (int h = h0; h < h1; ++h) {
+    const PackedLinear keys{kt + std::size_t(h) * dh * ldkt, nullptr, dh, lk, ldkt};
+    gemm(lq, q + std::size_t(h) * dh, ldq, keys, Epilogue{}, scratch, ldkt, 0, lk);
+    for (int i = 0; i < lq; ++i) {
+      float* s = scratch + std::size_t(i) * ldkt;
+      for (int j = 0; j < lk; ++j) s[j] *= scale;
+      softmax(lk, s);
+    }
+    const PackedLinear values{v + std::size_t(h) * dh, nullptr, lk, dh, ldv};
+    gemm(lq, scratch, ldkt, values, Epilogue{}, o + std::size_t(h) * dh, ldo, 0, dh);
+  }
+}
+
 }  // namespace dfp::kernels

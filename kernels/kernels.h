@@ -107,4 +107,17 @@ void attention(int lq, int lk, int heads, int dh, float scale, const float* q, i
                const float* v, int ldv, const std::uint8_t* key_mask, float* o, int ldo, int h0, int h1,
                float* scratch);
 
+// The same without a key mask, with the keys given transposed: kt
+// [heads * dh][ldkt], key j in column j, ldkt = packed_ld(lk) and columns
+// [lk, ldkt) finite (zero). Per head, two GEMMs and a softmax per row:
+// S = Q_h K_h^T (the GEMM micro-kernel over dh, lq rows at once), scale,
+// softmax, O_h = P V_h. For the decoder's cross-attention, whose keys (the
+// encoder's tokens) are fixed for a whole plan, so K^T is made once per
+// plan; twice as fast as attention() at lq = 6 or 12, lk = 107, dh = 32
+// (it reduces each score across vector lanes). scratch holds lq * ldkt floats.
+void attention_kt(int lq, int lk, int dh, float scale, const float* q, int ldq, const float* kt, int ldkt,
+                  const float* v, int ldv, float* o, int ldo, int h0, int h1, float* scratch);
+// y[c * ldy + r] = x[r * ldx + c] for r < rows, c < cols (K^T for attention_kt).
+void transpose(int rows, int cols, const float* x, int ldx, float* y, int ldy);
+
 }  // namespace dfp::kernels

@@ -177,6 +177,7 @@ struct Session::Buffers {
   AlignedFloats tokens, pos, pe, z, qkv, attn_o, hidden, C;
   std::vector<std::uint8_t> invalid, mask;
   std::vector<AlignedFloats> kv;  // per decoder block [Nc, 3D]: columns [D, 3D) hold K and V of C
+  std::vector<AlignedFloats> kt;  // per decoder block K^T [D][packed_ld(Nc)], zero past column Nc
   AlignedFloats r, route_pts;
   // Denoiser.
   AlignedFloats dx, dout, h, y, sy, tfeat, ttmp, a, dqkv, dq, do_, dhidden, fin;
@@ -245,7 +246,10 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   b.C = AlignedFloats(std::size_t(Nc) * D);
   b.invalid.resize(std::size_t(Nc));
   b.mask.resize(std::size_t(Nc));
-  for (int i = 0; i < c.decoder_depth; ++i) b.kv.emplace_back(std::size_t(Nc) * 3 * D);
+  for (int i = 0; i < c.decoder_depth; ++i) {
+    b.kv.emplace_back(std::size_t(Nc) * 3 * D);
+    b.kt.emplace_back(std::size_t(D) * kernels::packed_ld(Nc));  // zeroed: the padding columns stay 0
+  }
   b.r = AlignedFloats(std::size_t(D));
   b.route_pts = AlignedFloats(rp * 4);
 
@@ -282,7 +286,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   // buffers of a token MLP.
   const std::size_t item = std::size_t(std::max(kMixerTokens * kMixerChannels, kRouteTokens * kRouteChannels));
   for (int i = 0; i < team_.size(); ++i) {
-    b.scratch.emplace_back(std::size_t(std::max<std::size_t>(Nc, M)) + 16);
+    b.scratch.emplace_back(std::max(std::size_t(std::max<std::size_t>(Nc, M)), M * kernels::packed_ld(Nc)) + 16);
     b.scratch_ptrs.push_back(nullptr);
     b.tz.emplace_back(item);
     b.th.emplace_back(item);
@@ -351,6 +355,24 @@ void Session::layernorm(int m, const float* x, int ldx, const rt::Norm& w, const
     kernels::layernorm(e - b, w.n, x + std::size_t(b) * ldx, ldx, w.w, w.b, 1e-5f,
                        shift ? shift + std::size_t(b) * ldm : nullptr, scale ? scale + std::size_t(b) * ldm : nullptr,
                        ldm, y + std::size_t(b) * ldy, ldy);
+  });
+}
+
+void Session::cross_kv(std::size_t blk) {
+  const int D = c_.hidden_dim, Nc = c_.context_tokens(), ldkt = kernels::packed_ld(Nc);
+  Buffers& b = *b_;
+  linear(Nc, b.C.data(), D, w_.dit[blk].cross.in, Epilogue{}, b.kv[blk].data(), 3 * D, D, 3 * D);
+  kernels::transpose(Nc, D, b.kv[blk].data() + D, 3 * D, b.kt[blk].data(), ldkt);
+}
+
+void Session::cross_attention(std::size_t blk, int m, const float* q, float* o) {
+  const int D = c_.hidden_dim, Nc = c_.context_tokens(), heads = c_.num_heads, dh = D / heads;
+  const float scale = float(1.0 / std::sqrt(double(dh)));
+  const float* kt = b_->kt[blk].data();
+  const float* v = b_->kv[blk].data() + 2 * D;
+  team_.split(heads, 1, long(heads) * m * Nc * dh * 2, [&](int h0, int h1, int thread) {
+    kernels::attention_kt(m, Nc, dh, scale, q, D, kt, kernels::packed_ld(Nc), v, 3 * D, o, D, h0, h1,
+                          b_->scratch[std::size_t(thread)].data());
   });
 }
 
@@ -720,7 +742,8 @@ gen::DitCall Session::dit_call(std::size_t blk, int branches, int tokens, const 
                                const std::uint8_t* key_mask) {
   Buffers& b = *b_;
   return {&w_.dit[blk], branches, tokens, branches * tokens, b.h.data(), block_table(blk), ada_width(), rowt,
-          b.kv[blk].data(), c_.context_tokens(), key_mask, b.a.data(), b.dqkv.data(), b.dq.data(), b.do_.data(),
+          b.kv[blk].data(), c_.context_tokens(), b.kt[blk].data(), kernels::packed_ld(c_.context_tokens()), key_mask,
+          b.a.data(), b.dqkv.data(), b.dq.data(), b.do_.data(),
           b.dhidden.data(), b.gates.data(), b.scratch_ptrs.data(), &team_};
 }
 
@@ -763,7 +786,7 @@ void Session::layernorm_modulated(int m, const float* h, const rt::Norm& w, cons
 void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim(), Nc = c.context_tokens();
+  const int D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim();
   const int NH = c.history_chunks(), NF = c.future_chunks();
   float* h = b.h.data();
   if (recompute_) {
@@ -823,8 +846,7 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
     // Cross-attention over the cached K/V of C (no key mask, as in DP).
     layernorm_modulated(M, h, w.norm2, tab, A, 3 * D, rowt, b.a.data());
     linear(M, b.a.data(), D, w.cross.in, Epilogue{}, b.dq.data(), D, 0, D);
-    attention(1, M, Nc, b.dq.data(), D, b.kv[blk].data() + D, 3 * D, b.kv[blk].data() + 2 * D, 3 * D, nullptr,
-              b.do_.data(), D, true);
+    cross_attention(blk, M, b.dq.data(), b.do_.data());
     linear(M, b.do_.data(), D, w.cross.out, gated(gates + D, 3 * D), h, D, 0, D);
     // MLP.
     layernorm_modulated(M, h, w.norm3, tab, A, 6 * D, rowt, b.a.data());
@@ -868,7 +890,8 @@ void Session::generated_rows(int r0, int rows, const int* rowt, float* out, Team
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     copy_gates(blk, r0, rows, rowt);
     gen_->dit_block({&w_.dit[blk], rows / N, N, rows, b.h.data() + R * D, block_table(blk), ada_width(), rowt + r0,
-                     b.kv[blk].data(), c.context_tokens(), nullptr, b.a.data() + R * D, b.dqkv.data() + R * 3 * D,
+                     b.kv[blk].data(), c.context_tokens(), b.kt[blk].data(), kernels::packed_ld(c.context_tokens()),
+                     nullptr, b.a.data() + R * D, b.dqkv.data() + R * 3 * D,
                      b.dq.data() + R * D, b.do_.data() + R * D, b.dhidden.data() + R * 4 * D,
                      b.gates.data() + R * 3 * D, scratch, &team});
   }
@@ -897,7 +920,7 @@ void Session::final_layer(int m, const int* rowt, float* out) {
 void Session::denoise_dp(const float* x, int tidx, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, M = c.dp_agents(), tok = c.token_dim(), Nc = c.context_tokens();
+  const int D = c.hidden_dim, M = c.dp_agents(), tok = c.token_dim();
   float* h = b.h.data();
   mlp(M, x, tok, w_.preproj, h, D, Epilogue{});
   for (int i = 0; i < M; ++i) {
@@ -928,8 +951,7 @@ void Session::denoise_dp(const float* x, int tidx, float* out) {
     linear(M, b.dhidden.data(), 4 * D, w.mlp.fc2, gated(mod + 5 * D, 0), h, D, 0, D);
     layernorm(M, h, D, w.norm3, nullptr, nullptr, 0, b.a.data(), D);
     linear(M, b.a.data(), D, w.cross.in, Epilogue{}, b.dq.data(), D, 0, D);
-    attention(1, M, Nc, b.dq.data(), D, b.kv[blk].data() + D, 3 * D, b.kv[blk].data() + 2 * D, 3 * D, nullptr,
-              b.do_.data(), D, true);
+    cross_attention(blk, M, b.dq.data(), b.do_.data());
     linear(M, b.do_.data(), D, w.cross.out, store, h, D, 0, D);
     layernorm(M, h, D, w.norm4, nullptr, nullptr, 0, b.a.data(), D);
     e1.act = w.mlp2.act;
@@ -980,8 +1002,7 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
   // Cross-attention keys and values of every decoder block: once per plan,
   // shared by every denoiser call of both branches.
   const int D = c.hidden_dim, Nc = c.context_tokens();
-  for (std::size_t i = 0; i < w_.dit.size(); ++i)
-    linear(Nc, b.C.data(), D, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(), 3 * D, D, 3 * D);
+  for (std::size_t i = 0; i < w_.dit.size(); ++i) cross_kv(i);
   if (c.arch == Arch::dfp) {
     // The current chunk is the same clean token in every call of both branches.
     const int L = c.chunk_len, tok = c.token_dim();
@@ -1150,9 +1171,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
       if (recompute_) {
         // Everything from scratch, row by row: the reference the caches
         // must equal bit for bit.
-        for (std::size_t i = 0; i < w_.dit.size(); ++i)
-          linear(c.context_tokens(), b.C.data(), c.hidden_dim, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(),
-                 3 * c.hidden_dim, c.hidden_dim, 3 * c.hidden_dim);
+        for (std::size_t i = 0; i < w_.dit.size(); ++i) cross_kv(i);
         condition(M, rtimes);
         modulation_tables(M);
         for (int r = 0; r < M; ++r) rowt[r] = r;
@@ -1187,9 +1206,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
       if (prof) prof->solver += ms_since(clock);
       int tidx = k;
       if (recompute_) {
-        for (std::size_t i = 0; i < w_.dit.size(); ++i)
-          linear(c.context_tokens(), b.C.data(), c.hidden_dim, w_.dit[i].cross.in, Epilogue{}, b.kv[i].data(),
-                 3 * c.hidden_dim, c.hidden_dim, 3 * c.hidden_dim);
+        for (std::size_t i = 0; i < w_.dit.size(); ++i) cross_kv(i);
         condition(1, &t);
         modulation_tables(1);
         tidx = 0;

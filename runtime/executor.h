@@ -168,6 +168,10 @@ class Session {
                           int ldy);
   void layernorm(int m, const float* x, int ldx, const rt::Norm& w, const float* shift, const float* scale, int ldm,
                  float* y, int ldy);
+  // Cross-attention of m query rows over block `blk`'s cached K^T and V.
+  void cross_attention(std::size_t blk, int m, const float* q, float* o);
+  // K and V of C for block `blk` (b.kv), and K^T (b.kt).
+  void cross_kv(std::size_t blk);
   void attention(int groups, int lq, int lk, const float* q, int ldq, const float* k, int ldk, const float* v,
                  int ldv, const std::uint8_t* key_mask, float* o, int ldo, bool shared_kv);
 

@@ -29,9 +29,11 @@ struct DitCall {
   const int* rowt;
   const float* kv;                // [Nc][3D]: K in columns [D, 2D), V in [2D, 3D)
   int context;                    // Nc
+  const float* kt;                // K^T [D][ldkt] (kernels::attention_kt), zero past column Nc
+  int ldkt;                       // packed_ld(Nc)
   const std::uint8_t* key_mask;   // DP self-attention: [rows], 1 = absent neighbour; DFP: null
   float *a, *qkv, *q, *o, *hidden, *gates;  // scratch [rows][D], [rows][3D], [rows][D], [rows][D], [rows][4D], [rows][3D]
-  float* const* attn_scratch;     // per team member, >= max(context, rows) floats
+  float* const* attn_scratch;     // per team member, >= rows * ldkt floats
   Team* team;
 };
 

@@ -103,7 +103,10 @@ void generic_dfp_block(const gen::DitCall& c, const Config& cfg) {
   ln_mod(M, D, c.h, w.norm2, c.table, A, 3 * D, c.rowt, c.a);
   t.split(D, kernels::kPackAlign, long(M) * D * D,
           [&](int b, int e, int) { kernels::gemm(M, c.a, D, w.cross.in.p, {}, c.q, D, b, e); });
-  attention(t, c.attn_scratch, H, dh, 1, M, c.context, c.q, D, c.kv + D, 3 * D, c.kv + 2 * D, 3 * D, c.o, D, true);
+  t.split(H, 1, long(H) * M * c.context * dh * 2, [&](int h0, int h1, int th) {
+    kernels::attention_kt(M, c.context, dh, float(1.0 / std::sqrt(double(dh))), c.q, D, c.kt, c.ldkt, c.kv + 2 * D,
+                          3 * D, c.o, D, h0, h1, c.attn_scratch[th]);
+  });
   linear(t, M, c.o, D, w.cross.out, gated(c.gates + D, 3 * D), c.h, D);
   ln_mod(M, D, c.h, w.norm3, c.table, A, 6 * D, c.rowt, c.a);
   kernels::Epilogue e1;
@@ -189,7 +192,7 @@ void generic_fusion(const gen::FusionCall& c, const Config& cfg) {
 }
 
 struct BlockBufs {
-  std::vector<float> h, table, kv, gates, a, qkv, q, o, hid, out;
+  std::vector<float> h, table, kv, kt, gates, a, qkv, q, o, hid, out;
   std::vector<int> rowt;
   std::vector<AlignedFloats> sc;
   std::vector<float*> scp;
@@ -197,11 +200,13 @@ struct BlockBufs {
     const int D = c.hidden_dim, A = 9 * D, Nc = c.context_tokens();
     h = randn(std::size_t(rows) * D, 1, 1), table = randn(4 * std::size_t(A), 0.3f, 2);
     kv = randn(std::size_t(Nc) * 3 * D, 1, 3), gates = randn(std::size_t(rows) * 3 * D, 0.3f, 4);
+    kt.assign(std::size_t(D) * kernels::packed_ld(Nc), 0.0f);
+    kernels::transpose(Nc, D, kv.data() + D, 3 * D, kt.data(), kernels::packed_ld(Nc));
     a.resize(std::size_t(rows) * D), qkv.resize(std::size_t(rows) * 3 * D), q.resize(std::size_t(rows) * 3 * D);
     o.resize(std::size_t(rows) * D), hid.resize(std::size_t(rows) * 4 * D), out.resize(std::size_t(rows) * c.token_dim());
     rowt.resize(std::size_t(rows));
     for (int r = 0; r < rows; ++r) rowt[std::size_t(r)] = std::min(3, r % c.dfp_tokens());
-    for (int i = 0; i < threads; ++i) sc.emplace_back(std::size_t(std::max(Nc, rows)) + 16);
+    for (int i = 0; i < threads; ++i) sc.emplace_back(std::size_t(std::max(Nc, rows * kernels::packed_ld(Nc))) + 16);
     for (auto& s : sc) scp.push_back(s.data());
   }
 };
@@ -222,7 +227,8 @@ void BM_dit_block(benchmark::State& st) {
   BlockBufs b(c, rows, team.size());
   const std::vector<float> h0 = b.h;
   gen::DitCall call{&m->weights().dit[0], 2, c.dfp_tokens(), rows, b.h.data(), b.table.data(), 9 * c.hidden_dim,
-                    b.rowt.data(), b.kv.data(), c.context_tokens(), nullptr, b.a.data(), b.qkv.data(), b.q.data(),
+                    b.rowt.data(), b.kv.data(), c.context_tokens(), b.kt.data(), kernels::packed_ld(c.context_tokens()),
+                    nullptr, b.a.data(), b.qkv.data(), b.q.data(),
                     b.o.data(), b.hid.data(), b.gates.data(), b.scp.data(), &team};
   const gen::KernelSet& k = set_of(c);
   for (auto _ : st) {

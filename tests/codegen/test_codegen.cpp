@@ -277,7 +277,7 @@ constexpr float kSentinel = 12345.0f;
 
 struct DitInputs {
   int rows, branches;
-  std::vector<float> h, table, kv, gates;
+  std::vector<float> h, table, kv, kt, gates;  // kt: K^T of kv, [D][packed_ld(Nc)]
   std::vector<int> rowt;
   std::vector<std::uint8_t> mask;
 };
@@ -291,6 +291,9 @@ DitInputs dit_inputs(const Config& c, int branches, unsigned seed) {
   in.h = rng.vec(std::size_t(R) * D + 16, 1.0f);
   in.table = rng.vec(std::size_t(T) * A, 0.3f);
   in.kv = rng.vec(std::size_t(c.context_tokens()) * 3 * D, 1.0f);
+  const int ldkt = kernels::packed_ld(c.context_tokens());
+  in.kt.assign(std::size_t(D) * ldkt, 0.0f);
+  kernels::transpose(c.context_tokens(), D, in.kv.data() + D, 3 * D, in.kt.data(), ldkt);
   in.rowt.resize(std::size_t(R));
   for (int r = 0; r < R; ++r)
     in.rowt[std::size_t(r)] = c.arch == Arch::dp ? 2 : (r % N < c.history_chunks() ? r / N : r % N == c.history_chunks() ? 2 : 3);
@@ -315,10 +318,12 @@ std::vector<float> run_dit(const gen::KernelSet& k, const Config& c, const rt::D
       hid(std::size_t(R) * 4 * D);
   std::vector<AlignedFloats> sc;
   std::vector<float*> scp;
-  for (int i = 0; i < team.size(); ++i) sc.emplace_back(std::size_t(std::max(Nc, R)) + 16);
+  for (int i = 0; i < team.size(); ++i)
+    sc.emplace_back(std::size_t(std::max(Nc, R * kernels::packed_ld(Nc))) + 16);
   for (auto& s : sc) scp.push_back(s.data());
   gen::DitCall call{&w, in.branches, c.denoiser_tokens(), R, h.data(), in.table.data(),
-                    (c.arch == Arch::dfp ? 9 : 6) * D, in.rowt.data(), in.kv.data(), Nc,
+                    (c.arch == Arch::dfp ? 9 : 6) * D, in.rowt.data(), in.kv.data(), Nc, in.kt.data(),
+                    kernels::packed_ld(Nc),
                     c.arch == Arch::dp ? in.mask.data() : nullptr, a.data(), qkv.data(), q.data(), o.data(),
                     hid.data(), const_cast<float*>(in.gates.data()), scp.data(), &team};
   k.dit_block(call);

@@ -1,4 +1,4 @@
-// attention on every ISA path against ref::attention.
+// attention and attention_kt on every ISA path against ref::attention.
 #include <algorithm>
 
 #include "kernel_test_util.h"
@@ -13,29 +13,31 @@ struct AttnCase {
   Mask mask;
   int h0, h1;
   int pad;  // ldq/ldk/ldv/ldo - heads * dh (each a little different)
+  bool transposed = false;  // attention_kt: the keys as K^T [heads * dh][packed_ld(lk)]
 };
 
 std::string describe(const AttnCase& c) {
   std::ostringstream s;
   s << "attention Lq=" << c.lq << " Lk=" << c.lk << " heads=" << c.heads << " dh=" << c.dh
     << " mask=" << (c.mask == Mask::none ? "none" : c.mask == Mask::random ? "random" : "all") << " heads ["
-    << c.h0 << "," << c.h1 << ") pad=" << c.pad;
+    << c.h0 << "," << c.h1 << ") pad=" << c.pad << (c.transposed ? " (attention_kt)" : "");
   return s.str();
 }
 
 struct AttnProblem {
   AttnCase c;
-  int ldq, ldk, ldv, ldo;
-  Guarded<float> q, k, v;
+  int ldq, ldk, ldv, ldo, ldkt;
+  Guarded<float> q, k, v, kt;
   Guarded<std::uint8_t> mask;
   Out o, scratch;
   float scale;
 
   AttnProblem(const AttnCase& c_, Rng& rng)
       : c(c_), ldq(c.heads * c.dh + c.pad), ldk(c.heads * c.dh + 2 * c.pad), ldv(c.heads * c.dh + 3 * c.pad),
-        ldo(c.heads * c.dh + c.pad + 1), q(std::size_t(c.lq - 1) * ldq + c.heads * c.dh),
+        ldo(c.heads * c.dh + c.pad + 1), ldkt(packed_ld(c.lk)), q(std::size_t(c.lq - 1) * ldq + c.heads * c.dh),
         k(std::size_t(c.lk - 1) * ldk + c.heads * c.dh), v(std::size_t(c.lk - 1) * ldv + c.heads * c.dh),
-        mask(static_cast<std::size_t>(c.lk)), o(std::size_t(c.lq - 1) * ldo + c.heads * c.dh), scratch(static_cast<std::size_t>(c.lk)),
+        kt(std::size_t(c.heads) * c.dh * ldkt), mask(static_cast<std::size_t>(c.lk)),
+        o(std::size_t(c.lq - 1) * ldo + c.heads * c.dh), scratch(scratch_size(c)),
         scale(float(1.0 / std::sqrt(double(c.dh)))) {
     const int w = c.heads * c.dh;
     auto fill = [&](Guarded<float>& b, int ld, float amp) {
@@ -47,11 +49,22 @@ struct AttnProblem {
     for (int j = 0; j < c.lk; ++j) {
       mask[j] = c.mask == Mask::all ? 1 : c.mask == Mask::random ? std::uint8_t(rng.below(3) == 0) : 0;
     }
+    // K^T with zero padding columns, as attention_kt asks.
+    for (int r = 0; r < w; ++r)
+      for (int j = 0; j < ldkt; ++j) kt[std::size_t(r) * ldkt + j] = j < c.lk ? k[std::size_t(j) * ldk + r] : 0.0f;
     o.snapshot();
     scratch.snapshot();
   }
+  static std::size_t scratch_size(const AttnCase& c) {
+    return c.transposed ? std::size_t(c.lq) * packed_ld(c.lk) : std::size_t(c.lk);
+  }
   const std::uint8_t* key_mask() const { return c.mask == Mask::none ? nullptr : mask.data(); }
   void call(int h0, int h1) {
+    if (c.transposed) {
+      attention_kt(c.lq, c.lk, c.dh, scale, q.data(), ldq, kt.data(), ldkt, v.data(), ldv, o.data(), ldo, h0, h1,
+                   scratch.data());
+      return;
+    }
     attention(c.lq, c.lk, c.heads, c.dh, scale, q.data(), ldq, k.data(), ldk, v.data(), ldv, key_mask(), o.data(),
               ldo, h0, h1, scratch.data());
   }
@@ -71,8 +84,8 @@ void run(const AttnCase& c, Rng& rng, Mismatches& mm, Mismatches& bits) {
   if (const std::size_t bad = p.o.changed_outside([&](std::size_t i) { return p.written(i); })) {
     mm.check(float(bad), 0, 0, where + ": output elements written outside heads [h0, h1)");
   }
-  if (const std::size_t bad = p.scratch.changed_outside([&](std::size_t i) { return i < std::size_t(c.lk); })) {
-    mm.check(float(bad), 0, 0, where + ": scratch written past lk floats");
+  if (const std::size_t bad = p.scratch.changed_outside([&](std::size_t i) { return i < p.scratch_size(c); })) {
+    mm.check(float(bad), 0, 0, where + ": scratch written past its size");
   }
   // Tolerance (reason): a score s_j = scale * q.k errs by sigma_j =
   // (dh + 2) eps * scale * sum_d |q_d k_jd|; that and the float subtraction
@@ -149,6 +162,35 @@ TEST_CASE("attention: shapes, masks, head ranges, strides") {
     }
     run({32, 32, 6, 32, Mask::random, 0, 6, 0}, rng, mm, bits);   // model: D = 192, 6 heads
     run({12, 40, 4, 48, Mask::none, 1, 3, 3}, rng, mm, bits);
+    DFP_CHECK_MISMATCHES(mm);
+    DFP_CHECK_MISMATCHES(bits);
+  });
+}
+
+TEST_CASE("attention_kt: shapes, head ranges, strides, the decoder's cross-attention") {
+  const int lqs[] = {1, 2, 5, 6, 12, 13};
+  const int lks[] = {1, 2, 3, 7, 16, 17, 33, 107};
+  const int dhs[] = {1, 3, 8, 15, 16, 17, 32, 33, 48};
+  for_each_isa([&](Isa) {
+    Rng rng(31);
+    Mismatches mm, bits;
+    int i = 0;
+    for (int lk : lks) {
+      for (int dh : dhs) {
+        const int heads = 1 + i % 3;
+        const int h0 = (i % 4 == 1) ? heads - 1 : 0;
+        const int h1 = (i % 4 == 2 && heads > 1) ? heads - 1 : heads;
+        AttnCase c{lqs[i % 6], lk, heads, dh, Mask::none, h0, h1, (i % 5) * 2};
+        c.transposed = true;
+        run(c, rng, mm, bits);
+        ++i;
+      }
+    }
+    for (int lq : {6, 12}) {  // the model: D = 192, 6 heads, 107 context tokens
+      AttnCase c{lq, 107, 6, 32, Mask::none, 0, 6, 0};
+      c.transposed = true;
+      run(c, rng, mm, bits);
+    }
     DFP_CHECK_MISMATCHES(mm);
     DFP_CHECK_MISMATCHES(bits);
   });
