@@ -113,8 +113,11 @@ void attention(int lq, int lk, int heads, int dh, float scale, const float* q, i
 // S = Q_h K_h^T (the GEMM micro-kernel over dh, lq rows at once), scale,
 // softmax, O_h = P V_h. For the decoder's cross-attention, whose keys (the
 // encoder's tokens) are fixed for a whole plan, so K^T is made once per
-// plan; twice as fast as attention() at lq = 6 or 12, lk = 107, dh = 32
-// (it reduces each score across vector lanes). scratch holds lq * ldkt floats.
+// plan. At lq = 6 / 12, lk = 107, 6 heads of dh = 32 it is 1.36x / 1.59x
+// as fast as attention() (which reduces each score across vector lanes) on
+// the AVX-512 path and 1.20x / 1.25x on AVX2, 0.9x on SSE4.2
+// (`bench_kernels --benchmark_filter=decoder_cross`, one run).
+// scratch holds lq * ldkt floats.
 void attention_kt(int lq, int lk, int dh, float scale, const float* q, int ldq, const float* kt, int ldkt,
                   const float* v, int ldv, float* o, int ldo, int h0, int h1, float* scratch);
 // y[c * ldy + r] = x[r * ldx + c] for r < rows, c < cols (K^T for attention_kt).

@@ -145,6 +145,27 @@ void attention_bench(benchmark::State& state, Isa isa, int seqs, int l, int head
       benchmark::Counter(4.0 * seqs * l * l * dh * heads, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The decoder's cross-attention: lq queries over lk keys, all heads, by
+// attention() (keys as rows) or attention_kt() (keys transposed once per plan).
+void cross_attention_bench(benchmark::State& state, Isa isa, bool transposed, int lq, int lk, int heads, int dh) {
+  if (!use_isa(state, isa)) return;
+  const int d = heads * dh, ldkt = packed_ld(lk);
+  Buffer q(std::size_t(lq) * d), kv(std::size_t(lk) * 2 * d, 2), kt(std::size_t(d) * ldkt, 3),
+      o(std::size_t(lq) * d), scratch(std::size_t(lq) * ldkt + 16);
+  transpose(lk, d, kv.p, 2 * d, kt.p, ldkt);
+  const float scale = 1.0f / std::sqrt(float(dh));
+  for (auto _ : state) {
+    if (transposed) {
+      attention_kt(lq, lk, dh, scale, q.p, d, kt.p, ldkt, kv.p + d, 2 * d, o.p, d, 0, heads, scratch.p);
+    } else {
+      attention(lq, lk, heads, dh, scale, q.p, d, kv.p, 2 * d, kv.p + d, 2 * d, nullptr, o.p, d, 0, heads, scratch.p);
+    }
+    benchmark::ClobberMemory();
+  }
+  state.counters["FLOP/s"] =
+      benchmark::Counter(4.0 * lq * lk * dh * heads, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 #if DFP_KERNELS_X86
 using PeakFn = float (*)(std::int64_t);
 
@@ -214,6 +235,13 @@ int main(int argc, char** argv) {
                                  attention_bench, isa, 64, 32, 4, 32);
     benchmark::RegisterBenchmark(row("attention", isa, "decoder/seqs:1/L:12/heads:6/dh:32").c_str(),
                                  attention_bench, isa, 1, 12, 6, 32);
+    for (int lq : {6, 12}) {
+      const std::string shape = "decoder_cross/Lq:" + std::to_string(lq) + "/Lk:107/heads:6/dh:32";
+      benchmark::RegisterBenchmark(row("attention", isa, shape).c_str(), cross_attention_bench, isa, false, lq, 107,
+                                   6, 32);
+      benchmark::RegisterBenchmark(row("attention_kt", isa, shape).c_str(), cross_attention_bench, isa, true, lq,
+                                   107, 6, 32);
+    }
   }
 #if DFP_KERNELS_X86
   using namespace dfp::kernels::bench;
