@@ -316,18 +316,28 @@ const char* Session::kernel_path() const { return gen_ ? gen_->generator : "gene
 // ---------------------------------------------------------------------------
 // Op wrappers: split the work, call the kernels.
 
+namespace {
+// Slices per team member of the encoder's loops over equal items and rows.
+constexpr int kSlicesPerMember = 4;
+}  // namespace
+
 void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const Epilogue& e, float* y, int ldy, int n0,
                      int n1) {
   if (m <= 0 || n1 <= n0) return;
   const long work = long(m) * (n1 - n0) * w.p.k;
   if (m >= 32 * team_.size()) {
     // Tall (encoder): each thread streams its rows against all the weights.
-    team_.split(m, 8, work, [&](int b, int en, int) {
-      Epilogue eb = e;
-      if (eb.gate) eb.gate += std::size_t(b) * e.ldg;
-      if (eb.row_bias) eb.row_bias += b;
-      kernels::gemm(en - b, x + std::size_t(b) * ldx, ldx, w.p, eb, y + std::size_t(b) * ldy, ldy, n0, n1);
-    });
+    // Whole 12-row register tiles (a multiple of every ISA's tile height),
+    // four slices per member so that a preempted member's rows move over.
+    team_.split(
+        m, 12, work,
+        [&](int b, int en, int) {
+          Epilogue eb = e;
+          if (eb.gate) eb.gate += std::size_t(b) * e.ldg;
+          if (eb.row_bias) eb.row_bias += b;
+          kernels::gemm(en - b, x + std::size_t(b) * ldx, ldx, w.p, eb, y + std::size_t(b) * ldy, ldy, n0, n1);
+        },
+        kSlicesPerMember);
   } else {
     // Short (decoder): each thread reads half the weights, by output columns.
     team_.split(n1 - n0, kernels::kPackAlign, work, [&](int b, int en, int) {
@@ -455,17 +465,24 @@ void Session::mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int
   mlp(items * steps, b.feat.data(), features, w.channel_pre, pre, Ch, Epilogue{});
   const std::size_t is = std::size_t(T) * Ch;
   const long item_work = long(T) * Ch * (steps + T);
-  team_.split(items, 1, long(items) * item_work, [&](int i0, int i1, int th) {
-    for (int i = i0; i < i1; ++i)
-      token_mlp(w.token_pre, Ch, pre + std::size_t(i) * steps * Ch, b.th[std::size_t(th)].data(), x + i * is, false);
-  });
+  team_.split(
+      items, 1, long(items) * item_work,
+      [&](int i0, int i1, int th) {
+        for (int i = i0; i < i1; ++i)
+          token_mlp(w.token_pre, Ch, pre + std::size_t(i) * steps * Ch, b.th[std::size_t(th)].data(), x + i * is,
+                    false);
+      },
+      kSlicesPerMember);
   Epilogue acc;
   acc.accumulate = true;
   for (const auto& blk : w.blocks) {
-    team_.split(items, 1, long(items) * 2 * T * T * Ch, [&](int i0, int i1, int th) {
-      for (int i = i0; i < i1; ++i)
-        mixer_item(blk, x + i * is, b.tz[std::size_t(th)].data(), b.th[std::size_t(th)].data());
-    });
+    team_.split(
+        items, 1, long(items) * 2 * T * T * Ch,
+        [&](int i0, int i1, int th) {
+          for (int i = i0; i < i1; ++i)
+            mixer_item(blk, x + i * is, b.tz[std::size_t(th)].data(), b.th[std::size_t(th)].data());
+        },
+        kSlicesPerMember);
     // The channel half over every item at once: x += channels_mlp(norm2(x)).
     layernorm(items * T, x, Ch, blk.norm2, nullptr, nullptr, 0, z, Ch);
     mlp(items * T, z, Ch, blk.channels, x, Ch, acc);
@@ -818,8 +835,8 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
     // whole branch (its rows need no other row after the preproj), on a
     // one-member team, so no hand-off per op. Same bits as the column split:
     // every kernel's result per row does not depend on the rows beside it.
-    team_.split(branches, 1, long(M) * 16 * D * D * c.decoder_depth, [&](int b0, int b1, int slice) {
-      for (int br = b0; br < b1; ++br) generated_rows(br * N, N, rowt, out, *solo_[std::size_t(slice)], slice);
+    team_.split(branches, 1, long(M) * 16 * D * D * c.decoder_depth, [&](int b0, int b1, int member) {
+      for (int br = b0; br < b1; ++br) generated_rows(br * N, N, rowt, out, *solo_[std::size_t(member)], member);
     });
     return;
   }
@@ -879,14 +896,14 @@ void Session::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
 }
 
 // The generated DiT blocks and final layer on rows [r0, r0 + rows) of h
-// (whole branches), split over `team`; `slice` picks the attention scratch
-// of a one-member team.
-void Session::generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int slice) {
+// (whole branches), split over `team`; `member` (of team_) picks the
+// attention scratch of a one-member team.
+void Session::generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member) {
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, N = c.dfp_tokens();
   const std::size_t R = std::size_t(r0);
-  float* const* scratch = b.scratch_ptrs.data() + (&team == &team_ ? 0 : slice);
+  float* const* scratch = b.scratch_ptrs.data() + (&team == &team_ ? 0 : member);
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     copy_gates(blk, r0, rows, rowt);
     gen_->dit_block({&w_.dit[blk], rows / N, N, rows, b.h.data() + R * D, block_table(blk), ada_width(), rowt + r0,

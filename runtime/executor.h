@@ -154,7 +154,7 @@ class Session {
   void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
   bool by_branch(int branches) const;
   void copy_gates(std::size_t block, int r0, int rows, const int* rowt);
-  void generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int slice);
+  void generated_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member);
   void denoise_dp(const float* x, int tidx, float* out);
   void final_layer(int m, const int* rowt, float* out);
   void mixer_encoder(const rt::MixerEncoder& w, int items, int steps, int features, float* out);

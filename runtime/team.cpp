@@ -65,7 +65,7 @@ Team::Team(int threads, const std::vector<int>& cores) : n_(std::max(1, threads)
   if (!cores_.empty()) pin(pthread_self(), cores_[0]);
   threads_.reserve(std::size_t(n_ - 1));
   for (int i = 1; i < n_; ++i) {
-    threads_.emplace_back([this] { worker(); });
+    threads_.emplace_back([this, i] { worker(i); });
     if (!cores_.empty()) pin(threads_.back().native_handle(), cores_[std::size_t(i)]);
   }
 }
@@ -97,7 +97,7 @@ void Team::run(int nth, void* ctx, Fn fn) {
   // Wakes workers that fell asleep; no system call when none waits.
   epoch_.notify_all();
   for (int k; (k = claim(e)) >= 0;) {
-    fn(ctx, k);
+    fn(ctx, k, 0);
     done_.fetch_add(1, std::memory_order_acq_rel);
   }
   // Every slice is claimed; wait for those others hold. On dedicated cores
@@ -113,7 +113,7 @@ void Team::run(int nth, void* ctx, Fn fn) {
   }
 }
 
-void Team::worker() {
+void Team::worker(int member) {
   // Epoch 0 is the constructor's: a job published before this thread got
   // here is still seen as new.
   std::uint32_t seen = 0;
@@ -131,7 +131,7 @@ void Team::worker() {
     seen = e;
     if (stop_.load(std::memory_order_acquire)) return;
     for (int k; (k = claim(e)) >= 0;) {
-      fn_(ctx_, k);
+      fn_(ctx_, k, member);
       done_.fetch_add(1, std::memory_order_acq_rel);
     }
   }

@@ -29,14 +29,18 @@ class Team {
   int size() const { return n_; }
   const std::vector<int>& cores() const { return cores_; }
 
-  // f(begin, end, slice) over [0, n) in size() slices aligned to `align`
-  // (`slice` indexes per-slice scratch);
-  // runs on the caller alone when `work` (multiply-adds) is too small to
-  // repay a hand-off.
+  // f(begin, end, member) over [0, n) in size() * per_member slices
+  // aligned to `align` (fewer when there are fewer aligned chunks); `member`
+  // (0 .. size() - 1) is the team member running the slice and indexes
+  // per-member scratch. More than one slice per member lets a member that
+  // finishes early take slices from one that was preempted (a shared
+  // machine): for long loops of equal items (the encoder's), not for ops
+  // whose slices each redo a shared prologue. Runs on the caller alone when
+  // `work` (multiply-adds) is too small to repay a hand-off.
   template <class F>
-  void split(int n, int align, long work, F&& f) {
-    const int chunks = (n + align - 1) / align;
-    int nth = (work < kMinParallelWork || chunks < 2) ? 1 : (n_ < chunks ? n_ : chunks);
+  void split(int n, int align, long work, F&& f, int per_member = 1) {
+    const int chunks = (n + align - 1) / align, want = n_ * (per_member > 1 ? per_member : 1);
+    int nth = (work < kMinParallelWork || chunks < 2 || n_ < 2) ? 1 : (want < chunks ? want : chunks);
     if (nth <= 1) {
       f(0, n, 0);
       return;
@@ -45,11 +49,11 @@ class Team {
       F* f;
       int n, align, chunks, nth;
     } ctx{&f, n, align, chunks, nth};
-    run(nth, &ctx, [](void* p, int i) {
+    run(nth, &ctx, [](void* p, int i, int member) {
       auto& c = *static_cast<Ctx*>(p);
       const int b = std::min(c.n, c.chunks * i / c.nth * c.align);
       const int e = std::min(c.n, c.chunks * (i + 1) / c.nth * c.align);
-      if (b < e) (*c.f)(b, e, i);
+      if (b < e) (*c.f)(b, e, member);
     });
   }
 
@@ -57,9 +61,9 @@ class Team {
   static constexpr long kMinParallelWork = 1L << 14;
 
  private:
-  using Fn = void (*)(void*, int);
+  using Fn = void (*)(void*, int slice, int member);
   void run(int nth, void* ctx, Fn fn);
-  void worker();
+  void worker(int member);
   // Claims the next slice of job `epoch`; -1 when none is left or the job is over.
   int claim(std::uint32_t epoch);
 
