@@ -31,45 +31,68 @@ extern template DFP_F32_LAYERNORM_INSTANCE(arch_avx2);
 extern template DFP_F32_LAYERNORM_INSTANCE(arch_avx512);
 #endif
 
-template <class A>
-void f32_layernorm::operator()(A, int m, int n, const float* x, int ldx, const float* gamma, const float* beta,
-                               float eps, const float* shift, const float* scale, int ldm, float* y,
-                               int ldy) const {
+namespace layernorm_detail {
+
+// R rows at once: each row's sums run in the same order as one row alone
+// (so the bits do not depend on how rows are grouped), the R independent
+// chains interleaved so their add/fma latencies overlap.
+template <class A, int R>
+DFP_INLINE void rows(int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,
+                     const float* shift, const float* scale, int ldm, float* y, int ldy) {
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
-  if (n <= 0) return;
   const int nfull = n / W * W;
   const int rem = n - nfull;
-  for (int r = 0; r < m; ++r) {
-    const float* xr = x + std::size_t(r) * ldx;
-    float* yr = y + std::size_t(r) * ldy;
-    // Pass 1: mean.
-    V s(0.0f);
-    for (int j = 0; j < nfull; j += W) s = s + simd::load<A>(xr + j);
-    if (rem) s = s + simd::load_lanes<A>(xr + nfull, 0, rem, 0.0f);
-    const float mu = simd::hsum<A>(s) / float(n);
-    const V mean(mu);
-    // Pass 2: biased variance around the mean.
-    V q(0.0f);
-    for (int j = 0; j < nfull; j += W) {
-      const V d = simd::load<A>(xr + j) - mean;
-      q = simd::fmadd<A>(d, d, q);
+  const float* xr[R];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) xr[r] = x + std::size_t(r) * ldx;
+  // Pass 1: mean.
+  V s[R];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) s[r] = V(0.0f);
+  for (int j = 0; j < nfull; j += W)
+#pragma GCC unroll 4
+    for (int r = 0; r < R; ++r) s[r] = s[r] + simd::load<A>(xr[r] + j);
+  float mu[R];
+  V mean[R];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) {
+    if (rem) s[r] = s[r] + simd::load_lanes<A>(xr[r] + nfull, 0, rem, 0.0f);
+    mu[r] = simd::hsum<A>(s[r]) / float(n);
+    mean[r] = V(mu[r]);
+  }
+  // Pass 2: biased variance around the mean.
+  V q[R];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) q[r] = V(0.0f);
+  for (int j = 0; j < nfull; j += W)
+#pragma GCC unroll 4
+    for (int r = 0; r < R; ++r) {
+      const V d = simd::load<A>(xr[r] + j) - mean[r];
+      q[r] = simd::fmadd<A>(d, d, q[r]);
     }
-    if (rem) {
-      const V d = simd::load_lanes<A>(xr + nfull, 0, rem, mu) - mean;
-      q = simd::fmadd<A>(d, d, q);
+  V rstd[R];
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) {
+    if (rem) {  // lanes past n padded with the mean: they add 0
+      const V d = simd::load_lanes<A>(xr[r] + nfull, 0, rem, mu[r]) - mean[r];
+      q[r] = simd::fmadd<A>(d, d, q[r]);
     }
-    const V var(simd::hsum<A>(q) / float(n));
-    const V rstd = V(1.0f) / xsimd::sqrt(var + V(eps));
-    // Pass 3: normalise, affine, modulate.
+    const V var(simd::hsum<A>(q[r]) / float(n));
+    rstd[r] = V(1.0f) / xsimd::sqrt(var + V(eps));
+  }
+  // Pass 3: normalise, affine, modulate.
+#pragma GCC unroll 4
+  for (int r = 0; r < R; ++r) {
     const float* sh = shift ? shift + std::size_t(r) * ldm : nullptr;
     const float* sc = scale ? scale + std::size_t(r) * ldm : nullptr;
+    float* yr = y + std::size_t(r) * ldy;
     auto norm = [&](int j, int hi) {
       const bool full = hi == W;
       auto ld = [&](const float* p, float pad) {
         return full ? simd::load<A>(p + j) : simd::load_lanes<A>(p + j, 0, hi, pad);
       };
-      V v = (ld(xr, 0.0f) - mean) * rstd;
+      V v = (ld(xr[r], 0.0f) - mean[r]) * rstd[r];
       if (gamma) v = v * ld(gamma, 1.0f);
       if (beta) v = v + ld(beta, 0.0f);
       if (sc) v = v * (V(1.0f) + ld(sc, 0.0f));
@@ -83,6 +106,24 @@ void f32_layernorm::operator()(A, int m, int n, const float* x, int ldx, const f
     for (int j = 0; j < nfull; j += W) norm(j, W);
     if (rem) norm(nfull, rem);
   }
+}
+
+}  // namespace layernorm_detail
+
+template <class A>
+void f32_layernorm::operator()(A, int m, int n, const float* x, int ldx, const float* gamma, const float* beta,
+                               float eps, const float* shift, const float* scale, int ldm, float* y,
+                               int ldy) const {
+  if (n <= 0) return;
+  int r = 0;
+  for (; r + 4 <= m; r += 4)
+    layernorm_detail::rows<A, 4>(n, x + std::size_t(r) * ldx, ldx, gamma, beta, eps,
+                                 shift ? shift + std::size_t(r) * ldm : nullptr,
+                                 scale ? scale + std::size_t(r) * ldm : nullptr, ldm, y + std::size_t(r) * ldy, ldy);
+  for (; r < m; ++r)
+    layernorm_detail::rows<A, 1>(n, x + std::size_t(r) * ldx, ldx, gamma, beta, eps,
+                                 shift ? shift + std::size_t(r) * ldm : nullptr,
+                                 scale ? scale + std::size_t(r) * ldm : nullptr, ldm, y + std::size_t(r) * ldy, ldy);
 }
 
 }  // namespace dfp::kernels

@@ -88,7 +88,7 @@ TEST_CASE("layernorm: row lengths, affine, adaLN modulation, strides, in place")
     Mismatches mm;
     int i = 0;
     for (int n : kLens) {
-      for (int m : {1, 3}) {
+      for (int m : {1, 3, 6}) {  // 6: a group of 4 rows (kernels/f32-layernorm.h) and a tail
         LnCase c{m, n, bool(i % 2), i % 3, (i / 3) % 2 == 1, (i % 4) * 3, (i % 5 == 0) ? 4.0f : 0.0f};
         run_layernorm(c, rng, mm);
         ++i;
@@ -98,6 +98,31 @@ TEST_CASE("layernorm: row lengths, affine, adaLN modulation, strides, in place")
     run_layernorm({5, 1152, true, 2, true, 5, 1.0f}, rng, mm);
     run_layernorm({4, 16, false, 0, false, 0, 0.0f}, rng, mm);
     DFP_CHECK_MISMATCHES(mm);
+  });
+}
+
+TEST_CASE("layernorm: rows normalised together give the bits of rows normalised one by one") {
+  for_each_isa([&](Isa) {
+    Rng rng(12);
+    std::size_t diff = 0;
+    for (int n : kLens) {
+      const int m = 9;
+      std::vector<float> x(std::size_t(m) * n), g(static_cast<std::size_t>(n)), b(static_cast<std::size_t>(n)), sh(std::size_t(m) * n),
+          sc(std::size_t(m) * n), all(std::size_t(m) * n), one(std::size_t(m) * n);
+      rng.fill(x, x.size(), -3, 3);
+      rng.fill(g, g.size(), -1, 1);
+      rng.fill(b, b.size(), -1, 1);
+      rng.fill(sh, sh.size(), -1, 1);
+      rng.fill(sc, sc.size(), -1, 1);
+      layernorm(m, n, x.data(), n, g.data(), b.data(), 1e-5f, sh.data(), sc.data(), n, all.data(), n);
+      for (int r = 0; r < m; ++r) {
+        const std::size_t at = std::size_t(r) * n;
+        layernorm(1, n, x.data() + at, n, g.data(), b.data(), 1e-5f, sh.data() + at, sc.data() + at, n,
+                  one.data() + at, n);
+      }
+      for (std::size_t i = 0; i < all.size(); ++i) diff += bits_of(all[i]) != bits_of(one[i]);
+    }
+    CHECK(diff == 0);
   });
 }
 
