@@ -140,6 +140,26 @@ void run(const AttnCase& c, Rng& rng, Mismatches& mm, Mismatches& bits) {
   bits.check(float(diff), 0, 0, where + ": head split changed bits");
 }
 
+// Every (lk, dh) pair, cycling through query counts, head counts and
+// ranges, masks (attention() only) and stride pads.
+template <int NQ, int NK, int ND>
+void sweep(const int (&lqs)[NQ], const int (&lks)[NK], const int (&dhs)[ND], bool transposed, Rng& rng,
+           Mismatches& mm, Mismatches& bits) {
+  int i = 0;
+  for (int lk : lks) {
+    for (int dh : dhs) {
+      const int heads = 1 + i % 3;
+      const int h0 = (i % 4 == 1) ? heads - 1 : 0;
+      const int h1 = (i % 4 == 2 && heads > 1) ? heads - 1 : heads;
+      const Mask mask = transposed || i % 3 == 0 ? Mask::none : Mask::random;
+      AttnCase c{lqs[i % NQ], lk, heads, dh, mask, h0, h1, (i % 5) * 2};
+      c.transposed = transposed;
+      run(c, rng, mm, bits);
+      ++i;
+    }
+  }
+}
+
 }  // namespace
 
 TEST_CASE("attention: shapes, masks, head ranges, strides") {
@@ -149,17 +169,7 @@ TEST_CASE("attention: shapes, masks, head ranges, strides") {
   for_each_isa([&](Isa) {
     Rng rng(23);
     Mismatches mm, bits;
-    int i = 0;
-    for (int lk : lks) {
-      for (int dh : dhs) {
-        const int heads = 1 + i % 3;
-        const int h0 = (i % 4 == 1) ? heads - 1 : 0;
-        const int h1 = (i % 4 == 2 && heads > 1) ? heads - 1 : heads;
-        const Mask mask = i % 3 == 0 ? Mask::none : Mask::random;
-        run({lqs[i % 4], lk, heads, dh, mask, h0, h1, (i % 5) * 2}, rng, mm, bits);
-        ++i;
-      }
-    }
+    sweep(lqs, lks, dhs, false, rng, mm, bits);
     run({32, 32, 6, 32, Mask::random, 0, 6, 0}, rng, mm, bits);   // model: D = 192, 6 heads
     run({12, 40, 4, 48, Mask::none, 1, 3, 3}, rng, mm, bits);
     DFP_CHECK_MISMATCHES(mm);
@@ -174,18 +184,7 @@ TEST_CASE("attention_kt: shapes, head ranges, strides, the decoder's cross-atten
   for_each_isa([&](Isa) {
     Rng rng(31);
     Mismatches mm, bits;
-    int i = 0;
-    for (int lk : lks) {
-      for (int dh : dhs) {
-        const int heads = 1 + i % 3;
-        const int h0 = (i % 4 == 1) ? heads - 1 : 0;
-        const int h1 = (i % 4 == 2 && heads > 1) ? heads - 1 : heads;
-        AttnCase c{lqs[i % 6], lk, heads, dh, Mask::none, h0, h1, (i % 5) * 2};
-        c.transposed = true;
-        run(c, rng, mm, bits);
-        ++i;
-      }
-    }
+    sweep(lqs, lks, dhs, true, rng, mm, bits);
     for (int lq : {6, 12}) {  // the model: D = 192, 6 heads, 107 context tokens
       AttnCase c{lq, 107, 6, 32, Mask::none, 0, 6, 0};
       c.transposed = true;
