@@ -15,6 +15,7 @@
 #include <cstring>
 #include <random>
 
+#include "bench/common/denoiser_call.h"
 #include "model/format.h"
 #include "runtime/executor.h"
 #include "runtime/generated.h"
@@ -317,18 +318,7 @@ PlannerOptions opts(bool gen, int threads) {
 void BM_denoiser_call(benchmark::State& st) {
   auto m = model_of(st.range(2) ? Arch::dp : Arch::dfp);
   Planner p(m, opts(st.range(0) != 0, int(st.range(1))));
-  const Scene s = Scene::worst_case(m->config(), 1);
-  PhaseTimes prof;
-  PlanOptions o;
-  o.profile = &prof;
-  Plan plan;
-  p.plan(s, o, plan);
-  for (auto _ : st) {
-    p.denoise(o, plan);
-    std::vector<double> calls(prof.denoiser, prof.denoiser + prof.calls);
-    std::nth_element(calls.begin(), calls.begin() + calls.size() / 2, calls.end());
-    st.SetIterationTime(calls[calls.size() / 2] / 1e3);
-  }
+  dfp::bench::time_denoiser_calls(st, p, Scene::worst_case(m->config(), 1));
   st.SetLabel(std::string(p.kernel_path()) + (st.range(2) ? " dp" : " dfp"));
 }
 

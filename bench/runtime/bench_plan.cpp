@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench/common/denoiser_call.h"
 #include "kernels/kernels.h"
 #include "model/format.h"
 #include "model/io/readers.h"
@@ -138,18 +139,7 @@ void BM_denoiser_call(benchmark::State& st) {
   po.threads = int(st.range(1));
   po.recompute = st.range(2) != 0;
   Planner p(g_model, po);
-  const Scene& s = scene_of(int(st.range(0)));
-  PhaseTimes prof;
-  PlanOptions o;
-  o.profile = &prof;
-  Plan plan;
-  p.plan(s, o, plan);
-  for (auto _ : st) {
-    p.denoise(o, plan);
-    std::vector<double> calls(prof.denoiser, prof.denoiser + prof.calls);
-    std::nth_element(calls.begin(), calls.begin() + calls.size() / 2, calls.end());
-    st.SetIterationTime(calls[calls.size() / 2] / 1e3);
-  }
+  dfp::bench::time_denoiser_calls(st, p, scene_of(int(st.range(0))));
   counters(st, call_flops(g_model->config(), 2));
   st.SetLabel(po.recompute ? "recompute" : "cached");
 }
