@@ -29,7 +29,7 @@
 
 namespace {
 
-constexpr const char* kGenerator = "dfp-codegen 1";
+constexpr const char* kGenerator = "dfp-codegen 2";  // 2: cross-attention over K^T (DitCall::kt), row-bias epilogues
 
 const char* kUsage = R"(usage:
   dfp-codegen -o DIR MODEL...
