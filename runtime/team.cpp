@@ -36,6 +36,18 @@ void pin(pthread_t t, int cpu) {
   if (rc != 0) throw Error("cannot pin a planner thread to CPU " + std::to_string(cpu) + ": " + std::strerror(rc));
 }
 
+// An unpinned worker may run on any CPU the process was started with: a new
+// thread inherits its creator's affinity, and the creator may be a thread an
+// earlier planner pinned to one CPU (then both members would share it).
+void unpin(pthread_t t, const std::vector<int>& cpus) {
+  if (cpus.empty()) return;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  for (int c : cpus) CPU_SET(c, &set);
+  const int rc = pthread_setaffinity_np(t, sizeof(set), &set);
+  if (rc != 0) throw Error(std::string("cannot let a planner thread run on the process's CPUs: ") + std::strerror(rc));
+}
+
 }  // namespace
 
 namespace {
@@ -64,17 +76,29 @@ Team::Team(int threads, const std::vector<int>& cores) : n_(std::max(1, threads)
     throw Error("planner: " + std::to_string(cores_.size()) + " cores given for " + std::to_string(n_) + " threads");
   if (!cores_.empty()) pin(pthread_self(), cores_[0]);
   threads_.reserve(std::size_t(n_ - 1));
-  for (int i = 1; i < n_; ++i) {
-    threads_.emplace_back([this, i] { worker(i); });
-    if (!cores_.empty()) pin(threads_.back().native_handle(), cores_[std::size_t(i)]);
+  try {
+    for (int i = 1; i < n_; ++i) {
+      threads_.emplace_back([this, i] { worker(i); });
+      if (!cores_.empty()) {
+        pin(threads_.back().native_handle(), cores_[std::size_t(i)]);
+      } else {
+        unpin(threads_.back().native_handle(), allowed_cpus());
+      }
+    }
+  } catch (...) {
+    stop_workers();  // a joinable std::thread left behind would terminate the process
+    throw;
   }
 }
 
-Team::~Team() {
+Team::~Team() { stop_workers(); }
+
+void Team::stop_workers() {
   stop_.store(true, std::memory_order_release);
   epoch_.store(++serial_, std::memory_order_release);
   epoch_.notify_all();
   for (auto& t : threads_) t.join();
+  threads_.clear();
 }
 
 int Team::claim(std::uint32_t epoch) {

@@ -64,6 +64,7 @@ class Team {
   using Fn = void (*)(void*, int slice, int member);
   void run(int nth, void* ctx, Fn fn);
   void worker(int member);
+  void stop_workers();
   // Claims the next slice of job `epoch`; -1 when none is left or the job is over.
   int claim(std::uint32_t epoch);
 

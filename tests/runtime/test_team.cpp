@@ -2,7 +2,11 @@
 // more slices than members when asked; small work stays on the caller.
 #include <doctest/doctest.h>
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -86,4 +90,38 @@ TEST_CASE("Team::split runs small work and one-member teams on the caller alone"
   REQUIRE(one.size() == 1);
   CHECK(one[0].member == 0);
   CHECK(one[0].thread == std::this_thread::get_id());
+}
+
+TEST_CASE("an unpinned team's worker may use every CPU of the process, even when its creator is pinned") {
+  // An earlier planner pins the thread that builds it; an unpinned team built
+  // on that thread must not inherit the one CPU.
+  const std::vector<int> cpus = allowed_cpus();
+  REQUIRE(!cpus.empty());
+  cpu_set_t saved;
+  REQUIRE(pthread_getaffinity_np(pthread_self(), sizeof(saved), &saved) == 0);
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(cpus[0], &one);
+  REQUIRE(pthread_setaffinity_np(pthread_self(), sizeof(one), &one) == 0);
+  int worker_cpus = -1;
+  {
+    Team team(2, {});
+    std::mutex mu;
+    // Slow slices, so the worker surely claims one.
+    team.split(
+        64, 1, 1L << 30,
+        [&](int, int, int member) {
+          if (member == 1) {
+            cpu_set_t mine;
+            CPU_ZERO(&mine);
+            pthread_getaffinity_np(pthread_self(), sizeof(mine), &mine);
+            std::lock_guard<std::mutex> lock(mu);
+            worker_cpus = CPU_COUNT(&mine);
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        },
+        8);
+  }
+  REQUIRE(pthread_setaffinity_np(pthread_self(), sizeof(saved), &saved) == 0);
+  CHECK(worker_cpus == int(cpus.size()));
 }
