@@ -5,7 +5,7 @@ target_link_libraries(bench_plan PRIVATE dfp benchmark::benchmark Threads::Threa
 target_compile_definitions(bench_plan PRIVATE DFP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 get_property(avx512_flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512)
 if(avx512_flags)
-  foreach(isa avx2 avx512)
+  foreach(isa sse42 avx2 avx512)
     get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
     target_sources(bench_plan PRIVATE ${PROJECT_SOURCE_DIR}/bench/kernels/f32-fma-peak-${isa}.cpp)
     set_source_files_properties(${PROJECT_SOURCE_DIR}/bench/kernels/f32-fma-peak-${isa}.cpp

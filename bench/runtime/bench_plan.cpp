@@ -1,5 +1,7 @@
 // Latency of the planner on the default DFP size (or --model / DFP_BENCH_MODEL):
-// the fp32 FMA peak of this machine measured in the same binary, the
+// the fp32 FMA peak of this machine on every ISA path, 1 and 2 threads,
+// measured in the same binary (rates are fractions of the peak of the path
+// the planner runs, active_isa(); DFP_ISA forces one), the
 // encoder, one denoiser call with both CFG branches, the full plan with
 // w = 0.2, the unguided plan, on a worst-case scene (every slot valid) and
 // a typical one (golden scene_0), for 1 and 2 threads, with the cached
@@ -22,12 +24,16 @@
 #include "runtime/model_file.h"
 #include "runtime/planner.h"
 
+#if DFP_KERNELS_X86
 namespace dfp::kernels::bench {
 float f32_fma_peak__avx512(std::int64_t iters);
 float f32_fma_peak__avx2(std::int64_t iters);
+float f32_fma_peak__sse42(std::int64_t iters);
 int f32_fma_peak_lanes__avx512();
 int f32_fma_peak_lanes__avx2();
+int f32_fma_peak_lanes__sse42();
 }  // namespace dfp::kernels::bench
+#endif
 
 namespace {
 
@@ -35,16 +41,26 @@ using namespace dfp;
 
 std::shared_ptr<const Model> g_model;
 Scene g_worst, g_typical;
-double g_peak1 = 0, g_peak2 = 0;  // GFLOP/s, best ISA, 1 and 2 threads
+// GFLOP/s of the fp32 probe per ISA path and thread count (index threads - 1);
+// g_peak1 / g_peak2: those of the path the planner runs (active_isa()).
+double g_peaks[kernels::kIsaCount][2] = {};
+double g_peak1 = 0, g_peak2 = 0;
 
-// Peak of the best ISA with `threads` threads running the probe at once (wall time).
-double measure_peak(int threads) {
-  using namespace dfp::kernels::bench;
+// Peak of `isa` with `threads` threads running the probe at once (wall time);
+// 0 when the path has no probe here (scalar) or is not supported.
+double measure_peak(kernels::Isa isa, int threads) {
   using Fn = float (*)(std::int64_t);
   Fn fn = nullptr;
   int lanes = 0;
-  if (kernels::isa_supported(kernels::Isa::avx512)) fn = f32_fma_peak__avx512, lanes = f32_fma_peak_lanes__avx512();
-  else if (kernels::isa_supported(kernels::Isa::avx2)) fn = f32_fma_peak__avx2, lanes = f32_fma_peak_lanes__avx2();
+#if DFP_KERNELS_X86
+  using namespace dfp::kernels::bench;
+  if (!kernels::isa_supported(isa)) return 0;
+  if (isa == kernels::Isa::avx512) fn = f32_fma_peak__avx512, lanes = f32_fma_peak_lanes__avx512();
+  if (isa == kernels::Isa::avx2) fn = f32_fma_peak__avx2, lanes = f32_fma_peak_lanes__avx2();
+  if (isa == kernels::Isa::sse42) fn = f32_fma_peak__sse42, lanes = f32_fma_peak_lanes__sse42();
+#else
+  (void)isa;
+#endif
   if (!fn) return 0;
   const std::int64_t iters = 20'000'000;
   double best = 0;
@@ -110,10 +126,13 @@ void counters(benchmark::State& st, double flops) {
   st.counters["peak_GFLOP/s"] = g_peak2;
 }
 
+// args: ISA path, threads
 void BM_peak(benchmark::State& st) {
-  for (auto _ : st) benchmark::DoNotOptimize(st.range(0) == 1 ? g_peak1 : g_peak2);
-  st.counters["GFLOP/s"] = st.range(0) == 1 ? g_peak1 : g_peak2;
-  st.SetLabel(kernels::isa_name(kernels::active_isa()));
+  const double peak = g_peaks[st.range(0)][st.range(1) - 1];
+  for (auto _ : st) benchmark::DoNotOptimize(peak);
+  st.counters["GFLOP/s"] = peak;
+  st.SetLabel(std::string(kernels::isa_name(kernels::Isa(st.range(0)))) +
+              (kernels::Isa(st.range(0)) == kernels::active_isa() ? " (the planner's path)" : ""));
 }
 
 const Scene& scene_of(int which) { return which == 0 ? g_worst : g_typical; }
@@ -221,12 +240,17 @@ int main(int argc, char** argv) {
       g_typical.set(key, dst.data, dst.shape);
     }
   }
-  g_peak1 = measure_peak(1);
-  g_peak2 = measure_peak(2);
+  for (int isa = 0; isa < kernels::kIsaCount; ++isa)
+    for (int threads : {1, 2}) g_peaks[isa][threads - 1] = measure_peak(kernels::Isa(isa), threads);
+  g_peak1 = g_peaks[int(kernels::active_isa())][0];
+  g_peak2 = g_peaks[int(kernels::active_isa())][1];
   std::fprintf(stderr, "model %s, ISA %s, FMA peak %.1f GFLOP/s (1 thread), %.1f (2 threads)\n",
                c.signature().c_str(), kernels::isa_name(kernels::active_isa()), g_peak1, g_peak2);
 
-  benchmark::RegisterBenchmark("fma_peak", BM_peak)->Arg(1)->Arg(2)->Iterations(1);
+  for (int isa = 0; isa < kernels::kIsaCount; ++isa)
+    if (g_peaks[isa][0] > 0)
+      for (int threads : {1, 2})
+        benchmark::RegisterBenchmark("fma_peak", BM_peak)->Args({isa, threads})->Iterations(1);
   for (int threads : {1, 2}) {
     for (int sc : {0, 1}) benchmark::RegisterBenchmark("encoder", BM_encoder)->Args({sc, threads})->Unit(benchmark::kMillisecond);
     for (int rec : {0, 1})
