@@ -101,7 +101,10 @@ struct PlannerOptions {
   // constructs the Planner (and must call plan()), the others are the
   // planner's own. `cores` names the CPUs; empty = the first `threads` CPUs
   // this process may use. No pinning when `pin` is false, or when fewer CPUs
-  // than threads are allowed.
+  // than threads are allowed. The constructing thread stays pinned after
+  // the Planner is gone (it may have been destroyed on another thread, whose
+  // affinity it must not touch); an unpinned planner's own threads may use
+  // every CPU the process started with, whatever its constructor's affinity.
   bool pin = true;
   std::vector<int> cores;
   // Largest `steps` a plan may ask for: the per-plan caches are sized for it
