@@ -39,13 +39,14 @@ void pin(pthread_t t, int cpu) {
 // An unpinned worker may run on any CPU the process was started with: a new
 // thread inherits its creator's affinity, and the creator may be a thread an
 // earlier planner pinned to one CPU (then both members would share it).
+// Best effort: pinning was not asked for, so a CPU set the kernel refuses
+// (CPUs taken away since start-up) leaves the inherited affinity.
 void unpin(pthread_t t, const std::vector<int>& cpus) {
   if (cpus.empty()) return;
   cpu_set_t set;
   CPU_ZERO(&set);
   for (int c : cpus) CPU_SET(c, &set);
-  const int rc = pthread_setaffinity_np(t, sizeof(set), &set);
-  if (rc != 0) throw Error(std::string("cannot let a planner thread run on the process's CPUs: ") + std::strerror(rc));
+  (void)pthread_setaffinity_np(t, sizeof(set), &set);
 }
 
 }  // namespace
