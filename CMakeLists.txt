@@ -21,7 +21,6 @@ find_package(xsimd 8 REQUIRED)
 # header-only and the project uses no xtl: drop it (no libxtl to link).
 set_target_properties(xsimd PROPERTIES INTERFACE_LINK_LIBRARIES "")
 find_package(FlatBuffers REQUIRED)
-find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # Debian's libzip CMake package insists on the zipcmp/zipmerge/ziptool
 # binaries; pkg-config needs only the library.
@@ -46,6 +45,8 @@ if(DFP_BUILD_TESTS)
 endif()
 if(DFP_BUILD_BENCH)
   find_package(benchmark REQUIRED)
+  # The kernel benchmark's 2-thread rows; the runtime has its own team.
+  find_package(OpenMP REQUIRED)
   add_subdirectory(bench)
 endif()
 

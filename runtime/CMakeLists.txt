@@ -1,7 +1,7 @@
 # Load, verify, execute, plan.
 add_library(dfp STATIC model_file.cpp scene.cpp schedule.cpp team.cpp executor.cpp planner.cpp dfp_c.cpp generated.cpp)
 target_include_directories(dfp PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE OpenMP::OpenMP_CXX)
+target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE Threads::Threads)
 target_sources(dfp PRIVATE realtime.cpp)  # runtime/realtime.h: lock_memory()
 # The registry of generated kernels: codegen/ adds the generated one when
 # DFP_KERNEL_MODELS names models; otherwise the empty one.
