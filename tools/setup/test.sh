@@ -39,6 +39,11 @@ cmake --preset asan-ubsan >/dev/null
 cmake --build --preset asan-ubsan -j"$jobs"
 step "unit, golden and tool tests under ASan + UBSan"
 ctest --preset asan-ubsan
+step "build (tsan preset: gcc -fsanitize=thread, -O1 -g, build/tsan; the tests that run 2 threads)"
+cmake --preset tsan >/dev/null
+cmake --build --preset tsan -j"$jobs"
+step "thread team, golden/determinism and generated-block tests under TSan"
+ctest --preset tsan
 step "fuzz every parser (libFuzzer, ${DFP_FUZZ_SECONDS:-60} s each)"
 bash tools/setup/fuzz.sh
 step "soak (quick: tiny random model, ~25 s)"
