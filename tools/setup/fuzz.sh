@@ -53,7 +53,7 @@ for t in "${targets[@]}"; do
   if [ "$rc" -eq 0 ]; then
     result=ok
   else
-    result="FAILED (exit $rc): $(ls "$findings" | head -3 | tr '\n' ' ')"
+    result="FAILED (exit $rc): $(ls "$findings" | sed -n 1,3p | tr '\n' ' ')"
     failed+=("$t")
   fi
   printf '%-12s %8s %10s %6s %6s  %s\n' "$t" $((SECONDS - start)) "${execs:-?}" "${cov:-?}" "$corp" "$result"
@@ -63,7 +63,7 @@ if ((${#failed[@]})); then
   for t in "${failed[@]}"; do
     echo "---- fuzz_$t (build/fuzz/fuzz_$t.log, inputs in build/fuzz/findings/$t/)"
     grep -E -A25 '^==[0-9]+==ERROR|runtime error|deadly signal|Timeout|out-of-memory|terminate called' \
-      "build/fuzz/fuzz_$t.log" | head -60
+      "build/fuzz/fuzz_$t.log" | sed -n 1,60p  # sed, not head: no SIGPIPE under pipefail
   done
   echo "fuzz: ${#failed[@]} target(s) failed: ${failed[*]}"
   exit 1

@@ -16,7 +16,9 @@ else
   echo "(random weights: the plan is nonsense, the timing is real)"
   $B/dfp-export --random --arch dfp --seed 1 -o "$model"
 fi
-$B/dfp-inspect "$model" | head -12
+# sed, not head: head would close the pipe early and, with pipefail, the
+# SIGPIPE dfp-inspect gets would end the job.
+$B/dfp-inspect "$model" | sed -n "1,12p"
 echo "== example scene (every slot valid: the worst case)"
 $B/dfp-plan --model "$model" --worst-case --repeat 100
 echo "== benchmark: latency per phase over 200 plans (worst case)"
