@@ -11,3 +11,8 @@ add_library(dfp_schema INTERFACE)
 add_dependencies(dfp_schema dfp_schema_gen)
 target_include_directories(dfp_schema INTERFACE "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(dfp_schema INTERFACE flatbuffers::flatbuffers)
+# The weights are aligned to 64 bytes (force_align: 64). FlatBuffers asserts
+# any alignment above FLATBUFFERS_MAX_ALIGNMENT (32 by default) although it
+# handles it, so a build with assertions on (Debug) would abort writing or
+# reading a model file. Every user of the schema gets the cap the file needs.
+target_compile_definitions(dfp_schema INTERFACE FLATBUFFERS_MAX_ALIGNMENT=64)
