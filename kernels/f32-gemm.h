@@ -131,20 +131,8 @@ DFP_INLINE void epilogue_with(int rows, int nvec, int lo, int hi, const float* t
 template <class A>
 void epilogue(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias, const Epilogue& e,
               float* y, int ldy, const float* gate) {
-  using V = simd::vf<A>;
-  switch (e.act) {
-    case Act::none:
-      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate, [](const V& v) { return v; });
-    case Act::gelu_erf:
-      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
-                              [](const V& v) { return simd::gelu_erf<A>(v); });
-    case Act::gelu_tanh:
-      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
-                              [](const V& v) { return simd::gelu_tanh<A>(v); });
-    case Act::silu:
-      return epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate,
-                              [](const V& v) { return simd::silu<A>(v); });
-  }
+  simd::with_activation<A>(
+      e.act, [&](auto act) { epilogue_with<A>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate, act); });
 }
 
 template <class A, int MR, int NV, bool kEdge = false>

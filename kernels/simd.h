@@ -188,15 +188,18 @@ template <class A>
 DFP_INLINE vf<A> silu(const vf<A>& x) {
   return x / (vf<A>(1.0f) + xsimd::exp(-x));
 }
-template <class A>
-inline vf<A> activate(Act act, const vf<A>& x) {
+// f(fn) with `act` as an inlinable function object vf<A> -> vf<A>: the
+// switch on the activation is taken once per call of the caller (a GEMM
+// tile, an activate() call), not once per vector.
+template <class A, class F>
+DFP_INLINE void with_activation(Act act, F&& f) {
+  using V = vf<A>;
   switch (act) {
-    case Act::gelu_erf: return gelu_erf<A>(x);
-    case Act::gelu_tanh: return gelu_tanh<A>(x);
-    case Act::silu: return silu<A>(x);
-    case Act::none: break;
+    case Act::none: return f([](const V& v) { return v; });
+    case Act::gelu_erf: return f([](const V& v) { return gelu_erf<A>(v); });
+    case Act::gelu_tanh: return f([](const V& v) { return gelu_tanh<A>(v); });
+    case Act::silu: return f([](const V& v) { return silu<A>(v); });
   }
-  return x;
 }
 
 // exp over the whole float range. xsimd 8.1's float exp returns +inf from
