@@ -287,12 +287,9 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   const std::size_t item = std::size_t(std::max(kMixerTokens * kMixerChannels, kRouteTokens * kRouteChannels));
   for (int i = 0; i < team_.size(); ++i) {
     b.scratch.emplace_back(std::max(std::size_t(std::max<std::size_t>(Nc, M)), M * kernels::packed_ld(Nc)) + 16);
-    b.scratch_ptrs.push_back(nullptr);
+    b.scratch_ptrs.push_back(b.scratch.back().data());  // the heap block stays where it is when the vector grows
     b.tz.emplace_back(item);
     b.th.emplace_back(item);
-  }
-  for (int i = 0; i < team_.size(); ++i) {
-    b.scratch_ptrs[std::size_t(i)] = b.scratch[std::size_t(i)].data();
     solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
   }
 
@@ -755,13 +752,18 @@ Epilogue gated(const float* gate, int ldg) {
 
 }  // namespace
 
-gen::DitCall Session::dit_call(std::size_t blk, int branches, int tokens, const int* rowt,
-                               const std::uint8_t* key_mask) {
+// Block `blk` on the `branches` x `tokens` rows from row r0 of every
+// row-indexed buffer, split over `team`, with member `member`'s attention
+// scratch first (0 for team_ itself, whose members index from there).
+gen::DitCall Session::dit_call(std::size_t blk, int r0, int branches, int tokens, const int* rowt,
+                               const std::uint8_t* key_mask, Team& team, int member) {
   Buffers& b = *b_;
-  return {&w_.dit[blk], branches, tokens, branches * tokens, b.h.data(), block_table(blk), ada_width(), rowt,
-          b.kv[blk].data(), c_.context_tokens(), b.kt[blk].data(), kernels::packed_ld(c_.context_tokens()), key_mask,
-          b.a.data(), b.dqkv.data(), b.dq.data(), b.do_.data(),
-          b.dhidden.data(), b.gates.data(), b.scratch_ptrs.data(), &team_};
+  const int D = c_.hidden_dim, Nc = c_.context_tokens();
+  const std::size_t R = std::size_t(r0);
+  return {&w_.dit[blk], branches, tokens, branches * tokens, b.h.data() + R * D, block_table(blk), ada_width(),
+          rowt + r0, b.kv[blk].data(), Nc, b.kt[blk].data(), kernels::packed_ld(Nc), key_mask,
+          b.a.data() + R * D, b.dqkv.data() + R * 3 * D, b.dq.data() + R * D, b.do_.data() + R * D,
+          b.dhidden.data() + R * 4 * D, b.gates.data() + R * 3 * D, b.scratch_ptrs.data() + member, &team};
 }
 
 int Session::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
@@ -851,7 +853,7 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
     const float* tab = block_table(blk);
     copy_gates(blk, 0, M, rowt);
     if (gen_ && gen_->dit_block) {
-      gen_->dit_block(dit_call(blk, branches, N, rowt, nullptr));
+      gen_->dit_block(dit_call(blk, 0, branches, N, rowt, nullptr, team_, 0));
       continue;
     }
     // Self-attention over the N tokens of each branch.
@@ -903,14 +905,9 @@ void Session::generated_rows(int r0, int rows, const int* rowt, float* out, Team
   Buffers& b = *b_;
   const int D = c.hidden_dim, N = c.dfp_tokens();
   const std::size_t R = std::size_t(r0);
-  float* const* scratch = b.scratch_ptrs.data() + (&team == &team_ ? 0 : member);
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     copy_gates(blk, r0, rows, rowt);
-    gen_->dit_block({&w_.dit[blk], rows / N, N, rows, b.h.data() + R * D, block_table(blk), ada_width(), rowt + r0,
-                     b.kv[blk].data(), c.context_tokens(), b.kt[blk].data(), kernels::packed_ld(c.context_tokens()),
-                     nullptr, b.a.data() + R * D, b.dqkv.data() + R * 3 * D,
-                     b.dq.data() + R * D, b.do_.data() + R * D, b.dhidden.data() + R * 4 * D,
-                     b.gates.data() + R * 3 * D, scratch, &team});
+    gen_->dit_block(dit_call(blk, r0, rows / N, N, rowt, nullptr, team, member));
   }
   gen_->final_layer({&w_.final_layer, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0, b.a.data() + R * D,
                      b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
@@ -952,7 +949,7 @@ void Session::denoise_dp(const float* x, int tidx, float* out) {
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     const rt::DitBlock& w = w_.dit[blk];
     if (gen_ && gen_->dit_block) {
-      gen_->dit_block(dit_call(blk, 1, M, rowt, b.dmask.data()));
+      gen_->dit_block(dit_call(blk, 0, 1, M, rowt, b.dmask.data(), team_, 0));
       continue;
     }
     const float* mod = block_table(blk) + std::size_t(tidx) * A;

@@ -146,7 +146,8 @@ class Session {
   // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
   void condition(int rows, const double* t);
   int ada_width() const;
-  gen::DitCall dit_call(std::size_t block, int branches, int tokens, const int* rowt, const std::uint8_t* key_mask);
+  gen::DitCall dit_call(std::size_t block, int r0, int branches, int tokens, const int* rowt,
+                        const std::uint8_t* key_mask, Team& team, int member);
   float* block_table(std::size_t block);
   void modulation_tables(int rows);
   void layernorm_modulated(int m, const float* h, const rt::Norm& w, const float* table, int ld, int shift,

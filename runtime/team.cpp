@@ -28,10 +28,15 @@ constexpr int kSpinIterations = 1 << 17;
 // How long the caller spins for the others to finish an op before it yields.
 constexpr int kWaitSpins = 1 << 12;
 
-void pin(pthread_t t, int cpu) {
+cpu_set_t cpu_set_of(const std::vector<int>& cpus) {
   cpu_set_t set;
   CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
+  for (int c : cpus) CPU_SET(c, &set);
+  return set;
+}
+
+void pin(pthread_t t, int cpu) {
+  const cpu_set_t set = cpu_set_of({cpu});
   const int rc = pthread_setaffinity_np(t, sizeof(set), &set);
   if (rc != 0) throw Error("cannot pin a planner thread to CPU " + std::to_string(cpu) + ": " + std::strerror(rc));
 }
@@ -43,15 +48,9 @@ void pin(pthread_t t, int cpu) {
 // (CPUs taken away since start-up) leaves the inherited affinity.
 void unpin(pthread_t t, const std::vector<int>& cpus) {
   if (cpus.empty()) return;
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  for (int c : cpus) CPU_SET(c, &set);
+  const cpu_set_t set = cpu_set_of(cpus);
   (void)pthread_setaffinity_np(t, sizeof(set), &set);
 }
-
-}  // namespace
-
-namespace {
 
 std::vector<int> cpus_of_calling_thread() {
   cpu_set_t set;

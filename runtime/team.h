@@ -4,7 +4,7 @@
 // no fork/join per op and no thread creation or allocation after start-up.
 //
 // Work is split by the caller of run(): an op divides its output columns,
-// heads, rows or items into `size()` contiguous slices, never a reduction,
+// heads, rows or items into contiguous slices (split()), never a reduction,
 // so any thread count gives the same bits. Each slice is claimed by whichever
 // member gets to it first, the caller included: a member that was preempted
 // (a shared machine) costs its slice's time, not a scheduler time slice per op.
