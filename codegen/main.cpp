@@ -26,6 +26,7 @@
 #include "model/format.h"
 #include "model/io/error.h"
 #include "runtime/model_file.h"
+#include "tools/common/cli.h"
 
 namespace {
 
@@ -82,15 +83,7 @@ dfp::Config parse_sizes(const std::string& spec) {
       else if (v == "dp") c.arch = dfp::Arch::dp;
       else throw dfp::Error("sizes: arch '" + v + "', expected dfp or dp");
     } else if (int* f = size_field(c, k)) {
-      std::size_t used = 0;
-      int n = 0;
-      try {
-        n = std::stoi(v, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != v.size()) throw dfp::Error("sizes: " + k + " = '" + v + "' is not an integer");
-      *f = n;
+      *f = int(dfp::cli::parse_integer(v, "sizes: " + k, 0, dfp::kMaxSize));
       stride |= k == "chunk_stride";
     } else {
       throw dfp::Error("sizes: unknown size '" + k + "'");

@@ -16,10 +16,6 @@ namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw Error(msg); }
 
-// The loader's bound on every size (runtime/model_file.cpp): far above any
-// real model, low enough that no size arithmetic in int overflows.
-constexpr int kMaxSize = 65536;
-
 // The sizes part of Config::validate(), which parse_args_json also runs before
 // it sizes anything (the state normalisers) by them.
 void check_sizes(const Config& c) {

@@ -24,6 +24,10 @@ inline constexpr int kPreprojHidden = 512;
 inline constexpr int kTimeFeatures = 256;   // sinusoidal features of the timestep embedder
 inline constexpr int kAgentFeatures = 11, kStaticFeatures = 10, kLaneFeatures = 12, kEgoFeatures = 10;
 
+// The bound on every size (and on route_num * route_len): far above any real
+// model, low enough that no size arithmetic in int overflows.
+inline constexpr int kMaxSize = 65536;
+
 struct Normalizer {
   std::vector<float> mean, std;
 };

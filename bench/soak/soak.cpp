@@ -100,13 +100,11 @@ int main(int argc, char** argv) {
             "quick", "json"});
     if (!a.has("model")) throw std::invalid_argument("missing --model");
     const bool quick = a.has("quick");
-    const long plans = a.integer("plans", 100000);
-    const long warmup = a.integer("warmup", quick ? 500 : 1000);
-    const double max_seconds = a.number("max-seconds", quick ? 25.0 : 0.0);
-    const double p99_bound = a.number("p99-bound", quick ? 2.0 : 1.05);
-    const long rss_tolerance = a.integer("rss-tolerance", 8);
-    if (plans < 10) throw std::invalid_argument("--plans must be at least 10 (the checks compare tenths)");
-    if (warmup < 0) throw std::invalid_argument("--warmup must be >= 0");
+    const long plans = a.integer("plans", 100000, 10, 10000000);  // at least 10: the checks compare tenths
+    const long warmup = a.integer("warmup", quick ? 500 : 1000, 0, 10000000);
+    const double max_seconds = a.number("max-seconds", quick ? 25.0 : 0.0, 0, 1e7);
+    const double p99_bound = a.number("p99-bound", quick ? 2.0 : 1.05, 1, 1000);
+    const long rss_tolerance = a.integer("rss-tolerance", 8, 0, 1000000);
 
     if (a.has("mlock")) {
       dfp::lock_memory();  // before the model and the planner map anything
@@ -115,7 +113,7 @@ int main(int argc, char** argv) {
     auto model = dfp::Model::load(a.get("model"));
     const dfp::Config& c = model->config();
     dfp::PlannerOptions po;
-    po.threads = int(a.integer("threads", 2));
+    po.threads = int(a.integer("threads", 2, 1, 64));
     dfp::Planner planner(model, po);
     const dfp::Scene scenes[2] = {dfp::Scene::worst_case(c), perturbed(dfp::Scene::worst_case(c))};
     for (const auto& s : scenes) s.validate(c);

@@ -30,3 +30,17 @@ add_test(NAME tools_install_embed
                  -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
                  -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
 set_tests_properties(tools_install_embed PROPERTIES TIMEOUT 300)
+
+# Strict number parsing of every tool's flags (tools/common/cli.h): the helper,
+# then each tool given a value that wraps or has trailing characters.
+dfp_add_test(test_tools_cli SOURCES test_cli.cpp)
+set(soak)
+if(DFP_BUILD_BENCH)  # dfp-soak is a bench tool
+  set(soak -DSOAK=$<TARGET_FILE:dfp-soak>)
+endif()
+add_test(NAME tools_flags
+         COMMAND "${CMAKE_COMMAND}" -DBENCH=$<TARGET_FILE:dfp-bench> -DPLAN=$<TARGET_FILE:dfp-plan>
+                 -DEXPORT=$<TARGET_FILE:dfp-export> ${soak}
+                 -DCODEGEN=$<TARGET_FILE:dfp-codegen> -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp
+                 -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/tools_flags.cmake")
+set_tests_properties(tools_flags PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 60)

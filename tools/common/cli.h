@@ -1,15 +1,57 @@
 // A small command-line reader shared by the tools: "--name value" and
 // "--flag" options, with errors that name the option.
+//
+// Numbers are parsed strictly (parse_integer, parse_number): the whole text
+// is one number within the range the caller states; a value out of range or
+// with trailing characters is an std::invalid_argument naming the option and
+// the range, never a wrapped or truncated value.
 #pragma once
 
-#include <cstdlib>
+#include <charconv>
+#include <cstdio>
+#include <limits>
 #include <map>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace dfp::cli {
+
+// Bounds the tools share: a seed (PlanOptions::seed is 64-bit; the flags take
+// its lower half), a value that must fit a float.
+inline constexpr long long kMaxSeed = std::numeric_limits<long long>::max();
+inline constexpr double kFloatMax = std::numeric_limits<float>::max();
+
+// "1 .. 64", "0 .. 1e+06": a range as the errors print it.
+inline std::string range_str(double lo, double hi) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g .. %.9g", lo, hi);
+  return buf;
+}
+inline std::string range_str(long long lo, long long hi) { return std::to_string(lo) + " .. " + std::to_string(hi); }
+
+// `text` as an integer in [lo, hi]; `what` names it in the error ("option --steps").
+inline long long parse_integer(const std::string& text, const std::string& what, long long lo, long long hi) {
+  long long x = 0;
+  const char* end = text.data() + text.size();
+  const auto [p, ec] = std::from_chars(text.data(), end, x, 10);
+  if (text.empty() || ec != std::errc() || p != end || x < lo || x > hi)
+    throw std::invalid_argument(what + " expects an integer in " + range_str(lo, hi) + ", got '" + text + "'");
+  return x;
+}
+
+// `text` as a number in [lo, hi] (NaN is never in range; infinities only if
+// a bound is infinite).
+inline double parse_number(const std::string& text, const std::string& what, double lo, double hi) {
+  double x = 0;
+  const char* end = text.data() + text.size();
+  const auto [p, ec] = std::from_chars(text.data(), end, x);
+  if (text.empty() || ec != std::errc() || p != end || !(x >= lo && x <= hi))
+    throw std::invalid_argument(what + " expects a number in " + range_str(lo, hi) + ", got '" + text + "'");
+  return x;
+}
 
 class Args {
  public:
@@ -38,21 +80,12 @@ class Args {
     auto it = values_.find(n);
     return it == values_.end() ? dflt : it->second;
   }
-  long integer(const std::string& n, long dflt) const {
-    if (!has(n)) return dflt;
-    const std::string v = get(n);
-    char* end = nullptr;
-    long x = std::strtol(v.c_str(), &end, 10);
-    if (v.empty() || *end) throw std::invalid_argument("option --" + n + " expects an integer, got '" + v + "'");
-    return x;
+  // The option's value in [lo, hi], or `dflt` when it is not given.
+  long long integer(const std::string& n, long long dflt, long long lo, long long hi) const {
+    return has(n) ? parse_integer(get(n), "option --" + n, lo, hi) : dflt;
   }
-  double number(const std::string& n, double dflt) const {
-    if (!has(n)) return dflt;
-    const std::string v = get(n);
-    char* end = nullptr;
-    double x = std::strtod(v.c_str(), &end);
-    if (v.empty() || *end) throw std::invalid_argument("option --" + n + " expects a number, got '" + v + "'");
-    return x;
+  double number(const std::string& n, double dflt, double lo, double hi) const {
+    return has(n) ? parse_number(get(n), "option --" + n, lo, hi) : dflt;
   }
   const std::map<std::string, std::string>& all() const { return values_; }
   const std::vector<std::string>& positional() const { return positional_; }

@@ -68,11 +68,7 @@ std::vector<int> int_list(const std::string& s, const char* option) {
     std::size_t j = s.find(',', i);
     if (j == std::string::npos) j = s.size();
     const std::string item = s.substr(i, j - i);
-    char* end = nullptr;
-    const long x = std::strtol(item.c_str(), &end, 10);
-    if (item.empty() || *end || x < 0)
-      throw std::invalid_argument(std::string("option --") + option + " expects CPU numbers like 0,1, got '" + s + "'");
-    v.push_back(int(x));
+    v.push_back(int(dfp::cli::parse_integer(item, std::string("option --") + option + " (CPU numbers like 0,1)", 0, 1023)));
     i = j + 1;
   }
   return v;
@@ -95,11 +91,7 @@ std::vector<std::string> split(const std::string& s) {
 double percent(const std::string& s) {
   std::string t = s;
   if (!t.empty() && t.back() == '%') t.pop_back();
-  char* end = nullptr;
-  const double v = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end || !(v >= 0))
-    throw std::invalid_argument("option --threshold expects a percentage like 5%, got '" + s + "'");
-  return v / 100;
+  return dfp::cli::parse_number(t, "option --threshold (a percentage like 5%)", 0, 1000) / 100;
 }
 
 std::string base_name(const std::string& path) {
@@ -146,9 +138,9 @@ int main(int argc, char** argv) {
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     bench::CompareOptions co;
     co.threshold = percent(a.get("threshold", "5%"));
-    co.confidence = a.number("confidence", 0.95);
-    co.resamples = int(a.integer("resamples", 2000));
-    co.min_delta_ms = a.number("min-delta-ms", 0);
+    co.confidence = a.number("confidence", 0.95, 0, 1);
+    co.resamples = int(a.integer("resamples", 2000, 1, 1000000));
+    co.min_delta_ms = a.number("min-delta-ms", 0, 0, 1e6);
     if (a.has("gate")) {
       for (const std::string& g : split(a.get("gate"))) {
         if (std::find(std::begin(bench::kPhases), std::end(bench::kPhases), g) == std::end(bench::kPhases))
@@ -165,9 +157,9 @@ int main(int argc, char** argv) {
       report = bench::load_json(a.get("report"));
     } else {
       if (!a.has("model")) throw std::invalid_argument("missing --model (or --report)");
-      const long runs = a.integer("runs", 100), warmup = a.integer("warmup", 10);
+      const long runs = a.integer("runs", 100, 1, 10000000), warmup = a.integer("warmup", 10, 0, 10000000);
       if (runs < 1 || warmup < 0) throw std::invalid_argument("--runs must be >= 1 and --warmup >= 0");
-      const double deadline = a.number("deadline-ms", 0);
+      const double deadline = a.number("deadline-ms", 0, 0, 1e6);
       if (deadline < 0) throw std::invalid_argument("--deadline-ms must be positive");
 
       auto model = dfp::Model::load(a.get("model"));
@@ -183,15 +175,15 @@ int main(int argc, char** argv) {
       if (scenes.empty()) throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
 
       dfp::PlannerOptions po;
-      po.threads = int(a.integer("threads", 2));
+      po.threads = int(a.integer("threads", 2, 1, 64));
       po.pin = !a.has("no-pin");
       if (a.has("cores")) po.cores = int_list(a.get("cores"), "cores");
       dfp::Planner planner(model, po);
 
       dfp::PlanOptions opt;
-      opt.seed = std::uint64_t(a.integer("seed", 0));
-      if (a.has("steps")) opt.steps = int(a.integer("steps", 10));
-      if (a.has("w")) opt.cfg_weight = float(a.number("w", 0));
+      opt.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
+      if (a.has("steps")) opt.steps = int(a.integer("steps", 10, 1, 1000));
+      if (a.has("w")) opt.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
       dfp::PhaseTimes times;
       opt.profile = &times;
 

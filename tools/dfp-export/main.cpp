@@ -71,14 +71,14 @@ int main(int argc, char** argv) {
         if (c.arch == dfp::Arch::dfp) c.predicted_neighbor_num = 0;
       }
       for (auto& [k, v] : a.all()) {
-        if (int* f = size_field(c, k)) *f = int(a.integer(k, *f));
+        if (int* f = size_field(c, k)) *f = int(a.integer(k, *f, 0, dfp::kMaxSize));
         else if (k != "random" && k != "args" && k != "arch" && k != "seed" && k != "o" && k != "output")
           throw std::invalid_argument("unknown option --" + k);
       }
       if (c.arch == dfp::Arch::dfp) c.chunk_stride = a.has("chunk_stride") ? c.chunk_stride : c.chunk_len;
       if (!a.has("args")) dfp::set_default_normalizers(c);
       c.validate();
-      const auto seed = std::uint64_t(a.integer("seed", 1));
+      const auto seed = std::uint64_t(a.integer("seed", 1, 0, dfp::cli::kMaxSeed));
       w = dfp::random_weights(c, seed);
       producer += "--random --seed " + std::to_string(seed);
     } else {

@@ -282,14 +282,14 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("missing --scene scene.npz (or --worst-case)");
 
     dfp::PlannerOptions po;
-    po.threads = int(a.integer("threads", 2));
+    po.threads = int(a.integer("threads", 2, 1, 64));
     dfp::Planner planner(model, po);
     dfp::PlanOptions opt;
-    opt.seed = std::uint64_t(a.integer("seed", 0));
-    if (a.has("w")) opt.cfg_weight = float(a.number("w", 0));
-    if (a.has("beta")) opt.history_anneal_beta = float(a.number("beta", 0));
-    if (a.has("sigma-init")) opt.init_noise_std = float(a.number("sigma-init", 0));
-    if (a.has("steps")) opt.steps = int(a.integer("steps", 10));
+    opt.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
+    if (a.has("w")) opt.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
+    if (a.has("beta")) opt.history_anneal_beta = float(a.number("beta", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
+    if (a.has("sigma-init")) opt.init_noise_std = float(a.number("sigma-init", 0, 0, dfp::cli::kFloatMax));
+    if (a.has("steps")) opt.steps = int(a.integer("steps", 10, 1, 1000));
     dfp::NoiseTape tape;
     if (a.has("noise")) {
       const std::string f = a.get("noise");
@@ -309,7 +309,7 @@ int main(int argc, char** argv) {
     dfp::Plan plan;
     planner.plan(scene, opt, plan);
 
-    const long repeat = a.integer("repeat", 0);
+    const long repeat = a.integer("repeat", 0, 0, 10000000);
     if (repeat > 0) {
       dfp::PlanOptions timed = opt;
       timed.trace = nullptr;
