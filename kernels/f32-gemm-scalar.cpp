@@ -22,11 +22,25 @@ void tile(int rows, int cols, int nc, const float* x, int ldx, const PackedLinea
   if constexpr (R > 0) rows = R;
   if constexpr (C > 0) cols = C;
   float acc[kRows][kCols] = {};
-  const float* wk = w.wt + nc;
-  for (int k = 0; k < w.k; ++k, wk += w.ldw) {
-    for (int i = 0; i < rows; ++i) {
-      const float xv = x[std::size_t(i) * ldx + k];
-      for (int j = 0; j < cols; ++j) acc[i][j] += xv * wk[j];
+  // Column nc + j of row k is at wt[(nc + j) / 16 * pstride + k * ldw + (nc + j) % 16]:
+  // contiguous from column nc while the tile stays inside one 16-column panel.
+  if (nc % 16 + cols <= 16) {
+    const float* wk = w.wt + std::size_t(nc / 16) * w.pstride + nc % 16;
+    for (int k = 0; k < w.k; ++k, wk += w.ldw) {
+      for (int i = 0; i < rows; ++i) {
+        const float xv = x[std::size_t(i) * ldx + k];
+        for (int j = 0; j < cols; ++j) acc[i][j] += xv * wk[j];
+      }
+    }
+  } else {
+    std::size_t col[kCols];
+    for (int j = 0; j < cols; ++j) col[j] = std::size_t((nc + j) / 16) * w.pstride + (nc + j) % 16;
+    const float* wk = w.wt;
+    for (int k = 0; k < w.k; ++k, wk += w.ldw) {
+      for (int i = 0; i < rows; ++i) {
+        const float xv = x[std::size_t(i) * ldx + k];
+        for (int j = 0; j < cols; ++j) acc[i][j] += xv * wk[col[j]];
+      }
     }
   }
   for (int i = 0; i < rows; ++i) {

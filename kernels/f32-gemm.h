@@ -9,11 +9,11 @@
 // Row tiles with few rows use 4 vectors so enough fma chains stay in flight.
 // 12 rows cover the decoder's M <= 12 in one pass over the weights.
 //
-// W^T as pack_linear makes it (ldw = packed_ld(n)) is read in full vectors;
-// any other ldw >= n also works (e.g. activations as the right operand), the
-// right-edge vector then loaded lane-exact so no column past n is read.
-// Column blocks start at multiples of the vector width (with ldw = packed_ld(n)
-// a block never leaves the packed row and its loads are aligned); a vector
+// W^T in pack_linear's panels is read in full vectors (the padding columns
+// are zero); a row-major [K][ldw] right operand with ldw = packed_ld(n) too,
+// any other ldw >= n (e.g. activations as the right operand) has its
+// right-edge vector loaded lane-exact so no column past n is read.
+// Column blocks start at multiples of the vector width; a vector
 // only partly inside [n0, n1) is finished through a stack tile and only its
 // lanes in [n0, n1) are stored. Each output value is the same sequence of
 // operations wherever it falls (fma over k = 0..K-1 from 0, + bias, act,
@@ -53,18 +53,40 @@ constexpr int vectors_for_rows(int rows) {
   return rows <= 2 ? 4 : 2;
 }
 
-// acc[i][j] = sum_{k} x[i*ldx + k] * w[k*ldw + j*W], k in order, from 0.
-// Meanwhile the same rows of the next column block (the next NV*W columns)
-// are prefetched into L2: their lines sit next to the ones loaded now, so
-// the walk down W^T stays ahead of its misses when W streams from L3 or DRAM
-// (prefetches never fault, past the end they are dropped).
+// Where vector j of the column block starting at column nc (a multiple of W)
+// sits, as offsets from column nc's element of row 0 (see PackedLinear), and
+// the lines to prefetch while the block is read: in panels, the same stream
+// kAheadRows rows ahead; in a row-major matrix, the same rows of the next
+// column block (their lines sit next to the ones loaded now).
+template <class A, int NV>
+struct BlockAddr {
+  static constexpr int W = simd::width<A>;
+  static constexpr int kLines = (NV * W + 15) / 16;  // 64-byte lines per row of the block
+  static constexpr int kAheadRows = 16;
+  const float* base;
+  int off[NV];
+  const float* pf[kLines];
+  DFP_INLINE BlockAddr(const PackedLinear& w, int nc) {
+    const int o = nc % 16;
+    base = w.wt + std::size_t(nc / 16) * w.pstride + o;
+    const bool panel = w.pstride != 16;
+#pragma GCC unroll 8
+    for (int j = 0; j < NV; ++j) off[j] = (o + j * W) / 16 * w.pstride + (o + j * W) % 16 - o;
+#pragma GCC unroll 4
+    for (int l = 0; l < kLines; ++l)
+      pf[l] = panel ? base + l * w.pstride + std::size_t(kAheadRows) * w.ldw : base + NV * W + 16 * l;
+  }
+};
+
+// acc[i][j] = sum_{k} x[i*ldx + k] * (vector j of row k of the block), k in
+// order, from 0, while the lines of BlockAddr::pf are prefetched into L2
+// (prefetches never fault; past the end they are dropped).
 // kEdge: only the first `edge` columns exist (a right operand not padded to
 // packed_ld), so they are loaded lane-exact.
 template <class A, int MR, int NV, bool kEdge = false>
-DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw, simd::vf<A> (&acc)[MR][NV],
+DFP_INLINE void tile(int kdim, const float* x, int ldx, BlockAddr<A, NV> b, int ldw, simd::vf<A> (&acc)[MR][NV],
                      int edge = 0) {
   using V = simd::vf<A>;
-  constexpr int W = simd::width<A>;
   const float* xr[MR];
 #pragma GCC unroll 16
   for (int i = 0; i < MR; ++i) xr[i] = x + i * ldx;
@@ -72,12 +94,17 @@ DFP_INLINE void tile(int kdim, const float* x, int ldx, const float* w, int ldw,
   for (int i = 0; i < MR; ++i)
 #pragma GCC unroll 8
     for (int j = 0; j < NV; ++j) acc[i][j] = V(0.0f);
+  const float* w = b.base;
   for (int k = 0; k < kdim; ++k) {
     V wv[NV];
 #pragma GCC unroll 8
-    for (int j = 0; j < NV; ++j) wv[j] = kEdge ? simd::load_first<A>(w + j * W, edge) : simd::load<A>(w + j * W);
+    for (int j = 0; j < NV; ++j)
+      wv[j] = kEdge ? simd::load_first<A>(w + b.off[j], edge) : simd::load<A>(w + b.off[j]);
 #pragma GCC unroll 4
-    for (int j = 0; j < NV * W; j += 16) __builtin_prefetch(w + NV * W + j, 0, 2);
+    for (int l = 0; l < BlockAddr<A, NV>::kLines; ++l) {
+      __builtin_prefetch(b.pf[l], 0, 2);
+      b.pf[l] += ldw;
+    }
     w += ldw;
 #pragma GCC unroll 16
     for (int i = 0; i < MR; ++i) {
@@ -140,7 +167,7 @@ DFP_INLINE void block(int nc, int lo, int hi, const float* x, int ldx, const Pac
                       float* y, int ldy, const float* gate) {
   constexpr int W = simd::width<A>;
   simd::vf<A> acc[MR][NV];
-  tile<A, MR, NV, kEdge>(w.k, x, ldx, w.wt + nc, w.ldw, acc, w.n - nc);
+  tile<A, MR, NV, kEdge>(w.k, x, ldx, BlockAddr<A, NV>(w, nc), w.ldw, acc, w.n - nc);
   alignas(64) float t[MR * NV * W];
 #pragma GCC unroll 16
   for (int i = 0; i < MR; ++i)
@@ -158,7 +185,7 @@ void rows(const float* x, int ldx, const PackedLinear& w, const Epilogue& e, flo
   // A vector only partly inside [n0, n1): full loads when W^T is padded as
   // pack_linear pads it, lane-exact ones when it is not and the vector
   // reaches past column n.
-  const bool padded = w.ldw == packed_ld(w.n);
+  const bool padded = w.pstride != 16 || w.ldw == packed_ld(w.n);
   auto partial = [&](int nc, int lo, int hi) {
     if (padded || nc + W <= w.n) {
       block<A, MR, 1>(nc, lo, hi, x, ldx, w, e, y, ldy, gate);

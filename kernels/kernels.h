@@ -5,8 +5,10 @@
 // Conventions
 // * Row-major float32 everywhere; `ld*` are row strides in floats.
 // * A Linear layer y = x W^T + b (PyTorch weight W [N][K], out x in) is packed
-//   once at load time into W^T [K][ldw] with ldw = round_up(N, 16), the padding
-//   columns zero, so any ISA can load full vectors along N.
+//   once at load time into W^T in panels of 16 columns, [ceil(N/16)][K][16]:
+//   each panel's K rows of 64 bytes are contiguous, so a column block streams
+//   through memory in order (what the hardware prefetchers follow best), and
+//   the padding columns are zero, so any ISA loads full vectors along N.
 // * Work is split by the caller: gemm computes output columns [n0, n1),
 //   row kernels take the rows they are given. Every reduction (over K in gemm,
 //   over a row in layernorm/softmax) runs in one fixed order that does not
@@ -50,19 +52,29 @@ Isa isa_from_env(const char* value, std::uint32_t supported);
 
 enum class Act : int { none = 0, gelu_erf = 1, gelu_tanh = 2, silu = 3 };
 
-inline constexpr int kPackAlign = 16;  // ldw is a multiple of this
+inline constexpr int kPackAlign = 16;  // panel width; packed_ld(n) is a multiple of this
 inline int packed_ld(int n) { return (n + kPackAlign - 1) / kPackAlign * kPackAlign; }
 inline std::size_t packed_size(int n, int k) { return std::size_t(packed_ld(n)) * std::size_t(k); }
-// W [N][K] -> W^T [K][packed_ld(N)], zero padded. `out` holds packed_size(N, K) floats.
+// W [N][K] -> W^T in panels [packed_ld(N) / 16][K][16], zero padded. `out`
+// holds packed_size(N, K) floats.
 void pack_linear(const float* w, int n, int k, float* out);
 
+// The right operand of a GEMM, W^T [K][N]: element (k, c) is at
+// wt[(c / 16) * pstride + k * ldw + c % 16]. pack_linear's panels are
+// ldw = 16, pstride = 16 K (panels()); a row-major [K][ldw] matrix
+// (activations as the right operand) is pstride = 16, the default.
 struct PackedLinear {
-  const float* wt = nullptr;    // W^T [K][ldw], 64-byte aligned
+  const float* wt = nullptr;    // 64-byte aligned
   const float* bias = nullptr;  // [N] or nullptr
   int k = 0;
   int n = 0;
-  int ldw = 0;
+  int ldw = 0;                  // floats from row k to row k + 1
+  int pstride = kPackAlign;     // floats from a 16-column panel to the next
 };
+// pack_linear's layout of W^T [K][N].
+inline PackedLinear panels(const float* wt, const float* bias, int k, int n) {
+  return {wt, bias, k, n, kPackAlign, kPackAlign * k};
+}
 
 // What the GEMM does with v = sum_k x[m,k] w[n,k] (+ bias[n]) (+ row_bias[m])
 // before storing:
@@ -79,9 +91,9 @@ struct Epilogue {
 
 // Y[m, n] for m in [0, M), n in [n0, n1). The sum over k runs k = 0..K-1 in
 // order (one fma per k), then bias, row bias, act, gate/residual.
-// w.wt may also be any row-major [K][ldw] matrix with ldw >= n (say,
-// activations as the right operand): no column past n is read then, and the
-// right-edge vector costs a masked load per k.
+// w may be pack_linear's panels or any row-major [K][ldw] matrix with
+// ldw >= n (say, activations as the right operand): no column past n is read
+// then, and the right-edge vector costs a masked load per k.
 void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
           int n0, int n1);
 

@@ -57,7 +57,7 @@ struct Binder {
     AlignedFloats buf(kernels::packed_size(n, k));
     kernels::pack_linear(info.data, n, k, buf.data());
     rt::Lin l;
-    l.p = {buf.data(), t(p + bias), k, n, kernels::packed_ld(n)};
+    l.p = kernels::panels(buf.data(), t(p + bias), k, n);
     w.packed.push_back(std::move(buf));
     return l;
   }

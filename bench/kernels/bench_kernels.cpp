@@ -72,7 +72,7 @@ void gemm_bench(benchmark::State& state, Isa isa, int m, int k, int n, Act act, 
   e.act = act;
   int c = 0;
   for (auto _ : state) {
-    const PackedLinear pw{wts[c], bias.p, k, n, packed_ld(n)};
+    const PackedLinear pw = panels(wts[c], bias.p, k, n);
     c = c + 1 == copies ? 0 : c + 1;
     if (threads == 1) {
       gemm(m, x.p, k, pw, e, y.p, n, 0, n);

@@ -229,11 +229,12 @@ struct Rng {
   }
 };
 
-// W [N][K] from a packed W^T [K][ldw].
+// W [N][K] from a packed W^T (kernels::PackedLinear's addressing).
 std::vector<float> unpack(const kernels::PackedLinear& p) {
   std::vector<float> w(std::size_t(p.n) * p.k);
   for (int n = 0; n < p.n; ++n)
-    for (int k = 0; k < p.k; ++k) w[std::size_t(n) * p.k + k] = p.wt[std::size_t(k) * p.ldw + n];
+    for (int k = 0; k < p.k; ++k)
+      w[std::size_t(n) * p.k + k] = p.wt[std::size_t(n / 16) * p.pstride + std::size_t(k) * p.ldw + n % 16];
   return w;
 }
 void ref_linear(int m, const float* x, int ldx, const rt::Lin& l, const kernels::Epilogue& e, float* y, int ldy) {

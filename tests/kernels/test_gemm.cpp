@@ -72,7 +72,10 @@ struct Problem {
     y.snapshot();
   }
 
-  PackedLinear packed() const { return {wt.data(), v.bias ? bias.data() : nullptr, s.k, s.n, ldw}; }
+  PackedLinear packed() const {
+    const float* b = v.bias ? bias.data() : nullptr;
+    return v.ldw_pad < 0 ? panels(wt.data(), b, s.k, s.n) : PackedLinear{wt.data(), b, s.k, s.n, ldw};
+  }
   Epilogue epilogue() const {
     Epilogue e;
     e.act = v.act;
@@ -97,7 +100,7 @@ std::string describe(const Problem& p) {
   std::ostringstream s;
   s << "M=" << p.s.m << " K=" << p.s.k << " N=" << p.s.n << " act=" << act_name(p.v.act) << " bias=" << p.v.bias << " row_bias=" << p.v.row_bias
     << " mode=" << mode_name(p.v.mode) << " ldx=" << p.ldx << " ldy=" << p.ldy << " ldg=" << p.ldg
-    << " ldw=" << p.ldw;
+    << (p.v.ldw_pad < 0 ? std::string(" panels") : " ldw=" + std::to_string(p.ldw));
   return s.str();
 }
 
@@ -191,7 +194,7 @@ Variant variant_number(int i, Rng& rng) {
 
 }  // namespace
 
-TEST_CASE("pack_linear: W[N][K] -> W^T[K][packed_ld(N)], zero padded, nothing written past the end") {
+TEST_CASE("pack_linear: W[N][K] -> W^T in 16-column panels [packed_ld(N)/16][K][16], zero padded, nothing written past the end") {
   Rng rng(1);
   for (Shape s : {Shape{0, 1, 1}, {0, 3, 5}, {0, 16, 16}, {0, 17, 33}, {0, 64, 47}, {0, 9, 192}, {0, 40, 35}}) {
     std::vector<float> w(std::size_t(s.n) * s.k);
@@ -208,7 +211,8 @@ TEST_CASE("pack_linear: W[N][K] -> W^T[K][packed_ld(N)], zero padded, nothing wr
     for (int k = 0; k < s.k; ++k) {
       for (int c = 0; c < ldw; ++c) {
         const float want = c < s.n ? w[std::size_t(c) * s.k + k] : 0.0f;
-        bad += bits_of(out[std::size_t(k) * ldw + c]) != bits_of(want);
+        const std::size_t at = std::size_t(c / kPackAlign) * kPackAlign * s.k + std::size_t(k) * kPackAlign + c % kPackAlign;
+        bad += bits_of(out[at]) != bits_of(want);
       }
     }
     CHECK_MESSAGE(bad == 0, "K=", s.k, " N=", s.n);
