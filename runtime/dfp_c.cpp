@@ -116,7 +116,7 @@ int dfp_scene_set(dfp_scene* scene, const char* key, const float* data, const in
       if (d < 0) throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': negative dimension");
       n *= d;
     }
-    scene->s.set(key, std::span<const float>(data, std::size_t(n)), sh);
+    scene->s.set(key, data, std::size_t(n), shape, std::size_t(ndim));
     return 0;
   });
 }

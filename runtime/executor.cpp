@@ -193,7 +193,7 @@ struct Session::Buffers {
 };
 
 Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
-    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(options.threads, cores),
+    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
   recompute_ = options.recompute;
   if (options.kernels != KernelPath::generic) gen_ = gen::find(c_.signature());

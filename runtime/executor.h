@@ -136,6 +136,7 @@ class Session {
   void denoise(const PlanOptions& options, Plan& out);
   int threads() const { return team_.size(); }
   const std::vector<int>& cores() const { return team_.cores(); }
+  const Team& team() const { return team_; }
   const char* kernel_path() const;
 
  private:

@@ -97,18 +97,28 @@ enum class KernelPath { automatic, generic, generated };
 struct PlannerOptions {
   int threads = 2;
   KernelPath kernels = KernelPath::automatic;
-  // Pin each planner thread to one CPU: member 0 is the thread that
-  // constructs the Planner (and must call plan()), the others are the
-  // planner's own. `cores` names the CPUs; empty = the first `threads` CPUs
-  // this process may use. No pinning when `pin` is false, or when fewer CPUs
-  // than threads are allowed. The constructing thread stays pinned after
-  // the Planner is gone (it may have been destroyed on another thread, whose
-  // affinity it must not touch); an unpinned planner's own threads may use
-  // every CPU the process started with, whatever its constructor's affinity.
+  // Threads and CPUs. Member 0 of the planner's team is the thread that
+  // calls plan() (it runs its share of every op); members 1 .. threads - 1
+  // are the planner's own threads. With `pin`, each of its own threads is
+  // pinned to one CPU: cores[i] for member i, or, when `cores` is empty,
+  // the i-th CPU this process may use (no pinning when it may use fewer
+  // CPUs than `threads`). The calling thread keeps its affinity unless
+  // `pin_caller` is set too: then the constructing thread is pinned to cores[0]
+  // (or the first CPU) and gets its affinity back when the Planner is
+  // destroyed on that thread (destroyed on another thread, it leaves the
+  // constructing thread's affinity alone: that thread may be gone). Unpinned
+  // planner threads may use every CPU the process started with.
   bool pin = true;
-  std::vector<int> cores;
+  bool pin_caller = false;
+  std::vector<int> cores;  // empty, or one CPU per thread
+  // How long (microseconds) a planner thread spins for the next op before it
+  // sleeps in the kernel: long enough to bridge the gaps between the ops of
+  // one plan, short enough that an idle planner costs no CPU between cycles
+  // (bench/RESULTS.md, "Idle planner": the CPU time and the wake-up cost).
+  // 0 .. 1000000.
+  int spin_us = 50;
   // Largest `steps` a plan may ask for: the per-plan caches are sized for it
-  // at construction (0 = max(20, the model's steps)).
+  // at construction (0 = max(20, the model's steps); at most 1000).
   int max_steps = 0;
   // Testing: recompute every cache (cross-attention K/V, time embeddings,
   // modulation vectors, preproj of shared tokens) in every denoiser call.
@@ -137,10 +147,16 @@ class Planner {
 
   const Model& model() const { return *model_; }
   int threads() const;
-  // The CPUs the threads are pinned to (empty: not pinned).
+  // The CPU each team member is pinned to, -1 for a member left unpinned
+  // (member 0 unless pin_caller); empty when no thread is pinned.
   const std::vector<int>& cores() const;
   // "generated (<generator>)" or "generic".
   const char* kernel_path() const;
+  // The instruction-set path the kernels run ("avx2", ...; DFP_ISA forces one).
+  const char* isa() const;
+  // Slices of parallel work team member `member` (0 = the calling thread)
+  // has run since construction: shows that every thread took part.
+  std::uint64_t slices_run(int member) const;
 
  private:
   std::shared_ptr<const Model> model_;

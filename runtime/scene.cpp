@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include "model/io/error.h"
@@ -82,16 +83,47 @@ std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key) {
   return std::vector<std::int64_t>(d, d + n);
 }
 
-void Scene::set(const std::string& key, std::span<const float> data, std::vector<std::int64_t> shape) {
-  std::int64_t n = 1;
-  for (auto d : shape) {
-    if (d < 0) throw Error("scene key '" + key + "': negative dimension in shape " + io::shape_str(shape));
-    n *= d;
+Scene::Scene(const Config& c) {
+  for (const auto& k : observation_keys(c.arch)) {
+    SceneArray a;
+    a.shape = scene_shape(c, k.key);
+    std::size_t n = 1;
+    for (auto d : a.shape) n *= std::size_t(d);
+    a.data.assign(n, 0.0f);
+    spare_.emplace(k.key, std::move(a));
   }
-  if (n != std::int64_t(data.size()))
-    throw Error("scene key '" + key + "': shape " + io::shape_str(shape) + " needs " + std::to_string(n) +
-                " values, got " + std::to_string(data.size()));
-  arrays_[key] = SceneArray{std::move(shape), std::vector<float>(data.begin(), data.end())};
+}
+
+void Scene::set(std::string_view key, const float* data, std::size_t count, const std::int64_t* shape,
+                std::size_t rank) {
+  if (rank > 0 && !shape) throw Error("scene key '" + std::string(key) + "': no shape for rank " + std::to_string(rank));
+  auto shape_str = [&] { return io::shape_str(std::vector<std::int64_t>(shape, shape + rank)); };
+  std::size_t n = 1;
+  for (std::size_t i = 0; i < rank; ++i) {
+    if (shape[i] < 0)
+      throw Error("scene key '" + std::string(key) + "': negative dimension in shape " + shape_str());
+    if (shape[i] > 0 && n > SIZE_MAX / std::size_t(shape[i]))
+      throw Error("scene key '" + std::string(key) + "': shape " + shape_str() + " has too many values");
+    n *= std::size_t(shape[i]);
+  }
+  if (n != count)
+    throw Error("scene key '" + std::string(key) + "': shape " + shape_str() + " needs " + std::to_string(n) +
+                " values, got " + std::to_string(count));
+  if (count > 0 && !data) throw Error("scene key '" + std::string(key) + "': no data for " + std::to_string(n) + " values");
+  auto it = arrays_.find(key);
+  if (it == arrays_.end()) {
+    // A sized scene's storage moves over without allocating (a map node
+    // changes maps); any other key gets its storage now.
+    if (auto spare = spare_.find(key); spare != spare_.end())
+      it = arrays_.insert(spare_.extract(spare)).position;
+    else
+      it = arrays_.emplace(std::string(key), SceneArray{}).first;
+  }
+  // assign() keeps the storage when it is large enough; a key set from its
+  // own storage (s.set(k, s.find(k)->data, s.find(k)->shape)) is left as it is.
+  SceneArray& a = it->second;
+  if (shape != a.shape.data()) a.shape.assign(shape, shape + rank);
+  if (data != a.data.data()) a.data.assign(data, data + count);
 }
 
 const SceneArray* Scene::find(std::string_view key) const {
@@ -150,15 +182,47 @@ void Scene::validate(const Config& c) const {
                   ", expected 0 or 1");
 }
 
+bool is_ignored_scene_key(std::string_view key) {
+  // What DP's data processing writes besides the observations (and DFP's
+  // ego_agent_past, which a DP model does not read).
+  static constexpr std::string_view kIgnored[] = {
+      "map_name",           "token", "ego_agent_future", "neighbor_agents_future", "route_lanes_speed_limit",
+      "route_lanes_has_speed_limit", "ego_agent_past"};
+  for (std::string_view k : kIgnored)
+    if (k == key) return true;
+  return false;
+}
+
 Scene Scene::from_npz(const std::string& path, const Config& c) {
   std::vector<std::string> skipped;
   io::TensorMap m = io::read_npz(path, &skipped);
-  Scene s;
+  auto reads = [&c](std::string_view key) {
+    for (const auto& k : observation_keys(c.arch))
+      if (key == k.key) return true;
+    return false;
+  };
+  auto known = [&c] {
+    std::string s;
+    for (const auto& k : observation_keys(c.arch)) s += std::string(s.empty() ? "" : ", ") + k.key;
+    return s;
+  };
+  std::vector<std::string> keys;
+  for (const auto& [key, t] : m) keys.push_back(key);
+  keys.insert(keys.end(), skipped.begin(), skipped.end());
+  for (const std::string& key : keys)
+    if (!reads(key) && !is_ignored_scene_key(key))
+      throw Error(path + ": unknown scene key '" + key + "' (a " + arch_name(c.arch) + " model reads " + known() +
+                  "; DP's map_name, token, futures and route speed limits are skipped)");
+  Scene s(c);
   for (const auto& k : observation_keys(c.arch)) {
     auto it = m.find(k.key);
-    if (it == m.end())
+    if (it == m.end()) {
+      if (std::find(skipped.begin(), skipped.end(), k.key) != skipped.end())
+        throw Error(path + ": key '" + k.key + "' is not a numeric or bool array (expected float32 of shape " +
+                    io::shape_str(scene_shape(c, k.key)) + ")");
       throw Error(path + ": missing key '" + k.key + "' (expected shape " + io::shape_str(scene_shape(c, k.key)) + ")");
-    std::vector<float> v = it->second.to_f32();
+    }
+    const std::vector<float> v = it->second.to_f32();
     s.set(k.key, v, it->second.shape);
   }
   try {
@@ -177,7 +241,7 @@ Scene Scene::worst_case(const Config& c, std::uint64_t seed) {
     st ^= st << 13, st ^= st >> 7, st ^= st << 17;
     return double(st >> 11) * (1.0 / 9007199254740992.0);
   };
-  Scene s;
+  Scene s(c);
   const int T = c.time_len;
   std::vector<float> ego(kEgoFeatures, 0.0f);
   ego[2] = 1.0f, ego[4] = 8.0f;

@@ -1,65 +1,125 @@
 // dfp-embed: the planner inside a 10 Hz loop, as a vehicle stack runs it.
 //
 // Start-up loads the model, builds one Planner (its arena, caches and
-// pinned thread team) and one Plan, and plans once so every buffer has its
-// size. Then each cycle wakes at its release time (sleep_until on
-// steady_clock), plans into the same Plan, and checks the deadline. Nothing
-// is allocated inside the loop: operator new is counted to prove it. At the
-// end it prints the deadline misses and the latency percentiles.
+// thread team), one Scene sized for the model and one Plan, and plans once
+// so every buffer has its size. Then each cycle wakes at its release time
+// (sleep_until on steady_clock), refreshes the scene in place from the
+// "perception" arrays, plans into the same Plan, and checks the deadline.
+// Nothing is allocated inside the loop: every allocation function (malloc,
+// calloc, realloc, aligned_alloc, posix_memalign, memalign, valloc and
+// operator new, which calls malloc) is counted to prove it. At the end it
+// prints the deadline misses, the latency percentiles and the CPU time the
+// planner used outside plan() (its threads' spin before they sleep).
 //
 //   dfp-embed --model model.dfp [--scene scene.npz] [--cycles 100] [--period-ms 100]
-//             [--deadline-ms 100] [--threads 2] [--no-pin]
+//             [--deadline-ms 100] [--threads 2] [--no-pin] [--pin-caller] [--spin-us 50]
+//
+// C++17, built against an installed dfp (find_package(dfp)): see CMakeLists.txt.
+#include <time.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <new>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "kernels/kernels.h"
 #include "model/io/error.h"
 #include "runtime/planner.h"
 
-// ---- allocation counter ----------------------------------------------------
+// ---- allocation counter (glibc) --------------------------------------------
 namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<long> g_allocations{0};
-void* counted(std::size_t n, std::size_t align) {
+void note() {
   if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (n == 0) n = 1;
-  void* p = align <= alignof(std::max_align_t) ? std::malloc(n) : std::aligned_alloc(align, (n + align - 1) / align * align);
-  if (!p) throw std::bad_alloc();
-  return p;
 }
 }  // namespace
 
-void* operator new(std::size_t n) { return counted(n, 0); }
-void* operator new[](std::size_t n) { return counted(n, 0); }
-void* operator new(std::size_t n, std::align_val_t a) { return counted(n, std::size_t(a)); }
-void* operator new[](std::size_t n, std::align_val_t a) { return counted(n, std::size_t(a)); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void* __libc_valloc(std::size_t);
+
+void* malloc(std::size_t n) {
+  note();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  note();
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  note();
+  return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t al, std::size_t n) {
+  note();
+  return __libc_memalign(al, n);
+}
+void* memalign(std::size_t al, std::size_t n) {
+  note();
+  return __libc_memalign(al, n);
+}
+void* valloc(std::size_t n) {
+  note();
+  return __libc_valloc(n);
+}
+int posix_memalign(void** p, std::size_t al, std::size_t n) {
+  note();
+  *p = __libc_memalign(al, n);
+  return *p ? 0 : ENOMEM;
+}
+}
 
 namespace {
 
 const char* kUsage =
     "usage: dfp-embed --model model.dfp [--scene scene.npz] [--cycles N] [--period-ms 100]\n"
-    "                 [--deadline-ms 100] [--threads 2] [--no-pin]\n";
+    "                 [--deadline-ms 100] [--threads 2] [--no-pin] [--pin-caller] [--spin-us 50]\n";
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr, "dfp-embed: %s\n%s", why.c_str(), kUsage);
+  std::exit(2);
+}
+
+// Strict numbers: the whole argument, within [lo, hi].
+long integer(const char* flag, const char* v, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long x = std::strtol(v, &end, 10);
+  if (!*v || *end || errno == ERANGE || x < lo || x > hi)
+    usage(std::string(flag) + " expects an integer in " + std::to_string(lo) + " .. " + std::to_string(hi) +
+          ", got '" + v + "'");
+  return x;
+}
+double number(const char* flag, const char* v, double lo, double hi) {
+  char* end = nullptr;
+  errno = 0;
+  const double x = std::strtod(v, &end);
+  if (!*v || *end || errno == ERANGE || !(x >= lo && x <= hi))
+    usage(std::string(flag) + " expects a number in " + std::to_string(lo) + " .. " + std::to_string(hi) + ", got '" +
+          v + "'");
+  return x;
+}
 
 double percentile(const std::vector<double>& sorted, double p) {
   const double pos = p / 100.0 * double(sorted.size() - 1);
   const std::size_t i = std::size_t(pos);
   return i + 1 >= sorted.size() ? sorted.back() : sorted[i] + (pos - double(i)) * (sorted[i + 1] - sorted[i]);
+}
+
+// CPU time of the whole process (every thread), milliseconds.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 
 }  // namespace
@@ -71,42 +131,54 @@ int main(int argc, char** argv) {
   dfp::PlannerOptions po;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "dfp-embed: %s needs a value\n%s", a.c_str(), kUsage);
-        std::exit(2);
-      }
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) usage(a + " needs a value");
       return argv[++i];
     };
     if (a == "--model") model_path = value();
     else if (a == "--scene") scene_path = value();
-    else if (a == "--cycles") cycles = std::atol(value().c_str());
-    else if (a == "--period-ms") period_ms = std::atof(value().c_str());
-    else if (a == "--deadline-ms") deadline_ms = std::atof(value().c_str());
-    else if (a == "--threads") po.threads = std::atoi(value().c_str());
+    else if (a == "--cycles") cycles = integer("--cycles", value(), 1, 10000000);
+    else if (a == "--period-ms") period_ms = number("--period-ms", value(), 0.001, 3600e3);
+    else if (a == "--deadline-ms") deadline_ms = number("--deadline-ms", value(), 0.001, 3600e3);
+    else if (a == "--threads") po.threads = int(integer("--threads", value(), 1, 64));
+    else if (a == "--spin-us") po.spin_us = int(integer("--spin-us", value(), 0, 1000000));
     else if (a == "--no-pin") po.pin = false;
-    else {
-      std::fprintf(stderr, "dfp-embed: unknown argument '%s'\n%s", a.c_str(), kUsage);
-      return 2;
-    }
+    else if (a == "--pin-caller") po.pin_caller = true;
+    else usage("unknown argument '" + a + "'");
   }
-  if (model_path.empty() || cycles < 1 || period_ms <= 0) {
-    std::fprintf(stderr, "%s", kUsage);
-    return 2;
-  }
+  if (model_path.empty()) usage("missing --model");
   if (deadline_ms <= 0) deadline_ms = period_ms;  // ready before the next cycle
 
   try {
     // ---- start-up: everything that allocates ----
     auto model = dfp::Model::load(model_path);
-    const dfp::Scene scene =
-        scene_path.empty() ? dfp::Scene::worst_case(model->config()) : dfp::Scene::from_npz(scene_path, model->config());
-    dfp::Planner planner(model, po);  // construct on the thread that plans (member 0 of its team)
+    const dfp::Config& c = model->config();
+    // What perception delivers each cycle; here a fixed scene, moved a little.
+    const dfp::Scene source = scene_path.empty() ? dfp::Scene::worst_case(c) : dfp::Scene::from_npz(scene_path, c);
+    std::vector<const char*> keys;
+    std::vector<std::vector<float>> perception;
+    std::vector<std::vector<std::int64_t>> shapes;
+    for (const auto& [key, array] : source.arrays()) {
+      keys.push_back(key.c_str());
+      perception.push_back(array.data);
+      shapes.push_back(array.shape);
+    }
+    dfp::Scene scene(c);  // storage for every key the model reads
+    dfp::Planner planner(model, po);
     dfp::PlanOptions options;
     dfp::Plan plan;
+    auto refresh = [&](long cycle) {
+      for (std::size_t k = 0; k < keys.size(); ++k) {
+        // A real stack copies its perception output here, into the same buffers.
+        if (std::strcmp(keys[k], "ego_current_state") == 0) perception[k][0] = 0.001f * float(cycle % 100);
+        scene.set(keys[k], perception[k].data(), perception[k].size(), shapes[k].data(), shapes[k].size());
+      }
+    };
+    refresh(0);
     planner.plan(scene, options, plan);  // sizes every buffer of `plan`
     std::vector<double> latency_ms(std::size_t(cycles), 0.0), wake_late_ms(std::size_t(cycles), 0.0);
     long misses = 0;
+    double cpu_in_plans = 0;
 
     // ---- the loop: no allocation from here ----
     using Clock = std::chrono::steady_clock;
@@ -115,31 +187,48 @@ int main(int argc, char** argv) {
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
     g_counting.store(true);
     const auto start = Clock::now() + period;
+    const double cpu_start = process_cpu_ms();
     for (long k = 0; k < cycles; ++k) {
       const auto release = start + k * period;
       std::this_thread::sleep_until(release);
       const auto t0 = Clock::now();
-      // A real stack would refresh `scene` from perception here, in place.
+      const double c0 = process_cpu_ms();
+      refresh(k + 1);
       planner.plan(scene, options, plan);
+      cpu_in_plans += process_cpu_ms() - c0;
       const auto t1 = Clock::now();
       latency_ms[std::size_t(k)] = std::chrono::duration<double, std::milli>(t1 - t0).count();
       wake_late_ms[std::size_t(k)] = std::chrono::duration<double, std::milli>(t0 - release).count();
       if (t1 > release + deadline) ++misses;
       // ... hand plan.ego to the controller ...
     }
+    std::this_thread::sleep_until(start + cycles * period);  // the last cycle's idle part
+    const double loop_s = std::chrono::duration<double>(Clock::now() - start).count();
+    const double cpu_between = process_cpu_ms() - cpu_start - cpu_in_plans;
     g_counting.store(false);
     const long allocations = g_allocations.load();
+    // A planner with no plan to run: its threads sleep.
+    const double idle0 = process_cpu_ms();
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const double idle_ms = process_cpu_ms() - idle0;
 
     // ---- report ----
     std::sort(latency_ms.begin(), latency_ms.end());
     std::sort(wake_late_ms.begin(), wake_late_ms.end());
-    std::printf("dfp-embed: %s, %d threads (%s), %s path\n", model->config().signature().c_str(), planner.threads(),
-                planner.cores().empty() ? "not pinned" : "pinned", dfp::kernels::isa_name(dfp::kernels::active_isa()));
+    std::string pinning;
+    for (int cpu : planner.cores()) {
+      if (!pinning.empty()) pinning += ',';
+      pinning += cpu < 0 ? std::string("-") : std::to_string(cpu);
+    }
+    std::printf("dfp-embed: %s, %d threads (CPUs %s), %s path, spin %d us\n", c.signature().c_str(), planner.threads(),
+                pinning.empty() ? "not pinned" : pinning.c_str(), planner.isa(), po.spin_us);
     std::printf("%ld cycles at %.4g ms, deadline %.4g ms: %ld deadline misses\n", cycles, period_ms, deadline_ms,
                 misses);
     std::printf("latency [ms]: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n", latency_ms.front(),
                 percentile(latency_ms, 50), percentile(latency_ms, 90), percentile(latency_ms, 99), latency_ms.back());
     std::printf("wake-up lateness [ms]: p50 %.3f  max %.3f\n", percentile(wake_late_ms, 50), wake_late_ms.back());
+    std::printf("CPU time outside plan(): %.3f ms per second of the loop; idle planner: %.3f ms in 1 s\n",
+                cpu_between / loop_s, idle_ms);
     std::printf("heap allocations inside the loop: %ld\n", allocations);
     std::printf("last plan: %zu points, end (%.2f, %.2f) m\n", plan.ego.size(), double(plan.ego.back().x),
                 double(plan.ego.back().y));

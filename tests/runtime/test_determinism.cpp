@@ -51,6 +51,8 @@ TEST_CASE("seeded plans are bit-reproducible across runs and thread counts") {
     const Plan g2 = pg.plan(scene, o), b1 = p1.plan(scene, o), b2 = p2.plan(scene, o);
     CHECK(same_bits(g2, b1));
     CHECK(same_bits(g2, b2));
+    // The 2-thread planner really ran on 2 threads: member 1 took slices.
+    CHECK(p2.slices_run(1) > 0);
     if (std::string(name) == "dfp_small") CHECK(std::string(p2.kernel_path()) != "generic");
   }
 }

@@ -9,7 +9,9 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <string_view>
 #include <thread>
+#include <vector>
 
 #include "tests/common/cases.h"
 
@@ -123,5 +125,49 @@ TEST_CASE("plan() allocates nothing and creates no thread after the first plan")
     CHECK(c.allocs == 0);
     CHECK(c.threads == 0);
     CHECK(plan.ego.size() == 80);
+  }
+}
+
+TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate nothing") {
+  for (const char* name : {"dfp_small", "dp_small"}) {
+    CAPTURE(name);
+    auto model = test::load_case(name);
+    const Config& c = model->config();
+    // Two sources the loop alternates between, as perception would refresh
+    // the arrays: the worst case and a golden scene, perturbed per cycle.
+    const Scene worst = Scene::worst_case(c);
+    const Scene typical = Scene::from_npz(test::data(std::string(name) + "/scene_2.npz"), c);
+    std::vector<std::vector<float>> buffers;
+    for (const auto& k : observation_keys(c.arch)) buffers.push_back(worst.find(k.key)->data);
+    Scene live(c);  // storage for every key, sized from the model
+    Planner planner(model);
+    PlanOptions o;
+    Plan plan;
+    auto refresh = [&](const Scene& from, int cycle) {
+      std::size_t i = 0;
+      for (const auto& k : observation_keys(c.arch)) {
+        const SceneArray& a = *from.find(k.key);
+        std::vector<float>& buf = buffers[i++];
+        std::copy(a.data.begin(), a.data.end(), buf.begin());
+        if (std::string_view(k.key) == "ego_current_state") buf[0] += 0.01f * float(cycle);  // the ego moves
+        live.set(k.key, buf.data(), buf.size(), a.shape.data(), a.shape.size());
+      }
+    };
+    refresh(worst, 0);
+    planner.plan(live, o, plan);  // warm-up: the Plan's vectors get their size
+    const Plan first = plan;
+    auto counted = count([&] {
+      for (int cycle = 1; cycle <= 6; ++cycle) {
+        refresh(cycle % 2 ? typical : worst, cycle);
+        planner.plan(live, o, plan);
+      }
+    });
+    CHECK(counted.allocs == 0);
+    CHECK(counted.threads == 0);
+    // The scene really changed: the last plan (worst case, the ego moved) differs from the first.
+    CHECK(plan.ego.size() == first.ego.size());
+    CHECK(plan.ego_norm != first.ego_norm);
+    // A sized scene's key counts as missing until it is set.
+    CHECK_THROWS_WITH_AS(planner.plan(Scene(c)), "scene: missing key 'ego_current_state' (expected shape [10])", Error);
   }
 }

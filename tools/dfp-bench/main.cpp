@@ -177,6 +177,7 @@ int main(int argc, char** argv) {
       dfp::PlannerOptions po;
       po.threads = int(a.integer("threads", 2, 1, 64));
       po.pin = !a.has("no-pin");
+      po.pin_caller = po.pin;  // the measuring thread too, as the stored baselines ran
       if (a.has("cores")) po.cores = int_list(a.get("cores"), "cores");
       dfp::Planner planner(model, po);
 
