@@ -131,14 +131,14 @@ std::string Config::signature() const {
   return s.str();
 }
 
-std::span<const ObservationKey> observation_keys(Arch a) {
+ObservationKeys observation_keys(Arch a) {
   static constexpr ObservationKey k[] = {
       {"ego_current_state", kEgoFeatures, true}, {"neighbor_agents_past", kAgentFeatures, true},
       {"static_objects", kStaticFeatures, true}, {"lanes", kLaneFeatures, true},
       {"lanes_speed_limit", 1, true},            {"lanes_has_speed_limit", 1, false},
       {"route_lanes", kLaneFeatures, true},      {"ego_agent_past", 4, false},  // DFP only: last
   };
-  return std::span<const ObservationKey>(k, a == Arch::dfp ? std::size(k) : std::size(k) - 1);
+  return ObservationKeys{k, a == Arch::dfp ? std::size(k) : std::size(k) - 1};
 }
 
 namespace {

@@ -4,9 +4,9 @@
 // never from the file.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -85,8 +85,16 @@ struct ObservationKey {
   int features;
   bool normalized;  // has stats in args.json
 };
-// A static table: no allocation (plan() validates scenes with it).
-std::span<const ObservationKey> observation_keys(Arch a);
+// A view of a static table: no allocation (plan() validates scenes with it).
+// A C++17 stand-in for std::span (the header is part of the installed API).
+struct ObservationKeys {
+  const ObservationKey* first;
+  std::size_t count;
+  const ObservationKey* begin() const { return first; }
+  const ObservationKey* end() const { return first + count; }
+  std::size_t size() const { return count; }
+};
+ObservationKeys observation_keys(Arch a);
 
 struct TensorSpec {
   std::string name;

@@ -11,6 +11,8 @@
 #include "model/io/error.h"
 #include "runtime/model_file.h"
 #include "runtime/generated.h"
+#include "runtime/log.h"
+#include "runtime/model_access.h"
 #include "runtime/schedule.h"
 
 namespace dfp {
@@ -193,7 +195,7 @@ struct Session::Buffers {
 };
 
 Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
-    : model_(std::move(model)), c_(model_->config()), w_(model_->weights()), team_(options.threads, cores, options.spin_us),
+    : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)), team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
   recompute_ = options.recompute;
   if (options.kernels != KernelPath::generic) gen_ = gen::find(c_.signature());
@@ -207,8 +209,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
     std::lock_guard<std::mutex> lock(mu);
     if (std::find(told.begin(), told.end(), c_.signature()) == told.end()) {
       told.push_back(c_.signature());
-      std::fprintf(stderr, "dfp: no generated kernels for %s in this build; running the generic path\n",
-                   c_.signature().c_str());
+      log_message(LogLevel::info, "no generated kernels for " + c_.signature() + " in this build; running the generic path");
     }
   }
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);

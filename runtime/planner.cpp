@@ -1,24 +1,107 @@
 #include "runtime/planner.h"
 
+#include <cctype>
+#include <cstdio>
+#include <mutex>
+
 #include "kernels/kernels.h"
 #include "model/io/error.h"
 #include "runtime/executor.h"
+#include "runtime/log.h"
+#include "runtime/model_access.h"
 #include "runtime/model_file.h"
 
 namespace dfp {
 
-std::shared_ptr<const Model> Model::load(const std::string& path) { return from_file(ModelFile::open(path)); }
+namespace {
 
-std::shared_ptr<const Model> Model::from_file(std::shared_ptr<const ModelFile> file) {
-  std::shared_ptr<Model> m(new Model());
-  m->file_ = std::move(file);
-  m->weights_ = BoundWeights::bind(*m->file_);
-  return m;
+// What a file that failed to load as a model file is, from its first bytes,
+// when it is one of the files a user holds before dfp-export: the advice to
+// append to the loader's error, or "".
+std::string not_a_model_hint(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return "";
+  unsigned char b[16] = {};
+  const std::size_t n = std::fread(b, 1, sizeof b, f);
+  std::fclose(f);
+  std::uint64_t header = 0;  // safetensors: little-endian JSON header length, then '{'
+  for (int i = 7; i >= 0; --i) header = header << 8 | b[i];
+  std::size_t first = 0;
+  while (first < n && std::isspace(b[first])) ++first;
+  std::string what;
+  if (n >= 4 && b[0] == 'P' && b[1] == 'K' && b[2] == 3 && b[3] == 4)
+    what = "a zip archive (a PyTorch .pth checkpoint, or a NumPy .npz scene)";
+  else if (n >= 9 && b[8] == '{' && header > 1)
+    what = "a safetensors checkpoint";
+  else if (first < n && b[first] == '{')
+    what = "a JSON file (DP's args.json?)";
+  else if (n >= 2 && b[0] == 0x80 && b[1] <= 5)
+    what = "a pickle (a legacy PyTorch checkpoint; re-save it with torch.save)";
+  if (what.empty()) return "";
+  return "; it looks like " + what +
+         ", not a dfp model file: convert a checkpoint with `dfp-export --args args.json --weights model.pth|"
+         "model.safetensors -o model.dfp` and load model.dfp";
 }
+
+}  // namespace
+
+std::shared_ptr<const Model> Model::load(const std::string& path) {
+  std::shared_ptr<const ModelFile> file;
+  try {
+    file = ModelFile::open(path);
+  } catch (const Error& e) {
+    const std::string hint = not_a_model_hint(path);
+    if (hint.empty()) throw;
+    throw Error(e.what() + hint);
+  }
+  return ModelAccess::from_file(std::move(file));
+}
+
+std::shared_ptr<const Model> Model::from_bytes(const void* data, std::size_t size, const std::string& name) {
+  if (!data && size > 0) throw Error(name + ": no data for " + std::to_string(size) + " bytes");
+  return ModelAccess::from_file(ModelFile::from_bytes(static_cast<const std::uint8_t*>(data), size, name));
+}
+
+std::shared_ptr<const Model> ModelAccess::from_file(std::shared_ptr<const ModelFile> file) {
+  auto impl = std::make_unique<Model::Impl>();
+  impl->weights = BoundWeights::bind(*file);
+  impl->file = std::move(file);
+  return std::shared_ptr<const Model>(new Model(std::move(impl)));
+}
+
+Model::Model(std::unique_ptr<const Impl> impl) : impl_(std::move(impl)) {}
 
 Model::~Model() = default;
 
-const Config& Model::config() const { return file_->config(); }
+const Config& Model::config() const { return impl_->file->config(); }
+
+std::uint32_t Model::schema_version() const { return impl_->file->schema_version(); }
+
+const std::string& Model::producer() const { return impl_->file->producer(); }
+
+namespace {
+
+std::mutex g_log_mu;
+LogHandler g_log = nullptr;
+void* g_log_user = nullptr;
+
+}  // namespace
+
+void set_log_handler(LogHandler handler, void* user) {
+  std::lock_guard<std::mutex> lock(g_log_mu);
+  g_log = handler;
+  g_log_user = user;
+}
+
+void log_message(LogLevel level, const std::string& message) {
+  LogHandler handler;
+  void* user;
+  {
+    std::lock_guard<std::mutex> lock(g_log_mu);
+    handler = g_log, user = g_log_user;
+  }
+  if (handler) handler(level, message.c_str(), user);  // outside the lock: it may set another handler
+}
 
 namespace {
 

@@ -1,12 +1,15 @@
-// The C++ API for embedders: load a model file once, plan every cycle.
+// The C++ API for embedders (C++17): load a model file once, plan every cycle.
 //
 //   auto model = dfp::Model::load("model.dfp");      // immutable, shareable
 //   dfp::Planner planner(model);                      // per-run state: arena, caches, threads
-//   dfp::Plan plan = planner.plan(scene);             // or plan(scene, options, plan) to reuse `plan`
+//   dfp::Scene scene(model->config());                // storage for every key (docs/scene.md)
+//   scene.set("lanes", data, count, shape, rank);     // each cycle, in place
+//   planner.plan(scene, {}, plan);                    // into a Plan kept across cycles
 //
 // The C header over it is runtime/dfp.h.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -18,25 +21,43 @@
 
 namespace dfp {
 
-class ModelFile;
-struct BoundWeights;
 class Session;
 
-// An immutable loaded model: the verified file and its packed weights.
+// An immutable loaded model: a verified model file (dfp-export writes it) and
+// its weights packed for the kernels. Opaque; share it between planners.
 class Model {
  public:
+  // Maps and verifies `path`. A file that is not a model file (a checkpoint,
+  // an args.json, a scene) is a dfp::Error saying to convert it with dfp-export.
   static std::shared_ptr<const Model> load(const std::string& path);
-  static std::shared_ptr<const Model> from_file(std::shared_ptr<const ModelFile> file);
+  // The same checks on a model file in memory (copied; `name` names it in errors).
+  static std::shared_ptr<const Model> from_bytes(const void* data, std::size_t size, const std::string& name);
   ~Model();
+  Model(const Model&) = delete;
+  Model& operator=(const Model&) = delete;
+
+  // The sizes, normalisers and sampler defaults of the network (MODEL.md).
   const Config& config() const;
-  const ModelFile& file() const { return *file_; }
-  const BoundWeights& weights() const { return *weights_; }
+  // The model file's schema version and the tool that wrote it.
+  std::uint32_t schema_version() const;
+  const std::string& producer() const;
 
  private:
-  Model() = default;
-  std::shared_ptr<const ModelFile> file_;
-  std::unique_ptr<BoundWeights> weights_;
+  struct Impl;  // runtime/model_access.h
+  explicit Model(std::unique_ptr<const Impl> impl);
+  std::unique_ptr<const Impl> impl_;
+  friend struct ModelAccess;
 };
+
+// Where the library's messages go. It writes nothing to stderr or stdout
+// itself: without a handler (the default) a message is dropped. Today the
+// only one is "no generated kernels for <signature> in this build; running
+// the generic path" (info, once per signature). Errors are never logged:
+// they are thrown as dfp::Error.
+enum class LogLevel { info = 0, warning = 1 };
+using LogHandler = void (*)(LogLevel level, const char* message, void* user);
+// Thread-safe; nullptr removes the handler. `user` is passed back unchanged.
+void set_log_handler(LogHandler handler, void* user = nullptr);
 
 // Replaces the planner's own generator (MODEL.md section 5, "Noise tape").
 // DFP: x_T [N_F, 4L] (unscaled), eps_u and eps_g [steps+1, N_H, 4L].
@@ -90,7 +111,7 @@ struct Plan {
 
 // Which kernels run the blocks: the generated, size-specialised ones when
 // this build has them for the model's signature (automatic; otherwise the
-// generic path, said once on stderr), or one path forced (generated: an
+// generic path, said once through the log handler), or one path forced (generated: an
 // error when there are none).
 enum class KernelPath { automatic, generic, generated };
 

@@ -19,6 +19,7 @@
 #include "model/format.h"
 #include "runtime/executor.h"
 #include "runtime/generated.h"
+#include "runtime/model_access.h"
 #include "runtime/model_file.h"
 #include "runtime/planner.h"
 #include "runtime/scene.h"
@@ -43,7 +44,7 @@ std::shared_ptr<const Model> model_of(Arch arch) {
     if (arch == Arch::dfp) c.predicted_neighbor_num = 0;
     set_default_normalizers(c);
     auto bytes = build_model_file(c, random_weights(c, 1), "bench_codegen");
-    p = Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), "random"));
+    p = Model::from_bytes(bytes.data(), bytes.size(), "random");
   }
   return p;
 }
@@ -227,7 +228,7 @@ void BM_dit_block(benchmark::State& st) {
   const int rows = 2 * c.dfp_tokens();
   BlockBufs b(c, rows, team.size());
   const std::vector<float> h0 = b.h;
-  gen::DitCall call{&m->weights().dit[0], 2, c.dfp_tokens(), rows, b.h.data(), b.table.data(), 9 * c.hidden_dim,
+  gen::DitCall call{&model_weights(*m).dit[0], 2, c.dfp_tokens(), rows, b.h.data(), b.table.data(), 9 * c.hidden_dim,
                     b.rowt.data(), b.kv.data(), c.context_tokens(), b.kt.data(), kernels::packed_ld(c.context_tokens()),
                     nullptr, b.a.data(), b.qkv.data(), b.q.data(),
                     b.o.data(), b.hid.data(), b.gates.data(), b.scp.data(), &team};
@@ -248,7 +249,7 @@ void BM_final_layer(benchmark::State& st) {
   Team team(int(st.range(1)), {});
   const int rows = 2 * c.dfp_tokens();
   BlockBufs b(c, rows, team.size());
-  gen::FinalCall call{&m->weights().final_layer, rows, b.h.data(), b.table.data(), b.rowt.data(), b.a.data(),
+  gen::FinalCall call{&model_weights(*m).final_layer, rows, b.h.data(), b.table.data(), b.rowt.data(), b.a.data(),
                       b.hid.data(), b.out.data(), &team};
   const gen::KernelSet& k = set_of(c);
   for (auto _ : st) {
@@ -262,7 +263,7 @@ void BM_final_layer(benchmark::State& st) {
 void BM_mixer_tokens(benchmark::State& st) {
   auto m = model_of(Arch::dfp);
   const bool gen = st.range(0) != 0;
-  const rt::Mixer& w = m->weights().agents.blocks[0];
+  const rt::Mixer& w = model_weights(*m).agents.blocks[0];
   std::vector<float> x0 = randn(std::size_t(w.n_tokens) * w.n_channels, 1, 5), x = x0, z(x.size()), hid(x.size());
   const gen::KernelSet& k = set_of(m->config());
   gen::MixerItemCall call{&w, x.data(), z.data(), hid.data()};
@@ -293,7 +294,7 @@ void BM_fusion_block(benchmark::State& st) {
   std::vector<float*> scp;
   for (int i = 0; i < team.size(); ++i) sc.emplace_back(std::size_t(Nc) + 16);
   for (auto& s : sc) scp.push_back(s.data());
-  gen::FusionCall call{&m->weights().fusion[0], Nc, x.data(), mask.data(), z.data(), qkv.data(), o.data(), hid.data(),
+  gen::FusionCall call{&model_weights(*m).fusion[0], Nc, x.data(), mask.data(), z.data(), qkv.data(), o.data(), hid.data(),
                        scp.data(), &team};
   const gen::KernelSet& k = set_of(c);
   if (!k.fusion_block) throw std::runtime_error("no generated fusion block for " + c.signature());

@@ -218,7 +218,7 @@ int main(int argc, char** argv) {
     set_default_normalizers(c);
     c.predicted_neighbor_num = 0;
     auto bytes = build_model_file(c, random_weights(c, 1), "bench_plan");
-    g_model = Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), "default"));
+    g_model = Model::from_bytes(bytes.data(), bytes.size(), "default");
   } else {
     g_model = Model::load(model);
   }

@@ -12,6 +12,7 @@
 #include "model/format.h"
 #include "runtime/executor.h"
 #include "runtime/generated.h"
+#include "runtime/model_access.h"
 #include "runtime/team.h"
 #include "kernels/reference.h"
 #include "tests/common/cases.h"
@@ -68,7 +69,7 @@ Config odd_config() {
 
 std::shared_ptr<const Model> random_model(const Config& c, std::uint64_t seed) {
   auto bytes = build_model_file(c, random_weights(c, seed), "test_codegen");
-  return Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), "random"));
+  return Model::from_bytes(bytes.data(), bytes.size(), "random");
 }
 
 // A set in this build, or a skip; with the default model list the golden
@@ -392,7 +393,7 @@ TEST_CASE("codegen: every generated block matches the scalar reference; 1 and 2 
     CAPTURE(sig);
     const gen::KernelSet* k = set_for(c);
     if (!k) continue;
-    const BoundWeights& bw = model->weights();
+    const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, tok = c.token_dim();
     for (int branches : (c.arch == Arch::dfp ? std::vector<int>{1, 2} : std::vector<int>{1})) {
       CAPTURE(branches);
@@ -487,7 +488,7 @@ TEST_CASE("codegen: the generated fusion block matches the scalar reference; 1 a
     const gen::KernelSet* k = set_for(c);
     if (!k) continue;
     REQUIRE(bool(k->fusion_block));
-    const BoundWeights& bw = model->weights();
+    const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, Nc = c.context_tokens(), H = c.num_heads, dh = D / H;
     const float scale = float(1.0 / std::sqrt(double(dh)));
     for (std::size_t blk = 0; blk < bw.fusion.size(); ++blk) {

@@ -34,7 +34,7 @@ inline std::shared_ptr<const Model> load_case(const std::string& name) {
   auto& m = cache[name];
   if (!m) {
     auto bytes = export_case(name);
-    m = Model::from_file(ModelFile::from_bytes(bytes.data(), bytes.size(), name));
+    m = Model::from_bytes(bytes.data(), bytes.size(), name);
   }
   return m;
 }
