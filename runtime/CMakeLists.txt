@@ -8,3 +8,5 @@ target_sources(dfp PRIVATE realtime.cpp)  # runtime/realtime.h: lock_memory()
 if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
   target_sources(dfp PRIVATE generated_none.cpp)
 endif()
+# dfp::library_version(), dfp_version().
+set_source_files_properties(planner.cpp PROPERTIES COMPILE_DEFINITIONS "DFP_VERSION=\"${PROJECT_VERSION}\"")

@@ -1,6 +1,9 @@
 // The C API over dfp::Planner (runtime/dfp.h).
+#include <chrono>
 #include <cstring>
 #include <exception>
+#include <mutex>
+#include <string>
 
 #include "model/io/error.h"
 #include "runtime/dfp.h"
@@ -8,10 +11,13 @@
 
 struct dfp_model {
   std::shared_ptr<const dfp::Model> m;
+  std::string signature;
 };
 struct dfp_planner {
   std::unique_ptr<dfp::Planner> p;
   dfp::Plan last;
+  dfp::PhaseTimes encoded;  // the phases of the last encode (total: its wall time)
+  dfp::PhaseTimes times;    // of the last encode + denoise
 };
 struct dfp_scene {
   dfp::Scene s;
@@ -19,26 +25,38 @@ struct dfp_scene {
 
 namespace {
 
-void set_err(char* err, std::size_t n, const char* msg) {
+thread_local std::string t_last_error;
+
+void fail(char* err, std::size_t n, const char* msg) {
+  t_last_error = msg;
   if (!err || n == 0) return;
   std::strncpy(err, msg, n - 1);
   err[n - 1] = '\0';
 }
 
-template <class F>
-auto guard(char* err, std::size_t n, F&& f) -> decltype(f()) {
+// Runs f(), turning every exception into `bad` with the message in err and
+// dfp_last_error().
+template <class R, class F>
+R guard(char* err, std::size_t n, R bad, F&& f) {
   try {
     return f();
   } catch (const std::exception& e) {
-    set_err(err, n, e.what());
+    fail(err, n, e.what());
   } catch (...) {
-    set_err(err, n, "unknown error");
+    fail(err, n, "unknown error");
   }
-  return decltype(f())(-1);
+  return bad;
 }
 
-int copy_points(const std::vector<dfp::TrajectoryPoint>& src, dfp_point* out, int capacity) {
-  if (capacity < int(src.size())) return -1;
+// "<function>: <argument> is NULL" when p is NULL.
+void need(const void* p, const char* function, const char* argument) {
+  if (!p) throw dfp::Error(std::string(function) + ": " + argument + " is NULL");
+}
+
+int copy_points(const std::vector<dfp::TrajectoryPoint>& src, dfp_point* out, int capacity, const char* function) {
+  if (capacity < int(src.size()))
+    throw dfp::Error(std::string(function) + ": capacity " + std::to_string(capacity) + " is smaller than the " +
+                     std::to_string(src.size()) + " trajectory points");
   for (std::size_t i = 0; i < src.size(); ++i) out[i] = {src[i].t, src[i].x, src[i].y, src[i].heading};
   return int(src.size());
 }
@@ -55,103 +73,397 @@ dfp::PlanOptions options(const dfp_plan_params* p) {
   return o;
 }
 
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// The timed phases of a plan and how each is read from PhaseTimes (a phase
+// of every denoiser call: the sum over the calls), then the whole plan.
+struct Phase {
+  const char* name;
+  double (*ms)(const dfp::PhaseTimes&);
+};
+double call_sum(const double* v, int calls) {
+  double s = 0;
+  for (int i = 0; i < calls; ++i) s += v[i];
+  return s;
+}
+constexpr Phase kPhases[] = {
+    {"normalise", [](const dfp::PhaseTimes& t) { return t.normalise; }},
+    {"encoder", [](const dfp::PhaseTimes& t) { return t.encoder; }},
+    {"caches", [](const dfp::PhaseTimes& t) { return t.caches; }},
+    {"denoiser", [](const dfp::PhaseTimes& t) { return call_sum(t.denoiser, t.calls); }},
+    {"solver", [](const dfp::PhaseTimes& t) { return t.solver; }},
+    {"stitch", [](const dfp::PhaseTimes& t) { return t.stitch; }},
+    {"total", [](const dfp::PhaseTimes& t) { return t.total; }},
+};
+constexpr int kPhaseCount = int(sizeof kPhases / sizeof kPhases[0]);
+
+void encode(dfp_planner* planner, const dfp_scene* scene) {
+  planner->encoded = planner->times = dfp::PhaseTimes{};
+  dfp::PlanOptions o;
+  o.profile = &planner->encoded;
+  const auto t0 = Clock::now();
+  planner->p->encode(scene->s, o);
+  planner->encoded.total = ms_since(t0);
+}
+
+int denoise(dfp_planner* planner, const dfp_plan_params* params, dfp_point* out, int capacity, const char* fn) {
+  // Each denoise of one encoding adds its own phases to the encoding's.
+  planner->times = planner->encoded;
+  dfp::PlanOptions o = options(params);
+  o.profile = &planner->times;
+  const auto t0 = Clock::now();
+  planner->p->denoise(o, planner->last);
+  planner->times.total = planner->encoded.total + ms_since(t0);
+  return copy_points(planner->last.ego, out, capacity, fn);
+}
+
+// The application's C callback, behind the C++ log handler.
+std::mutex g_callback_mu;
+dfp_log_callback g_callback = nullptr;
+void* g_callback_user = nullptr;
+
+void log_to_callback(dfp::LogLevel level, const char* message, void*) {
+  dfp_log_callback f;
+  void* user;
+  {
+    std::lock_guard<std::mutex> lock(g_callback_mu);
+    f = g_callback, user = g_callback_user;
+  }
+  if (f) f(level == dfp::LogLevel::warning ? DFP_LOG_WARNING : DFP_LOG_INFO, message, user);
+}
+
 }  // namespace
 
 extern "C" {
 
+// ---- library ----------------------------------------------------------------
+
+const char* dfp_version(void) { return dfp::library_version(); }
+int dfp_schema_version(void) { return int(dfp::supported_schema_version()); }
+const char* dfp_last_error(void) { return t_last_error.c_str(); }
+
+void dfp_set_log_callback(dfp_log_callback callback, void* user) {
+  {
+    std::lock_guard<std::mutex> lock(g_callback_mu);
+    g_callback = callback, g_callback_user = user;
+  }
+  dfp::set_log_handler(callback ? log_to_callback : nullptr);
+}
+
+// ---- model ------------------------------------------------------------------
+
 dfp_model* dfp_model_load(const char* path, char* err, std::size_t err_size) {
-  dfp_model* r = nullptr;
-  guard(err, err_size, [&] {
-    if (!path) throw dfp::Error("dfp_model_load: path is NULL");
-    r = new dfp_model{dfp::Model::load(path)};
-    return 0;
+  return guard(err, err_size, static_cast<dfp_model*>(nullptr), [&] {
+    need(path, "dfp_model_load", "path");
+    auto m = dfp::Model::load(path);
+    return new dfp_model{m, m->config().signature()};
   });
-  return r;
 }
+
+dfp_model* dfp_model_load_bytes(const void* data, std::size_t size, const char* name, char* err,
+                                std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_model*>(nullptr), [&] {
+    need(data, "dfp_model_load_bytes", "data");
+    need(name, "dfp_model_load_bytes", "name");
+    auto m = dfp::Model::from_bytes(data, size, name);
+    return new dfp_model{m, m->config().signature()};
+  });
+}
+
 void dfp_model_free(dfp_model* model) { delete model; }
-int dfp_model_arch(const dfp_model* m) { return m->m->config().arch == dfp::Arch::dfp ? DFP_ARCH_DFP : DFP_ARCH_DP; }
-int dfp_model_future_len(const dfp_model* m) { return m->m->config().future_len; }
+
+int dfp_model_arch(const dfp_model* m) {
+  return guard(nullptr, 0, -1, [&] {
+    need(m, "dfp_model_arch", "model");
+    return m->m->config().arch == dfp::Arch::dfp ? DFP_ARCH_DFP : DFP_ARCH_DP;
+  });
+}
+
+int dfp_model_future_len(const dfp_model* m) {
+  return guard(nullptr, 0, -1, [&] {
+    need(m, "dfp_model_future_len", "model");
+    return m->m->config().future_len;
+  });
+}
+
 int dfp_model_neighbors(const dfp_model* m) {
-  return m->m->config().arch == dfp::Arch::dp ? m->m->config().predicted_neighbor_num : 0;
-}
-
-dfp_planner_params dfp_planner_default_params(void) { return dfp_planner_params{2}; }
-
-dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, char* err, std::size_t err_size) {
-  dfp_planner* r = nullptr;
-  guard(err, err_size, [&] {
-    if (!model) throw dfp::Error("dfp_planner_new: model is NULL");
-    dfp::PlannerOptions o;
-    o.threads = params.threads;
-    r = new dfp_planner{std::make_unique<dfp::Planner>(model->m, o), {}};
-    return 0;
+  return guard(nullptr, 0, -1, [&] {
+    need(m, "dfp_model_neighbors", "model");
+    return m->m->config().arch == dfp::Arch::dp ? m->m->config().predicted_neighbor_num : 0;
   });
-  return r;
-}
-void dfp_planner_free(dfp_planner* planner) { delete planner; }
-
-dfp_plan_params dfp_plan_default_params(const dfp_model* model) {
-  const auto& s = model->m->config().sampler;
-  return dfp_plan_params{s.cfg_weight, s.history_anneal_beta, s.init_noise_std, s.steps, 0};
 }
 
-dfp_scene* dfp_scene_new(void) { return new dfp_scene{}; }
-dfp_scene* dfp_scene_load_npz(const dfp_model* model, const char* path, char* err, std::size_t err_size) {
-  dfp_scene* r = nullptr;
-  guard(err, err_size, [&] {
-    if (!model || !path) throw dfp::Error("dfp_scene_load_npz: model or path is NULL");
-    r = new dfp_scene{dfp::Scene::from_npz(path, model->m->config())};
-    return 0;
+int dfp_model_schema_version(const dfp_model* m) {
+  return guard(nullptr, 0, -1, [&] {
+    need(m, "dfp_model_schema_version", "model");
+    return int(m->m->schema_version());
   });
-  return r;
 }
+
+const char* dfp_model_signature(const dfp_model* m) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr), [&] {
+    need(m, "dfp_model_signature", "model");
+    return m->signature.c_str();
+  });
+}
+
+// ---- scene ------------------------------------------------------------------
+
+int dfp_scene_key_count(const dfp_model* m) {
+  return guard(nullptr, 0, -1, [&] {
+    need(m, "dfp_scene_key_count", "model");
+    return int(dfp::observation_keys(m->m->config().arch).size());
+  });
+}
+
+const char* dfp_scene_key(const dfp_model* m, int i) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr), [&]() -> const char* {
+    need(m, "dfp_scene_key", "model");
+    const auto keys = dfp::observation_keys(m->m->config().arch);
+    if (i < 0 || std::size_t(i) >= keys.size())
+      throw dfp::Error("dfp_scene_key: i = " + std::to_string(i) + ", expected 0 .. " +
+                       std::to_string(keys.size() - 1));
+    return keys.begin()[i].key;
+  });
+}
+
+int dfp_scene_shape(const dfp_model* m, const char* key, int64_t* shape, int capacity, char* err,
+                    std::size_t err_size) {
+  return guard(err, err_size, -1, [&] {
+    need(m, "dfp_scene_shape", "model");
+    need(key, "dfp_scene_shape", "key");
+    need(shape, "dfp_scene_shape", "shape");
+    const std::vector<std::int64_t> s = dfp::scene_shape(m->m->config(), key);
+    if (capacity < int(s.size()))
+      throw dfp::Error(std::string("dfp_scene_shape: key '") + key + "' has rank " + std::to_string(s.size()) +
+                       ", capacity is " + std::to_string(capacity));
+    for (std::size_t i = 0; i < s.size(); ++i) shape[i] = s[i];
+    return int(s.size());
+  });
+}
+
+dfp_scene* dfp_scene_new_for_model(const dfp_model* m, char* err, std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_scene*>(nullptr), [&] {
+    need(m, "dfp_scene_new_for_model", "model");
+    return new dfp_scene{dfp::Scene(m->m->config())};
+  });
+}
+
+dfp_scene* dfp_scene_new(void) {
+  return guard(nullptr, 0, static_cast<dfp_scene*>(nullptr), [] { return new dfp_scene{}; });
+}
+
+dfp_scene* dfp_scene_load_npz(const dfp_model* m, const char* path, char* err, std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_scene*>(nullptr), [&] {
+    need(m, "dfp_scene_load_npz", "model");
+    need(path, "dfp_scene_load_npz", "path");
+    return new dfp_scene{dfp::Scene::from_npz(path, m->m->config())};
+  });
+}
+
 int dfp_scene_set(dfp_scene* scene, const char* key, const float* data, const int64_t* shape, int ndim, char* err,
                   std::size_t err_size) {
-  return guard(err, err_size, [&] {
-    if (!scene || !key || (!data && ndim > 0) || (!shape && ndim > 0) || ndim < 0 || ndim > 8)
-      throw dfp::Error("dfp_scene_set: bad arguments (NULL pointer or ndim outside 0 .. 8)");
-    std::vector<std::int64_t> sh(shape, shape + ndim);
-    std::int64_t n = 1;
-    for (auto d : sh) {
-      if (d < 0) throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': negative dimension");
-      n *= d;
+  return guard(err, err_size, -1, [&] {
+    need(scene, "dfp_scene_set", "scene");
+    need(key, "dfp_scene_set", "key");
+    if (ndim < 0 || ndim > 8)
+      throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': ndim = " + std::to_string(ndim) +
+                       ", expected 0 .. 8");
+    if (ndim > 0) need(shape, "dfp_scene_set", "shape");
+    std::size_t n = 1;
+    for (int i = 0; i < ndim; ++i) {
+      if (shape[i] < 0)
+        throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': shape[" + std::to_string(i) +
+                         "] = " + std::to_string(shape[i]) + " is negative");
+      if (shape[i] > 0 && n > SIZE_MAX / sizeof(float) / std::size_t(shape[i]))
+        throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': the shape has too many values");
+      n *= std::size_t(shape[i]);
     }
-    scene->s.set(key, data, std::size_t(n), shape, std::size_t(ndim));
+    if (n > 0) need(data, "dfp_scene_set", "data");
+    scene->s.set(key, data, n, shape, std::size_t(ndim));
     return 0;
   });
 }
+
 void dfp_scene_free(dfp_scene* scene) { delete scene; }
 
+// ---- planner ----------------------------------------------------------------
+
+dfp_planner_params dfp_planner_default_params(void) {
+  const dfp::PlannerOptions o;
+  dfp_planner_params p;
+  p.threads = o.threads;
+  p.pin = o.pin ? 1 : 0;
+  p.pin_caller = o.pin_caller ? 1 : 0;
+  p.cores = nullptr;
+  p.spin_us = o.spin_us;
+  p.max_steps = o.max_steps;
+  return p;
+}
+
+dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, char* err, std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_planner*>(nullptr), [&] {
+    need(model, "dfp_planner_new", "model");
+    dfp::PlannerOptions o;
+    o.threads = params.threads;
+    o.pin = params.pin != 0;
+    o.pin_caller = params.pin_caller != 0;
+    if (params.cores) {
+      if (params.threads < 1 || params.threads > 64)
+        throw dfp::Error("dfp_planner_new: threads = " + std::to_string(params.threads) + ", expected 1 .. 64");
+      o.cores.assign(params.cores, params.cores + params.threads);
+    }
+    o.spin_us = params.spin_us;
+    o.max_steps = params.max_steps;
+    auto p = std::make_unique<dfp_planner>();
+    p->p = std::make_unique<dfp::Planner>(model->m, o);
+    return p.release();
+  });
+}
+
+void dfp_planner_free(dfp_planner* planner) { delete planner; }
+
+int dfp_planner_threads(const dfp_planner* p) {
+  return guard(nullptr, 0, -1, [&] {
+    need(p, "dfp_planner_threads", "planner");
+    return p->p->threads();
+  });
+}
+
+int dfp_planner_max_steps(const dfp_planner* p) {
+  return guard(nullptr, 0, -1, [&] {
+    need(p, "dfp_planner_max_steps", "planner");
+    return p->p->max_steps();
+  });
+}
+
+int dfp_planner_cores(const dfp_planner* p, int* cores, int capacity) {
+  return guard(nullptr, 0, -1, [&] {
+    need(p, "dfp_planner_cores", "planner");
+    const std::vector<int>& c = p->p->cores();
+    if (c.empty()) return 0;
+    need(cores, "dfp_planner_cores", "cores");
+    if (capacity < int(c.size()))
+      throw dfp::Error("dfp_planner_cores: capacity " + std::to_string(capacity) + " is smaller than the " +
+                       std::to_string(c.size()) + " threads");
+    std::copy(c.begin(), c.end(), cores);
+    return int(c.size());
+  });
+}
+
+const char* dfp_planner_isa(const dfp_planner* p) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr), [&] {
+    need(p, "dfp_planner_isa", "planner");
+    return p->p->isa();
+  });
+}
+
+const char* dfp_planner_kernel_path(const dfp_planner* p) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr), [&] {
+    need(p, "dfp_planner_kernel_path", "planner");
+    return p->p->kernel_path();
+  });
+}
+
+int64_t dfp_planner_slices_run(const dfp_planner* p, int member) {
+  return guard(nullptr, 0, int64_t(-1), [&] {
+    need(p, "dfp_planner_slices_run", "planner");
+    if (member < 0 || member >= p->p->threads())
+      throw dfp::Error("dfp_planner_slices_run: member = " + std::to_string(member) + ", expected 0 .. " +
+                       std::to_string(p->p->threads() - 1));
+    return int64_t(p->p->slices_run(member));
+  });
+}
+
+dfp_plan_params dfp_plan_default_params(const dfp_model* model) {
+  dfp_plan_params p{0, 0, 0, -1, 0};
+  return guard(nullptr, 0, p, [&] {
+    need(model, "dfp_plan_default_params", "model");
+    const auto& s = model->m->config().sampler;
+    return dfp_plan_params{s.cfg_weight, s.history_anneal_beta, s.init_noise_std, s.steps, 0};
+  });
+}
+
 int dfp_encode(dfp_planner* planner, const dfp_scene* scene, char* err, std::size_t err_size) {
-  return guard(err, err_size, [&] {
-    if (!planner || !scene) throw dfp::Error("dfp_encode: planner or scene is NULL");
-    planner->p->encode(scene->s);
+  return guard(err, err_size, -1, [&] {
+    need(planner, "dfp_encode", "planner");
+    need(scene, "dfp_encode", "scene");
+    encode(planner, scene);
     return 0;
   });
 }
 
 int dfp_denoise(dfp_planner* planner, const dfp_plan_params* params, dfp_point* out, int capacity, char* err,
                 std::size_t err_size) {
-  return guard(err, err_size, [&] {
-    if (!planner || !out) throw dfp::Error("dfp_denoise: planner or out is NULL");
-    planner->p->denoise(options(params), planner->last);
-    const int n = copy_points(planner->last.ego, out, capacity);
-    if (n < 0)
-      throw dfp::Error("dfp_denoise: capacity " + std::to_string(capacity) + " is smaller than the " +
-                       std::to_string(planner->last.ego.size()) + " trajectory points");
-    return n;
+  return guard(err, err_size, -1, [&] {
+    need(planner, "dfp_denoise", "planner");
+    need(out, "dfp_denoise", "out");
+    return denoise(planner, params, out, capacity, "dfp_denoise");
   });
 }
 
 int dfp_neighbor_trajectory(const dfp_planner* planner, int i, dfp_point* out, int capacity) {
-  if (!planner || !out || i < 0 || std::size_t(i) >= planner->last.neighbors.size()) return -1;
-  return copy_points(planner->last.neighbors[std::size_t(i)], out, capacity);
+  return guard(nullptr, 0, -1, [&] {
+    need(planner, "dfp_neighbor_trajectory", "planner");
+    need(out, "dfp_neighbor_trajectory", "out");
+    const auto& n = planner->last.neighbors;
+    if (i < 0 || std::size_t(i) >= n.size())
+      throw dfp::Error("dfp_neighbor_trajectory: i = " + std::to_string(i) + ", the last plan has " +
+                       std::to_string(n.size()) + " predicted neighbours");
+    return copy_points(n[std::size_t(i)], out, capacity, "dfp_neighbor_trajectory");
+  });
 }
 
 int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, dfp_point* out,
              int capacity, char* err, std::size_t err_size) {
-  if (dfp_encode(planner, scene, err, err_size) != 0) return -1;
-  return dfp_denoise(planner, params, out, capacity, err, err_size);
+  return guard(err, err_size, -1, [&] {
+    need(planner, "dfp_plan", "planner");
+    need(scene, "dfp_plan", "scene");
+    need(out, "dfp_plan", "out");
+    encode(planner, scene);
+    return denoise(planner, params, out, capacity, "dfp_plan");
+  });
+}
+
+// ---- timing -----------------------------------------------------------------
+
+int dfp_phase_count(void) { return kPhaseCount; }
+
+const char* dfp_phase_name(int i) {
+  if (i < 0 || i >= kPhaseCount) {
+    fail(nullptr, 0, ("dfp_phase_name: i = " + std::to_string(i) + ", expected 0 .. " +
+                      std::to_string(kPhaseCount - 1)).c_str());
+    return nullptr;
+  }
+  return kPhases[i].name;
+}
+
+double dfp_planner_phase_ms(const dfp_planner* p, int i) {
+  return guard(nullptr, 0, -1.0, [&] {
+    need(p, "dfp_planner_phase_ms", "planner");
+    if (i < 0 || i >= kPhaseCount)
+      throw dfp::Error("dfp_planner_phase_ms: i = " + std::to_string(i) + ", expected 0 .. " +
+                       std::to_string(kPhaseCount - 1));
+    return kPhases[i].ms(p->times);
+  });
+}
+
+int dfp_planner_denoiser_calls(const dfp_planner* p) {
+  return guard(nullptr, 0, -1, [&] {
+    need(p, "dfp_planner_denoiser_calls", "planner");
+    return p->times.calls;
+  });
+}
+
+double dfp_planner_denoiser_call_ms(const dfp_planner* p, int k) {
+  return guard(nullptr, 0, -1.0, [&] {
+    need(p, "dfp_planner_denoiser_call_ms", "planner");
+    if (k < 0 || k >= p->times.calls)
+      throw dfp::Error("dfp_planner_denoiser_call_ms: k = " + std::to_string(k) + ", the last plan made " +
+                       std::to_string(p->times.calls) + " denoiser calls");
+    return p->times.denoiser[k];
+  });
 }
 
 }  // extern "C"

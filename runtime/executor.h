@@ -137,6 +137,7 @@ class Session {
   int threads() const { return team_.size(); }
   const std::vector<int>& cores() const { return team_.cores(); }
   const Team& team() const { return team_; }
+  int max_steps() const { return max_steps_; }
   const char* kernel_path() const;
 
  private:

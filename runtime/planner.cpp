@@ -5,6 +5,7 @@
 #include <mutex>
 
 #include "kernels/kernels.h"
+#include "model/format.h"
 #include "model/io/error.h"
 #include "runtime/executor.h"
 #include "runtime/log.h"
@@ -158,6 +159,12 @@ std::uint64_t Planner::slices_run(int member) const { return session_->team().sl
 Planner::~Planner() = default;
 
 int Planner::threads() const { return session_->threads(); }
+
+int Planner::max_steps() const { return session_->max_steps(); }
+
+const char* library_version() { return DFP_VERSION; }
+
+std::uint32_t supported_schema_version() { return kSchemaVersion; }
 
 Plan Planner::plan(const Scene& scene, const PlanOptions& options) {
   Plan p;

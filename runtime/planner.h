@@ -59,6 +59,11 @@ using LogHandler = void (*)(LogLevel level, const char* message, void* user);
 // Thread-safe; nullptr removes the handler. `user` is passed back unchanged.
 void set_log_handler(LogHandler handler, void* user = nullptr);
 
+// The library's version ("0.1.0") and the newest model-file schema version
+// it reads (dfp-export of the same build writes it).
+const char* library_version();
+std::uint32_t supported_schema_version();
+
 // Replaces the planner's own generator (MODEL.md section 5, "Noise tape").
 // DFP: x_T [N_F, 4L] (unscaled), eps_u and eps_g [steps+1, N_H, 4L].
 // DP: eps [P, F, 4] (unscaled).
@@ -168,6 +173,8 @@ class Planner {
 
   const Model& model() const { return *model_; }
   int threads() const;
+  // The largest `steps` a plan may ask for (PlannerOptions::max_steps).
+  int max_steps() const;
   // The CPU each team member is pinned to, -1 for a member left unpinned
   // (member 0 unless pin_caller); empty when no thread is pinned.
   const std::vector<int>& cores() const;
