@@ -1,55 +1,76 @@
-# `cmake --install`: the static libraries, the public headers, the tools and
-# a CMake package, so that another project can
+# The installed package: `cmake --install build/release --prefix /opt/dfp` gives
 #
-#   find_package(dfp REQUIRED)
-#   target_link_libraries(app PRIVATE dfp::dfp)
+#   lib/libdfp.so.0.1 (SONAME; libdfp.so -> it)  the shared library: the C and C++ API
+#   lib/libdfp.a                                 the same code as one static archive
+#   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
+#   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static
+#   include/dfp/runtime/{dfp.h,planner.h,scene.h,realtime.h}, include/dfp/model/{config.h,io/error.h}
+#   bin/dfp-*                                    the tools
+#   share/doc/dfp/scene.md                       the scene format
 #
-# Layout under the prefix: lib/libdfp*.a, include/dfp/{runtime,model,kernels,schema}/...
-# (consumers include "runtime/planner.h" as the tree does), bin/dfp-*,
-# lib/cmake/dfp/dfpConfig.cmake.
+# The headers are the public API only (an opaque Model, Planner, Scene, Plan,
+# options, errors; the C API), C++17 and C99; consumers include
+# "runtime/planner.h" or "runtime/dfp.h". Both libraries hold every object of
+# the runtime (dfp, dfp_model, dfp_io, dfp_kernels): a consumer links one
+# library, and needs nothing else to find (the shared one carries its own
+# dependencies; the static one names libzip, libstdc++, libm and threads).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 set(DFP_INSTALL_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}/dfp")
 set(DFP_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/dfp")
+# ABI: a 0.x minor version may change it, so the SONAME carries major.minor.
+set(DFP_SOVERSION "${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}")
 
-# The libraries name the source and build trees as include directories;
-# installed, they find their headers under include/dfp instead.
-set(DFP_EXPORTED_LIBS dfp dfp_model dfp_io dfp_kernels dfp_schema)
-foreach(lib IN LISTS DFP_EXPORTED_LIBS)
-  get_target_property(_dirs ${lib} INTERFACE_INCLUDE_DIRECTORIES)
-  if(NOT _dirs)
-    continue()
-  endif()
-  set(_wrapped "")
-  foreach(d IN LISTS _dirs)
-    if(d MATCHES "^\\$<")
-      list(APPEND _wrapped "${d}")
-    else()
-      list(APPEND _wrapped "$<BUILD_INTERFACE:${d}>")
-    endif()
-  endforeach()
-  list(APPEND _wrapped "$<INSTALL_INTERFACE:${DFP_INSTALL_INCLUDEDIR}>")
-  list(REMOVE_DUPLICATES _wrapped)
-  set_target_properties(${lib} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_wrapped}")
+set(DFP_RUNTIME_LIBS dfp dfp_model dfp_io dfp_kernels)
+set(_objects "")
+foreach(lib IN LISTS DFP_RUNTIME_LIBS)
+  list(APPEND _objects "$<TARGET_OBJECTS:${lib}>")
 endforeach()
 
-# The public headers need C++20 (std::span); consumers get it with the target.
-target_compile_features(dfp INTERFACE cxx_std_20)
+# The shared library exports the C API (dfp_*) and the dfp:: namespace, nothing
+# of the libraries it is built from (FlatBuffers, nlohmann_json, libstdc++
+# template instances stay local), and links its own dependencies.
+add_library(dfp_shared SHARED ${_objects})
+target_link_libraries(dfp_shared PRIVATE libzip::zip Threads::Threads m)
+set_target_properties(dfp_shared PROPERTIES OUTPUT_NAME dfp LINKER_LANGUAGE CXX VERSION "${PROJECT_VERSION}" SOVERSION "${DFP_SOVERSION}"
+                                            EXPORT_NAME dfp LINK_DEPENDS "${PROJECT_SOURCE_DIR}/cmake/dfp.map")
+target_link_options(dfp_shared PRIVATE "LINKER:--version-script=${PROJECT_SOURCE_DIR}/cmake/dfp.map"
+                    "LINKER:--no-undefined")
 
-install(TARGETS ${DFP_EXPORTED_LIBS} EXPORT dfpTargets
+add_library(dfp_static STATIC ${_objects})
+set_target_properties(dfp_static PROPERTIES OUTPUT_NAME dfp LINKER_LANGUAGE CXX EXPORT_NAME dfp_static)
+# Plain library names: the exported target then needs no imported target of
+# the consumer's (a static archive's dependencies are the consumer's link line).
+target_link_libraries(dfp_static PRIVATE zip Threads::Threads m)
+
+foreach(lib dfp_shared dfp_static)
+  target_include_directories(${lib} INTERFACE "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+                                               "$<INSTALL_INTERFACE:${DFP_INSTALL_INCLUDEDIR}>")
+  target_compile_features(${lib} INTERFACE cxx_std_17)
+  foreach(dep IN LISTS DFP_RUNTIME_LIBS)
+    add_dependencies(${lib} ${dep})
+  endforeach()
+endforeach()
+
+install(TARGETS dfp_shared dfp_static EXPORT dfpTargets
+        LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT runtime NAMELINK_COMPONENT dev
         ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT dev)
 
-# The public headers: the C++ and C APIs and what they include, the error
-# type, the readers (Scene::from_npz's neighbours) and the ISA switch.
-foreach(h runtime/planner.h runtime/scene.h runtime/dfp.h model/config.h
-          model/io/error.h model/io/tensor.h model/io/readers.h kernels/kernels.h)
+# The public headers: the C and C++ APIs and what they include.
+set(DFP_PUBLIC_HEADERS runtime/dfp.h runtime/planner.h runtime/scene.h runtime/realtime.h model/config.h
+                       model/io/error.h)
+if(EXISTS "${PROJECT_SOURCE_DIR}/runtime/phases.inc")
+  list(APPEND DFP_PUBLIC_HEADERS runtime/phases.inc)  # PhaseTimes' fields
+endif()
+foreach(h IN LISTS DFP_PUBLIC_HEADERS)
   get_filename_component(_dir "${h}" DIRECTORY)
   install(FILES "${PROJECT_SOURCE_DIR}/${h}" DESTINATION "${DFP_INSTALL_INCLUDEDIR}/${_dir}" COMPONENT dev)
 endforeach()
+install(FILES "${PROJECT_SOURCE_DIR}/docs/scene.md" DESTINATION "${CMAKE_INSTALL_DOCDIR}" COMPONENT dev)
 
 # The tools that exist in this build.
-foreach(tool dfp-export dfp-inspect dfp-plan dfp-bench dfp-codegen)
+foreach(tool dfp-export dfp-inspect dfp-plan dfp-bench dfp-batch dfp-soak dfp-codegen)
   if(TARGET ${tool})
     install(TARGETS ${tool} RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT tools)
   endif()
@@ -57,12 +78,14 @@ endforeach()
 install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/dfp-bench/regress.sh" DESTINATION "${CMAKE_INSTALL_BINDIR}"
         RENAME dfp-bench-regress COMPONENT tools)
 
-# The package. Static libraries carry their private link dependencies, so
-# the config finds every imported target the export names.
-set(DFP_CONFIG_NEEDS_XSIMD OFF)
-if(TARGET xtl)
-  set(DFP_CONFIG_NEEDS_XSIMD ON)  # dfp_kernels then links the xsimd target
-endif()
+# pkg-config: prefix relative to the .pc file, so the package may be moved
+# or installed with --prefix.
+file(RELATIVE_PATH DFP_PC_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+string(REGEX REPLACE "/$" "" DFP_PC_PREFIX "${DFP_PC_PREFIX}")
+configure_file("${PROJECT_SOURCE_DIR}/cmake/dfp.pc.in" "${PROJECT_BINARY_DIR}/cmake/dfp.pc" @ONLY)
+install(FILES "${PROJECT_BINARY_DIR}/cmake/dfp.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig" COMPONENT dev)
+
+# The CMake package.
 install(EXPORT dfpTargets NAMESPACE dfp:: DESTINATION "${DFP_INSTALL_CMAKEDIR}" COMPONENT dev)
 configure_package_config_file("${PROJECT_SOURCE_DIR}/cmake/dfpConfig.cmake.in"
                               "${PROJECT_BINARY_DIR}/cmake/dfpConfig.cmake"

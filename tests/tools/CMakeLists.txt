@@ -22,13 +22,14 @@ set_tests_properties(tools_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model FIXTU
 set_tests_properties(test_tools_svg PROPERTIES FIXTURES_REQUIRED dfp_tool_pictures)
 target_compile_definitions(test_tools_svg PRIVATE DFP_TOOLS_TEST_DIR="${DFP_TOOLS_TEST_DIR}")
 
-# cmake --install into a temporary prefix, then configure, build and run
-# examples/embed against it with find_package(dfp): what an embedder does.
+# cmake --install into a temporary prefix, then build and run a C program
+# with pkg-config and examples/embed as C++17 and C++20 with find_package(dfp)
+# against it: what an embedder does.
 add_test(NAME tools_install_embed
          COMMAND "${CMAKE_COMMAND}" -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-embed "-DGENERATOR=${CMAKE_GENERATOR}"
-                 -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
-                 -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
+                 -DCC=${CMAKE_C_COMPILER} -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+                 -DVERSION=${PROJECT_VERSION} -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
 set_tests_properties(tools_install_embed PROPERTIES TIMEOUT 300)
 
 # Strict number parsing of every tool's flags (tools/common/cli.h): the helper,

@@ -1,36 +1,123 @@
-# cmake -DBUILD_DIR -DSOURCE_DIR -DWORK -DGENERATOR -DCXX -DBUILD_TYPE -P install_embed.cmake
-# Installs the build into WORK/prefix, builds examples/embed against it with
-# find_package(dfp), makes a tiny model with the installed dfp-export and
-# runs the example for 3 cycles.
+# cmake -DBUILD_DIR -DSOURCE_DIR -DWORK -DGENERATOR -DCC -DCXX -DBUILD_TYPE -DVERSION -P install_embed.cmake
+# What an embedder does with the package, from the installed files alone:
+# installs the build into WORK/prefix, checks what is (and is not) there,
+# builds examples/c with `pkg-config --cflags --libs dfp` (C99, the shared
+# library), examples/embed with find_package(dfp) as C++17 (dfp::dfp, shared)
+# and as C++20 (dfp::dfp_static), compiles every installed C++ header as
+# C++17, makes a tiny model with the installed dfp-export and runs all three.
 function(step what)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "${what} failed (${rc})\nstdout:\n${out}\nstderr:\n${err}")
+    string(REPLACE ";" " " cmd "${ARGN}")
+    message(FATAL_ERROR "${what} failed (${rc})\n${cmd}\nstdout:\n${out}\nstderr:\n${err}")
   endif()
   set(out "${out}" PARENT_SCOPE)
+endfunction()
+function(expect_in text what)
+  foreach(s IN LISTS ARGN)
+    string(FIND "${text}" "${s}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "expected '${s}' in the output of ${what}:\n${text}")
+    endif()
+  endforeach()
 endfunction()
 
 file(REMOVE_RECURSE "${WORK}")
 set(prefix "${WORK}/prefix")
 step("cmake --install" "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${prefix}")
-foreach(f lib/libdfp.a lib/libdfp_kernels.a include/dfp/runtime/planner.h include/dfp/runtime/dfp.h
-          include/dfp/kernels/kernels.h lib/cmake/dfp/dfpConfig.cmake bin/dfp-bench bin/dfp-plan)
-  if(NOT EXISTS "${prefix}/${f}")
+
+# ---- the files -------------------------------------------------------------
+# GNUInstallDirs' libdir: lib, or lib/<multiarch> for a /usr prefix.
+file(GLOB pc_files "${prefix}/lib*/pkgconfig/dfp.pc" "${prefix}/lib/*/pkgconfig/dfp.pc")
+list(GET pc_files 0 pc)
+get_filename_component(libdir "${pc}" DIRECTORY)
+get_filename_component(libdir "${libdir}" DIRECTORY)
+string(REGEX MATCH "^([0-9]+)\\.([0-9]+)" _ "${VERSION}")
+set(soname "libdfp.so.${CMAKE_MATCH_1}.${CMAKE_MATCH_2}")
+foreach(f "${libdir}/libdfp.so" "${libdir}/${soname}" "${libdir}/libdfp.so.${VERSION}" "${libdir}/libdfp.a"
+          "${libdir}/cmake/dfp/dfpConfig.cmake" "${prefix}/include/dfp/runtime/dfp.h"
+          "${prefix}/include/dfp/runtime/planner.h" "${prefix}/include/dfp/runtime/scene.h"
+          "${prefix}/include/dfp/runtime/realtime.h" "${prefix}/include/dfp/model/config.h"
+          "${prefix}/include/dfp/model/io/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
+          "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-bench" "${prefix}/bin/dfp-soak" "${prefix}/bin/dfp-inspect")
+  if(NOT EXISTS "${f}")
     message(FATAL_ERROR "not installed: ${f}")
   endif()
 endforeach()
-step("configuring examples/embed against the installed package"
-     "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/embed" -B "${WORK}/build" -G "${GENERATOR}"
-     "-DCMAKE_PREFIX_PATH=${prefix}" "-DCMAKE_CXX_COMPILER=${CXX}" "-DCMAKE_BUILD_TYPE=${BUILD_TYPE}"
-     -DCMAKE_COMPILE_WARNING_AS_ERROR=ON)
-step("building examples/embed" "${CMAKE_COMMAND}" --build "${WORK}/build")
+find_program(READELF readelf REQUIRED)
+step("readelf -d libdfp.so" "${READELF}" -d "${libdir}/libdfp.so.${VERSION}")
+expect_in("${out}" "readelf -d libdfp.so" "Library soname: [${soname}]")
+# Only the public API: no internal header, and none that names an internal type.
+file(GLOB_RECURSE headers RELATIVE "${prefix}/include/dfp" "${prefix}/include/dfp/*")
+list(SORT headers)
+set(public model/config.h model/io/error.h runtime/dfp.h runtime/planner.h runtime/realtime.h runtime/scene.h)
+if(EXISTS "${prefix}/include/dfp/runtime/phases.inc")
+  list(APPEND public runtime/phases.inc)
+  list(SORT public)
+endif()
+if(NOT headers STREQUAL public)
+  message(FATAL_ERROR "installed headers: ${headers}\nexpected exactly: ${public}")
+endif()
+foreach(h IN LISTS headers)
+  file(READ "${prefix}/include/dfp/${h}" text)
+  foreach(internal "ModelFile" "BoundWeights" "<span>" "kernels/" "readers.h" "executor.h")
+    string(FIND "${text}" "${internal}" at)
+    if(NOT at EQUAL -1)
+      message(FATAL_ERROR "installed ${h} names '${internal}'")
+    endif()
+  endforeach()
+endforeach()
+
+# ---- a model, made with the installed tool ---------------------------------
 step("dfp-export (installed)" "${prefix}/bin/dfp-export" --random --arch dfp --hidden_dim 64 --num_heads 2
      --encoder_depth 1 --decoder_depth 1 --agent_num 4 --lane_num 6 --route_num 2 -o "${WORK}/tiny.dfp")
-step("dfp-embed" "${WORK}/build/dfp-embed" --model "${WORK}/tiny.dfp" --cycles 3 --threads 1)
-message(STATUS "dfp-embed:\n${out}")
-foreach(s "3 cycles at 100 ms" "deadline misses" "latency [ms]: min" "heap allocations inside the loop: 0")
-  string(FIND "${out}" "${s}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "expected '${s}' in the output of dfp-embed")
+
+# ---- C, pkg-config ---------------------------------------------------------
+find_program(PKG_CONFIG pkg-config REQUIRED)
+step("pkg-config" "${CMAKE_COMMAND}" -E env "PKG_CONFIG_PATH=${libdir}/pkgconfig" "${PKG_CONFIG}" --cflags --libs dfp)
+string(STRIP "${out}" pc_flags)
+separate_arguments(pc_flags UNIX_COMMAND "${pc_flags}")
+step("pkg-config --static" "${CMAKE_COMMAND}" -E env "PKG_CONFIG_PATH=${libdir}/pkgconfig" "${PKG_CONFIG}" --static
+     --libs dfp)
+expect_in("${out}" "pkg-config --static --libs dfp" "-ldfp" "-lzip" "-lstdc++" "-lpthread")
+step("cc examples/c (C99, pkg-config)" "${CC}" -std=c99 -pedantic -Wall -Wextra -Werror
+     "${SOURCE_DIR}/examples/c/main.c" ${pc_flags} "-Wl,-rpath,${libdir}" -o "${WORK}/dfp-embed-c")
+step("dfp-embed-c" "${WORK}/dfp-embed-c" "${WORK}/tiny.dfp" - 2)
+message(STATUS "dfp-embed-c:\n${out}")
+expect_in("${out}" "dfp-embed-c" "dfp ${VERSION} (model-file schema" "dfp-D64-H2-E1-L1-" "2 plans of 80 points"
+          "last plan [ms]: normalise ")
+
+# ---- C++: every installed header alone as C++17 ------------------------------
+set(tu "${WORK}/headers.cpp")
+file(WRITE "${tu}" "")
+foreach(h IN LISTS headers)
+  if(h MATCHES "\\.h$")
+    file(APPEND "${tu}" "#include \"${h}\"\n")
   endif()
+endforeach()
+file(APPEND "${tu}" "int main() { return 0; }\n")
+step("the installed headers as C++17" "${CXX}" -std=c++17 -pedantic -Wall -Wextra -Werror -fsyntax-only
+     "-I${prefix}/include/dfp" "${tu}")
+
+# ---- C++17 (shared) and C++20 (static), find_package -------------------------
+foreach(variant "17;OFF" "20;ON")
+  list(GET variant 0 std)
+  list(GET variant 1 static)
+  set(build "${WORK}/embed-${std}")
+  step("configuring examples/embed (C++${std}, static ${static}) against the installed package"
+       "${CMAKE_COMMAND}" -S "${SOURCE_DIR}/examples/embed" -B "${build}" -G "${GENERATOR}"
+       "-DCMAKE_PREFIX_PATH=${prefix}" "-DCMAKE_CXX_COMPILER=${CXX}" "-DCMAKE_BUILD_TYPE=${BUILD_TYPE}"
+       "-DCMAKE_CXX_STANDARD=${std}" "-DDFP_EMBED_STATIC=${static}" -DCMAKE_COMPILE_WARNING_AS_ERROR=ON)
+  step("building examples/embed (C++${std})" "${CMAKE_COMMAND}" --build "${build}" --verbose)
+  if(static)
+    set(lib "${libdir}/libdfp.a")
+  else()
+    set(lib "${libdir}/libdfp.so")
+  endif()
+  expect_in("${out}" "the build of examples/embed (C++${std})" "-std=c++${std}" "${lib}")
+  step("dfp-embed (C++${std})" "${build}/dfp-embed" --model "${WORK}/tiny.dfp" --cycles 3 --period-ms 50
+       --threads 2)
+  message(STATUS "dfp-embed (C++${std}, static ${static}):\n${out}")
+  expect_in("${out}" "dfp-embed" "3 cycles at 50 ms" "deadline misses" "latency [ms]: min"
+            "heap allocations inside the loop: 0" "CPU time outside plan(): ")
 endforeach()
