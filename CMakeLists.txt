@@ -12,6 +12,13 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra)
+# No silent a*b+c -> fma contraction anywhere: every fused multiply-add is
+# written out (simd::fmadd), so a value's bits depend only on the code that
+# computes it, never on how the compiler treated the body or the tail of a
+# loop. GCC contracts C++ by default wherever the target has FMA, which on
+# AArch64 is every baseline unit (the runtime, the generated kernels), not
+# only the kernel units built with -mfma.
+add_compile_options(-ffp-contract=off)
 
 option(DFP_BUILD_TESTS "Build the test suite" ON)
 option(DFP_BUILD_BENCH "Build the benchmarks" ON)

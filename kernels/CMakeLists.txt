@@ -1,6 +1,6 @@
 # SIMD kernels and their scalar references.
 #
-# One translation unit per (kernel, ISA), each compiled with its own -m flags
+# One translation unit per (kernel, ISA), each compiled with its own flags
 # (xsimd's documented dispatch: a functor template in kernels/<op>.h, explicit
 # instantiation in kernels/<op>-<isa>.cpp, extern template everywhere else).
 # dispatch.cpp is baseline code: it checks the CPU and fills the table.
@@ -9,37 +9,57 @@
 set(DFP_KERNEL_OPS f32-gemm f32-layernorm f32-vact f32-vexp f32-softmax f32-attention)
 
 add_library(dfp_kernels STATIC dispatch.cpp pack-linear.cpp reference.cpp)
-foreach(op IN LISTS DFP_KERNEL_OPS)
-  target_sources(dfp_kernels PRIVATE ${op}-scalar.cpp)
-endforeach()
 
+# The ISA paths: kernels/isa.inc, one DFP_ISA_PATH(id, "name", family, arch,
+# "flags") per line, the list the C++ expands too. This target builds the
+# portable path and those of its CPU family, each path's units with its flags.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|x86|i[3-6]86)$")
-  set(DFP_KERNEL_ISA_FLAGS_sse42 -msse4.2)
-  set(DFP_KERNEL_ISA_FLAGS_avx2 -mavx2 -mfma)
-  set(DFP_KERNEL_ISA_FLAGS_avx512 -mavx512f -mavx512bw -mavx512dq -mavx512vl -mfma)
+  set(DFP_ISA_FAMILY x86)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  set(DFP_ISA_FAMILY aarch64)
+else()
+  set(DFP_ISA_FAMILY none)  # the portable path only
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS isa.inc)
+file(STRINGS isa.inc isa_lines REGEX "^DFP_ISA_PATH\\(")
+set(simd_isas)
+foreach(line IN LISTS isa_lines)
+  if(NOT line MATCHES "^DFP_ISA_PATH\\(([a-z0-9_]+), \"([^\"]*)\", ([a-z0-9_]+), [^,]+, \"([^\"]*)\"\\)$")
+    message(FATAL_ERROR "kernels/isa.inc: cannot read '${line}'\n"
+                        "(want DFP_ISA_PATH(id, \"name\", family, arch, \"flags\") on one line)")
+  endif()
+  set(isa ${CMAKE_MATCH_1})
+  set(family ${CMAKE_MATCH_3})
+  separate_arguments(flags UNIX_COMMAND "${CMAKE_MATCH_4}")
+  set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_NAME_${isa} "${CMAKE_MATCH_2}")
+  if(family STREQUAL "portable")
+    set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
+  elseif(family STREQUAL DFP_ISA_FAMILY)
+    set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
+    list(APPEND simd_isas ${isa})
+  else()
+    continue()
+  endif()
   # GCC 12 warns about its own _mm512_undefined_ps() (self-initialised, GCC bug
   # 105593, fixed in 13) wherever xsimd inlines an AVX-512 intrinsic using it.
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    list(APPEND DFP_KERNEL_ISA_FLAGS_avx512 -Wno-maybe-uninitialized)
+  if(isa STREQUAL "avx512" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    list(APPEND flags -Wno-maybe-uninitialized)
   endif()
-  foreach(isa sse42 avx2 avx512)
-    # One list of flags, also for other per-ISA units (bench/kernels' FMA probe).
-    set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa} "${DFP_KERNEL_ISA_FLAGS_${isa}}")
-    foreach(op IN LISTS DFP_KERNEL_OPS)
-      target_sources(dfp_kernels PRIVATE ${op}-${isa}.cpp)
-      set_source_files_properties(${op}-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${DFP_KERNEL_ISA_FLAGS_${isa}}")
-    endforeach()
+  # One list of flags, also for other per-ISA units (the benchmarks' FMA probe).
+  set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa} "${flags}")
+  foreach(op IN LISTS DFP_KERNEL_OPS)
+    target_sources(dfp_kernels PRIVATE ${op}-${isa}.cpp)
+    if(flags)
+      set_source_files_properties(${op}-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${flags}")
+    endif()
   endforeach()
-  target_compile_definitions(dfp_kernels PRIVATE DFP_KERNELS_X86=1)
-else()
-  target_compile_definitions(dfp_kernels PRIVATE DFP_KERNELS_X86=0)
-endif()
+endforeach()
+# The xsimd paths built here (all but the portable one), for the benchmarks.
+set_property(GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS ${simd_isas})
 
 target_include_directories(dfp_kernels PUBLIC ${PROJECT_SOURCE_DIR})
-# No silent a*b+c -> fma contraction: every fused multiply-add is written out
-# (simd::fmadd), so a value's bits depend only on the code that computes it,
-# never on how the compiler treated the body or the tail of a loop.
-target_compile_options(dfp_kernels PRIVATE -ffp-contract=off)
+# -ffp-contract=off comes from the top level: every fused multiply-add is
+# written out (simd::fmadd).
 # xsimd is header-only and only the kernel units include it (kernels.h does
 # not), so it is a private dependency. Its headers are taken rather than the
 # imported target: Debian's xsimd 8.1 lists "xtl" in the target's link

@@ -1,10 +1,15 @@
 // Run-time dispatch of the kernels (baseline code, no ISA flags).
 //
 // As in ONNX Runtime's MLAS platform.cpp: the table starts with the portable
-// `scalar` path, then each x86 path is switched on only after cpuid says the
-// CPU has the instructions and xgetbv says the OS saves the registers (YMM
-// state for AVX2, opmask + ZMM state for AVX-512). The active path is
-// best_isa(), or DFP_ISA at first use, or whatever force_isa() set.
+// `scalar` path, then each path of kernels/isa.inc this target compiles is
+// switched on only after the CPU check of its family says it can run:
+//   x86      cpuid says the CPU has the instructions and xgetbv says the OS
+//            saves the registers (YMM state for AVX2, opmask + ZMM state for
+//            AVX-512);
+//   aarch64  the kernel reports Advanced SIMD (HWCAP_ASIMD: NEON with vector
+//            FMA, part of every Armv8-A CPU); without it the scalar path serves.
+// The active path is best_isa(), or DFP_ISA at first use, or whatever
+// force_isa() set.
 #include <atomic>
 #include <cstdlib>
 #include <stdexcept>
@@ -12,16 +17,23 @@
 
 #include "kernels/kernel-table.h"
 
-#if DFP_KERNELS_X86
+#if DFP_ISA_X86
 #include <cpuid.h>
+#elif DFP_ISA_AARCH64
+#include <asm/hwcap.h>
+#include <sys/auxv.h>
 #endif
 
 namespace dfp::kernels {
 namespace {
 
-constexpr const char* kIsaNames[kIsaCount] = {"scalar", "sse4.2", "avx2", "avx512"};
+constexpr const char* kIsaNames[kIsaCount] = {
+#define DFP_ISA_PATH(id, name, family, arch, flags) name,
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
+};
 
-#if DFP_KERNELS_X86
+#if DFP_ISA_X86
 std::uint64_t xgetbv0() {
   std::uint32_t lo = 0, hi = 0;
   __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
@@ -51,6 +63,14 @@ std::uint32_t cpu_isa_mask() {
   if (avx512f && avx512dq && avx512bw && avx512vl && os_zmm) mask |= 1u << int(Isa::avx512);
   return mask;
 }
+#elif DFP_ISA_AARCH64
+std::uint32_t cpu_isa_mask() {
+  std::uint32_t mask = 1u << int(Isa::scalar);
+  if (getauxval(AT_HWCAP) & HWCAP_ASIMD) mask |= 1u << int(Isa::neon);
+  return mask;
+}
+#else
+std::uint32_t cpu_isa_mask() { return 1u << int(Isa::scalar); }
 #endif
 
 struct Platform {
@@ -59,17 +79,14 @@ struct Platform {
   Isa best = Isa::scalar;
 
   Platform() {
-    static const KernelTable scalar = DFP_KERNEL_TABLE(scalar);
-    table[int(Isa::scalar)] = &scalar;
-#if DFP_KERNELS_X86
-    static const KernelTable sse42 = DFP_KERNEL_TABLE(sse42);
-    static const KernelTable avx2 = DFP_KERNEL_TABLE(avx2);
-    static const KernelTable avx512 = DFP_KERNEL_TABLE(avx512);
+    // Every path compiled here, switched on where the CPU runs it (scalar
+    // always: cpu_isa_mask() sets its bit).
     const std::uint32_t cpu = cpu_isa_mask();
-    if (cpu & (1u << int(Isa::sse42))) table[int(Isa::sse42)] = &sse42;
-    if (cpu & (1u << int(Isa::avx2))) table[int(Isa::avx2)] = &avx2;
-    if (cpu & (1u << int(Isa::avx512))) table[int(Isa::avx512)] = &avx512;
-#endif
+#define DFP_ISA_PATH(id, name, family, arch, flags)                            \
+  DFP_ISA_BUILT_##family(static const KernelTable id = DFP_KERNEL_TABLE(id); \
+                         if (cpu & (1u << int(Isa::id))) table[int(Isa::id)] = &id;)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
     for (int i = 0; i < kIsaCount; ++i) {
       if (table[i]) {
         mask |= 1u << i;

@@ -29,11 +29,11 @@ struct f32_attention {
                                     const std::uint8_t* key_mask, float* o, int ldo, int h0, int h1,           \
                                     float* scratch) const
 
-#if DFP_KERNELS_X86
-extern template DFP_F32_ATTENTION_INSTANCE(arch_sse42);
-extern template DFP_F32_ATTENTION_INSTANCE(arch_avx2);
-extern template DFP_F32_ATTENTION_INSTANCE(arch_avx512);
-#endif
+// One instance per xsimd path (kernels/isa.inc), each in its own unit.
+#define DFP_ISA_PATH(id, name, family, arch, flags) \
+  DFP_ISA_SIMD_##family(extern template DFP_F32_ATTENTION_INSTANCE(arch_##id);)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 namespace attention_detail {
 

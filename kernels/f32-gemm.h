@@ -34,11 +34,11 @@ struct f32_gemm {
   void f32_gemm::operator()<A>(A, int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, \
                                float* y, int ldy, int n0, int n1) const
 
-#if DFP_KERNELS_X86
-extern template DFP_F32_GEMM_INSTANCE(arch_sse42);
-extern template DFP_F32_GEMM_INSTANCE(arch_avx2);
-extern template DFP_F32_GEMM_INSTANCE(arch_avx512);
-#endif
+// One instance per xsimd path (kernels/isa.inc), each in its own unit.
+#define DFP_ISA_PATH(id, name, family, arch, flags) \
+  DFP_ISA_SIMD_##family(extern template DFP_F32_GEMM_INSTANCE(arch_##id);)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 namespace gemm_detail {
 

@@ -25,11 +25,11 @@ struct f32_layernorm {
                                     const float* beta, float eps, const float* shift, const float* scale,     \
                                     int ldm, float* y, int ldy) const
 
-#if DFP_KERNELS_X86
-extern template DFP_F32_LAYERNORM_INSTANCE(arch_sse42);
-extern template DFP_F32_LAYERNORM_INSTANCE(arch_avx2);
-extern template DFP_F32_LAYERNORM_INSTANCE(arch_avx512);
-#endif
+// One instance per xsimd path (kernels/isa.inc), each in its own unit.
+#define DFP_ISA_PATH(id, name, family, arch, flags) \
+  DFP_ISA_SIMD_##family(extern template DFP_F32_LAYERNORM_INSTANCE(arch_##id);)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 namespace layernorm_detail {
 

@@ -17,11 +17,11 @@ struct f32_softmax {
 
 #define DFP_F32_SOFTMAX_INSTANCE(A) void f32_softmax::operator()<A>(A, int n, float* x) const
 
-#if DFP_KERNELS_X86
-extern template DFP_F32_SOFTMAX_INSTANCE(arch_sse42);
-extern template DFP_F32_SOFTMAX_INSTANCE(arch_avx2);
-extern template DFP_F32_SOFTMAX_INSTANCE(arch_avx512);
-#endif
+// One instance per xsimd path (kernels/isa.inc), each in its own unit.
+#define DFP_ISA_PATH(id, name, family, arch, flags) \
+  DFP_ISA_SIMD_##family(extern template DFP_F32_SOFTMAX_INSTANCE(arch_##id);)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 namespace softmax_detail {
 

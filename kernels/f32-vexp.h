@@ -15,11 +15,11 @@ struct f32_vexp {
 
 #define DFP_F32_VEXP_INSTANCE(A) void f32_vexp::operator()<A>(A, int n, const float* x, float* y) const
 
-#if DFP_KERNELS_X86
-extern template DFP_F32_VEXP_INSTANCE(arch_sse42);
-extern template DFP_F32_VEXP_INSTANCE(arch_avx2);
-extern template DFP_F32_VEXP_INSTANCE(arch_avx512);
-#endif
+// One instance per xsimd path (kernels/isa.inc), each in its own unit.
+#define DFP_ISA_PATH(id, name, family, arch, flags) \
+  DFP_ISA_SIMD_##family(extern template DFP_F32_VEXP_INSTANCE(arch_##id);)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 template <class A>
 void f32_vexp::operator()(A, int n, const float* x, float* y) const {

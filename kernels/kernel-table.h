@@ -4,12 +4,13 @@
 
 #include <cstdint>
 
+#include "kernels/isa.h"
 #include "kernels/kernels.h"
 
 namespace dfp::kernels {
 
-// Every path provides the same six kernels, named <op>__<isa> and defined in
-// kernels/<op>-<isa>.cpp.
+// Every path of kernels/isa.inc this target compiles provides the same six
+// kernels, named <op>__<isa> and defined in kernels/<op>-<isa>.cpp.
 #define DFP_DECLARE_KERNELS(isa)                                                                            \
   void f32_gemm__##isa(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y,  \
                        int ldy, int n0, int n1);                                                            \
@@ -22,12 +23,9 @@ namespace dfp::kernels {
                             const float* k, int ldk, const float* v, int ldv, const std::uint8_t* key_mask, \
                             float* o, int ldo, int h0, int h1, float* scratch);
 
-DFP_DECLARE_KERNELS(scalar)
-#if DFP_KERNELS_X86
-DFP_DECLARE_KERNELS(sse42)
-DFP_DECLARE_KERNELS(avx2)
-DFP_DECLARE_KERNELS(avx512)
-#endif
+#define DFP_ISA_PATH(id, name, family, arch, flags) DFP_ISA_BUILT_##family(DFP_DECLARE_KERNELS(id))
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 struct KernelTable {
   decltype(&f32_gemm__scalar) gemm;

@@ -21,12 +21,21 @@
 
 namespace dfp::kernels {
 
-// Instruction-set paths, in increasing order of preference.
-// `scalar` is the portable path (plain C++, float accumulation), always present.
-enum class Isa : int { scalar = 0, sse42 = 1, avx2 = 2, avx512 = 3 };
-inline constexpr int kIsaCount = 4;
+// Instruction-set paths, in increasing order of preference, as kernels/isa.inc
+// lists them (Isa i is its i-th entry). `scalar` is the portable path (plain
+// C++, float accumulation), always present.
+enum class Isa : int {
+#define DFP_ISA_PATH(id, name, family, arch, flags) id,
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
+};
+inline constexpr int kIsaCount = 0
+#define DFP_ISA_PATH(id, name, family, arch, flags) +1
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
+    ;
 
-const char* isa_name(Isa isa);          // "scalar", "sse4.2", "avx2", "avx512"
+const char* isa_name(Isa isa);          // its name in kernels/isa.inc: "scalar", "sse4.2", ..., "neon"
 bool parse_isa(const char* name, Isa* out);
 bool isa_supported(Isa isa);            // compiled in and the CPU (and OS) supports it
 Isa best_isa();                         // the best supported path

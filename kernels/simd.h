@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "kernels/isa.h"
 #include "kernels/kernels.h"
 
 #if defined(__GNUC__)
@@ -29,10 +30,11 @@
 
 namespace dfp::kernels {
 
-// The xsimd architecture behind each ISA path.
-using arch_sse42 = xsimd::sse4_2;
-using arch_avx2 = xsimd::fma3<xsimd::avx2>;
-using arch_avx512 = xsimd::avx512bw;
+// The xsimd architecture behind each ISA path this target compiles:
+// arch_<id> of every entry of kernels/isa.inc but the portable one.
+#define DFP_ISA_PATH(id, name, family, arch, flags) DFP_ISA_SIMD_##family(using arch_##id = arch;)
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 namespace simd {
 

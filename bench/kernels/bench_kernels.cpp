@@ -14,18 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/kernels/fma-peak-probes.h"
 #include "kernels/kernels.h"
-
-namespace dfp::kernels::bench {
-#if DFP_KERNELS_X86
-float f32_fma_peak__sse42(std::int64_t iters);
-float f32_fma_peak__avx2(std::int64_t iters);
-float f32_fma_peak__avx512(std::int64_t iters);
-int f32_fma_peak_lanes__sse42();
-int f32_fma_peak_lanes__avx2();
-int f32_fma_peak_lanes__avx512();
-#endif
-}  // namespace dfp::kernels::bench
 
 namespace {
 
@@ -166,10 +156,7 @@ void cross_attention_bench(benchmark::State& state, Isa isa, bool transposed, in
       benchmark::Counter(4.0 * lq * lk * dh * heads, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-#if DFP_KERNELS_X86
-using PeakFn = float (*)(std::int64_t);
-
-void fma_peak_bench(benchmark::State& state, Isa isa, PeakFn fn, int lanes, int threads) {
+void fma_peak_bench(benchmark::State& state, Isa isa, dfp::kernels::bench::FmaPeakProbe probe, int threads) {
   if (!isa_supported(isa)) {
     state.SkipWithError("ISA path not supported here");
     return;
@@ -178,13 +165,12 @@ void fma_peak_bench(benchmark::State& state, Isa isa, PeakFn fn, int lanes, int 
   float sink = 0;
   for (auto _ : state) {
 #pragma omp parallel num_threads(threads) reduction(+ : sink)
-    sink += fn(kIters);
+    sink += probe.run(kIters);
   }
   benchmark::DoNotOptimize(sink);
-  state.counters["FLOP/s"] = benchmark::Counter(2.0 * kIters * lanes * threads,
+  state.counters["FLOP/s"] = benchmark::Counter(2.0 * kIters * probe.lanes * threads,
                                                 benchmark::Counter::kIsIterationInvariantRate);
 }
-#endif
 
 std::string row(const char* kernel, Isa isa, const std::string& shape) {
   return std::string(kernel) + "/" + isa_name(isa) + "/" + shape;
@@ -243,24 +229,16 @@ int main(int argc, char** argv) {
                                    107, 6, 32);
     }
   }
-#if DFP_KERNELS_X86
-  using namespace dfp::kernels::bench;
-  const struct {
-    Isa isa;
-    PeakFn fn;
-    int lanes;
-  } peaks[] = {{Isa::sse42, f32_fma_peak__sse42, f32_fma_peak_lanes__sse42()},
-               {Isa::avx2, f32_fma_peak__avx2, f32_fma_peak_lanes__avx2()},
-               {Isa::avx512, f32_fma_peak__avx512, f32_fma_peak_lanes__avx512()}};
-  for (const auto& p : peaks) {
-    if (!isa_supported(p.isa)) continue;
+  for (int i = 0; i < kIsaCount; ++i) {
+    const Isa isa = Isa(i);
+    const auto probe = dfp::kernels::bench::fma_peak_probe(isa);
+    if (!probe.run || !isa_supported(isa)) continue;
     for (int threads : {1, 2}) {
-      auto* b = benchmark::RegisterBenchmark(row("fma_peak", p.isa, "threads:" + std::to_string(threads)).c_str(),
-                                             fma_peak_bench, p.isa, p.fn, p.lanes, threads);
+      auto* b = benchmark::RegisterBenchmark(row("fma_peak", isa, "threads:" + std::to_string(threads)).c_str(),
+                                             fma_peak_bench, isa, probe, threads);
       if (threads > 1) b->UseRealTime();  // one thread: CPU time, robust to a shared machine
     }
   }
-#endif
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

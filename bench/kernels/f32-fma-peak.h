@@ -1,10 +1,12 @@
 // fp32 peak probe of one xsimd architecture: kAcc independent chains of
 // acc = acc * m + a (one fma each where the ISA has FMA, mul + add on
 // SSE4.2), enough of them to cover the fma latency times the number of fma
-// pipes. Instantiated in bench/kernels/f32-fma-peak-<isa>.cpp.
+// pipes. Instantiated in bench/kernels/f32-fma-peak-<isa>.cpp; found by Isa
+// through bench/kernels/fma-peak-probes.h.
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "kernels/simd.h"
 
@@ -16,8 +18,12 @@ struct f32_fma_peak {
   float operator()(Arch, std::int64_t iters) const;
 };
 
+// Chains in flight: fma latency x fma pipes of the cores the path runs on
+// (up to 2 x 4 on AVX-512 and AVX2 cores; up to 4 x 4 on Neoverse V1, 2 x 7 on
+// Cortex-A72 for NEON), within the registers: 24 of the 32 zmm or NEON v
+// registers, 12 of the 16 ymm or xmm.
 template <class A>
-inline constexpr int kAcc = simd::width<A> >= 16 ? 24 : 12;  // of 32 zmm / 16 ymm, xmm
+inline constexpr int kAcc = simd::width<A> >= 16 || std::is_base_of_v<xsimd::neon64, A> ? 24 : 12;
 
 template <class A>
 float f32_fma_peak::operator()(A, std::int64_t iters) const {

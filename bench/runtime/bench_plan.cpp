@@ -18,22 +18,12 @@
 #include <vector>
 
 #include "bench/common/denoiser_call.h"
+#include "bench/kernels/fma-peak-probes.h"
 #include "kernels/kernels.h"
 #include "model/format.h"
 #include "model/io/readers.h"
 #include "runtime/model_file.h"
 #include "runtime/planner.h"
-
-#if DFP_KERNELS_X86
-namespace dfp::kernels::bench {
-float f32_fma_peak__avx512(std::int64_t iters);
-float f32_fma_peak__avx2(std::int64_t iters);
-float f32_fma_peak__sse42(std::int64_t iters);
-int f32_fma_peak_lanes__avx512();
-int f32_fma_peak_lanes__avx2();
-int f32_fma_peak_lanes__sse42();
-}  // namespace dfp::kernels::bench
-#endif
 
 namespace {
 
@@ -49,19 +39,10 @@ double g_peak1 = 0, g_peak2 = 0;
 // Peak of `isa` with `threads` threads running the probe at once (wall time);
 // 0 when the path has no probe here (scalar) or is not supported.
 double measure_peak(kernels::Isa isa, int threads) {
-  using Fn = float (*)(std::int64_t);
-  Fn fn = nullptr;
-  int lanes = 0;
-#if DFP_KERNELS_X86
-  using namespace dfp::kernels::bench;
-  if (!kernels::isa_supported(isa)) return 0;
-  if (isa == kernels::Isa::avx512) fn = f32_fma_peak__avx512, lanes = f32_fma_peak_lanes__avx512();
-  if (isa == kernels::Isa::avx2) fn = f32_fma_peak__avx2, lanes = f32_fma_peak_lanes__avx2();
-  if (isa == kernels::Isa::sse42) fn = f32_fma_peak__sse42, lanes = f32_fma_peak_lanes__sse42();
-#else
-  (void)isa;
-#endif
-  if (!fn) return 0;
+  const kernels::bench::FmaPeakProbe probe = kernels::bench::fma_peak_probe(isa);
+  const auto fn = probe.run;
+  const int lanes = probe.lanes;
+  if (!fn || !kernels::isa_supported(isa)) return 0;
   const std::int64_t iters = 20'000'000;
   double best = 0;
   for (int rep = 0; rep < 5; ++rep) {

@@ -37,7 +37,7 @@ const char* kUsage = R"(usage: dfp-soak --model model.dfp [options]
   --quick            the CI run on a tiny model: ~25 s, a looser latency bound (shared CI
                      machines are noisy), the same strict memory check
   --json out.json    write the summary as JSON
-The ISA path can be forced with DFP_ISA=scalar|sse4.2|avx2|avx512.
+DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
 
 // Resident pages (the second field of /proc/self/statm), read into a stack

@@ -4,8 +4,15 @@ dfp_add_test(test_kernels
   LIBS dfp_kernels)
 
 # DFP_ISA at first use: the test case runs alone so nothing forced a path
-# before it. "bogus" checks the error message; an unsupported name would too.
-foreach(value scalar avx2 bogus)
-  add_test(NAME test_kernels_dfp_isa_${value} COMMAND test_kernels "--test-case=DFP_ISA*")
-  set_tests_properties(test_kernels_dfp_isa_${value} PROPERTIES ENVIRONMENT "DFP_ISA=${value}")
+# before it. Every path built here (kernels/isa.inc) by name: the ones the CPU
+# runs must serve every kernel, the others give the exact error; "bogus"
+# checks the error for a name that is no path.
+get_property(isas GLOBAL PROPERTY DFP_KERNEL_ISAS)
+foreach(isa IN LISTS isas ITEMS bogus)
+  get_property(value GLOBAL PROPERTY DFP_KERNEL_ISA_NAME_${isa})
+  if(NOT value)
+    set(value ${isa})
+  endif()
+  add_test(NAME test_kernels_dfp_isa_${isa} COMMAND test_kernels "--test-case=DFP_ISA*")
+  set_tests_properties(test_kernels_dfp_isa_${isa} PROPERTIES ENVIRONMENT "DFP_ISA=${value}")
 endforeach()

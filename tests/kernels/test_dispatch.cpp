@@ -40,6 +40,7 @@ TEST_CASE("isa names round-trip and unknown names are rejected") {
   }
   CHECK(std::string(isa_name(Isa::sse42)) == "sse4.2");
   CHECK(std::string(isa_name(Isa::avx512)) == "avx512");
+  CHECK(std::string(isa_name(Isa::neon)) == "neon");
   Isa untouched = Isa::avx2;
   CHECK_FALSE(parse_isa("AVX2", &untouched));
   CHECK_FALSE(parse_isa("sse42", &untouched));
@@ -67,6 +68,12 @@ TEST_CASE("supported paths: scalar always, best is the highest") {
   CHECK(isa_supported(Isa::avx512) ==
         bool(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
              __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl")));
+  CHECK_FALSE(isa_supported(Isa::neon));
+#elif defined(__aarch64__)
+  // Advanced SIMD is part of Armv8-A: NEON is there, and it is the best path.
+  CHECK(isa_supported(Isa::neon));
+  CHECK(best_isa() == Isa::neon);
+  CHECK(mask == ((1u << int(Isa::scalar)) | (1u << int(Isa::neon))));
 #endif
   MESSAGE("supported here: ", supported_list(mask), "; best: ", std::string(isa_name(best_isa())));
 }
@@ -80,7 +87,7 @@ TEST_CASE("DFP_ISA values: default, names, exact error messages") {
     if (isa_supported(Isa(i))) CHECK(isa_from_env(isa_name(Isa(i))) == Isa(i));
   }
   CHECK_THROWS_WITH_AS(isa_from_env("bogus"),
-                       ("DFP_ISA=\"bogus\" names no ISA path (known: scalar, sse4.2, avx2, avx512; supported here: " +
+                       ("DFP_ISA=\"bogus\" names no ISA path (known: scalar, sse4.2, avx2, avx512, neon; supported here: " +
                         supported_list(mask) + ")")
                            .c_str(),
                        std::runtime_error);

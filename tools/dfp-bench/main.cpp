@@ -45,7 +45,7 @@ Regression gate:
   --report head.json  compare this stored report instead of running
 Exit status: 0 ok, 1 a phase regressed, 2 usage or other error.
 A progress bar goes to stderr when it is a terminal.
-The ISA path can be forced with DFP_ISA=scalar|sse4.2|avx2|avx512.
+DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
 
 // Every "--scene X" / "--scene=X" in order (cli::Args keeps only the last).

@@ -32,7 +32,7 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --quiet             print no trajectory
   --svg plan.svg      draw the scene (lanes, route, agents, static objects, ego history) and the plan
   --branches          with --svg: also the unguided (w=0) and guided (w=1) plans, same seed
-The ISA path can be forced with DFP_ISA=scalar|sse4.2|avx2|avx512.
+DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
 
 std::vector<float> take(const dfp::io::TensorMap& m, const std::string& file, const char* key) {
