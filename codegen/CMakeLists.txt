@@ -7,10 +7,9 @@
 #                     paths, or entries "args=<args.json>" / "sizes=<key=value,...>");
 #                     set to "": no generated kernels (runtime/generated_none.cpp).
 #
-# The model file reader is compiled in directly (runtime/model_file.cpp needs
-# only model/ and the schema): linking the dfp library would make the
-# generator depend on its own output.
-add_executable(dfp-codegen main.cpp ${PROJECT_SOURCE_DIR}/runtime/model_file.cpp)
+# It links dfp_model (sizes, graph, the model file's reader), not the dfp
+# library: that would make the generator depend on its own output.
+add_executable(dfp-codegen main.cpp)
 target_link_libraries(dfp-codegen PRIVATE dfp_model)
 target_include_directories(dfp-codegen PRIVATE "${PROJECT_SOURCE_DIR}")
 

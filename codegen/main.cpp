@@ -25,7 +25,7 @@
 #include "model/graph.h"
 #include "model/format.h"
 #include "model/io/error.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "tools/common/cli.h"
 
 namespace {

@@ -1,5 +1,5 @@
-// Writing the model file (schema/dfp_model.fbs). Reading and verifying it is
-// the runtime's job (runtime/model_file.h).
+// Writing the model file (schema/dfp_model.fbs); model/model_file.h reads and
+// verifies it.
 #pragma once
 
 #include <cstdint>

@@ -9,7 +9,7 @@
 #include <mutex>
 
 #include "model/io/error.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "runtime/generated.h"
 #include "runtime/log.h"
 #include "runtime/model_access.h"

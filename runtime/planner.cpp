@@ -10,7 +10,7 @@
 #include "runtime/executor.h"
 #include "runtime/log.h"
 #include "runtime/model_access.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 
 namespace dfp {
 

@@ -20,7 +20,7 @@
 #include "runtime/executor.h"
 #include "runtime/generated.h"
 #include "runtime/model_access.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "runtime/planner.h"
 #include "runtime/scene.h"
 #include "runtime/team.h"

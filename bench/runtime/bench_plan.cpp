@@ -22,7 +22,7 @@
 #include "kernels/kernels.h"
 #include "model/format.h"
 #include "model/io/readers.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "runtime/planner.h"
 
 namespace {

@@ -13,7 +13,7 @@
 #include "model/export.h"
 #include "model/format.h"
 #include "model/io/readers.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "runtime/planner.h"
 
 namespace dfp::test {

@@ -2,8 +2,9 @@
 # generator of the committed corpus. Built only with DFP_BUILD_FUZZERS=ON by
 # clang with the fuzz preset's flags (CMakePresets.json):
 #   cmake --preset fuzz && cmake --build --preset fuzz      (tools/setup/fuzz.sh runs them)
-# The targets compile runtime/model_file.cpp and runtime/scene.cpp themselves
-# rather than link the dfp library: a parser's fuzzer needs no kernels.
+# The targets link dfp_model (the readers, the model file) and compile
+# runtime/scene.cpp themselves rather than link the dfp library: a parser's
+# fuzzer needs no kernels.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "DFP_BUILD_FUZZERS needs clang (libFuzzer): cmake --preset fuzz")
 endif()
@@ -12,8 +13,7 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "fuzzer-no-link")
                       "(CMAKE_CXX_FLAGS with -fsanitize=fuzzer-no-link,address,undefined)")
 endif()
 
-add_library(dfp_fuzz_entry STATIC entry_points.cpp
-  "${PROJECT_SOURCE_DIR}/runtime/model_file.cpp" "${PROJECT_SOURCE_DIR}/runtime/scene.cpp")
+add_library(dfp_fuzz_entry STATIC entry_points.cpp "${PROJECT_SOURCE_DIR}/runtime/scene.cpp")
 target_include_directories(dfp_fuzz_entry PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp_fuzz_entry PUBLIC dfp_model)
 

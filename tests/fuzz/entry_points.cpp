@@ -4,7 +4,7 @@
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "runtime/scene.h"
 
 namespace dfp::fuzz {

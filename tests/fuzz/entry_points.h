@@ -16,7 +16,7 @@
 
 namespace dfp::fuzz {
 
-// runtime/model_file.h: ModelFile::from_bytes.
+// model/model_file.h: ModelFile::from_bytes.
 bool model_file(const std::uint8_t* data, std::size_t size);
 // model/io/readers.h: io::read_pth (buffer overload).
 bool pth(const std::uint8_t* data, std::size_t size);

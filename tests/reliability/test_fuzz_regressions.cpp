@@ -14,7 +14,7 @@
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 #include "tests/fuzz/entry_points.h"
 
 namespace fs = std::filesystem;

@@ -6,7 +6,7 @@
 #include "model/format.h"
 #include "model/io/tensor.h"
 #include "runtime/generated.h"
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 
 int main(int argc, char** argv) {
   if (argc != 2 || std::string(argv[1]) == "--help") {

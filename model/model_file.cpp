@@ -1,4 +1,4 @@
-#include "runtime/model_file.h"
+#include "model/model_file.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
