@@ -59,7 +59,7 @@ install(TARGETS dfp_shared dfp_static EXPORT dfpTargets
 
 # The public headers: the C and C++ APIs and what they include.
 set(DFP_PUBLIC_HEADERS runtime/dfp.h runtime/planner.h runtime/scene.h runtime/realtime.h model/config.h
-                       model/io/error.h)
+                       model/sizes.inc model/io/error.h)
 if(EXISTS "${PROJECT_SOURCE_DIR}/runtime/phases.inc")
   list(APPEND DFP_PUBLIC_HEADERS runtime/phases.inc)  # PhaseTimes' fields
 endif()

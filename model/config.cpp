@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
 
 #include "model/io/error.h"
 
@@ -16,46 +17,31 @@ namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw Error(msg); }
 
+constexpr SizeField kSizes[] = {
+#define DFP_SIZE(name, dflt, min, max, arch, sig, sig_add) {#name, &Config::name, dflt, min, max, SizeArch::arch, sig, sig_add},
+#include "model/sizes.inc"
+};
+
 // The sizes part of Config::validate(), which parse_args_json also runs before
-// it sizes anything (the state normalisers) by them.
+// it sizes anything (the state normalisers) by them. Every size is bounded
+// first, so the products and relations below cannot overflow int.
 void check_sizes(const Config& c) {
-  const std::pair<const char*, int> positive[] = {
-      {"hidden_dim", c.hidden_dim},       {"num_heads", c.num_heads},
-      {"encoder_depth", c.encoder_depth}, {"decoder_depth", c.decoder_depth},
-      {"agent_num", c.agent_num},         {"time_len", c.time_len},
-      {"lane_num", c.lane_num},           {"lane_len", c.lane_len},
-      {"route_num", c.route_num},         {"route_len", c.route_len},
-      {"future_len", c.future_len},
-  };
-  for (auto& [name, v] : positive)
-    if (v <= 0) fail(std::string("size ") + name + " = " + std::to_string(v) + ": expected a positive number");
-  const std::pair<const char*, int> bounded[] = {
-      {"hidden_dim", c.hidden_dim},       {"num_heads", c.num_heads},
-      {"encoder_depth", c.encoder_depth}, {"decoder_depth", c.decoder_depth},
-      {"agent_num", c.agent_num},         {"time_len", c.time_len},
-      {"static_objects_num", c.static_objects_num},
-      {"lane_num", c.lane_num},           {"lane_len", c.lane_len},
-      {"route_num", c.route_num},         {"route_len", c.route_len},
-      {"future_len", c.future_len},       {"history_len", c.history_len},
-      {"chunk_len", c.chunk_len},         {"chunk_stride", c.chunk_stride},
-      {"predicted_neighbor_num", c.predicted_neighbor_num},
-  };
-  for (auto& [name, v] : bounded)
-    if (v > kMaxSize)
-      fail(std::string("size ") + name + " = " + std::to_string(v) + ": expected at most " + std::to_string(kMaxSize));
-  if (std::int64_t(c.route_num) * c.route_len > kMaxSize)
-    fail("route_num * route_len = " + std::to_string(std::int64_t(c.route_num) * c.route_len) +
-         ": expected at most " + std::to_string(kMaxSize) + " route points");
-  if (c.static_objects_num < 0)
-    fail("size static_objects_num = " + std::to_string(c.static_objects_num) + ": expected >= 0");
+  for (const SizeField& f : kSizes) {
+    const int v = c.*f.member;
+    if (v < f.min || v > f.max)
+      fail(std::string("size ") + f.name + " = " + std::to_string(v) + ": expected " + std::to_string(f.min) + " .. " +
+           std::to_string(f.max));
+  }
+#define DFP_SIZE_PRODUCT(a, b, max, what)                                                                 \
+  if (std::int64_t(c.a) * c.b > (max))                                                                    \
+    fail(#a " * " #b " = " + std::to_string(std::int64_t(c.a) * c.b) + ": expected at most " #max " " what);
+#include "model/sizes.inc"
   if (c.hidden_dim % c.num_heads != 0)
     fail("hidden_dim = " + std::to_string(c.hidden_dim) + " is not divisible by num_heads = " + std::to_string(c.num_heads));
-  if (c.lane_len < 1) fail("lane_len must be >= 1");
   if (c.arch == Arch::dfp) {
-    if (c.chunk_len <= 0) fail("size chunk_len = " + std::to_string(c.chunk_len) + ": expected a positive number");
-    if (c.chunk_stride <= 0 || c.chunk_stride > c.chunk_len)
+    if (c.chunk_stride > c.chunk_len)
       fail("chunk_stride = " + std::to_string(c.chunk_stride) + ": expected 1 .. chunk_len = " + std::to_string(c.chunk_len));
-    if (c.history_len < 0 || c.history_len % c.chunk_len != 0)
+    if (c.history_len % c.chunk_len != 0)
       fail("history_len = " + std::to_string(c.history_len) + " does not divide into chunks of chunk_len = " +
            std::to_string(c.chunk_len));
     if (c.history_len >= c.time_len)
@@ -66,7 +52,7 @@ void check_sizes(const Config& c) {
            std::to_string(c.future_len - c.chunk_len) + " is not a non-negative multiple of chunk_stride = " +
            std::to_string(c.chunk_stride));
   } else {
-    if (c.predicted_neighbor_num < 0 || c.predicted_neighbor_num > c.agent_num)
+    if (c.predicted_neighbor_num > c.agent_num)
       fail("predicted_neighbor_num = " + std::to_string(c.predicted_neighbor_num) + ": expected 0 .. agent_num = " +
            std::to_string(c.agent_num));
   }
@@ -76,6 +62,15 @@ void check_sizes(const Config& c) {
 
 void Config::validate() const {
   check_sizes(*this);
+  std::uint64_t weight_bytes = 0;
+  for (const TensorSpec& t : expected_tensors(*this)) {
+    std::uint64_t n = 4;
+    for (std::int64_t d : t.shape) n *= std::uint64_t(d);  // bounded sizes: no overflow
+    weight_bytes += n;
+  }
+  if (weight_bytes > kMaxWeightBytes)
+    fail("the weights of these sizes need " + std::to_string(weight_bytes) + " bytes: expected at most " +
+         std::to_string(kMaxWeightBytes) + " (a model file is one FlatBuffers buffer, under 2 GiB)");
   if (arch == Arch::dfp) {
     if (state_normalizer.size() != 1)
       fail("dfp: expected 1 state normaliser (ego), got " + std::to_string(state_normalizer.size()));
@@ -93,8 +88,8 @@ void Config::validate() const {
   for (auto& n : state_normalizer)
     for (float s : n.std)
       if (!(s > 0.0f)) fail("state_normalizer.std: expected every value > 0, got " + std::to_string(s));
-  if (sampler.steps < 1 || sampler.steps > 1000)
-    fail("diffusion_steps = " + std::to_string(sampler.steps) + ": expected 1 .. 1000");
+  if (sampler.steps < 1 || sampler.steps > kMaxSteps)
+    fail("diffusion_steps = " + std::to_string(sampler.steps) + ": expected 1 .. " + std::to_string(kMaxSteps));
   // Non-finite statistics or sampler values would plan NaN trajectories
   // without an error (a model file carries them all).
   auto finite = [](const std::vector<float>& v, const std::string& what) {
@@ -120,15 +115,18 @@ void Config::validate() const {
 }
 
 std::string Config::signature() const {
-  std::ostringstream s;
-  s << arch_name(arch) << "-D" << hidden_dim << "-H" << num_heads << "-E" << encoder_depth << "-L" << decoder_depth
-    << "-A" << agent_num << "x" << time_len << "-S" << static_objects_num << "-M" << lane_num << "x" << lane_len << "-R"
-    << route_num << "x" << route_len << "-F" << future_len;
-  if (arch == Arch::dfp)
-    s << "-h" << history_len << "-c" << chunk_len << "-s" << chunk_stride;
-  else
-    s << "-P" << dp_agents();
-  return s.str();
+  std::string s = arch_name(arch);
+  for (const SizeField& f : kSizes)
+    if (f.used_by(arch)) s += f.sig + std::to_string(this->*f.member + f.sig_add);
+  return s;
+}
+
+StaticTable<SizeField> size_fields() { return {kSizes, std::size(kSizes)}; }
+
+const SizeField* find_size(std::string_view name) {
+  for (const SizeField& f : kSizes)
+    if (name == f.name) return &f;
+  return nullptr;
 }
 
 ObservationKeys observation_keys(Arch a) {
@@ -224,31 +222,20 @@ Config parse_args_json(const std::string& text, const std::string& name) {
     if (!t.is_string() || t.get<std::string>() != "x_start")
       fail(name + ": diffusion_model_type = " + t.dump() + ", expected \"x_start\"");
   }
-  c.hidden_dim = get_int(j, "hidden_dim", name);
-  c.num_heads = get_int(j, "num_heads", name);
-  c.encoder_depth = get_int(j, "encoder_depth", name);
-  c.decoder_depth = get_int(j, "decoder_depth", name);
-  c.agent_num = get_int(j, "agent_num", name);
-  c.time_len = get_int(j, "time_len", name);
-  c.static_objects_num = get_int(j, "static_objects_num", name);
-  c.lane_num = get_int(j, "lane_num", name);
-  c.lane_len = get_int(j, "lane_len", name);
-  c.route_num = get_int(j, "route_num", name);
-  c.route_len = get_int(j, "route_len", name);
-  c.future_len = get_int(j, "future_len", name);
+  for (const SizeField& f : kSizes) {
+    if (f.used_by(c.arch))
+      c.*f.member = f.arch == SizeArch::dfp ? get_int_or(j, f.name, f.dflt, name) : get_int(j, f.name, name);
+    else if (f.arch == SizeArch::dp)
+      c.*f.member = 0;  // a DFP model has no predicted neighbours
+  }
+  if (c.arch == Arch::dfp && !j.contains("chunk_stride")) c.chunk_stride = c.chunk_len;
   const std::pair<const char*, int> dims[] = {
       {"agent_state_dim", kAgentFeatures}, {"static_objects_state_dim", kStaticFeatures},
       {"lane_state_dim", kLaneFeatures},   {"route_state_dim", kLaneFeatures}};
   for (auto& [key, want] : dims)
     if (j.contains(key) && get_int(j, key, name) != want)
       fail(name + ": " + key + " = " + std::to_string(get_int(j, key, name)) + ", expected " + std::to_string(want));
-  if (c.arch == Arch::dp) {
-    c.predicted_neighbor_num = get_int(j, "predicted_neighbor_num", name);
-  } else {
-    c.predicted_neighbor_num = 0;
-    c.history_len = get_int_or(j, "history_len", 20, name);
-    c.chunk_len = get_int_or(j, "chunk_len", 20, name);
-    c.chunk_stride = get_int_or(j, "chunk_stride", c.chunk_len, name);
+  if (c.arch == Arch::dfp) {
     c.sampler.cfg_weight = float(get_num_or(j, "cfg_weight", 0.2, name));
     c.sampler.history_anneal_beta = float(get_num_or(j, "history_anneal_beta", 2.0, name));
   }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace dfp {
@@ -24,13 +25,11 @@ inline constexpr int kPreprojHidden = 512;
 inline constexpr int kTimeFeatures = 256;   // sinusoidal features of the timestep embedder
 inline constexpr int kAgentFeatures = 11, kStaticFeatures = 10, kLaneFeatures = 12, kEgoFeatures = 10;
 
-// The bound on every size (and on route_num * route_len): far above any real
-// model, low enough that no size arithmetic in int overflows.
-inline constexpr int kMaxSize = 65536;
-
 struct Normalizer {
   std::vector<float> mean, std;
 };
+
+inline constexpr int kMaxSteps = 1000;  // denoising steps, a model's default or a plan's
 
 struct SamplerDefaults {
   int steps = 10;
@@ -43,12 +42,9 @@ struct SamplerDefaults {
 
 struct Config {
   Arch arch = Arch::dfp;
-  int hidden_dim = 192, num_heads = 6, encoder_depth = 3, decoder_depth = 3;
-  int agent_num = 32, time_len = 21, static_objects_num = 5;
-  int lane_num = 70, lane_len = 20, route_num = 25, route_len = 20;
-  int future_len = 80;
-  int history_len = 20, chunk_len = 20, chunk_stride = 20;  // DFP
-  int predicted_neighbor_num = 10;                          // DP
+  // hidden_dim, num_heads, ... predicted_neighbor_num (model/sizes.inc).
+#define DFP_SIZE(name, dflt, ...) int name = dflt;
+#include "model/sizes.inc"
   // DFP: one entry (ego). DP: one per predicted agent (P entries).
   std::vector<Normalizer> state_normalizer;
   // Keyed by the .npz key.
@@ -64,14 +60,45 @@ struct Config {
   int token_dim() const { return arch == Arch::dfp ? 4 * chunk_len : (1 + future_len) * 4; }
   int denoiser_tokens() const { return arch == Arch::dfp ? dfp_tokens() : dp_agents(); }
 
-  // Every size positive, heads divide D, chunks divide the history and the
-  // future, predicted neighbours <= agents; throws dfp::Error naming the
-  // numbers otherwise.
+  // Every size within its limits (model/sizes.inc), heads divide D, chunks
+  // divide the history and the future, predicted neighbours <= agents, the
+  // weights under kMaxWeightBytes, finite normalisers and sampler defaults;
+  // throws dfp::Error naming the size or value otherwise.
   void validate() const;
   // "dfp-D192-H6-E3-L3-A32x21-S5-M70x20-R25x20-F80-h20-c20-s20" — the key of
   // the generated-kernel registry: every size that changes a kernel.
   std::string signature() const;
 };
+
+// A view of a static table. A C++17 stand-in for std::span (the header is
+// part of the installed API).
+template <class T>
+struct StaticTable {
+  const T* first;
+  std::size_t count;
+  const T* begin() const { return first; }
+  const T* end() const { return first + count; }
+  std::size_t size() const { return count; }
+};
+
+// One entry of model/sizes.inc, for code that walks the sizes at run time
+// (validation, args.json, dfp-export's flags, dfp-codegen's sizes=).
+enum class SizeArch { all, dfp, dp };
+struct SizeField {
+  const char* name;
+  int Config::*member;
+  int dflt, min, max;
+  SizeArch arch;
+  const char* sig;  // Config::signature() prints sig, then value + sig_add
+  int sig_add;
+  bool used_by(Arch a) const { return arch == SizeArch::all || (arch == SizeArch::dfp) == (a == Arch::dfp); }
+};
+StaticTable<SizeField> size_fields();
+const SizeField* find_size(std::string_view name);  // nullptr if there is none of that name
+
+// Bounds of what the sizes may need together (docs/reliability.md, "Limits"):
+// the weights of a model must fit one FlatBuffers buffer.
+inline constexpr std::uint64_t kMaxWeightBytes = (std::uint64_t(1) << 31) - (std::uint64_t(1) << 24);
 
 // Reads DP's args.json (plus the DFP keys). Missing sizes, unknown
 // architecture, diffusion_model_type other than x_start, misshaped normaliser
@@ -86,14 +113,7 @@ struct ObservationKey {
   bool normalized;  // has stats in args.json
 };
 // A view of a static table: no allocation (plan() validates scenes with it).
-// A C++17 stand-in for std::span (the header is part of the installed API).
-struct ObservationKeys {
-  const ObservationKey* first;
-  std::size_t count;
-  const ObservationKey* begin() const { return first; }
-  const ObservationKey* end() const { return first + count; }
-  std::size_t size() const { return count; }
-};
+using ObservationKeys = StaticTable<ObservationKey>;
 ObservationKeys observation_keys(Arch a);
 
 struct TensorSpec {

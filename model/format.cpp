@@ -51,10 +51,17 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   b.ForceDefaults(true);  // every scalar stored, so tools and tests can read and patch it in place
   // Tensors: data vectors first (force_align 64), sorted by name for lookup.
   std::vector<flatbuffers::Offset<fb::Tensor>> tensors;
+  std::map<std::size_t, flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>>> data_of_size;  // share_data
   for (auto& s : specs) {
     const auto& t = w.at(s.name);
-    b.ForceVectorAlignment(t.data.size() * 4, 1, std::size_t(options.data_alignment));
-    auto data = b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), t.data.size() * 4);
+    const std::size_t bytes = t.data.size() * 4;
+    flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>> data;
+    if (auto it = data_of_size.find(bytes); options.share_data && it != data_of_size.end()) {
+      data = it->second;
+    } else {
+      b.ForceVectorAlignment(bytes, 1, std::size_t(options.data_alignment));
+      data = data_of_size[bytes] = b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), bytes);
+    }
     auto shape = b.CreateVector(s.shape);
     auto name = b.CreateString(s.name);
     tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::F32, data));
@@ -62,22 +69,8 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   auto tensor_vec = b.CreateVectorOfSortedTables(&tensors);
 
   fb::SizesBuilder sb(b);
-  sb.add_hidden_dim(c.hidden_dim);
-  sb.add_num_heads(c.num_heads);
-  sb.add_encoder_depth(c.encoder_depth);
-  sb.add_decoder_depth(c.decoder_depth);
-  sb.add_agent_num(c.agent_num);
-  sb.add_time_len(c.time_len);
-  sb.add_static_objects_num(c.static_objects_num);
-  sb.add_lane_num(c.lane_num);
-  sb.add_lane_len(c.lane_len);
-  sb.add_route_num(c.route_num);
-  sb.add_route_len(c.route_len);
-  sb.add_future_len(c.future_len);
-  sb.add_history_len(c.history_len);
-  sb.add_chunk_len(c.chunk_len);
-  sb.add_chunk_stride(c.chunk_stride);
-  sb.add_predicted_neighbor_num(c.predicted_neighbor_num);
+#define DFP_SIZE(name, ...) sb.add_##name(c.name);
+#include "model/sizes.inc"
   auto sizes = sb.Finish();
 
   std::vector<flatbuffers::Offset<fb::Normalizer>> state, obs;

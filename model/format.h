@@ -31,6 +31,10 @@ using Weights = std::map<std::string, WeightTensor>;
 struct WriteOptions {
   std::uint32_t schema_version = kSchemaVersion;
   int data_alignment = 64;
+  // Test-only: every tensor of one byte size points at the data of the first
+  // of that size (the format allows it), which keeps a fuzz seed of tiny
+  // sizes small (tests/fuzz/make_seeds.cpp passes all-zero weights).
+  bool share_data = false;
 };
 std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
                                            std::vector<std::string>* ignored = nullptr,

@@ -125,29 +125,10 @@ void ModelFile::load(const std::string& name) {
     default:
       throw Error(f + ": unknown architecture " + std::to_string(int(m->architecture())) + " (expected 0 = DFP or 1 = DP)");
   }
-  c.hidden_dim = s->hidden_dim();
-  c.num_heads = s->num_heads();
-  c.encoder_depth = s->encoder_depth();
-  c.decoder_depth = s->decoder_depth();
-  c.agent_num = s->agent_num();
-  c.time_len = s->time_len();
-  c.static_objects_num = s->static_objects_num();
-  c.lane_num = s->lane_num();
-  c.lane_len = s->lane_len();
-  c.route_num = s->route_num();
-  c.route_len = s->route_len();
-  c.future_len = s->future_len();
-  c.history_len = s->history_len();
-  c.chunk_len = s->chunk_len();
-  c.chunk_stride = s->chunk_stride();
-  c.predicted_neighbor_num = s->predicted_neighbor_num();
-  // Bound every size before anything is computed from it (overflow-safe
-  // products below): the largest sane model is far inside these.
-  const int bounded[] = {c.hidden_dim, c.num_heads, c.encoder_depth, c.decoder_depth, c.agent_num, c.time_len,
-                         c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len, c.future_len,
-                         c.history_len, c.chunk_len, c.chunk_stride, c.predicted_neighbor_num};
-  for (int x : bounded)
-    if (x < 0 || x > 65536) throw Error(f + ": size " + std::to_string(x) + " out of range (expected 0 .. 65536)");
+  // Every size (model/sizes.inc); validate() below bounds them before
+  // anything is computed from them.
+#define DFP_SIZE(name, ...) c.name = s->name();
+#include "model/sizes.inc"
   if (m->state_normalizer())
     for (const auto* n : *m->state_normalizer()) c.state_normalizer.push_back({floats(n->mean()), floats(n->std())});
   if (m->observation_normalizer())

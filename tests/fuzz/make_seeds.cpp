@@ -19,10 +19,8 @@
 #include <vector>
 
 #include "model/format.h"
-#include "model/graph.h"
 #include "model/io/error.h"
 #include "runtime/scene.h"
-#include "schema/dfp_model_generated.h"
 #include "tests/fuzz/entry_points.h"
 #include "tests/io/io_test_util.h"
 
@@ -67,69 +65,18 @@ Config tiny_config(Arch arch) {
   return c;
 }
 
-// As build_model_file (model/format.cpp) lays the file out, with one shared
-// data vector per distinct tensor byte size.
+// A model file as dfp-export writes it, with all-zero weights whose tensors
+// of one byte size share one data vector (WriteOptions::share_data).
 std::vector<std::uint8_t> shared_data_model(const Config& c) {
-  flatbuffers::FlatBufferBuilder b(1 << 20);
-  b.ForceDefaults(true);
-  std::map<std::size_t, flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>>> data_of_size;
-  std::vector<flatbuffers::Offset<fb::Tensor>> tensors;
+  Weights zeros;
   for (const auto& s : expected_tensors(c)) {
-    std::size_t bytes = 4;
-    for (auto d : s.shape) bytes *= std::size_t(d);
-    auto it = data_of_size.find(bytes);
-    if (it == data_of_size.end()) {
-      b.ForceVectorAlignment(bytes, 1, 64);
-      std::vector<std::uint8_t> zeros(bytes, 0);
-      it = data_of_size.emplace(bytes, b.CreateVector(zeros)).first;
-    }
-    auto shape = b.CreateVector(s.shape);
-    auto name = b.CreateString(s.name);
-    tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::F32, it->second));
+    std::size_t numel = 1;
+    for (auto d : s.shape) numel *= std::size_t(d);
+    zeros[s.name] = {s.shape, std::vector<float>(numel, 0.0f)};
   }
-  auto tensor_vec = b.CreateVectorOfSortedTables(&tensors);
-  fb::SizesBuilder sb(b);
-  sb.add_hidden_dim(c.hidden_dim);
-  sb.add_num_heads(c.num_heads);
-  sb.add_encoder_depth(c.encoder_depth);
-  sb.add_decoder_depth(c.decoder_depth);
-  sb.add_agent_num(c.agent_num);
-  sb.add_time_len(c.time_len);
-  sb.add_static_objects_num(c.static_objects_num);
-  sb.add_lane_num(c.lane_num);
-  sb.add_lane_len(c.lane_len);
-  sb.add_route_num(c.route_num);
-  sb.add_route_len(c.route_len);
-  sb.add_future_len(c.future_len);
-  sb.add_history_len(c.history_len);
-  sb.add_chunk_len(c.chunk_len);
-  sb.add_chunk_stride(c.chunk_stride);
-  sb.add_predicted_neighbor_num(c.predicted_neighbor_num);
-  auto sizes = sb.Finish();
-  std::vector<flatbuffers::Offset<fb::Normalizer>> state, obs;
-  for (std::size_t i = 0; i < c.state_normalizer.size(); ++i)
-    state.push_back(fb::CreateNormalizerDirect(b, c.arch == Arch::dfp ? "ego" : ("agent_" + std::to_string(i)).c_str(),
-                                               &c.state_normalizer[i].mean, &c.state_normalizer[i].std));
-  for (auto& [key, n] : c.observation_normalizer) obs.push_back(fb::CreateNormalizerDirect(b, key.c_str(), &n.mean, &n.std));
-  auto state_vec = b.CreateVector(state);
-  auto obs_vec = b.CreateVectorOfSortedTables(&obs);
-  auto sampler = fb::CreateSamplerDefaults(b, c.sampler.steps, c.sampler.cfg_weight, c.sampler.history_anneal_beta,
-                                           c.sampler.init_noise_std, c.sampler.t_0, c.sampler.t_max);
-  std::vector<flatbuffers::Offset<fb::Block>> blocks;
-  for (const auto& blk : build_graph(c)) {
-    std::vector<flatbuffers::Offset<fb::Op>> ops;
-    for (const auto& op : blk.ops) ops.push_back(fb::CreateOpDirect(b, fb::OpKind(op.kind), op.param.c_str(), &op.dims));
-    blocks.push_back(fb::CreateBlockDirect(b, blk.name.c_str(), fb::Stage(blk.stage), fb::BlockKind(blk.kind),
-                                           blk.prefix.c_str(), blk.tokens, blk.width, blk.hidden, blk.out, blk.heads,
-                                           fb::Activation(blk.activation), &ops));
-  }
-  auto graph = fb::CreateGraphDirect(b, &blocks);
-  auto model = fb::CreateModel(b, kSchemaVersion, c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP,
-                               sizes, state_vec, obs_vec, sampler, tensor_vec, graph,
-                               b.CreateString("dfp-fuzz-seeds (shared data)"), b.CreateString(c.signature()));
-  fb::FinishModelBuffer(b, model);
-  const std::uint8_t* p = b.GetBufferPointer();
-  return {p, p + b.GetSize()};
+  WriteOptions o;
+  o.share_data = true;
+  return build_model_file(c, zeros, "dfp-fuzz-seeds (shared data)", nullptr, o);
 }
 
 // Named *.dfp.bin: the repository ignores *.dfp (built model files).

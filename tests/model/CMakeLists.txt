@@ -1,1 +1,1 @@
-dfp_add_test(test_model SOURCES test_config.cpp test_export.cpp LIBS dfp)
+dfp_add_test(test_model SOURCES test_config.cpp test_export.cpp test_sizes.cpp LIBS dfp)

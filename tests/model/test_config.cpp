@@ -95,6 +95,14 @@ TEST_CASE("args.json errors name the key and the expected value") {
   CHECK(err("{not json") .rfind("args.json: not valid JSON", 0) == 0);
 }
 
+TEST_CASE("the signatures of the default sizes") {
+  // The generated kernels' registry key (a new size changes it for every model).
+  CHECK(Config{}.signature() == "dfp-D192-H6-E3-L3-A32x21-S5-M70x20-R25x20-F80-h20-c20-s20");
+  Config dp;
+  dp.arch = Arch::dp;
+  CHECK(dp.signature() == "dp-D192-H6-E3-L3-A32x21-S5-M70x20-R25x20-F80-P11");
+}
+
 TEST_CASE("overlapping chunks are accepted and counted") {
   Config c = read_args_json(test::data("dfp_small/args.json"));
   c.chunk_stride = 10;

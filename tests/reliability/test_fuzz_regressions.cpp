@@ -97,14 +97,16 @@ TEST_CASE("each regression input gets its own clear error") {
   }
   // Found by review, confirmed by the fuzz targets (UBSan signed overflow,
   // std::length_error), kept as regressions.
+  // route_num = route_len = 65536 overflowed int in route_num * route_len; the
+  // sizes' limits (model/sizes.inc) now stop it first.
   CHECK(error_of(load_model, regression("model_file/route_points_overflow.dfp.bin")) ==
-        "m.dfp: route_num * route_len = 4294967296: expected at most 65536 route points");
+        "m.dfp: size route_num = 65536: expected 1 .. 1024");
   CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_int_max.json")) ==
-        "args.json: size predicted_neighbor_num = 2147483647: expected at most 65536");
+        "args.json: size predicted_neighbor_num = 2147483647: expected 0 .. 1024");
   CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_negative.json")) ==
-        "args.json: predicted_neighbor_num = -5: expected 0 .. agent_num = 2");
+        "args.json: size predicted_neighbor_num = -5: expected 0 .. 1024");
   CHECK(error_of(parse_args, regression("args_json/history_len_int_max.json")) ==
-        "args.json: size history_len = 2147483647: expected at most 65536");
+        "args.json: size history_len = 2147483647: expected 0 .. 1024");
   CHECK(error_of(parse_args, regression("args_json/hidden_dim_wraps_to_16.json")) ==
         "args.json: 'hidden_dim' = 4294967312 does not fit a 32-bit integer");
   // Review: 16-18 KB deflated pickles that repeat one opcode took 1.2-1.5 GB

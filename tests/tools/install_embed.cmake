@@ -50,7 +50,7 @@ expect_in("${out}" "readelf -d libdfp.so" "Library soname: [${soname}]")
 # Only the public API: no internal header, and none that names an internal type.
 file(GLOB_RECURSE headers RELATIVE "${prefix}/include/dfp" "${prefix}/include/dfp/*")
 list(SORT headers)
-set(public model/config.h model/io/error.h runtime/dfp.h runtime/planner.h runtime/realtime.h runtime/scene.h)
+set(public model/config.h model/io/error.h model/sizes.inc runtime/dfp.h runtime/planner.h runtime/realtime.h runtime/scene.h)
 if(EXISTS "${prefix}/include/dfp/runtime/phases.inc")
   list(APPEND public runtime/phases.inc)
   list(SORT public)

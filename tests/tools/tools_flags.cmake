@@ -1,4 +1,5 @@
-# cmake -DBENCH=... -DPLAN=... -DEXPORT=... [-DSOAK=...] -DCODEGEN=... -DMODEL=tiny.dfp -DWORK=dir -P tools_flags.cmake
+# cmake -DBENCH=... -DPLAN=... -DEXPORT=... [-DSOAK=...] -DCODEGEN=... -DSIZES=model/sizes.inc -DMODEL=tiny.dfp
+#       -DWORK=dir -P tools_flags.cmake
 # Every tool's integer and float flags are parsed strictly (tools/common/cli.h):
 # a value that would wrap, is out of range, NaN or has trailing characters is a
 # usage error naming the flag and the range, never a plan with a wrapped value.
@@ -30,12 +31,32 @@ expect_error(2 "option --threshold (a percentage like 5%) expects a number in 0 
              "${BENCH}" ${M} --runs 2 --threshold inf%)
 expect_error(2 "option --cores (CPU numbers like 0,1) expects an integer in 0 .. 1023, got '4294967296'"
              "${BENCH}" ${M} --runs 2 --cores 0,4294967296)
-expect_error(2 "option --hidden_dim expects an integer in 0 .. 65536, got '4294967312'"
+expect_error(2 "option --hidden_dim expects an integer in 1 .. 4096, got '4294967312'"
              "${EXPORT}" --random --hidden_dim 4294967312 -o "${WORK}/never.dfp")
 expect_error(2 "option --seed expects an integer in 0 .. 9223372036854775807, got '-1'"
              "${EXPORT}" --random --seed -1 -o "${WORK}/never.dfp")
-expect_error(1 "sizes: hidden_dim expects an integer in 0 .. 65536, got '4294967312'"
+expect_error(1 "sizes: hidden_dim expects an integer in 1 .. 4096, got '4294967312'"
              "${CODEGEN}" -o "${WORK}/never" sizes=arch=dfp,hidden_dim=4294967312)
+# Every size of the list is a dfp-export flag and a dfp-codegen sizes= key
+# with the list's limits.
+file(STRINGS "${SIZES}" size_lines REGEX "^DFP_SIZE\\(")
+list(LENGTH size_lines n)
+if(n LESS 16)
+  message(FATAL_ERROR "${SIZES}: read ${n} sizes")
+endif()
+foreach(line IN LISTS size_lines)
+  if(NOT line MATCHES "^DFP_SIZE\\( *([a-z_0-9]+), *(-?[0-9]+), *(-?[0-9]+), *(-?[0-9]+),")
+    message(FATAL_ERROR "cannot read '${line}'")
+  endif()
+  set(name ${CMAKE_MATCH_1})
+  set(range "${CMAKE_MATCH_3} .. ${CMAKE_MATCH_4}")
+  math(EXPR over "${CMAKE_MATCH_4} + 1")
+  expect_error(2 "option --${name} expects an integer in ${range}, got '${over}'"
+               "${EXPORT}" --random --${name} ${over} -o "${WORK}/never.dfp")
+  expect_error(1 "sizes: ${name} expects an integer in ${range}, got '${over}'"
+               "${CODEGEN}" -o "${WORK}/never" sizes=arch=dfp,${name}=${over})
+endforeach()
+
 if(SOAK)
   expect_error(2 "option --max-seconds expects a number in 0 .. 10000000, got 'nan'" "${SOAK}" ${M} --max-seconds nan)
   expect_error(2 "option --p99-bound expects a number in 1 .. 1000, got '-1'" "${SOAK}" ${M} --p99-bound -1)

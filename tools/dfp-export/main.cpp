@@ -11,36 +11,24 @@
 
 namespace {
 
-const char* kUsage = R"(usage:
+// The sizes come from model/sizes.inc, with their limits.
+std::string usage() {
+  std::string u = R"(usage:
   dfp-export --args args.json --weights model.pth|model.safetensors -o model.dfp
   dfp-export --random [--args args.json | --arch dfp|dp] [--<size> N ...] [--seed S] -o model.dfp
 
 Sizes (override args.json or the defaults, DP's published configuration):
-  --hidden_dim --num_heads --encoder_depth --decoder_depth --agent_num --time_len
-  --static_objects_num --lane_num --lane_len --route_num --route_len --future_len
-  --history_len --chunk_len --chunk_stride --predicted_neighbor_num --diffusion_steps
-Random weights plan nonsense trajectories: they are for timing and testing.
 )";
-
-int* size_field(dfp::Config& c, const std::string& n) {
-  if (n == "hidden_dim") return &c.hidden_dim;
-  if (n == "num_heads") return &c.num_heads;
-  if (n == "encoder_depth") return &c.encoder_depth;
-  if (n == "decoder_depth") return &c.decoder_depth;
-  if (n == "agent_num") return &c.agent_num;
-  if (n == "time_len") return &c.time_len;
-  if (n == "static_objects_num") return &c.static_objects_num;
-  if (n == "lane_num") return &c.lane_num;
-  if (n == "lane_len") return &c.lane_len;
-  if (n == "route_num") return &c.route_num;
-  if (n == "route_len") return &c.route_len;
-  if (n == "future_len") return &c.future_len;
-  if (n == "history_len") return &c.history_len;
-  if (n == "chunk_len") return &c.chunk_len;
-  if (n == "chunk_stride") return &c.chunk_stride;
-  if (n == "predicted_neighbor_num") return &c.predicted_neighbor_num;
-  if (n == "diffusion_steps") return &c.sampler.steps;
-  return nullptr;
+  char line[160];
+  for (const dfp::SizeField& f : dfp::size_fields()) {
+    std::snprintf(line, sizeof line, "  --%-24s %d .. %d, default %d%s\n", f.name, f.min, f.max, f.dflt,
+                  f.arch == dfp::SizeArch::dfp ? " (DFP)" : f.arch == dfp::SizeArch::dp ? " (DP)" : "");
+    u += line;
+  }
+  std::snprintf(line, sizeof line, "  --%-24s 1 .. %d, default 10\n", "diffusion_steps", dfp::kMaxSteps);
+  u += line;
+  u += "Random weights plan nonsense trajectories: they are for timing and testing.\n";
+  return u;
 }
 
 }  // namespace
@@ -49,7 +37,7 @@ int main(int argc, char** argv) {
   try {
     dfp::cli::Args a(argc, argv, {"random", "help"});
     if (a.has("help") || argc == 1) {
-      std::cout << kUsage;
+      std::cout << usage();
       return a.has("help") ? 0 : 2;
     }
     const std::string out = a.has("o") ? a.get("o") : a.get("output");
@@ -71,7 +59,8 @@ int main(int argc, char** argv) {
         if (c.arch == dfp::Arch::dfp) c.predicted_neighbor_num = 0;
       }
       for (auto& [k, v] : a.all()) {
-        if (int* f = size_field(c, k)) *f = int(a.integer(k, *f, 0, dfp::kMaxSize));
+        if (const dfp::SizeField* f = dfp::find_size(k)) c.*f->member = int(a.integer(k, 0, f->min, f->max));
+        else if (k == "diffusion_steps") c.sampler.steps = int(a.integer(k, 0, 1, dfp::kMaxSteps));
         else if (k != "random" && k != "args" && k != "arch" && k != "seed" && k != "o" && k != "output")
           throw std::invalid_argument("unknown option --" + k);
       }
@@ -102,7 +91,7 @@ int main(int argc, char** argv) {
     }
     return 0;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "dfp-export: " << e.what() << "\n" << kUsage;
+    std::cerr << "dfp-export: " << e.what() << "\n" << usage();
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "dfp-export: " << e.what() << "\n";
