@@ -38,35 +38,10 @@ const char* kUsage = R"(usage:
       path/to/model.dfp          the sizes of a model file
       args=path/to/args.json     the sizes of a checkpoint's args.json
       sizes=key=value,...        Config defaults changed by the given sizes
-                                 (arch=dfp|dp, hidden_dim, num_heads, encoder_depth,
-                                 decoder_depth, agent_num, time_len, static_objects_num,
-                                 lane_num, lane_len, route_num, route_len, future_len,
-                                 history_len, chunk_len, chunk_stride, predicted_neighbor_num)
+                                 (arch=dfp|dp and the sizes of model/sizes.inc: hidden_dim,
+                                 num_heads, encoder_depth, decoder_depth, agent_num, ...)
   Writes DIR/gen_set_<i>.cpp per model, DIR/kernel_sets.inc and DIR/registry.cpp.
 )";
-
-int* size_field(dfp::Config& c, const std::string& k) {
-  static const std::map<std::string, int dfp::Config::*> f = {
-      {"hidden_dim", &dfp::Config::hidden_dim},
-      {"num_heads", &dfp::Config::num_heads},
-      {"encoder_depth", &dfp::Config::encoder_depth},
-      {"decoder_depth", &dfp::Config::decoder_depth},
-      {"agent_num", &dfp::Config::agent_num},
-      {"time_len", &dfp::Config::time_len},
-      {"static_objects_num", &dfp::Config::static_objects_num},
-      {"lane_num", &dfp::Config::lane_num},
-      {"lane_len", &dfp::Config::lane_len},
-      {"route_num", &dfp::Config::route_num},
-      {"route_len", &dfp::Config::route_len},
-      {"future_len", &dfp::Config::future_len},
-      {"history_len", &dfp::Config::history_len},
-      {"chunk_len", &dfp::Config::chunk_len},
-      {"chunk_stride", &dfp::Config::chunk_stride},
-      {"predicted_neighbor_num", &dfp::Config::predicted_neighbor_num},
-  };
-  auto it = f.find(k);
-  return it == f.end() ? nullptr : &(c.*(it->second));
-}
 
 dfp::Config parse_sizes(const std::string& spec) {
   dfp::Config c;
@@ -82,8 +57,8 @@ dfp::Config parse_sizes(const std::string& spec) {
       if (v == "dfp") c.arch = dfp::Arch::dfp;
       else if (v == "dp") c.arch = dfp::Arch::dp;
       else throw dfp::Error("sizes: arch '" + v + "', expected dfp or dp");
-    } else if (int* f = size_field(c, k)) {
-      *f = int(dfp::cli::parse_integer(v, "sizes: " + k, 0, dfp::kMaxSize));
+    } else if (const dfp::SizeField* f = dfp::find_size(k)) {
+      c.*f->member = int(dfp::cli::parse_integer(v, "sizes: " + k, f->min, f->max));
       stride |= k == "chunk_stride";
     } else {
       throw dfp::Error("sizes: unknown size '" + k + "'");
