@@ -40,8 +40,8 @@ std::string not_a_model_hint(const std::string& path) {
     what = "a pickle (a legacy PyTorch checkpoint; re-save it with torch.save)";
   if (what.empty()) return "";
   return "; it looks like " + what +
-         ", not a dfp model file: convert a checkpoint with `dfp-export --args args.json --weights model.pth|"
-         "model.safetensors -o model.dfp` and load model.dfp";
+         ": convert a checkpoint with `dfp-export --args args.json --weights model.pth|model.safetensors -o "
+         "model.dfp` and load model.dfp";
 }
 
 }  // namespace

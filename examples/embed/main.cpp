@@ -7,15 +7,20 @@
 // "perception" arrays, plans into the same Plan, and checks the deadline.
 // Nothing is allocated inside the loop: every allocation function (malloc,
 // calloc, realloc, aligned_alloc, posix_memalign, memalign, valloc and
-// operator new, which calls malloc) is counted to prove it. At the end it
+// operator new, which calls malloc) is counted to prove it (operator new
+// alone in an AddressSanitizer build, whose runtime owns malloc). At the end it
 // prints the deadline misses, the latency percentiles and the CPU time the
-// planner used outside plan() (its threads' spin before they sleep).
+// planner's threads used outside plan() (their spin before they sleep).
 //
 //   dfp-embed --model model.dfp [--scene scene.npz] [--cycles 100] [--period-ms 100]
 //             [--deadline-ms 100] [--threads 2] [--no-pin] [--pin-caller] [--spin-us 50]
 //
 // C++17, built against an installed dfp (find_package(dfp)): see CMakeLists.txt.
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -24,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,7 +37,17 @@
 #include "model/io/error.h"
 #include "runtime/planner.h"
 
-// ---- allocation counter (glibc) --------------------------------------------
+// ---- allocation counter ----------------------------------------------------
+// glibc's allocation functions, interposed; under AddressSanitizer (which
+// owns malloc) only operator new, on top of ASan's malloc.
+#if defined(__SANITIZE_ADDRESS__)
+#define DFP_EMBED_COUNTS "operator new (AddressSanitizer build)"
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DFP_EMBED_COUNTS "operator new (AddressSanitizer build)"
+#endif
+#endif
+
 namespace {
 std::atomic<bool> g_counting{false};
 std::atomic<long> g_allocations{0};
@@ -40,6 +56,19 @@ void note() {
 }
 }  // namespace
 
+#ifdef DFP_EMBED_COUNTS
+void* operator new(std::size_t n) {
+  note();
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#else
+#define DFP_EMBED_COUNTS "malloc, calloc, realloc, aligned_alloc, posix_memalign, memalign, valloc, operator new"
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -77,6 +106,7 @@ int posix_memalign(void** p, std::size_t al, std::size_t n) {
   return *p ? 0 : ENOMEM;
 }
 }
+#endif
 
 namespace {
 
@@ -115,11 +145,54 @@ double percentile(const std::vector<double>& sorted, double p) {
   return i + 1 >= sorted.size() ? sorted.back() : sorted[i] + (pos - double(i)) * (sorted[i + 1] - sorted[i]);
 }
 
-// CPU time of the whole process (every thread), milliseconds.
-double process_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+// The CPU clocks of the planner's own threads: every thread of this process
+// but the calling one, found in /proc/self/task once they exist. A thread's
+// CPU clock is exact also while it runs on another CPU (the process clock
+// would count a running thread's time only at the next scheduler tick).
+// Their sleeps are their voluntary context switches (/proc/self/task/<tid>/status,
+// re-read through a descriptor opened once: no allocation in the loop).
+struct PlannerThreads {
+  std::vector<clockid_t> clocks;
+  std::vector<int> status;  // file descriptors
+};
+
+PlannerThreads planner_threads() {
+  PlannerThreads t;
+  DIR* dir = opendir("/proc/self/task");
+  if (!dir) return t;
+  const long self = syscall(SYS_gettid);
+  while (const dirent* e = readdir(dir)) {
+    const long tid = std::strtol(e->d_name, nullptr, 10);
+    if (tid <= 0 || tid == self) continue;
+    // glibc's pthread_getcpuclockid for a thread id: (~tid << 3) | CPUCLOCK_PERTHREAD | CPUCLOCK_SCHED.
+    t.clocks.push_back(clockid_t((~static_cast<unsigned>(tid) << 3) | 4u | 2u));
+    const std::string path = "/proc/self/task/" + std::to_string(tid) + "/status";
+    t.status.push_back(open(path.c_str(), O_RDONLY));
+  }
+  closedir(dir);
+  return t;
+}
+
+double cpu_ms(const PlannerThreads& t) {
+  double ms = 0;
+  for (clockid_t c : t.clocks) {
+    timespec ts{};
+    if (clock_gettime(c, &ts) == 0) ms += double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+  }
+  return ms;
+}
+
+long sleeps(const PlannerThreads& t) {
+  long n = 0;
+  for (int fd : t.status) {
+    char buf[4096];
+    const ssize_t got = fd < 0 ? -1 : pread(fd, buf, sizeof buf - 1, 0);
+    if (got <= 0) continue;
+    buf[got] = '\0';
+    const char* at = std::strstr(buf, "\nvoluntary_ctxt_switches:");
+    if (at) n += std::strtol(at + std::strlen("\nvoluntary_ctxt_switches:"), nullptr, 10);
+  }
+  return n;
 }
 
 }  // namespace
@@ -178,7 +251,9 @@ int main(int argc, char** argv) {
     planner.plan(scene, options, plan);  // sizes every buffer of `plan`
     std::vector<double> latency_ms(std::size_t(cycles), 0.0), wake_late_ms(std::size_t(cycles), 0.0);
     long misses = 0;
-    double cpu_in_plans = 0;
+    const PlannerThreads workers = planner_threads();
+    double cpu_between = 0;  // the planner's threads' CPU time outside plan()
+    long sleeps_in_plans = 0;
 
     // ---- the loop: no allocation from here ----
     using Clock = std::chrono::steady_clock;
@@ -187,30 +262,32 @@ int main(int argc, char** argv) {
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
     g_counting.store(true);
     const auto start = Clock::now() + period;
-    const double cpu_start = process_cpu_ms();
+    double returned = cpu_ms(workers);
     for (long k = 0; k < cycles; ++k) {
       const auto release = start + k * period;
       std::this_thread::sleep_until(release);
       const auto t0 = Clock::now();
-      const double c0 = process_cpu_ms();
+      cpu_between += cpu_ms(workers) - returned;
+      const long s0 = sleeps(workers);
       refresh(k + 1);
       planner.plan(scene, options, plan);
-      cpu_in_plans += process_cpu_ms() - c0;
       const auto t1 = Clock::now();
+      returned = cpu_ms(workers);
+      sleeps_in_plans += sleeps(workers) - s0;
       latency_ms[std::size_t(k)] = std::chrono::duration<double, std::milli>(t1 - t0).count();
       wake_late_ms[std::size_t(k)] = std::chrono::duration<double, std::milli>(t0 - release).count();
       if (t1 > release + deadline) ++misses;
       // ... hand plan.ego to the controller ...
     }
     std::this_thread::sleep_until(start + cycles * period);  // the last cycle's idle part
+    cpu_between += cpu_ms(workers) - returned;
     const double loop_s = std::chrono::duration<double>(Clock::now() - start).count();
-    const double cpu_between = process_cpu_ms() - cpu_start - cpu_in_plans;
     g_counting.store(false);
     const long allocations = g_allocations.load();
     // A planner with no plan to run: its threads sleep.
-    const double idle0 = process_cpu_ms();
+    const double idle0 = cpu_ms(workers);
     std::this_thread::sleep_for(std::chrono::seconds(1));
-    const double idle_ms = process_cpu_ms() - idle0;
+    const double idle_ms = cpu_ms(workers) - idle0;
 
     // ---- report ----
     std::sort(latency_ms.begin(), latency_ms.end());
@@ -227,9 +304,11 @@ int main(int argc, char** argv) {
     std::printf("latency [ms]: min %.3f  p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n", latency_ms.front(),
                 percentile(latency_ms, 50), percentile(latency_ms, 90), percentile(latency_ms, 99), latency_ms.back());
     std::printf("wake-up lateness [ms]: p50 %.3f  max %.3f\n", percentile(wake_late_ms, 50), wake_late_ms.back());
-    std::printf("CPU time outside plan(): %.3f ms per second of the loop; idle planner: %.3f ms in 1 s\n",
-                cpu_between / loop_s, idle_ms);
-    std::printf("heap allocations inside the loop: %ld\n", allocations);
+    std::printf("planner threads' CPU time outside plan(): %.3f ms per second of the loop (%.1f us per cycle); "
+                "with no plan: %.3f ms in 1 s\n",
+                cpu_between / loop_s, cpu_between * 1e3 / double(cycles), idle_ms);
+    std::printf("planner threads' sleeps inside plan(): %.2f per plan\n", double(sleeps_in_plans) / double(cycles));
+    std::printf("heap allocations inside the loop: %ld (counted: %s)\n", allocations, DFP_EMBED_COUNTS);
     std::printf("last plan: %zu points, end (%.2f, %.2f) m\n", plan.ego.size(), double(plan.ego.back().x),
                 double(plan.ego.back().y));
     return 0;

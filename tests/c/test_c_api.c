@@ -214,8 +214,8 @@ int main(int argc, char** argv) {
   EXPECT(dfp_model_load("/nonexistent.dfp", err, sizeof err) == NULL);
   EXPECT(strcmp(err, "/nonexistent.dfp: cannot open: No such file or directory") == 0);
   EXPECT(dfp_model_load(argv[4], err, sizeof err) == NULL);
-  EXPECT(strstr(err, "; it looks like a JSON file (DP's args.json?), not a dfp model file: convert a checkpoint "
-                     "with `dfp-export") != NULL);
+  EXPECT(strstr(err, "; it looks like a JSON file (DP's args.json?): convert a checkpoint with `dfp-export") !=
+         NULL);
   m = dfp_model_load(argv[1], err, sizeof err);
   EXPECT(m != NULL);
   if (!m) {

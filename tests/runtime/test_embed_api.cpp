@@ -72,7 +72,7 @@ std::string stderr_of(F&& f) {
 
 TEST_CASE("a checkpoint, an args.json or a scene given as a model file says to run dfp-export") {
   const std::string advice =
-      ", not a dfp model file: convert a checkpoint with `dfp-export --args args.json --weights "
+      ": convert a checkpoint with `dfp-export --args args.json --weights "
       "model.pth|model.safetensors -o model.dfp` and load model.dfp";
   for (const auto& [file, what] : std::vector<std::pair<std::string, std::string>>{
            {"dfp_small/model.safetensors", "a safetensors checkpoint"},

@@ -46,3 +46,10 @@ add_test(NAME tools_flags
                  -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp
                  -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/tools_flags.cmake")
 set_tests_properties(tools_flags PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 60)
+
+# dfp-plan's output formats, warnings and errors, and the README's picture example.
+add_test(NAME tools_plan_cli
+         COMMAND "${CMAKE_COMMAND}" -DPLAN=$<TARGET_FILE:dfp-plan> -DEXPORT=$<TARGET_FILE:dfp-export>
+                 -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp -DDATA=${DFP_TEST_DATA} -DWORK=${DFP_TOOLS_TEST_DIR}
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/plan_cli.cmake")
+set_tests_properties(tools_plan_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 120)

@@ -80,7 +80,10 @@ separate_arguments(pc_flags UNIX_COMMAND "${pc_flags}")
 step("pkg-config --static" "${CMAKE_COMMAND}" -E env "PKG_CONFIG_PATH=${libdir}/pkgconfig" "${PKG_CONFIG}" --static
      --libs dfp)
 expect_in("${out}" "pkg-config --static --libs dfp" "-ldfp" "-lzip" "-lstdc++" "-lpthread")
-step("cc examples/c (C99, pkg-config)" "${CC}" -std=c99 -pedantic -Wall -Wextra -Werror
+# A sanitizer build's test environment passes its flags (CMakePresets.json):
+# the program must link the sanitizer runtime the libraries need.
+separate_arguments(env_flags UNIX_COMMAND "$ENV{CXXFLAGS} $ENV{LDFLAGS}")
+step("cc examples/c (C99, pkg-config)" "${CC}" -std=c99 -pedantic -Wall -Wextra -Werror ${env_flags}
      "${SOURCE_DIR}/examples/c/main.c" ${pc_flags} "-Wl,-rpath,${libdir}" -o "${WORK}/dfp-embed-c")
 step("dfp-embed-c" "${WORK}/dfp-embed-c" "${WORK}/tiny.dfp" - 2)
 message(STATUS "dfp-embed-c:\n${out}")
@@ -119,5 +122,5 @@ foreach(variant "17;OFF" "20;ON")
        --threads 2)
   message(STATUS "dfp-embed (C++${std}, static ${static}):\n${out}")
   expect_in("${out}" "dfp-embed" "3 cycles at 50 ms" "deadline misses" "latency [ms]: min"
-            "heap allocations inside the loop: 0" "CPU time outside plan(): ")
+            "heap allocations inside the loop: 0" "planner threads' CPU time outside plan(): ")
 endforeach()

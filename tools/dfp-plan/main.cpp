@@ -3,6 +3,7 @@
 // debugging; --repeat N times N plans and prints a latency summary; --svg
 // draws the scene and the plan (--branches: also both CFG branches alone).
 #include <algorithm>
+#include <charconv>
 #include <cstring>
 #include <chrono>
 #include <cmath>
@@ -11,18 +12,20 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "kernels/kernels.h"
 #include "model/io/error.h"
 #include "model/io/readers.h"
 #include "runtime/planner.h"
+#include "runtime/team.h"
 #include "tools/common/cli.h"
 #include "tools/common/svg.h"
 
 namespace {
 
 const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | --worst-case] [options]
-  --json out.json     write {"trajectory": [{"t", "x", "y", "heading"}, ...], ...}
-  --csv out.csv       write rows t,x,y,heading (DP: agent,t,x,y,heading)
+  --json out.json     write the plan as JSON ("-": to stdout, the text then goes to stderr):
+                      {"trajectory": [{"t", "x", "y", "heading"}, ...], "units", "sampler",
+                       "signature", "timing_ms", ...; DP: "neighbors": [{"agent_slot", "trajectory"}]}
+  --csv out.csv       write rows t,x,y,heading (DP: agent_slot,t,x,y,heading; -1 = the ego)
   --seed S            seed of the noise generator (default 0)
   --w W --beta B --steps K --sigma-init S   override the model's sampler defaults
   --noise tape.npz    use a noise tape (DFP: x_T, eps_u, eps_g; DP: eps) instead of the generator
@@ -32,6 +35,7 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --quiet             print no trajectory
   --svg plan.svg      draw the scene (lanes, route, agents, static objects, ego history) and the plan
   --branches          with --svg: also the unguided (w=0) and guided (w=1) plans, same seed
+Numbers are written in their shortest form that reads back as the same float.
 DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
 
@@ -55,6 +59,73 @@ dfp::io::RawTensor stack(const std::vector<std::vector<float>>& rows, std::vecto
   for (const auto& r : rows) all.insert(all.end(), r.begin(), r.end());
   inner.insert(inner.begin(), std::int64_t(rows.size()));
   return raw(all, inner);
+}
+
+// The shortest decimal that reads back as the same float ("0.1", not
+// 0.100000001): for JSON as the double nearest to it (which nlohmann prints
+// the same way), for CSV as text.
+std::string shortest(float v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+double json_number(float v) {
+  const std::string s = shortest(v);
+  double d = 0;
+  std::from_chars(s.data(), s.data() + s.size(), d);
+  return d;
+}
+
+nlohmann::json points_json(const std::vector<dfp::TrajectoryPoint>& tr) {
+  nlohmann::json arr = nlohmann::json::array();
+  for (const auto& p : tr)
+    arr.push_back({{"t", json_number(p.t)},
+                   {"x", json_number(p.x)},
+                   {"y", json_number(p.y)},
+                   {"heading", json_number(p.heading)}});
+  return arr;
+}
+
+// The plan, what produced it and how long it took.
+nlohmann::json plan_document(const dfp::Config& c, const dfp::Planner& planner, const dfp::PlanOptions& opt,
+                             const std::string& noise, const dfp::Plan& plan, const dfp::PhaseTimes& t) {
+  const bool dfp = c.arch == dfp::Arch::dfp;
+  nlohmann::json j;
+  j["architecture"] = dfp::arch_name(c.arch);
+  j["signature"] = c.signature();
+  j["seed"] = opt.seed;
+  j["units"] = {{"t", "s after the current step"}, {"x", "m, ego frame, forward"}, {"y", "m, ego frame, left"},
+                {"heading", "rad, counter-clockwise from x"}, {"timing_ms", "ms"}};
+  nlohmann::json sampler = {{"steps", opt.steps.value_or(c.sampler.steps)},
+                            {"init_noise_std", json_number(opt.init_noise_std.value_or(c.sampler.init_noise_std))},
+                            {"seed", opt.seed},
+                            {"noise", noise}};
+  if (dfp) {
+    sampler["cfg_weight"] = json_number(opt.cfg_weight.value_or(c.sampler.cfg_weight));
+    sampler["history_anneal_beta"] = json_number(opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta));
+  }
+  j["sampler"] = sampler;
+  auto ms = [](double v) { return std::round(v * 1e6) / 1e6; };  // to the nanosecond: 0.154188, not 0.15418800000000002
+  nlohmann::json timing = {{"normalise", ms(t.normalise)}, {"encoder", ms(t.encoder)}, {"caches", ms(t.caches)},
+                           {"solver", ms(t.solver)},       {"stitch", ms(t.stitch)},   {"total", ms(t.total)}};
+  double denoiser = 0;
+  for (int k = 0; k < t.calls; ++k) denoiser += t.denoiser[k];
+  timing["denoiser_sum"] = ms(denoiser);
+  timing["denoiser_calls"] = t.calls;
+  j["timing_ms"] = timing;
+  j["planner"] = {{"threads", planner.threads()}, {"isa", planner.isa()}, {"kernels", planner.kernel_path()}};
+  j["trajectory"] = points_json(plan.ego);
+  if (!dfp) {
+    // Predicted neighbour i is the agent in slot i of neighbor_agents_past.
+    j["neighbors"] = nlohmann::json::array();
+    for (std::size_t n = 0; n < plan.neighbors.size(); ++n)
+      j["neighbors"].push_back({{"agent_slot", n}, {"trajectory", points_json(plan.neighbors[n])}});
+  }
+  return j;
+}
+
+void log_to_stderr(dfp::LogLevel level, const char* message, void*) {
+  std::fprintf(stderr, "dfp-plan: %s%s\n", level == dfp::LogLevel::warning ? "warning: " : "", message);
 }
 
 // ---- the picture (--svg) ---------------------------------------------------
@@ -271,6 +342,10 @@ int main(int argc, char** argv) {
             "noise", "dump", "threads", "repeat", "quiet", "svg", "branches"});
     if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
     if (!a.has("model")) throw std::invalid_argument("missing --model");
+    dfp::set_log_handler(log_to_stderr);
+    // With the JSON on stdout, every other line goes to stderr.
+    const bool json_stdout = a.get("json") == "-";
+    std::FILE* text = json_stdout ? stderr : stdout;
     auto model = dfp::Model::load(a.get("model"));
     const dfp::Config& c = model->config();
     dfp::Scene scene;
@@ -283,13 +358,26 @@ int main(int argc, char** argv) {
 
     dfp::PlannerOptions po;
     po.threads = int(a.integer("threads", 2, 1, 64));
-    dfp::Planner planner(model, po);
+    if (const std::size_t cpus = dfp::allowed_cpus().size(); std::size_t(po.threads) > cpus)
+      std::fprintf(stderr,
+                   "dfp-plan: warning: --threads %d is more than the %zu CPUs this process may use: threads will "
+                   "share CPUs and the latency suffers\n",
+                   po.threads, cpus);
+    if (c.arch == dfp::Arch::dp)
+      for (const char* flag : {"w", "beta"})
+        if (a.has(flag))
+          std::fprintf(stderr,
+                       "dfp-plan: warning: --%s does not apply to a DP model (DP samples without classifier-free "
+                       "guidance or history annealing): ignored\n",
+                       flag);
     dfp::PlanOptions opt;
     opt.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
     if (a.has("w")) opt.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
     if (a.has("beta")) opt.history_anneal_beta = float(a.number("beta", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
     if (a.has("sigma-init")) opt.init_noise_std = float(a.number("sigma-init", 0, 0, dfp::cli::kFloatMax));
     if (a.has("steps")) opt.steps = int(a.integer("steps", 10, 1, 1000));
+    po.max_steps = std::max(opt.steps.value_or(0), 0);  // the caches sized for --steps (0: the default)
+    dfp::Planner planner(model, po);
     dfp::NoiseTape tape;
     if (a.has("noise")) {
       const std::string f = a.get("noise");
@@ -307,7 +395,10 @@ int main(int argc, char** argv) {
     if (a.has("dump")) opt.trace = &trace;
 
     dfp::Plan plan;
+    dfp::PhaseTimes times;
+    opt.profile = &times;
     planner.plan(scene, opt, plan);
+    opt.profile = nullptr;
 
     const long repeat = a.integer("repeat", 0, 0, 10000000);
     if (repeat > 0) {
@@ -321,52 +412,48 @@ int main(int argc, char** argv) {
       }
       std::sort(ms.begin(), ms.end());
       auto pct = [&](double p) { return ms[std::min(ms.size() - 1, std::size_t(p / 100.0 * double(ms.size())))]; };
-      std::printf("latency over %ld plans (%d threads, %s path): min %.3f ms  p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n",
-                  repeat, planner.threads(), dfp::kernels::isa_name(dfp::kernels::active_isa()), ms.front(), pct(50),
-                  pct(90), pct(99), ms.back());
+      std::fprintf(text,
+                   "latency over %ld plans (%d threads, %s path): min %.3f ms  p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n",
+                   repeat, planner.threads(), planner.isa(), ms.front(), pct(50), pct(90), pct(99), ms.back());
     }
 
     if (!a.has("quiet")) {
-      std::printf("%s plan, %zu points (t [s], x [m], y [m], heading [rad]):\n", dfp::arch_name(c.arch),
-                  plan.ego.size());
+      std::fprintf(text, "%s plan, %zu points (t [s], x [m], y [m], heading [rad]):\n", dfp::arch_name(c.arch),
+                   plan.ego.size());
       for (std::size_t i = 0; i < plan.ego.size(); i += (i + 10 < plan.ego.size() ? 10 : 1)) {
         const auto& p = plan.ego[i];
-        std::printf("  t %4.1f  x %9.3f  y %9.3f  heading %7.4f\n", double(p.t), double(p.x), double(p.y),
-                    double(p.heading));
+        std::fprintf(text, "  t %4.1f  x %9.3f  y %9.3f  heading %7.4f\n", double(p.t), double(p.x), double(p.y),
+                     double(p.heading));
         if (i + 1 == plan.ego.size()) break;
         if (i + 10 >= plan.ego.size()) i = plan.ego.size() - 2;
       }
     }
-    auto points = [](const std::vector<dfp::TrajectoryPoint>& tr) {
-      nlohmann::json arr = nlohmann::json::array();
-      for (const auto& p : tr) arr.push_back({{"t", p.t}, {"x", p.x}, {"y", p.y}, {"heading", p.heading}});
-      return arr;
-    };
     if (a.has("json")) {
-      nlohmann::json j;
-      j["architecture"] = dfp::arch_name(c.arch);
-      j["signature"] = c.signature();
-      j["seed"] = opt.seed;
-      j["trajectory"] = points(plan.ego);
-      if (c.arch == dfp::Arch::dp) {
-        j["neighbors"] = nlohmann::json::array();
-        for (const auto& n : plan.neighbors) j["neighbors"].push_back(points(n));
+      const std::string noise = a.has("noise") ? "tape " + a.get("noise") : "generator";
+      const std::string doc = plan_document(c, planner, opt, noise, plan, times).dump(1);
+      if (json_stdout) {
+        std::cout << doc << "\n" << std::flush;
+        if (!std::cout) throw dfp::Error("stdout: write failed");
+      } else {
+        std::ofstream f(a.get("json"));
+        f << doc << "\n";
+        if (!f) throw dfp::Error(a.get("json") + ": write failed");
       }
-      std::ofstream f(a.get("json"));
-      f << j.dump(1) << "\n";
-      if (!f) throw dfp::Error(a.get("json") + ": write failed");
     }
     if (a.has("csv")) {
       std::ofstream f(a.get("csv"));
+      auto row = [&f](const dfp::TrajectoryPoint& p) {
+        f << shortest(p.t) << "," << shortest(p.x) << "," << shortest(p.y) << "," << shortest(p.heading) << "\n";
+      };
       if (c.arch == dfp::Arch::dfp) {
         f << "t,x,y,heading\n";
-        for (const auto& p : plan.ego) f << p.t << "," << p.x << "," << p.y << "," << p.heading << "\n";
+        for (const auto& p : plan.ego) row(p);
       } else {
-        f << "agent,t,x,y,heading\n";
-        for (const auto& p : plan.ego) f << 0 << "," << p.t << "," << p.x << "," << p.y << "," << p.heading << "\n";
+        // agent_slot: the neighbour's slot in neighbor_agents_past; -1 = the ego.
+        f << "agent_slot,t,x,y,heading\n";
+        for (const auto& p : plan.ego) f << -1 << ",", row(p);
         for (std::size_t n = 0; n < plan.neighbors.size(); ++n)
-          for (const auto& p : plan.neighbors[n])
-            f << n + 1 << "," << p.t << "," << p.x << "," << p.y << "," << p.heading << "\n";
+          for (const auto& p : plan.neighbors[n]) f << n << ",", row(p);
       }
       if (!f) throw dfp::Error(a.get("csv") + ": write failed");
     }

@@ -1,0 +1,117 @@
+# cmake -DPLAN=dfp-plan -DEXPORT=dfp-export -DMODEL=tiny.dfp -DDATA=tests/data -DWORK=dir -P plan_cli.cmake
+# dfp-plan as a user meets it: JSON on stdout with units, sampler settings,
+# signature and timing, shortest float forms, DP neighbours by agent slot,
+# warnings for options that do not apply, files that are not model files,
+# unknown scene keys, a DFP_ISA the CPU cannot run, and the README's
+# picture example as written.
+function(run expect_rc)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL expect_rc)
+    string(REPLACE ";" " " cmd "${ARGN}")
+    message(FATAL_ERROR "`${cmd}` exited ${rc}, expected ${expect_rc}\nstdout:\n${out}\nstderr:\n${err}")
+  endif()
+  set(out "${out}" PARENT_SCOPE)
+  set(err "${err}" PARENT_SCOPE)
+endfunction()
+function(expect_in text)
+  foreach(what IN LISTS ARGN)
+    string(FIND "${text}" "${what}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "expected '${what}' in:\n${text}")
+    endif()
+  endforeach()
+endfunction()
+function(expect_not_in text what)
+  string(FIND "${text}" "${what}" at)
+  if(NOT at EQUAL -1)
+    message(FATAL_ERROR "did not expect '${what}' in:\n${text}")
+  endif()
+endfunction()
+
+# --json -: the document alone on stdout, the text on stderr.
+run(0 "${PLAN}" --model "${MODEL}" --worst-case --threads 1 --seed 5 --steps 30 --json -)
+expect_in("${err}" "dfp plan, 80 points")
+string(JSON arch GET "${out}" architecture)
+string(JSON sig GET "${out}" signature)
+string(JSON steps GET "${out}" sampler steps)
+string(JSON w GET "${out}" sampler cfg_weight)
+string(JSON seed GET "${out}" sampler seed)
+string(JSON noise GET "${out}" sampler noise)
+string(JSON unit GET "${out}" units x)
+string(JSON calls GET "${out}" timing_ms denoiser_calls)
+string(JSON total GET "${out}" timing_ms total)
+string(JSON n LENGTH "${out}" trajectory)
+string(JSON t0 GET "${out}" trajectory 0 t)
+if(NOT arch STREQUAL "dfp" OR NOT sig MATCHES "^dfp-D64-" OR NOT steps EQUAL 30 OR NOT seed EQUAL 5
+   OR NOT noise STREQUAL "generator" OR NOT unit MATCHES "^m, ego frame" OR NOT calls EQUAL 31 OR NOT total GREATER 0
+   OR NOT n EQUAL 80)
+  message(FATAL_ERROR "dfp-plan --json -: ${arch} ${sig} steps ${steps} seed ${seed} noise ${noise} unit '${unit}' "
+                      "calls ${calls} total ${total} points ${n}\n${out}")
+endif()
+# Shortest round-trip form: 0.1 s and w 0.2, not 0.10000000149011612.
+expect_in("${out}" "\"t\": 0.1," "\"cfg_weight\": 0.2,")
+expect_not_in("${out}" "0000000")
+run(0 "${PLAN}" --model "${MODEL}" --worst-case --threads 1 --quiet --csv "${WORK}/plan.csv")
+file(STRINGS "${WORK}/plan.csv" csv LIMIT_COUNT 2)
+list(GET csv 1 first)
+if(NOT first MATCHES "^0\\.1,-?[0-9.e-]+,-?[0-9.e-]+,-?[0-9.e-]+$")
+  message(FATAL_ERROR "plan.csv: first row '${first}'")
+endif()
+
+# DP: neighbours by agent slot; --w and --beta do not apply (a warning).
+run(0 "${EXPORT}" --random --arch dp --hidden_dim 32 --num_heads 2 --encoder_depth 1 --decoder_depth 1 --agent_num 4
+    --lane_num 3 --route_num 1 --predicted_neighbor_num 3 -o "${WORK}/tiny-dp.dfp")
+run(0 "${PLAN}" --model "${WORK}/tiny-dp.dfp" --worst-case --threads 1 --quiet --w 0.5 --beta 1 --json -
+    --csv "${WORK}/plan-dp.csv")
+expect_in("${err}" "dfp-plan: warning: --w does not apply to a DP model"
+          "dfp-plan: warning: --beta does not apply to a DP model")
+string(JSON nn LENGTH "${out}" neighbors)
+string(JSON slot2 GET "${out}" neighbors 2 agent_slot)
+string(JSON np LENGTH "${out}" neighbors 2 trajectory)
+string(JSON has_w ERROR_VARIABLE no_w GET "${out}" sampler cfg_weight)
+if(NOT nn EQUAL 3 OR NOT slot2 EQUAL 2 OR NOT np EQUAL 80 OR NOT no_w)
+  message(FATAL_ERROR "DP JSON: ${nn} neighbours, slot ${slot2}, ${np} points, cfg_weight '${has_w}'\n${out}")
+endif()
+file(STRINGS "${WORK}/plan-dp.csv" dp_csv)
+list(GET dp_csv 0 header)
+list(GET dp_csv 1 ego_row)
+list(GET dp_csv 81 neighbor_row)
+if(NOT header STREQUAL "agent_slot,t,x,y,heading" OR NOT ego_row MATCHES "^-1,0\\.1," OR NOT neighbor_row MATCHES "^0,0\\.1,")
+  message(FATAL_ERROR "plan-dp.csv: ${header} / ${ego_row} / ${neighbor_row}")
+endif()
+
+# More threads than CPUs: a warning, and the plan.
+run(0 "${PLAN}" --model "${MODEL}" --worst-case --threads 64 --quiet)
+expect_in("${err}" "dfp-plan: warning: --threads 64 is more than the ")
+
+# Not a model file: say to run dfp-export.
+foreach(f "dfp_small/model.safetensors" "dfp_small/args.json" "dfp_small/model.pth")
+  run(1 "${PLAN}" --model "${DATA}/${f}" --worst-case)
+  expect_in("${err}" "${DATA}/${f}: " "; it looks like " ": convert a checkpoint with `dfp-export --args args.json")
+endforeach()
+
+# A scene with a key no model reads (dfp-plan --dump's tensors) is an error naming it.
+run(0 "${PLAN}" --model "${MODEL}" --worst-case --threads 1 --quiet --dump "${WORK}/dump.npz")
+run(1 "${PLAN}" --model "${MODEL}" --scene "${WORK}/dump.npz")
+expect_in("${err}" "${WORK}/dump.npz: unknown scene key 'C' (a dfp model reads ego_current_state, ")
+
+# DFP_ISA naming no path: the Planner's error, exit 1 (not an abort).
+run(1 "${CMAKE_COMMAND}" -E env DFP_ISA=bogus "${PLAN}" --model "${MODEL}" --worst-case --threads 2 --quiet)
+expect_in("${err}" "dfp-plan: Planner: DFP_ISA=\"bogus\" names no ISA path")
+
+# The README's picture example ("Latency regressions and pictures"), as written, from the source tree.
+get_filename_component(source "${DATA}/../.." ABSOLUTE)
+get_filename_component(tools "${PLAN}" DIRECTORY)
+set(B "${tools}")
+execute_process(COMMAND "${B}/dfp-export" --args tests/data/dfp_small/args.json
+                        --weights tests/data/dfp_small/model.safetensors -o "${WORK}/dfp_small.dfp"
+                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE e)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "README example: dfp-export failed\n${e}")
+endif()
+execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_small.dfp" --scene tests/data/dfp_small/scene_1.npz
+                        --svg "${WORK}/readme-plan.svg" --branches
+                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/readme-plan.svg")
+  message(FATAL_ERROR "README example: dfp-plan failed (${rc})\n${o}\n${e}")
+endif()
