@@ -4,7 +4,7 @@
 #   lib/libdfp.a                                 the same code as one static archive
 #   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
 #   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static
-#   include/dfp/runtime/{dfp.h,planner.h,scene.h,realtime.h}, include/dfp/model/{config.h,io/error.h}
+#   include/dfp/runtime/{dfp.h,planner.h,scene.h,realtime.h}, include/dfp/model/{config.h,sizes.inc,io/error.h}
 #   bin/dfp-*                                    the tools
 #   share/doc/dfp/scene.md                       the scene format
 #
