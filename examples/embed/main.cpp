@@ -37,76 +37,7 @@
 #include "model/io/error.h"
 #include "runtime/planner.h"
 
-// ---- allocation counter ----------------------------------------------------
-// glibc's allocation functions, interposed; under AddressSanitizer (which
-// owns malloc) only operator new, on top of ASan's malloc.
-#if defined(__SANITIZE_ADDRESS__)
-#define DFP_EMBED_COUNTS "operator new (AddressSanitizer build)"
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define DFP_EMBED_COUNTS "operator new (AddressSanitizer build)"
-#endif
-#endif
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void note() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-#ifdef DFP_EMBED_COUNTS
-void* operator new(std::size_t n) {
-  note();
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#else
-#define DFP_EMBED_COUNTS "malloc, calloc, realloc, aligned_alloc, posix_memalign, memalign, valloc, operator new"
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void* __libc_valloc(std::size_t);
-
-void* malloc(std::size_t n) {
-  note();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t a, std::size_t b) {
-  note();
-  return __libc_calloc(a, b);
-}
-void* realloc(void* p, std::size_t n) {
-  note();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(std::size_t al, std::size_t n) {
-  note();
-  return __libc_memalign(al, n);
-}
-void* memalign(std::size_t al, std::size_t n) {
-  note();
-  return __libc_memalign(al, n);
-}
-void* valloc(std::size_t n) {
-  note();
-  return __libc_valloc(n);
-}
-int posix_memalign(void** p, std::size_t al, std::size_t n) {
-  note();
-  *p = __libc_memalign(al, n);
-  return *p ? 0 : ENOMEM;
-}
-}
-#endif
+#include "count_allocations.h"  // every allocation function, counted
 
 namespace {
 
@@ -260,7 +191,7 @@ int main(int argc, char** argv) {
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(period_ms));
     const auto deadline =
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
-    g_counting.store(true);
+    count_allocations::counting.store(true);
     const auto start = Clock::now() + period;
     double returned = cpu_ms(workers);
     for (long k = 0; k < cycles; ++k) {
@@ -282,8 +213,8 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_until(start + cycles * period);  // the last cycle's idle part
     cpu_between += cpu_ms(workers) - returned;
     const double loop_s = std::chrono::duration<double>(Clock::now() - start).count();
-    g_counting.store(false);
-    const long allocations = g_allocations.load();
+    count_allocations::counting.store(false);
+    const long allocations = count_allocations::calls.load();
     // A planner with no plan to run: its threads sleep.
     const double idle0 = cpu_ms(workers);
     std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -308,7 +239,7 @@ int main(int argc, char** argv) {
                 "with no plan: %.3f ms in 1 s\n",
                 cpu_between / loop_s, cpu_between * 1e3 / double(cycles), idle_ms);
     std::printf("planner threads' sleeps inside plan(): %.2f per plan\n", double(sleeps_in_plans) / double(cycles));
-    std::printf("heap allocations inside the loop: %ld (counted: %s)\n", allocations, DFP_EMBED_COUNTS);
+    std::printf("heap allocations inside the loop: %ld (counted: %s)\n", allocations, count_allocations::kCounted);
     std::printf("last plan: %zu points, end (%.2f, %.2f) m\n", plan.ego.size(), double(plan.ego.back().x),
                 double(plan.ego.back().y));
     return 0;

@@ -1,7 +1,8 @@
 // plan() allocates nothing and creates no thread once the planner is
 // constructed and has planned once (the Plan's vectors get their size).
 // malloc and friends, operator new (which calls malloc in libstdc++) and
-// pthread_create are interposed and counted while `counting` is set.
+// pthread_create are interposed and counted while `counting` is set
+// (examples/embed/count_allocations.h, the counter dfp-embed uses).
 #include <doctest/doctest.h>
 #include <dlfcn.h>
 #include <pthread.h>
@@ -15,47 +16,15 @@
 
 #include "tests/common/cases.h"
 
+#include "examples/embed/count_allocations.h"  // malloc and friends, counted
+
 namespace {
-std::atomic<bool> counting{false};
-std::atomic<long> allocations{0}, threads_created{0};
-void note() {
-  if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
-}
+std::atomic<long> threads_created{0};
 }  // namespace
 
 extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-
-void* malloc(std::size_t n) {
-  note();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t a, std::size_t b) {
-  note();
-  return __libc_calloc(a, b);
-}
-void* realloc(void* p, std::size_t n) {
-  note();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(std::size_t al, std::size_t n) {
-  note();
-  return __libc_memalign(al, n);
-}
-void* memalign(std::size_t al, std::size_t n) {
-  note();
-  return __libc_memalign(al, n);
-}
-int posix_memalign(void** p, std::size_t al, std::size_t n) {
-  note();
-  *p = __libc_memalign(al, n);
-  return *p ? 0 : ENOMEM;
-}
 int pthread_create(pthread_t* t, const pthread_attr_t* a, void* (*f)(void*), void* arg) {
-  if (counting.load()) threads_created.fetch_add(1);
+  if (count_allocations::counting.load()) threads_created.fetch_add(1);
   using Fn = int (*)(pthread_t*, const pthread_attr_t*, void* (*)(void*), void*);
   static Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "pthread_create"));
   return real(t, a, f, arg);
@@ -71,12 +40,12 @@ struct Counted {
 };
 template <class F>
 Counted count(F&& f) {
-  allocations = 0;
+  count_allocations::calls = 0;
   threads_created = 0;
-  counting = true;
+  count_allocations::counting = true;
   f();
-  counting = false;
-  return {allocations.load(), threads_created.load()};
+  count_allocations::counting = false;
+  return {count_allocations::calls.load(), threads_created.load()};
 }
 
 }  // namespace

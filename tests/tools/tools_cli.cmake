@@ -1,20 +1,6 @@
 # cmake -DBENCH=dfp-bench -DPLAN=dfp-plan -DMODEL=tiny.dfp -DWORK=dir -P tools_cli.cmake
 # Runs the tools as a user would and checks exit codes and outputs.
-function(run expect_rc)
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL expect_rc)
-    string(REPLACE ";" " " cmd "${ARGN}")
-    message(FATAL_ERROR "`${cmd}` exited ${rc}, expected ${expect_rc}\nstdout:\n${out}\nstderr:\n${err}")
-  endif()
-  set(out "${out}" PARENT_SCOPE)
-  set(err "${err}" PARENT_SCOPE)
-endfunction()
-function(expect_in text what)
-  string(FIND "${text}" "${what}" at)
-  if(at EQUAL -1)
-    message(FATAL_ERROR "expected '${what}' in:\n${text}")
-  endif()
-endfunction()
+include("${CMAKE_CURRENT_LIST_DIR}/cli.cmake")  # run(), expect_in()
 
 set(P "${WORK}/pictures")
 file(MAKE_DIRECTORY "${P}")

@@ -1,0 +1,20 @@
+# Helpers of the command-line test scripts (include() them):
+#   run(rc cmd args...)     runs cmd; fails unless it exits rc; sets out and err
+#   expect_in(text what...) fails unless text contains every `what`
+function(run expect_rc)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL expect_rc)
+    string(REPLACE ";" " " cmd "${ARGN}")
+    message(FATAL_ERROR "`${cmd}` exited ${rc}, expected ${expect_rc}\nstdout:\n${out}\nstderr:\n${err}")
+  endif()
+  set(out "${out}" PARENT_SCOPE)
+  set(err "${err}" PARENT_SCOPE)
+endfunction()
+function(expect_in text)
+  foreach(what IN LISTS ARGN)
+    string(FIND "${text}" "${what}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "expected '${what}' in:\n${text}")
+    endif()
+  endforeach()
+endfunction()
