@@ -82,12 +82,15 @@ struct Trace {
   std::vector<std::vector<float>> u_X, u_t, u_out, g_X, g_t, g_out, state, x0_fused;
 };
 
-// Wall time of each phase of one plan, in milliseconds (PlanOptions::profile).
+// Wall time of each phase of one plan, in milliseconds (PlanOptions::profile):
+// one field per line of runtime/phases.inc.
 struct PhaseTimes {
   static constexpr int kMaxCalls = 1001;  // steps + 1 <= 1001
-  double normalise = 0, encoder = 0, caches = 0, solver = 0, stitch = 0, total = 0;
-  int calls = 0;                  // denoiser evaluations (each runs every active CFG branch in one batch)
-  double denoiser[kMaxCalls] = {};
+#define DFP_PLAN_PHASE(name, what) double name = 0;
+#define DFP_CALL_PHASE(name, what) double name[kMaxCalls] = {};
+#include "runtime/phases.inc"
+  double total = 0;  // the whole plan
+  int calls = 0;     // denoiser evaluations (each runs every active CFG branch in one batch)
 };
 
 struct PlanOptions {

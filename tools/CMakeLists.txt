@@ -9,4 +9,12 @@ target_link_libraries(dfp-plan PRIVATE dfp)
 add_library(dfp_svg STATIC common/svg.cpp)
 target_include_directories(dfp_svg PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp-plan PRIVATE dfp_svg)
+# The one percentile of every tool (dfp-bench, dfp-plan --repeat, dfp-soak,
+# dfp-batch), and the plan as JSON (dfp-plan --json, dfp-batch's records).
+add_library(dfp_stats STATIC common/stats.cpp)
+target_include_directories(dfp_stats PUBLIC "${PROJECT_SOURCE_DIR}")
+add_library(dfp_plan_json STATIC common/plan_json.cpp)
+target_link_libraries(dfp_plan_json PUBLIC dfp nlohmann_json::nlohmann_json)
+target_link_libraries(dfp-plan PRIVATE dfp_stats dfp_plan_json)
 add_subdirectory(dfp-bench)
+add_subdirectory(dfp-batch)

@@ -23,6 +23,7 @@
 #include "runtime/planner.h"
 #include "runtime/realtime.h"
 #include "tools/common/cli.h"
+#include "tools/common/stats.h"
 
 namespace {
 
@@ -82,10 +83,8 @@ dfp::Scene perturbed(const dfp::Scene& s) {
   return out;
 }
 
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p / 100.0 * double(v.size())))];
-}
+// The tools' one percentile (tools/common/stats.h).
+double percentile(std::vector<double> v, double p) { return dfp::stats::percentile_of(std::move(v), p); }
 
 }  // namespace
 

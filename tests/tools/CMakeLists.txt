@@ -1,7 +1,11 @@
 # dfp-bench's library, the SVG writer, the tools' command lines and the
 # installed package (find_package(dfp) from another project).
-dfp_add_test(test_tools_bench SOURCES test_bench.cpp LIBS dfp_bench_lib)
+dfp_add_test(test_tools_bench SOURCES test_bench.cpp LIBS dfp_bench_lib dfp_plan_json)
+# The gate end to end on planted reports needs the tool itself.
+add_dependencies(test_tools_bench dfp-bench)
+target_compile_definitions(test_tools_bench PRIVATE DFP_BENCH_EXE="$<TARGET_FILE:dfp-bench>")
 dfp_add_test(test_tools_svg SOURCES test_svg.cpp LIBS dfp_bench_lib dfp_svg)
+dfp_add_test(test_tools_batch SOURCES test_batch.cpp LIBS dfp_batch_lib)
 
 # A tiny random model for the command-line tests.
 set(DFP_TOOLS_TEST_DIR "${CMAKE_CURRENT_BINARY_DIR}/work")
@@ -53,3 +57,9 @@ add_test(NAME tools_plan_cli
                  -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp -DDATA=${DFP_TEST_DATA} -DWORK=${DFP_TOOLS_TEST_DIR}
                  -P "${CMAKE_CURRENT_SOURCE_DIR}/plan_cli.cmake")
 set_tests_properties(tools_plan_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 120)
+
+# dfp-batch end to end: a failing scene in the middle, shards over a list.
+add_test(NAME tools_batch_cli
+         COMMAND "${CMAKE_COMMAND}" -DBATCH=$<TARGET_FILE:dfp-batch> -DEXPORT=$<TARGET_FILE:dfp-export>
+                 -DDATA=${DFP_TEST_DATA} -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/batch_cli.cmake")
+set_tests_properties(tools_batch_cli PROPERTIES TIMEOUT 120)

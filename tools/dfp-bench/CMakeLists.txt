@@ -22,10 +22,10 @@ endif()
 # configure_file rewrites the header only when its content changes.
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/gen/tools/dfp-bench/version.h" @ONLY)
 
-add_library(dfp_bench_lib STATIC bench_lib.cpp)
+add_library(dfp_bench_lib STATIC bench_lib.cpp gate.cpp runner.cpp)
 target_include_directories(dfp_bench_lib PUBLIC "${PROJECT_SOURCE_DIR}"
                                          PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/gen")
-target_link_libraries(dfp_bench_lib PUBLIC dfp dfp_svg nlohmann_json::nlohmann_json)
+target_link_libraries(dfp_bench_lib PUBLIC dfp dfp_svg dfp_stats nlohmann_json::nlohmann_json)
 
 add_executable(dfp-bench main.cpp)
 target_link_libraries(dfp-bench PRIVATE dfp_bench_lib)

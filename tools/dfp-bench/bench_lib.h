@@ -1,12 +1,16 @@
-// The statistics, reports and regression gate of dfp-bench, as a library so
-// the tests call them directly.
+// The reports of dfp-bench, as a library so the tests call them directly:
+// recording, JSON, CSV, the table and the latency picture. The regression
+// gate over two reports is tools/dfp-bench/gate.h; running plans (alone or
+// interleaved with another build) is tools/dfp-bench/runner.h.
 //
-// A report is the latency of every phase of a plan (runtime/planner.h
-// PhaseTimes) and of the whole plan, over N plans of one or more scenes,
-// with the facts that make two reports comparable: commit, model signature,
-// CPU, ISA path, threads and pinning, date.
+// A report is the latency of every phase of a plan (runtime/phases.inc, the
+// fields of runtime/planner.h PhaseTimes) and of the whole plan, over N
+// plans of one or more scenes, with the facts that make two reports
+// comparable: commit, model signature, CPU, ISA path, threads and pinning,
+// date.
 //
-// JSON schema ("schema": "dfp-bench/1"; docs/benchmarking.md has an example):
+// JSON schema ("schema": "dfp-bench/1"; fields are only ever added;
+// docs/benchmarking.md has an example):
 //
 //   {
 //     "schema": "dfp-bench/1",
@@ -16,21 +20,22 @@
 //       "cpu": "<model name in /proc/cpuinfo>" | "unknown", "isa": "avx2", "threads": 2,
 //       "pinning": "pinned to CPUs 0,1" | "not pinned", "date": "2026-12-12T08:00:00Z",
 //       "runs": 1000, "warmup": 20, "steps": 10, "seed": 0,
-//       "deadline_ms": 50.0 | null, "scene": "worst-case"
+//       "deadline_ms": 50.0 | null, "scene": "worst-case",
+//       "interleave": null | { "id": "<run id>", "side": "base" | "head", "order": "ABBA" }
 //     },
 //     "phases": {                    // the first scene
 //       "<phase>": { "samples": n, "min_ms", "p50_ms", "p90_ms", "p99_ms", "max_ms",
 //                    "mean_ms", "stddev_ms", "samples_ms": [n numbers, in run order] },
 //       ...                          // "plan" also has "deadline_misses" when meta.deadline_ms is set
 //     },
-//     "other_scenes": [ { "name": "typical.npz", "phases": { ... as above ... } }, ... ]
+//     "blocks": [plans per block, in run order] | absent (one run: no block structure),
+//     "other_scenes": [ { "name": "typical.npz", "phases": { ... }, "blocks": [...] }, ... ]
 //   }
 //
-// Phases: "plan" (wall time of Planner::plan as the caller sees it),
-// "normalise", "encoder", "caches", "denoiser" (one sample per denoiser call:
-// steps + 1 per plan), "denoiser_sum" (their sum per plan), "solver",
-// "stitch". Percentiles interpolate linearly between order statistics
-// (numpy's default); stddev is the sample standard deviation (n - 1).
+// Phases: "plan" (wall time of Planner::plan as the caller sees it), then
+// runtime/phases.inc's in its order: a per-plan phase is one sample per plan,
+// a per-call phase ("denoiser") one sample per call (steps + 1 per plan) and
+// "<name>_sum", their sum per plan. Percentiles are tools/common/stats.h's.
 #pragma once
 
 #include <cstdint>
@@ -39,22 +44,36 @@
 #include <vector>
 
 #include "runtime/planner.h"
+#include "tools/common/stats.h"
 
 namespace dfp::bench {
 
-// The phases of a report, in report order.
-inline constexpr const char* kPhases[] = {"plan",   "normalise",    "encoder", "caches",
-                                          "denoiser", "denoiser_sum", "solver",  "stitch"};
-
-struct Stats {
-  std::size_t n = 0;
-  double min = 0, p50 = 0, p90 = 0, p99 = 0, max = 0, mean = 0, stddev = 0;
+// The phases of a report, in report order: "plan", then every line of
+// runtime/phases.inc (a per-call phase and its "_sum").
+inline constexpr const char* kPhases[] = {
+    "plan",
+#define DFP_PLAN_PHASE(name, what) #name,
+#define DFP_CALL_PHASE(name, what) #name, #name "_sum",
+#include "runtime/phases.inc"
 };
+// What each of kPhases measures, and whether it has one sample per
+// denoiser call (else one per plan).
+struct PhaseInfo {
+  const char* name;
+  const char* what;
+  bool per_call;
+};
+inline constexpr PhaseInfo kPhaseInfo[] = {
+    {"plan", "wall time of Planner::plan as the caller sees it (deadline misses count this)", false},
+#define DFP_PLAN_PHASE(name, what) {#name, what, false},
+#define DFP_CALL_PHASE(name, what) {#name, what, true}, {#name "_sum", "the sum of one plan's " #name " calls", false},
+#include "runtime/phases.inc"
+};
+// "plan, normalise, ..." for messages.
+std::string phase_list();
+bool known_phase(const std::string& name);
 
-// p in [0, 100] of ascending `sorted` (not empty), linear between ranks.
-double percentile(const std::vector<double>& sorted, double p);
-// Zeros for no samples.
-Stats summarize(std::vector<double> samples);
+using Stats = stats::Summary;
 
 struct Phase {
   std::string name;
@@ -65,7 +84,15 @@ struct SceneRun {
   std::string name;
   std::vector<Phase> phases;  // kPhases order
   long deadline_misses = -1;  // -1: no deadline given
+  // Plans per block in run order (sums to the plan count), when the run was
+  // made in blocks (interleaved A/B); empty: one run, no block structure.
+  std::vector<long> blocks;
   const Phase* find(const std::string& phase) const;
+  Phase* find(const std::string& phase);
+  // Number of plans: the samples of "plan" (or of the first phase).
+  std::size_t plans() const;
+  // Appends `more`'s samples phase by phase (same phases) as one more block.
+  void append_block(const SceneRun& more);
 };
 
 struct Meta {
@@ -76,6 +103,9 @@ struct Meta {
   int steps = 0;
   std::uint64_t seed = 0;
   double deadline_ms = 0;  // 0: none
+  // Interleaved A/B: the run's id (the same in both sides' reports), this
+  // side, and the block order. Empty id: not interleaved.
+  std::string interleave_id, interleave_side, interleave_order;
 };
 
 struct Report {
@@ -96,6 +126,9 @@ class Recorder {
   SceneRun run_;
 };
 
+// Plans slower than deadline_ms among the "plan" samples of `s`.
+long count_misses(const SceneRun& s, double deadline_ms);
+
 // Facts about this build and machine.
 std::string build_commit();  // baked at configure time, "unknown" outside git
 std::string cpu_model();     // first "model name" of /proc/cpuinfo, or "unknown"
@@ -106,9 +139,16 @@ std::string utc_now();       // "2026-12-12T08:00:00Z"
 std::string pinning_of(const Planner& planner);
 
 // Reports.
+nlohmann::json meta_json(const Meta& m);
+Meta meta_from_json(const nlohmann::json& m, const std::string& what);
 nlohmann::json to_json(const Report& r);
-// Throws dfp::Error naming the missing or mistyped field (`what` names the file).
+// The phases of one scene, {"<phase>": {"samples_ms": [...], ...}}.
+nlohmann::json phases_json(const SceneRun& s);
+// Throws dfp::Error naming the file, the scene, the phase and the field
+// when a field is missing or mistyped, a phase has no samples, a sample is
+// negative or not finite, or the blocks do not add up (`what` names the file).
 Report from_json(const nlohmann::json& j, const std::string& what = "report");
+SceneRun scene_from_json(const nlohmann::json& phases, const std::string& name, const std::string& what);
 void save_json(const Report& r, const std::string& path);
 Report load_json(const std::string& path);
 // One row per (scene, phase) with the meta on every row; header:
@@ -118,53 +158,22 @@ std::string to_csv(const Report& r);
 extern const char* const kCsvHeader;
 // The readable table.
 std::string table(const Report& r);
+// "commit ...  date ...\nmodel ...\ncpu ... isa ... threads ...\n".
+std::string meta_lines(const Meta& m);
+// printf into a std::string.
+std::string format(const char* fmt, double v);
 
-// The regression gate. For each phase of each scene present in both
-// reports: the ratio head/base of the medians with a percentile-bootstrap
-// confidence interval (each sample resampled with replacement,
-// `resamples` times, a fixed-seed generator: the same reports always give
-// the same verdict). A phase regressed when the interval's lower bound
-// exceeds 1 + threshold and the medians differ by at least min_delta_ms.
-struct CompareOptions {
-  double threshold = 0.05;
-  int resamples = 2000;
-  double confidence = 0.95;
-  std::uint64_t seed = 1;
-  double min_delta_ms = 0;
-  // Phases that can fail the gate (empty: all); the others are compared and
-  // reported only. Work moved from one phase to another slows the one it
-  // moved to: gate on "plan" alone to judge only the whole.
-  std::vector<std::string> gate;
-};
-
-struct Interval {
-  double ratio = 1, lo = 1, hi = 1;
-};
-// Ratio of medians median(head) / median(base) and its bootstrap interval.
-Interval median_ratio(const std::vector<double>& base, const std::vector<double>& head, int resamples,
-                      double confidence, std::uint64_t seed);
-
-struct PhaseDiff {
-  std::string scene, phase;
-  Stats base, head;
-  Interval ratio;
+// What the latency picture shows above the panels when it is a comparison.
+struct SvgVerdict {
   bool regression = false;
-  bool improvement = false;  // interval's upper bound below 1 - threshold
-  bool gated = true;         // may fail the gate (CompareOptions::gate)
-  bool slower = false;       // beyond the threshold, gated or not
+  std::string text;  // "no regression" or "REGRESSION: worst-case plan p99 +103%"
 };
-struct Comparison {
-  std::vector<PhaseDiff> phases;
-  std::vector<std::string> notes;  // mismatched meta, phases or scenes only on one side
-  bool regression() const;
-};
-Comparison compare(const Report& base, const Report& head, const CompareOptions& o = {});
-// The side-by-side table with a verdict per phase.
-std::string compare_table(const Comparison& c, const Report& base, const Report& head, const CompareOptions& o);
-
 // The latency distribution per phase (a percentile plot per phase: x the
 // percentile, y milliseconds), one line per scene; with `base`, its lines
-// dashed under the head's.
-std::string latency_svg(const Report& head, const Report* base = nullptr);
+// dashed under the head's; with `verdict`, the verdict in its colour; a
+// deadline (deadline_ms > 0, else the head's meta.deadline_ms) as a
+// horizontal line in the "plan" panel.
+std::string latency_svg(const Report& head, const Report* base = nullptr, const SvgVerdict* verdict = nullptr,
+                        double deadline_ms = 0);
 
 }  // namespace dfp::bench

@@ -1,49 +1,66 @@
 // dfp-bench: the latency distribution of a model's plans, per phase and
-// whole, as a table, JSON, CSV and SVG; and the regression gate against a
-// stored baseline. The statistics and formats live in bench_lib.
+// whole, as a table, JSON, CSV and SVG; the regression gate against a
+// stored baseline or, interleaved in the same minutes, against another
+// build or model file. Reports live in bench_lib, the gate in gate, the
+// running of plans in runner.
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
-#include "kernels/kernels.h"
 #include "model/io/error.h"
-#include "runtime/planner.h"
 #include "tools/common/cli.h"
 #include "tools/dfp-bench/bench_lib.h"
+#include "tools/dfp-bench/gate.h"
+#include "tools/dfp-bench/runner.h"
 
 namespace {
 
 const char* kUsage = R"(usage: dfp-bench --model model.dfp [--scene scene.npz ...] [options]
-       dfp-bench --report head.json --compare base.json [--threshold 5%] [--svg out.svg]
+       dfp-bench --ab --model head.dfp [--base-model base.dfp] [--base-bin other/dfp-bench] [options]
+       dfp-bench --report head.json --compare base.json [gate options]
 
 Runs W warm-up plans, then N timed plans, of every scene: the worst case
 (every slot valid, Scene::worst_case) and each --scene given (repeatable).
-  --runs N            timed plans per scene (default 100)
+  --runs N            timed plans per scene (default 100; with --ab per side)
   --warmup W          untimed plans first (default 10)
   --threads T         planner threads (default 2)
   --cores 0,1         CPUs to pin the threads to (default: the first T allowed)
   --no-pin            do not pin the planner threads
   --no-worst-case     only the --scene files
-  --deadline-ms X     count plans slower than X ms
+  --deadline-ms X     count plans slower than X ms (and gate on them)
   --steps K --w W --seed S   sampler overrides (default: the model's)
   --json out.json     every sample and the summary (schema in docs/benchmarking.md)
   --csv out.csv       one row per scene and phase
-  --svg out.svg       percentile plot per phase (with --compare: base dashed)
+  --svg out.svg       percentile plot per phase (comparing: base dashed, the verdict)
   --quiet             no table on stdout
-Regression gate:
-  --compare base.json compare with a stored report; side-by-side table
-  --threshold 5%      a phase regressed when the lower bound of the bootstrap
-                      interval of median(head)/median(base) exceeds 1 + threshold
-  --confidence 0.95 --resamples 2000 --min-delta-ms 0   (the interval, and an
+  --list-phases       print the phases and what each measures
+Interleaved A/B (base and head in the same minutes; no --base-*: A/A, the noise floor):
+  --ab                run base and head alternately, one block each, and compare
+  --base-model F      the base side's model file (default: --model)
+  --base-bin F        the base side's dfp-bench, another build (default: this one)
+  --head-bin F        the head side's dfp-bench (default: this one)
+  --block-runs K      timed plans per block (default 10; --runs / K rounds)
+  --base-json F       write the base side's report too (--json is the head's)
+Regression gate (--compare base.json, or --ab):
+  --gate ITEMS        what can fail: "plan:p50,p99=15%,misses,encoder" (a phase
+                      alone: its defaults). Default: every phase's p50; plan's
+                      p50, p90, p99 and, with a deadline, misses
+  --threshold 5%      allowed slow-down of a p50 (the lower bound of its
+                      interval of head/base must exceed 1 + threshold)
+  --tail-threshold 10%   the same for higher quantiles (p90, p99)
+  --misses-threshold 1%  allowed rise of the share of plans over the deadline
+                      (percentage points)
+  --confidence 0.95 --resamples 2000 --min-delta-ms 0.01   (the intervals, and an
                       absolute floor below which a difference never fails)
-  --gate plan,encoder only these phases can fail the gate (default: all); the
-                      others are still compared and shown
+  --allow-mismatch    compare reports of different models or ISA paths
+  --verdict-json F    the verdict per check, for CI (docs/benchmarking.md)
+  --markdown F        the verdict as a Markdown summary a CI job can post
   --report head.json  compare this stored report instead of running
-Exit status: 0 ok, 1 a phase regressed, 2 usage or other error.
+Exit status: 0 ok, 1 a gated check regressed, 2 usage or other error.
 A progress bar goes to stderr when it is a terminal.
 DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
@@ -67,185 +84,155 @@ std::vector<int> int_list(const std::string& s, const char* option) {
   while (i < s.size()) {
     std::size_t j = s.find(',', i);
     if (j == std::string::npos) j = s.size();
-    const std::string item = s.substr(i, j - i);
-    v.push_back(int(dfp::cli::parse_integer(item, std::string("option --") + option + " (CPU numbers like 0,1)", 0, 1023)));
+    v.push_back(int(dfp::cli::parse_integer(s.substr(i, j - i),
+                                            std::string("option --") + option + " (CPU numbers like 0,1)", 0, 1023)));
     i = j + 1;
   }
   return v;
 }
 
-// "a,b" -> {"a", "b"}.
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> v;
-  std::size_t i = 0;
-  while (i <= s.size()) {
-    std::size_t j = s.find(',', i);
-    if (j == std::string::npos) j = s.size();
-    if (j > i) v.push_back(s.substr(i, j - i));
-    i = j + 1;
-  }
-  return v;
+dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** argv) {
+  dfp::bench::RunOptions r;
+  r.model = a.get("model");
+  r.scenes = scene_args(argc, argv);
+  r.worst_case = !a.has("no-worst-case");
+  r.threads = int(a.integer("threads", 2, 1, 64));
+  r.pin = !a.has("no-pin");
+  if (a.has("cores")) r.cores = int_list(a.get("cores"), "cores");
+  r.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
+  if (a.has("steps")) r.steps = int(a.integer("steps", 10, 1, 1000));
+  if (a.has("w")) r.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
+  if (!r.worst_case && r.scenes.empty())
+    throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
+  return r;
 }
 
-// "5%", "5" -> 0.05.
-double percent(const std::string& s) {
-  std::string t = s;
-  if (!t.empty() && t.back() == '%') t.pop_back();
-  return dfp::cli::parse_number(t, "option --threshold (a percentage like 5%)", 0, 1000) / 100;
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  if (!f) throw dfp::Error(path + ": write failed");
 }
 
-std::string base_name(const std::string& path) {
-  const auto slash = path.find_last_of('/');
-  return slash == std::string::npos ? path : path.substr(slash + 1);
+// This executable, for the children of --ab.
+std::string self_path(const char* argv0) {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  return n > 0 ? std::string(buf, std::size_t(n)) : std::string(argv0);
 }
-
-class Progress {
- public:
-  explicit Progress(long total) : total_(total), on_(isatty(fileno(stderr)) != 0) {}
-  void update(const std::string& label, long done) {
-    if (!on_ || total_ <= 0) return;
-    const int pct = int(100 * done / total_);
-    if (pct == last_ && done != total_) return;
-    last_ = pct;
-    const int width = 30, fill = int(width * done / total_);
-    std::fprintf(stderr, "\r%-16.16s [%s%s] %3d%% %ld/%ld", label.c_str(), std::string(std::size_t(fill), '#').c_str(),
-                 std::string(std::size_t(width - fill), '-').c_str(), pct, done, total_);
-    std::fflush(stderr);
-  }
-  void done() {
-    if (on_) std::fprintf(stderr, "\r%*s\r", 80, "");
-  }
-
- private:
-  long total_;
-  bool on_;
-  int last_ = -1;
-};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   namespace bench = dfp::bench;
   try {
-    dfp::cli::Args a(argc, argv, {"help", "no-worst-case", "no-pin", "quiet"});
+    dfp::cli::Args a(argc, argv,
+                     {"help", "no-worst-case", "no-pin", "quiet", "ab", "serve", "allow-mismatch", "list-phases"});
     if (a.has("help") || argc == 1) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
     }
     a.only({"help", "model", "scene", "no-worst-case", "runs", "warmup", "threads", "cores", "no-pin", "deadline-ms",
-            "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "confidence", "resamples",
-            "min-delta-ms", "report", "gate"});
+            "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "tail-threshold",
+            "misses-threshold", "confidence", "resamples", "min-delta-ms", "report", "gate", "ab", "base-model",
+            "base-bin", "head-bin", "block-runs", "base-json", "serve", "allow-mismatch", "verdict-json", "markdown",
+            "list-phases"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
-    bench::CompareOptions co;
-    co.threshold = percent(a.get("threshold", "5%"));
-    co.confidence = a.number("confidence", 0.95, 0, 1);
-    co.resamples = int(a.integer("resamples", 2000, 1, 1000000));
-    co.min_delta_ms = a.number("min-delta-ms", 0, 0, 1e6);
-    if (a.has("gate")) {
-      for (const std::string& g : split(a.get("gate"))) {
-        if (std::find(std::begin(bench::kPhases), std::end(bench::kPhases), g) == std::end(bench::kPhases))
-          throw std::invalid_argument("--gate: unknown phase '" + g + "' (phases: plan, normalise, encoder, caches, denoiser, denoiser_sum, solver, stitch)");
-        co.gate.push_back(g);
-      }
+    if (a.has("list-phases")) {
+      for (const auto& p : bench::kPhaseInfo)
+        std::printf("%-13s one sample per %-5s %s\n", p.name, p.per_call ? "call" : "plan", p.what);
+      return 0;
     }
-    if (!(co.confidence > 0 && co.confidence < 1)) throw std::invalid_argument("--confidence must be in (0, 1)");
-    if (co.resamples < 1) throw std::invalid_argument("--resamples must be at least 1");
+    if (a.has("serve")) {  // a child of --ab: commands on stdin, answers on stdout
+      if (!a.has("model")) throw std::invalid_argument("--serve needs --model");
+      return bench::serve(run_options(a, argc, argv), stdin, stdout);
+    }
 
-    bench::Report report;
+    bench::CompareOptions co;
+    co.defaults.threshold = bench::parse_threshold(a.get("threshold", "5%"), "option --threshold");
+    co.defaults.tail_threshold = bench::parse_threshold(a.get("tail-threshold", "10%"), "option --tail-threshold");
+    co.defaults.misses_threshold =
+        bench::parse_threshold(a.get("misses-threshold", "1%"), "option --misses-threshold");
+    co.confidence = a.number("confidence", 0.95, 0.5, 0.9999);
+    co.resamples = int(a.integer("resamples", 2000, 1, 1000000));
+    co.min_delta_ms = a.number("min-delta-ms", co.min_delta_ms, 0, 1e6);
+    co.allow_mismatch = a.has("allow-mismatch");
+    const double deadline = a.number("deadline-ms", 0, 0, 1e6);
+    co.deadline_ms = deadline;
+    if (a.has("gate")) {
+      co.gate = bench::parse_gate(a.get("gate"), co.defaults);
+      co.gate_given = true;
+    }
+    const bool ab = a.has("ab");
+    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json"})
+      if (a.has(f) && !ab) throw std::invalid_argument(std::string("--") + f + " needs --ab");
+    if (ab && (a.has("compare") || a.has("report")))
+      throw std::invalid_argument("--ab compares its own two sides: no --compare or --report");
+    const long runs = a.integer("runs", 100, 1, 10000000), warmup = a.integer("warmup", 10, 0, 10000000);
+
+    bench::Report report, base;
+    bool have_base = false;
     if (a.has("report")) {
       if (a.has("model")) throw std::invalid_argument("--report and --model exclude each other");
       report = bench::load_json(a.get("report"));
+    } else if (ab) {
+      if (!a.has("model")) throw std::invalid_argument("missing --model");
+      bench::InterleaveOptions io;
+      io.block_runs = a.integer("block-runs", 10, 1, 10000000);
+      if (runs % io.block_runs != 0 || runs / io.block_runs < 2)
+        throw std::invalid_argument("--ab: --runs " + std::to_string(runs) + " must be a multiple of --block-runs " +
+                                    std::to_string(io.block_runs) + ", at least 2 blocks");
+      io.rounds = runs / io.block_runs;
+      io.warmup = warmup;
+      io.deadline_ms = deadline;
+      const std::string self = self_path(argv[0]);
+      bench::Side head{a.get("head-bin", self), run_options(a, argc, argv)};
+      bench::Side base_side = {a.get("base-bin", self), head.run};
+      base_side.run.model = a.get("base-model", head.run.model);
+      std::tie(base, report) = bench::run_interleaved(base_side, head, io);
+      have_base = true;
+      if (a.has("base-json")) bench::save_json(base, a.get("base-json"));
     } else {
       if (!a.has("model")) throw std::invalid_argument("missing --model (or --report)");
-      const long runs = a.integer("runs", 100, 1, 10000000), warmup = a.integer("warmup", 10, 0, 10000000);
-      if (runs < 1 || warmup < 0) throw std::invalid_argument("--runs must be >= 1 and --warmup >= 0");
-      const double deadline = a.number("deadline-ms", 0, 0, 1e6);
-      if (deadline < 0) throw std::invalid_argument("--deadline-ms must be positive");
-
-      auto model = dfp::Model::load(a.get("model"));
-      const dfp::Config& c = model->config();
-      std::vector<std::pair<std::string, dfp::Scene>> scenes;
-      if (!a.has("no-worst-case")) scenes.emplace_back("worst-case", dfp::Scene::worst_case(c));
-      for (const auto& path : scene_args(argc, argv)) {
-        std::string name = base_name(path);
-        for (const auto& [n, s] : scenes)
-          if (n == name) name += '#' + std::to_string(scenes.size());
-        scenes.emplace_back(name, dfp::Scene::from_npz(path, c));
-      }
-      if (scenes.empty()) throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
-
-      dfp::PlannerOptions po;
-      po.threads = int(a.integer("threads", 2, 1, 64));
-      po.pin = !a.has("no-pin");
-      po.pin_caller = po.pin;  // the measuring thread too, as the stored baselines ran
-      if (a.has("cores")) po.cores = int_list(a.get("cores"), "cores");
-      dfp::Planner planner(model, po);
-
-      dfp::PlanOptions opt;
-      opt.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
-      if (a.has("steps")) opt.steps = int(a.integer("steps", 10, 1, 1000));
-      if (a.has("w")) opt.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
-      dfp::PhaseTimes times;
-      opt.profile = &times;
-
-      bench::Meta& m = report.meta;
-      m.commit = bench::build_commit();
-      m.signature = c.signature();
-      m.architecture = dfp::arch_name(c.arch);
-      m.model = a.get("model");
-      m.cpu = bench::cpu_model();
-      m.isa = dfp::kernels::isa_name(dfp::kernels::active_isa());
-      m.threads = planner.threads();
-      m.pinning = bench::pinning_of(planner);
-      m.date = bench::utc_now();
-      m.runs = runs;
-      m.warmup = warmup;
-      m.steps = opt.steps.value_or(c.sampler.steps);
-      m.seed = opt.seed;
-      m.deadline_ms = deadline;
-
-      Progress progress(long(scenes.size()) * (runs + warmup));
+      bench::Bench b(run_options(a, argc, argv));
+      report.meta = b.meta();
+      report.meta.runs = runs;
+      report.meta.warmup = warmup;
+      report.meta.deadline_ms = deadline;
+      dfp::cli::Progress progress(long(b.scene_names().size()) * (runs + warmup));
       long done = 0;
-      dfp::Plan plan;
-      for (const auto& [name, scene] : scenes) {
-        for (long i = 0; i < warmup; ++i) {
-          planner.plan(scene, opt, plan);
-          progress.update(name, ++done);
-        }
-        bench::Recorder rec(name, runs, m.steps + 1);
-        for (long i = 0; i < runs; ++i) {
-          const auto t0 = std::chrono::steady_clock::now();
-          planner.plan(scene, opt, plan);
-          const auto t1 = std::chrono::steady_clock::now();
-          rec.add(times, std::chrono::duration<double, std::milli>(t1 - t0).count());
-          progress.update(name, ++done);
-        }
-        report.scenes.push_back(rec.finish(deadline));
+      for (std::size_t s = 0; s < b.scene_names().size(); ++s) {
+        b.warmup(s, warmup);
+        progress.update(b.scene_names()[s], done += warmup);
+        report.scenes.push_back(b.run(s, runs, deadline, &progress, &done));
       }
       progress.done();
     }
 
-    if (!a.has("quiet") && !a.has("report")) std::cout << bench::table(report);
+    const bool quiet = a.has("quiet");
+    if (!quiet && !a.has("report")) std::cout << bench::table(report);
     if (a.has("json")) bench::save_json(report, a.get("json"));
-    if (a.has("csv")) {
-      std::ofstream f(a.get("csv"));
-      f << bench::to_csv(report);
-      if (!f) throw dfp::Error(a.get("csv") + ": write failed");
-    }
-    int status = 0;
-    bench::Report base;
+    if (a.has("csv")) write_text(a.get("csv"), bench::to_csv(report));
     if (a.has("compare")) {
       base = bench::load_json(a.get("compare"));
-      const bench::Comparison cmp = bench::compare(base, report, co);
-      std::cout << (a.has("quiet") || a.has("report") ? "" : "\n") << bench::compare_table(cmp, base, report, co);
+      have_base = true;
+    }
+    int status = 0;
+    bench::Comparison cmp;
+    if (have_base) {
+      cmp = bench::compare(base, report, co);
+      std::cout << (quiet || a.has("report") ? "" : "\n") << bench::compare_table(cmp, base, report);
+      if (a.has("verdict-json")) write_text(a.get("verdict-json"), bench::verdict_json(cmp, base, report).dump(1) + "\n");
+      if (a.has("markdown")) write_text(a.get("markdown"), bench::verdict_markdown(cmp, base, report));
       status = cmp.regression() ? 1 : 0;
-    } else if (a.has("report")) {
-      std::cout << bench::table(report);
+    } else {
+      if (a.has("verdict-json") || a.has("markdown"))
+        throw std::invalid_argument("--verdict-json and --markdown need a comparison (--compare or --ab)");
+      if (a.has("report")) std::cout << bench::table(report);
     }
     if (a.has("svg")) {
-      std::ofstream f(a.get("svg"));
-      f << bench::latency_svg(report, a.has("compare") ? &base : nullptr);
-      if (!f) throw dfp::Error(a.get("svg") + ": write failed");
+      const bench::SvgVerdict v = have_base ? bench::svg_verdict(cmp) : bench::SvgVerdict{};
+      write_text(a.get("svg"), bench::latency_svg(report, have_base ? &base : nullptr, have_base ? &v : nullptr,
+                                                  have_base ? cmp.deadline_ms : deadline));
     }
     return status;
   } catch (const std::invalid_argument& e) {

@@ -17,6 +17,8 @@
 #include "runtime/planner.h"
 #include "runtime/team.h"
 #include "tools/common/cli.h"
+#include "tools/common/plan_json.h"
+#include "tools/common/stats.h"
 #include "tools/common/svg.h"
 
 namespace {
@@ -61,68 +63,9 @@ dfp::io::RawTensor stack(const std::vector<std::vector<float>>& rows, std::vecto
   return raw(all, inner);
 }
 
-// The shortest decimal that reads back as the same float ("0.1", not
-// 0.100000001): for JSON as the double nearest to it (which nlohmann prints
-// the same way), for CSV as text.
-std::string shortest(float v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-double json_number(float v) {
-  const std::string s = shortest(v);
-  double d = 0;
-  std::from_chars(s.data(), s.data() + s.size(), d);
-  return d;
-}
-
-nlohmann::json points_json(const std::vector<dfp::TrajectoryPoint>& tr) {
-  nlohmann::json arr = nlohmann::json::array();
-  for (const auto& p : tr)
-    arr.push_back({{"t", json_number(p.t)},
-                   {"x", json_number(p.x)},
-                   {"y", json_number(p.y)},
-                   {"heading", json_number(p.heading)}});
-  return arr;
-}
-
-// The plan, what produced it and how long it took.
-nlohmann::json plan_document(const dfp::Config& c, const dfp::Planner& planner, const dfp::PlanOptions& opt,
-                             const std::string& noise, const dfp::Plan& plan, const dfp::PhaseTimes& t) {
-  const bool dfp = c.arch == dfp::Arch::dfp;
-  nlohmann::json j;
-  j["architecture"] = dfp::arch_name(c.arch);
-  j["signature"] = c.signature();
-  j["seed"] = opt.seed;
-  j["units"] = {{"t", "s after the current step"}, {"x", "m, ego frame, forward"}, {"y", "m, ego frame, left"},
-                {"heading", "rad, counter-clockwise from x"}, {"timing_ms", "ms"}};
-  nlohmann::json sampler = {{"steps", opt.steps.value_or(c.sampler.steps)},
-                            {"init_noise_std", json_number(opt.init_noise_std.value_or(c.sampler.init_noise_std))},
-                            {"seed", opt.seed},
-                            {"noise", noise}};
-  if (dfp) {
-    sampler["cfg_weight"] = json_number(opt.cfg_weight.value_or(c.sampler.cfg_weight));
-    sampler["history_anneal_beta"] = json_number(opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta));
-  }
-  j["sampler"] = sampler;
-  auto ms = [](double v) { return std::round(v * 1e6) / 1e6; };  // to the nanosecond: 0.154188, not 0.15418800000000002
-  nlohmann::json timing = {{"normalise", ms(t.normalise)}, {"encoder", ms(t.encoder)}, {"caches", ms(t.caches)},
-                           {"solver", ms(t.solver)},       {"stitch", ms(t.stitch)},   {"total", ms(t.total)}};
-  double denoiser = 0;
-  for (int k = 0; k < t.calls; ++k) denoiser += t.denoiser[k];
-  timing["denoiser_sum"] = ms(denoiser);
-  timing["denoiser_calls"] = t.calls;
-  j["timing_ms"] = timing;
-  j["planner"] = {{"threads", planner.threads()}, {"isa", planner.isa()}, {"kernels", planner.kernel_path()}};
-  j["trajectory"] = points_json(plan.ego);
-  if (!dfp) {
-    // Predicted neighbour i is the agent in slot i of neighbor_agents_past.
-    j["neighbors"] = nlohmann::json::array();
-    for (std::size_t n = 0; n < plan.neighbors.size(); ++n)
-      j["neighbors"].push_back({{"agent_slot", n}, {"trajectory", points_json(plan.neighbors[n])}});
-  }
-  return j;
-}
+// The plan document and its numbers: tools/common/plan_json.h (dfp-batch writes the same).
+using dfp::tools::plan_document;
+using dfp::tools::shortest;
 
 void log_to_stderr(dfp::LogLevel level, const char* message, void*) {
   std::fprintf(stderr, "dfp-plan: %s%s\n", level == dfp::LogLevel::warning ? "warning: " : "", message);
@@ -340,6 +283,8 @@ int main(int argc, char** argv) {
     }
     a.only({"help", "model", "scene", "worst-case", "json", "csv", "seed", "w", "beta", "steps", "sigma-init",
             "noise", "dump", "threads", "repeat", "quiet", "svg", "branches"});
+    if (std::count_if(argv + 1, argv + argc, [](const char* s) { return std::strncmp(s, "--scene", 7) == 0; }) > 1)
+      throw std::invalid_argument("--scene given more than once: dfp-plan plans one scene; dfp-batch plans many (docs/batch.md)");
     if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
     if (!a.has("model")) throw std::invalid_argument("missing --model");
     dfp::set_log_handler(log_to_stderr);
@@ -410,11 +355,10 @@ int main(int argc, char** argv) {
         planner.plan(scene, timed, plan);
         ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       }
-      std::sort(ms.begin(), ms.end());
-      auto pct = [&](double p) { return ms[std::min(ms.size() - 1, std::size_t(p / 100.0 * double(ms.size())))]; };
+      const dfp::stats::Summary s = dfp::stats::summarize(ms);
       std::fprintf(text,
                    "latency over %ld plans (%d threads, %s path): min %.3f ms  p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n",
-                   repeat, planner.threads(), planner.isa(), ms.front(), pct(50), pct(90), pct(99), ms.back());
+                   repeat, planner.threads(), planner.isa(), s.min, s.p50, s.p90, s.p99, s.max);
     }
 
     if (!a.has("quiet")) {

@@ -1,0 +1,282 @@
+#include "tools/dfp-bench/runner.h"
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "kernels/kernels.h"
+#include "model/io/error.h"
+
+namespace dfp::bench {
+
+using nlohmann::json;
+
+namespace {
+
+std::string base_name(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+}  // namespace
+
+std::vector<std::string> RunOptions::flags() const {
+  std::vector<std::string> f = {"--model", model, "--threads", std::to_string(threads), "--seed", std::to_string(seed)};
+  if (!pin) f.push_back("--no-pin");
+  if (!cores.empty()) {
+    std::string c;
+    for (int x : cores) c += (c.empty() ? "" : ",") + std::to_string(x);
+    f.insert(f.end(), {"--cores", c});
+  }
+  if (steps) f.insert(f.end(), {"--steps", std::to_string(*steps)});
+  if (cfg_weight) f.insert(f.end(), {"--w", format("%.9g", double(*cfg_weight))});
+  if (!worst_case) f.push_back("--no-worst-case");
+  for (const auto& s : scenes) f.insert(f.end(), {"--scene", s});
+  return f;
+}
+
+// ---- one side ------------------------------------------------------------------
+
+Bench::Bench(const RunOptions& o) : o_(o) {
+  model_ = Model::load(o.model);
+  const Config& c = model_->config();
+  if (o.worst_case) {
+    scenes_.push_back(Scene::worst_case(c));
+    names_.push_back("worst-case");
+  }
+  for (const auto& path : o.scenes) {
+    std::string name = base_name(path);
+    for (const auto& n : names_)
+      if (n == name) name += '#' + std::to_string(names_.size());
+    scenes_.push_back(Scene::from_npz(path, c));
+    names_.push_back(name);
+  }
+  if (scenes_.empty()) throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
+  PlannerOptions po;
+  po.threads = o.threads;
+  po.pin = o.pin;
+  po.pin_caller = o.pin;  // the measuring thread too, as the stored baselines ran
+  po.cores = o.cores;
+  planner_ = std::make_unique<Planner>(model_, po);
+  opt_.seed = o.seed;
+  opt_.steps = o.steps;
+  opt_.cfg_weight = o.cfg_weight;
+  opt_.profile = &times_;
+}
+
+Bench::~Bench() = default;
+
+Meta Bench::meta() const {
+  const Config& c = model_->config();
+  Meta m;
+  m.commit = build_commit();
+  m.signature = c.signature();
+  m.architecture = arch_name(c.arch);
+  m.model = o_.model;
+  m.cpu = cpu_model();
+  m.isa = kernels::isa_name(kernels::active_isa());
+  m.threads = planner_->threads();
+  m.pinning = pinning_of(*planner_);
+  m.date = utc_now();
+  m.steps = opt_.steps.value_or(c.sampler.steps);
+  m.seed = opt_.seed;
+  return m;
+}
+
+void Bench::warmup(std::size_t scene, long plans) {
+  for (long i = 0; i < plans; ++i) planner_->plan(scenes_.at(scene), opt_, plan_);
+}
+
+SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Progress* progress, long* done) {
+  const Scene& s = scenes_.at(scene);
+  Recorder rec(names_[scene], plans, opt_.steps.value_or(model_->config().sampler.steps) + 1);
+  for (long i = 0; i < plans; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    planner_->plan(s, opt_, plan_);
+    const auto t1 = std::chrono::steady_clock::now();
+    rec.add(times_, std::chrono::duration<double, std::milli>(t1 - t0).count());
+    if (progress && done) progress->update(names_[scene], ++*done);
+  }
+  return rec.finish(deadline_ms);
+}
+
+// ---- serving a coordinator -----------------------------------------------------------
+
+namespace {
+
+void put_line(std::FILE* out, const json& j) {
+  const std::string s = j.dump() + "\n";
+  if (std::fwrite(s.data(), 1, s.size(), out) != s.size() || std::fflush(out) != 0)
+    throw Error("--serve: cannot write to the coordinator");
+}
+
+}  // namespace
+
+int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
+  try {
+    Bench bench(o);
+    put_line(out, {{"meta", meta_json(bench.meta())}, {"scenes", bench.scene_names()}});
+    char* buf = nullptr;
+    std::size_t cap = 0;
+    while (getline(&buf, &cap, in) > 0) {
+      std::istringstream cmd(buf);
+      std::string verb;
+      long scene = -1, n = -1;
+      cmd >> verb >> scene >> n;
+      if (verb.empty()) continue;
+      if (!cmd || scene < 0 || std::size_t(scene) >= bench.scene_names().size() || n < 1 ||
+          (verb != "warmup" && verb != "run"))
+        throw Error(std::string("--serve: bad command '") + buf + "'");
+      if (verb == "warmup") {
+        bench.warmup(std::size_t(scene), n);
+        put_line(out, {{"ok", true}});
+      } else {
+        const SceneRun r = bench.run(std::size_t(scene), n, 0);
+        json samples = json::object();
+        for (const auto& p : r.phases) samples[p.name] = p.samples_ms;
+        put_line(out, {{"samples", samples}});
+      }
+    }
+    std::free(buf);
+    return 0;
+  } catch (const std::exception& e) {
+    try {
+      put_line(out, {{"error", e.what()}});
+    } catch (const std::exception&) {
+    }
+    return 2;
+  }
+}
+
+// ---- interleaving two children --------------------------------------------------------
+
+namespace {
+
+// A `bin --serve ...` child with a pipe each way.
+class Child {
+ public:
+  Child(std::string label, const Side& side) : label_(std::move(label)), bin_(side.bin) {
+    int to[2], from[2];
+    if (pipe2(to, O_CLOEXEC) != 0 || pipe2(from, O_CLOEXEC) != 0)
+      throw Error(label_ + ": pipe: " + std::strerror(errno));
+    std::vector<std::string> args = {bin_, "--serve"};
+    for (auto& f : side.run.flags()) args.push_back(f);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid_ = fork();
+    if (pid_ < 0) throw Error(label_ + ": fork: " + std::strerror(errno));
+    if (pid_ == 0) {  // the child: stdin from `to`, stdout to `from`
+      dup2(to[0], 0);
+      dup2(from[1], 1);
+      execv(bin_.c_str(), argv.data());
+      const std::string msg = "{\"error\": \"cannot run " + bin_ + ": " + std::strerror(errno) + "\"}\n";
+      (void)!write(1, msg.data(), msg.size());
+      _exit(127);
+    }
+    close(to[0]);
+    close(from[1]);
+    in_ = fdopen(to[1], "w");
+    out_ = fdopen(from[0], "r");
+    if (!in_ || !out_) throw Error(label_ + ": fdopen: " + std::strerror(errno));
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  ~Child() {
+    if (in_) std::fclose(in_);  // end of input: the child returns
+    if (out_) std::fclose(out_);
+    int status = 0;
+    if (pid_ > 0) waitpid(pid_, &status, 0);
+    std::free(buf_);
+  }
+
+  json ask(const std::string& command) {
+    if (!command.empty() && (std::fputs((command + "\n").c_str(), in_) < 0 || std::fflush(in_) != 0))
+      throw Error(label_ + " (" + bin_ + "): it stopped taking commands");
+    if (getline(&buf_, &cap_, out_) <= 0)
+      throw Error(label_ + " (" + bin_ + "): it ended without an answer (does it know --serve? see its stderr)");
+    json j;
+    try {
+      j = json::parse(buf_);
+    } catch (const json::exception& e) {
+      throw Error(label_ + " (" + bin_ + "): not a --serve answer: " + std::string(buf_).substr(0, 200));
+    }
+    if (j.contains("error")) throw Error(label_ + " (" + bin_ + "): " + j.at("error").get<std::string>());
+    return j;
+  }
+  const std::string& label() const { return label_; }
+
+ private:
+  std::string label_, bin_;
+  pid_t pid_ = -1;
+  std::FILE* in_ = nullptr;
+  std::FILE* out_ = nullptr;
+  char* buf_ = nullptr;
+  std::size_t cap_ = 0;
+};
+
+SceneRun block_from_json(const json& j, const std::string& scene, const std::string& what) {
+  if (!j.contains("samples") || !j.at("samples").is_object()) throw Error(what + ": an answer without samples");
+  json phases = json::object();
+  for (const auto& [k, v] : j.at("samples").items()) phases[k] = {{"samples_ms", v}};
+  return scene_from_json(phases, scene, what);
+}
+
+}  // namespace
+
+std::pair<Report, Report> run_interleaved(const Side& base_side, const Side& head_side, const InterleaveOptions& o) {
+  // A child that died must not kill the coordinator on its next write.
+  std::signal(SIGPIPE, SIG_IGN);
+  Child base("base", base_side), head("head", head_side);
+  Child* sides[2] = {&base, &head};
+  Report reports[2];
+  std::vector<std::string> names[2];
+  for (int s = 0; s < 2; ++s) {
+    const json hello = sides[s]->ask("");
+    reports[s].meta = meta_from_json(hello.at("meta"), sides[s]->label() + " hello");
+    names[s] = hello.at("scenes").get<std::vector<std::string>>();
+  }
+  if (names[0] != names[1]) throw Error("base and head have different scenes");
+  const std::string id = utc_now() + "/" + std::to_string(getpid());
+  for (int s = 0; s < 2; ++s) {
+    Meta& m = reports[s].meta;
+    m.runs = o.rounds * o.block_runs;
+    m.warmup = o.warmup;
+    m.deadline_ms = o.deadline_ms;
+    m.interleave_id = id;
+    m.interleave_side = s == 0 ? "base" : "head";
+    m.interleave_order = "ABBA";
+    for (const auto& n : names[s]) reports[s].scenes.push_back({n, {}, -1, {}});
+  }
+  const long total = long(names[0].size()) * (2 * o.warmup + 2 * o.rounds * o.block_runs);
+  cli::Progress progress(total);
+  long done = 0;
+  for (std::size_t sc = 0; sc < names[0].size(); ++sc) {
+    const std::string idx = std::to_string(sc) + " ";
+    if (o.warmup > 0)
+      for (Child* c : sides) {
+        c->ask("warmup " + idx + std::to_string(o.warmup));
+        progress.update(names[0][sc] + " warm-up", done += o.warmup);
+      }
+    for (long r = 0; r < o.rounds; ++r)
+      for (int k = 0; k < 2; ++k) {
+        const int s = (r % 2 == 0) == (k == 0) ? 0 : 1;  // ABBA: base first in even rounds
+        const json a = sides[s]->ask("run " + idx + std::to_string(o.block_runs));
+        reports[s].scenes[sc].append_block(block_from_json(a, names[s][sc], sides[s]->label()));
+        progress.update(names[0][sc], done += o.block_runs);
+      }
+  }
+  progress.done();
+  for (auto& r : reports)
+    for (auto& s : r.scenes) s.deadline_misses = count_misses(s, o.deadline_ms);
+  return {std::move(reports[0]), std::move(reports[1])};
+}
+
+}  // namespace dfp::bench
