@@ -320,6 +320,10 @@ TEST_CASE("bench: the table names every phase and the facts of the run") {
 TEST_CASE("bench: machine facts") {
   CHECK(bench::cpu_model("processor\t: 0\nmodel name\t: Test CPU @ 2.0GHz  \nflags\t: fpu\n") == "Test CPU @ 2.0GHz");
   CHECK(bench::cpu_model("processor\t: 0\n") == "unknown");
+  // aarch64: no model name, the implementer and part of the first CPU.
+  CHECK(bench::cpu_model("processor\t: 0\nFeatures\t: fp asimd\nCPU implementer\t: 0x41\nCPU part\t: 0xd42\n"
+                         "processor\t: 1\nCPU implementer\t: 0x41\nCPU part\t: 0xd05\n") ==
+        "CPU implementer 0x41 part 0xd42");
   CHECK_FALSE(bench::build_commit().empty());
   const std::string d = bench::utc_now();
   CHECK(d.size() == 20);

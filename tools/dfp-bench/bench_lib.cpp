@@ -110,15 +110,24 @@ SceneRun Recorder::finish(double deadline_ms) {
 std::string build_commit() { return DFP_BENCH_COMMIT; }
 
 std::string cpu_model(const std::string& text) {
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("model name", 0) != 0) continue;
-    const auto colon = line.find(':');
-    if (colon == std::string::npos) continue;
-    std::string v = line.substr(colon + 1);
-    const auto b = v.find_first_not_of(" \t"), e = v.find_last_not_of(" \t\r");
-    if (b != std::string::npos) return v.substr(b, e - b + 1);
-  }
+  // The trimmed value of the first line starting with `key`, or "".
+  auto value = [&](const char* key) -> std::string {
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind(key, 0) != 0) continue;
+      const auto colon = line.find(':');
+      if (colon == std::string::npos) continue;
+      std::string v = line.substr(colon + 1);
+      const auto b = v.find_first_not_of(" \t"), e = v.find_last_not_of(" \t\r");
+      if (b != std::string::npos) return v.substr(b, e - b + 1);
+    }
+    return "";
+  };
+  if (std::string m = value("model name"); !m.empty()) return m;
+  // aarch64 Linux names no model, only the MIDR fields (implementer 0x41 is
+  // Arm; part 0xd42 is a Cortex-A78AE, 0xd0b an A76, 0xd08 an A72).
+  const std::string implementer = value("CPU implementer"), part = value("CPU part");
+  if (!implementer.empty() && !part.empty()) return "CPU implementer " + implementer + " part " + part;
   return "unknown";
 }
 

@@ -131,7 +131,7 @@ long count_misses(const SceneRun& s, double deadline_ms);
 
 // Facts about this build and machine.
 std::string build_commit();  // baked at configure time, "unknown" outside git
-std::string cpu_model();     // first "model name" of /proc/cpuinfo, or "unknown"
+std::string cpu_model();     // first "model name" of /proc/cpuinfo (aarch64: CPU implementer and part), or "unknown"
 std::string cpu_model(const std::string& cpuinfo_text);
 std::string utc_now();       // "2026-12-12T08:00:00Z"
 
