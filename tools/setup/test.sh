@@ -44,6 +44,13 @@ cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j"$jobs"
 step "thread team, golden/determinism and generated-block tests under TSan"
 ctest --preset tsan
+# --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. ---
+step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
+bash tools/setup/deps-aarch64.sh
+cmake --preset aarch64 >/dev/null
+cmake --build --preset aarch64 -j"$jobs"
+step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
+ctest --preset aarch64
 step "fuzz every parser (libFuzzer, ${DFP_FUZZ_SECONDS:-60} s each)"
 bash tools/setup/fuzz.sh
 step "soak (quick: tiny random model, ~25 s)"
