@@ -76,8 +76,9 @@ dfp::PlanOptions options(const dfp_plan_params* p) {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// The timed phases of a plan and how each is read from PhaseTimes (a phase
-// of every denoiser call: the sum over the calls), then the whole plan.
+// The timed phases of a plan (runtime/phases.inc) and how each is read from
+// PhaseTimes (a phase of every denoiser call: the sum over the calls), then
+// the whole plan.
 struct Phase {
   const char* name;
   double (*ms)(const dfp::PhaseTimes&);
@@ -88,12 +89,9 @@ double call_sum(const double* v, int calls) {
   return s;
 }
 constexpr Phase kPhases[] = {
-    {"normalise", [](const dfp::PhaseTimes& t) { return t.normalise; }},
-    {"encoder", [](const dfp::PhaseTimes& t) { return t.encoder; }},
-    {"caches", [](const dfp::PhaseTimes& t) { return t.caches; }},
-    {"denoiser", [](const dfp::PhaseTimes& t) { return call_sum(t.denoiser, t.calls); }},
-    {"solver", [](const dfp::PhaseTimes& t) { return t.solver; }},
-    {"stitch", [](const dfp::PhaseTimes& t) { return t.stitch; }},
+#define DFP_PLAN_PHASE(name, what) {#name, [](const dfp::PhaseTimes& t) { return t.name; }},
+#define DFP_CALL_PHASE(name, what) {#name, [](const dfp::PhaseTimes& t) { return call_sum(t.name, t.calls); }},
+#include "runtime/phases.inc"
     {"total", [](const dfp::PhaseTimes& t) { return t.total; }},
 };
 constexpr int kPhaseCount = int(sizeof kPhases / sizeof kPhases[0]);

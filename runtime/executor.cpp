@@ -228,7 +228,9 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   b.speed = AlignedFloats(Ln);
   b.has_speed = AlignedFloats(Ln);
   b.route = AlignedFloats(std::size_t(c.route_num) * c.route_len * kLaneFeatures);
-  const std::size_t items = std::max(A, Ln), steps = std::size_t(std::max({T, c.lane_len, kMixerTokens}));
+  // Items of one encoder: agents, lanes or static objects (index, feat, emb).
+  const std::size_t items = std::max({A, Ln, std::size_t(c.static_objects_num)});
+  const std::size_t steps = std::size_t(std::max({T, c.lane_len, kMixerTokens}));
   const std::size_t rp = std::size_t(c.route_num) * c.route_len;
   const std::size_t s = std::max(items * steps * kMixerChannels, rp * kRouteChannels);
   b.feat = AlignedFloats(items * steps * 9);

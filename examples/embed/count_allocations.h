@@ -39,16 +39,18 @@ inline constexpr const char* kCounted =
 }  // namespace count_allocations
 
 #ifdef DFP_COUNT_ONLY_NEW
-void* operator new(std::size_t n) {
+// Not inlined: GCC would otherwise see free() meet a pointer from operator
+// new at the call site (-Wmismatched-new-delete), though both sides are these.
+[[gnu::noinline]] void* operator new(std::size_t n) {
   count_allocations::note();
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void* operator new[](std::size_t n) { return operator new(n); }
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 #else
 extern "C" {
 void* __libc_malloc(std::size_t);

@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -124,4 +125,22 @@ TEST_CASE("Model::from_bytes runs the loader's checks on memory and reports the 
   std::vector<std::uint8_t> cut(bytes.begin(), bytes.begin() + 100);
   CHECK_THROWS_AS(Model::from_bytes(cut.data(), cut.size(), "cut"), Error);
   CHECK_THROWS_WITH_AS(Model::from_bytes(nullptr, 10, "null"), "null: no data for 10 bytes", Error);
+}
+
+TEST_CASE("a model with more static objects than agents and lanes plans (the encoders' item buffers)") {
+  for (Arch arch : {Arch::dfp, Arch::dp}) {
+    Config c;
+    c.arch = arch;
+    c.hidden_dim = 32, c.num_heads = 2, c.encoder_depth = 1, c.decoder_depth = 1;
+    c.agent_num = 4, c.lane_num = 3, c.route_num = 1, c.static_objects_num = 7;
+    if (arch == Arch::dp) c.predicted_neighbor_num = 3;
+    set_default_normalizers(c);
+    c.validate();
+    const auto bytes = build_model_file(c, random_weights(c, 8), "test_embed_api");
+    auto m = Model::from_bytes(bytes.data(), bytes.size(), "many-statics");
+    Planner p(m);
+    const Plan plan = p.plan(Scene::worst_case(c));
+    CHECK(plan.ego.size() == std::size_t(c.future_len));
+    CHECK(std::isfinite(plan.ego.back().x));
+  }
 }

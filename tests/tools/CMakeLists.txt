@@ -33,7 +33,8 @@ add_test(NAME tools_install_embed
          COMMAND "${CMAKE_COMMAND}" -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-embed "-DGENERATOR=${CMAKE_GENERATOR}"
                  -DCC=${CMAKE_C_COMPILER} -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
-                 -DVERSION=${PROJECT_VERSION} -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
+                 -DVERSION=${PROJECT_VERSION} -DHAVE_SOAK=$<TARGET_EXISTS:dfp-soak>
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/install_embed.cmake")
 set_tests_properties(tools_install_embed PROPERTIES TIMEOUT 300)
 
 # Strict number parsing of every tool's flags (tools/common/cli.h): the helper,

@@ -1,4 +1,4 @@
-# cmake -DBUILD_DIR -DSOURCE_DIR -DWORK -DGENERATOR -DCC -DCXX -DBUILD_TYPE -DVERSION -P install_embed.cmake
+# cmake -DBUILD_DIR -DSOURCE_DIR -DWORK -DGENERATOR -DCC -DCXX -DBUILD_TYPE -DVERSION -DHAVE_SOAK -P install_embed.cmake
 # What an embedder does with the package, from the installed files alone:
 # installs the build into WORK/prefix, checks what is (and is not) there,
 # builds examples/c with `pkg-config --cflags --libs dfp` (C99, the shared
@@ -24,6 +24,11 @@ endfunction()
 
 file(REMOVE_RECURSE "${WORK}")
 set(prefix "${WORK}/prefix")
+# dfp-soak (bench/soak) exists when the build has the benchmarks (-DHAVE_SOAK=1).
+set(SOAK "")
+if(HAVE_SOAK)
+  set(SOAK "${prefix}/bin/dfp-soak")
+endif()
 step("cmake --install" "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix "${prefix}")
 
 # ---- the files -------------------------------------------------------------
@@ -39,7 +44,7 @@ foreach(f "${libdir}/libdfp.so" "${libdir}/${soname}" "${libdir}/libdfp.so.${VER
           "${prefix}/include/dfp/runtime/planner.h" "${prefix}/include/dfp/runtime/scene.h"
           "${prefix}/include/dfp/runtime/realtime.h" "${prefix}/include/dfp/model/config.h"
           "${prefix}/include/dfp/model/io/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
-          "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-bench" "${prefix}/bin/dfp-soak" "${prefix}/bin/dfp-inspect")
+          "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-inspect" "${prefix}/bin/dfp-bench" ${SOAK})
   if(NOT EXISTS "${f}")
     message(FATAL_ERROR "not installed: ${f}")
   endif()
