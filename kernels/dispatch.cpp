@@ -10,6 +10,7 @@
 //            FMA, part of every Armv8-A CPU); without it the scalar path serves.
 // The active path is best_isa(), or DFP_ISA at first use, or whatever
 // force_isa() set.
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <stdexcept>
@@ -226,6 +227,46 @@ void transpose(int rows, int cols, const float* x, int ldx, float* y, int ldy) {
 }
 
 // Composed of the dispatched kernels above (each counts its own call).
+void linear(const LinearArgs& a) {
+  if (a.m <= 0 || a.n0 >= a.n1) return;
+  if (!a.norm) {
+    for (int r = 0; r < a.ranges; ++r)
+      gemm(a.m, a.x, a.ldx, a.w, a.e, a.y, a.ldy, a.n0 + r * a.range_stride, a.n1 + r * a.range_stride);
+    return;
+  }
+  const RowNorm& nm = *a.norm;
+  const int k = a.w.k;
+  if (k > kLinearTileFloats)
+    throw std::invalid_argument("linear: a LayerNorm'd A side of " + std::to_string(k) + " columns, expected at most " +
+                                std::to_string(kLinearTileFloats));
+  // Up to 12 rows (the widest register tile), within the tile.
+  const int rb = std::max(1, std::min(12, kLinearTileFloats / k));
+  alignas(64) float tile[kLinearTileFloats];
+  for (int r0 = 0; r0 < a.m; r0 += rb) {
+    const int r1 = std::min(a.m, r0 + rb);
+    if (!nm.table) {
+      layernorm(r1 - r0, k, a.x + std::size_t(r0) * a.ldx, a.ldx, nm.gamma, nm.beta, 1e-5f, nullptr, nullptr, 0, tile, k);
+    } else {
+      // Rows sharing a table row share one call with the row broadcast.
+      for (int i = r0; i < r1;) {
+        int j = i + 1;
+        while (j < r1 && nm.rowt[j] == nm.rowt[i]) ++j;
+        const float* row = nm.table + std::size_t(nm.rowt[i]) * nm.table_ld + nm.shift;
+        layernorm(j - i, k, a.x + std::size_t(i) * a.ldx, a.ldx, nm.gamma, nm.beta, 1e-5f, row, row + k, 0,
+                  tile + std::size_t(i - r0) * k, k);
+        i = j;
+      }
+    }
+    Epilogue e = a.e;
+    if (e.gate) e.gate += std::size_t(r0) * e.ldg;
+    if (e.row_bias) e.row_bias += r0;
+    for (int r = 0; r < a.ranges; ++r)
+      gemm(r1 - r0, tile, k, a.w, e, a.y + std::size_t(r0) * a.ldy, a.ldy, a.n0 + r * a.range_stride,
+           a.n1 + r * a.range_stride);
+  }
+}
+
+
 void attention_kt(int lq, int lk, int dh, float scale, const float* q, int ldq, const float* kt, int ldkt,
                   const float* v, int ldv, float* o, int ldo, int h0, int h1, float* scratch) {
   for (int h = h0; h < h1; ++h) {

@@ -106,6 +106,49 @@ struct Epilogue {
 void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
           int n0, int n1);
 
+// A fused linear layer, y[r, n0:n1] = epilogue(A[r, :] . W^T[:, n0:n1]) for
+// rows r < m, with the A side either the rows of x as they are or each row
+// LayerNorm'd on the way in (eps 1e-5; `norm`), then adaLN-modulated,
+// a * (1 + scale) + shift, with the (shift, scale) of the row's table row.
+// The rows are normalised into an L1 tile the GEMM reads: no normalised copy
+// of x goes through memory, and each value has the bits of layernorm()
+// followed by gemm() on the same rows.
+// How a fused linear forms its A side and stores its result (the fixed-shape
+// kernels take them as constants; linear() reads them from the arguments).
+enum class ASide : int { rows, layernorm };
+enum class Store : int { store, accumulate, gated };
+
+struct RowNorm {
+  const float* gamma = nullptr;  // [K] or nullptr (1)
+  const float* beta = nullptr;   // [K] or nullptr (0)
+  // Modulation: row r uses table[rowt[r] * table_ld + shift + c] as the shift
+  // and table[... + shift + K + c] as the scale of column c; none when null.
+  const float* table = nullptr;
+  int table_ld = 0;
+  int shift = 0;
+  const int* rowt = nullptr;     // indexed from row 0 of x
+};
+struct LinearArgs {
+  int m = 0;
+  const float* x = nullptr;
+  int ldx = 0;
+  const RowNorm* norm = nullptr;  // nullptr: the rows as they are
+  PackedLinear w;
+  Epilogue e;                     // gate and row_bias indexed from row 0
+  float* y = nullptr;
+  int ldy = 0;
+  // Columns [n0 + r * range_stride, n1 + r * range_stride) for r < ranges,
+  // from one A side (say, one head group's Q, K and V columns of a fused
+  // in_proj: ranges 3, range_stride D).
+  int n0 = 0, n1 = 0;
+  int ranges = 1, range_stride = 0;
+};
+// The run-time-sized path: layernorm() of up to 12 rows into a stack tile,
+// then gemm(), per block of rows. With `norm`, w.k <= kLinearTileFloats
+// (std::invalid_argument otherwise).
+inline constexpr int kLinearTileFloats = 16384;
+void linear(const LinearArgs& a);
+
 // y = (x - mean) / sqrt(var + eps) * gamma + beta per row (biased variance),
 // then, when shift/scale are given, y = y * (1 + scale[m]) + shift[m] (adaLN).
 // gamma/beta may be nullptr (1 and 0). x and y may alias.

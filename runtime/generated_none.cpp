@@ -2,6 +2,6 @@
 #include "runtime/generated.h"
 
 namespace dfp::gen::detail {
-extern const KernelSet* const kSets[] = {nullptr};
+extern const blocks::KernelSet* const kSets[] = {nullptr};
 extern const int kSetCount = 0;
 }  // namespace dfp::gen::detail

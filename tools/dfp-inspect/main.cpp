@@ -21,10 +21,18 @@ int main(int argc, char** argv) {
     std::printf("producer        %s\n", f->producer().c_str());
     std::printf("architecture    %s\n", dfp::arch_name(c.arch));
     std::printf("signature       %s\n", c.signature().c_str());
-    if (const dfp::gen::KernelSet* k = dfp::gen::find(c.signature()))
-      std::printf("kernels         generated (%s)\n", k->generator);
+    std::string paths, generator;
+    const dfp::gen::Registry reg = dfp::gen::registry();
+    for (int i = 0; i < reg.count; ++i) {
+      if (c.signature() != reg.sets[i]->signature) continue;
+      paths += std::string(paths.empty() ? "" : ", ") + reg.sets[i]->isa;
+      generator = reg.sets[i]->generator;
+    }
+    if (!paths.empty())
+      std::printf("kernels         generated (%s) for %s; the generic set on other paths\n", generator.c_str(),
+                  paths.c_str());
     else
-      std::printf("kernels         generic executor (no generated kernels for this signature in this build)\n");
+      std::printf("kernels         generic (no generated kernels for this signature in this build)\n");
     std::printf("sizes           D %d, heads %d, encoder depth %d, decoder depth %d\n", c.hidden_dim, c.num_heads,
                 c.encoder_depth, c.decoder_depth);
     std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",

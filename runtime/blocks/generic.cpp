@@ -1,0 +1,36 @@
+// The generic kernel set: every block of runtime/blocks/ on the generic
+// policy (run-time sizes, dispatched kernels), for any model.
+#include "runtime/blocks/generic.h"
+
+#include "runtime/blocks/dit.h"
+#include "runtime/blocks/fusion.h"
+#include "runtime/blocks/mixer.h"
+
+namespace dfp::blocks {
+
+int MixerSizes::scratch() const {
+  return (steps + (steps > tokens ? steps : tokens) + 2 * tokens) * channels;
+}
+
+namespace {
+
+void mixer(const MixerCall& c) { mixer_items(GenericMixer(*c.sizes), c); }
+void fusion(const FusionCall& c) { fusion_block(GenericModel(*c.dims), c); }
+void dit(const DitCall& c) {
+  if (c.dims->dp) {
+    dp_dit_block<GenericModel, 0>(GenericModel(*c.dims), c);
+  } else {
+    dfp_dit_block<GenericModel, 0>(GenericModel(*c.dims), c);
+  }
+}
+void final(const FinalCall& c) { final_layer<GenericModel, 0>(GenericModel(*c.dims), c); }
+void pre(const PreprojCall& c) { preproj(GenericKernels{}, c); }
+
+}  // namespace
+
+const KernelSet& generic_set() {
+  static const KernelSet s{"", "generic", "", mixer, mixer, mixer, fusion, dit, final, pre};
+  return s;
+}
+
+}  // namespace dfp::blocks

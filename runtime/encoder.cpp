@@ -1,0 +1,240 @@
+// Normalisation (MODEL.md section 2), the encoder and the route encoder
+// (section 3): C and r, once per plan.
+#include <cmath>
+#include <cstring>
+
+#include "runtime/executor.h"
+#include "runtime/session_buffers.h"
+
+namespace dfp {
+
+namespace {
+
+bool any_nonzero(const float* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (x[i] != 0.0f) return true;
+  return false;
+}
+
+kernels::Epilogue accumulate() {
+  kernels::Epilogue e;
+  e.accumulate = true;
+  return e;
+}
+
+}  // namespace
+
+void Session::normalise(const Scene& scene) {
+  const Config& c = c_;
+  auto obs = [&](const char* key, float* out, int features) {
+    const SceneArray* a = scene.find(key);
+    const std::size_t n = a->data.size();
+    std::memcpy(out, a->data.data(), n * sizeof(float));
+    auto it = c.observation_normalizer.find(key);
+    if (it == c.observation_normalizer.end()) return;
+    const Normalizer& s = it->second;
+    for (std::size_t r = 0; r < n / std::size_t(features); ++r) {
+      float* row = out + r * features;
+      if (!any_nonzero(row, features)) continue;  // padding stays zero
+      for (int f = 0; f < features; ++f) row[f] = (row[f] - s.mean[std::size_t(f)]) / s.std[std::size_t(f)];
+    }
+  };
+  Buffers& b = *b_;
+  obs("ego_current_state", b.ego.data(), kEgoFeatures);
+  obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
+  obs("static_objects", b.statics.data(), kStaticFeatures);
+  obs("lanes", b.lanes.data(), kLaneFeatures);
+  obs("lanes_speed_limit", b.speed.data(), 1);
+  obs("lanes_has_speed_limit", b.has_speed.data(), 1);
+  obs("route_lanes", b.route.data(), kLaneFeatures);
+  if (c.arch == Arch::dfp) {
+    // History and current point through the ego state normaliser, from the raw values.
+    const SceneArray* past = scene.find("ego_agent_past");
+    const int pf = int(past->shape[1]);
+    const Normalizer& s = c.state_normalizer[0];
+    for (int i = 0; i < c.history_len; ++i) {
+      const float* row = past->data.data() + std::size_t(c.time_len - 1 - c.history_len + i) * pf;
+      for (int f = 0; f < 4; ++f) b.hist.data()[i * 4 + f] = (row[f] - s.mean[std::size_t(f)]) / s.std[std::size_t(f)];
+    }
+    const float* cur = scene.find("ego_current_state")->data.data();
+    for (int f = 0; f < 4; ++f) b.cur.data()[f] = (cur[f] - s.mean[std::size_t(f)]) / s.std[std::size_t(f)];
+  } else {
+    // DP: current states from the observation-normalised inputs.
+    const int P = c.dp_agents(), T = c.time_len;
+    for (int f = 0; f < 4; ++f) b.cur.data()[f] = b.ego.data()[f];
+    for (int p = 1; p < P; ++p) {
+      const float* row = b.agents.data() + (std::size_t(p - 1) * T + (T - 1)) * kAgentFeatures;
+      for (int f = 0; f < 4; ++f) b.cur.data()[p * 4 + f] = row[f];
+      b.dmask[std::size_t(p)] = !any_nonzero(row, 4);
+    }
+    b.dmask[0] = 0;
+  }
+}
+
+void Session::run_encoder() {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, Nc = c.context_tokens();
+  float* tokens = b.tokens.data();
+  float* pos = b.pos.data();
+  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * D);
+  std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
+  std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
+  agents(tokens, pos);
+  statics(tokens, pos + std::size_t(c.agent_num) * 7);
+  lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+  fusion();
+  route();
+}
+
+// Agents: step valid = any of the first 8 features non-zero; features = the
+// first 8 and the step-valid flag; position = last step's x, y, cos, sin, (1, 0, 0).
+void Session::agents(float* tokens, float* pos) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, T = c.time_len, Ch = kMixerChannels;
+  int n = 0;
+  for (int a = 0; a < c.agent_num; ++a) {
+    const float* ag = b.agents.data() + std::size_t(a) * T * kAgentFeatures;
+    bool valid = false;
+    for (int t = 0; t < T; ++t) {
+      const float* st = ag + std::size_t(t) * kAgentFeatures;
+      const bool sv = any_nonzero(st, 8);
+      valid |= sv;
+      float* f = b.feat.data() + (std::size_t(n) * T + t) * 9;
+      std::memcpy(f, st, 8 * sizeof(float));
+      f[8] = sv ? 1.0f : 0.0f;
+    }
+    if (!valid) continue;
+    const float* last = ag + std::size_t(T - 1) * kAgentFeatures;
+    std::memcpy(b.side.data() + std::size_t(n) * 3, last + 8, 3 * sizeof(float));
+    float* p = pos + std::size_t(a) * 7;
+    std::memcpy(p, last, 4 * sizeof(float));
+    p[4] = 1.0f;
+    b.invalid[std::size_t(a)] = 0;
+    b.index[std::size_t(n++)] = a;
+  }
+  if (n == 0) return;
+  set_->agents({&w_.agents, &agent_sizes_, n, b.feat.data(), b.pooled.data(), b.mix_ptrs.data(), &team_});
+  linear(n, b.side.data(), 3, w_.agents.type_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
+  const kernels::RowNorm norm{w_.agents.norm.w, w_.agents.norm.b};
+  mlp(n, b.pooled.data(), Ch, w_.agents.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
+  for (int i = 0; i < n; ++i)
+    std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
+                sizeof(float) * D);
+}
+
+// Static objects: valid = any of the 10 features non-zero; position x, y, cos, sin, (0, 1, 0).
+void Session::statics(float* tokens, float* pos) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, s0 = c.agent_num;
+  int n = 0;
+  for (int i = 0; i < c.static_objects_num; ++i) {
+    const float* o = b.statics.data() + std::size_t(i) * kStaticFeatures;
+    if (!any_nonzero(o, kStaticFeatures)) continue;
+    std::memcpy(b.feat.data() + std::size_t(n) * kStaticFeatures, o, sizeof(float) * kStaticFeatures);
+    float* p = pos + std::size_t(i) * 7;
+    std::memcpy(p, o, 4 * sizeof(float));
+    p[5] = 1.0f;
+    b.invalid[std::size_t(s0 + i)] = 0;
+    b.index[std::size_t(n++)] = s0 + i;
+  }
+  if (n == 0) return;
+  mlp(n, b.feat.data(), kStaticFeatures, w_.statics, b.ehid.data(), b.emb.data(), D);
+  for (int i = 0; i < n; ++i)
+    std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
+                sizeof(float) * D);
+}
+
+// Lanes: step valid = any of the first 8 features non-zero; features = the
+// first 8; + speed limit (or the unknown-speed embedding) + traffic light at
+// step 0; position = the middle point's x, y and heading, (0, 0, 1).
+void Session::lanes(float* tokens, float* pos) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, LL = c.lane_len, Ch = kMixerChannels, l0 = c.agent_num + c.static_objects_num;
+  int n = 0;
+  for (int l = 0; l < c.lane_num; ++l) {
+    const float* ln = b.lanes.data() + std::size_t(l) * LL * kLaneFeatures;
+    bool valid = false;
+    for (int t = 0; t < LL; ++t) {
+      const float* st = ln + std::size_t(t) * kLaneFeatures;
+      valid |= any_nonzero(st, 8);
+      std::memcpy(b.feat.data() + (std::size_t(n) * LL + t) * 8, st, 8 * sizeof(float));
+    }
+    if (!valid) continue;
+    std::memcpy(b.side.data() + std::size_t(n) * 4, ln + 8, 4 * sizeof(float));  // traffic light at step 0
+    const float* mid = ln + std::size_t(LL / 2) * kLaneFeatures;
+    float* p = pos + std::size_t(l) * 7;
+    const double h = std::atan2(double(mid[3]), double(mid[2]));
+    p[0] = mid[0], p[1] = mid[1], p[2] = float(std::cos(h)), p[3] = float(std::sin(h)), p[6] = 1.0f;
+    b.invalid[std::size_t(l0 + l)] = 0;
+    b.index[std::size_t(n++)] = l;
+  }
+  if (n == 0) return;
+  set_->lanes({&w_.lanes, &lane_sizes_, n, b.feat.data(), b.pooled.data(), b.mix_ptrs.data(), &team_});
+  const rt::Lin& sp = w_.lanes.speed_emb;
+  for (int i = 0; i < n; ++i) {
+    const int l = b.index[std::size_t(i)];
+    float* p = b.pooled.data() + std::size_t(i) * Ch;
+    if (b.has_speed.data()[l] != 0.0f) {
+      // Linear(1 -> 128): the packed W^T is one row.
+      const float v = b.speed.data()[l];
+      for (int ch = 0; ch < Ch; ++ch) p[ch] += sp.p.wt[ch] * v + sp.p.bias[ch];
+    } else {
+      for (int ch = 0; ch < Ch; ++ch) p[ch] += w_.lanes.unknown_speed[ch];
+    }
+  }
+  linear(n, b.side.data(), 4, w_.lanes.traffic_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
+  const kernels::RowNorm norm{w_.lanes.norm.w, w_.lanes.norm.b};
+  mlp(n, b.pooled.data(), Ch, w_.lanes.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
+  for (int i = 0; i < n; ++i)
+    std::memcpy(tokens + std::size_t(l0 + b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
+                sizeof(float) * D);
+}
+
+// Fusion: + pos_emb on valid tokens, the self-attention blocks, the norm.
+void Session::fusion() {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, Nc = c.context_tokens();
+  float* tokens = b.tokens.data();
+  linear(Nc, b.pos.data(), 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), D, 0, D);
+  for (int i = 0; i < Nc; ++i) {
+    if (b.invalid[std::size_t(i)]) continue;
+    float* t = tokens + std::size_t(i) * D;
+    const float* e = b.pe.data() + std::size_t(i) * D;
+    for (int d = 0; d < D; ++d) t[d] += e[d];
+  }
+  b.mask = b.invalid;
+  b.mask[0] = 0;
+  for (const auto& blk : w_.fusion)
+    set_->fusion_block({&blk, &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(), b.hidden.data(),
+                        b.scratch_ptrs.data(), &team_});
+  layernorm(Nc, tokens, D, w_.fusion_norm, b.C.data(), D);
+}
+
+// Route: the first 4 features of every route point as one item of the
+// mixer encoder, then norm and emb_project; all points zero -> r = 0.
+void Session::route() {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int D = c.hidden_dim, RP = c.route_num * c.route_len, Ch = kRouteChannels;
+  bool any = false;
+  for (int i = 0; i < RP; ++i) {
+    const float* src = b.route.data() + std::size_t(i) * kLaneFeatures;
+    std::memcpy(b.feat.data() + std::size_t(i) * 4, src, 4 * sizeof(float));
+    any |= any_nonzero(src, 4);
+  }
+  if (!any) {
+    std::memset(b.r.data(), 0, sizeof(float) * D);
+    return;
+  }
+  float* pooled = b.pooled.data();
+  set_->route({&w_.route, &route_sizes_, 1, b.feat.data(), pooled, b.mix_ptrs.data(), &team_});
+  const kernels::RowNorm norm{w_.route.norm.w, w_.route.norm.b};
+  mlp(1, pooled, Ch, w_.route.emb_project, b.rhid.data(), b.r.data(), D, &norm);
+}
+
+}  // namespace dfp

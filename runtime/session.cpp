@@ -1,0 +1,161 @@
+// A planner session: its kernel set, its arena (every buffer of a plan,
+// sized at construction for the worst case) and the ops that run outside
+// the blocks.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <string>
+
+#include "model/io/error.h"
+#include "runtime/executor.h"
+#include "runtime/generated.h"
+#include "runtime/log.h"
+#include "runtime/model_access.h"
+#include "runtime/session_buffers.h"
+
+namespace dfp {
+
+namespace {
+
+// Slices per team member of the encoder's tall GEMMs: a preempted member's
+// rows move over to the other.
+constexpr int kSlicesPerMember = 4;
+
+// The kernel set for this model and the active ISA path.
+const blocks::KernelSet* choose_set(const Config& c, KernelPath path) {
+  if (path == KernelPath::generic) return &blocks::generic_set();
+  const char* isa = kernels::isa_name(kernels::active_isa());
+  if (const blocks::KernelSet* s = gen::find(c.signature(), isa)) return s;
+  if (path == KernelPath::generated)
+    throw Error("planner: no generated kernels for " + c.signature() + " on the " + isa +
+                " path in this build (rebuild with -DDFP_KERNEL_MODELS=<model.dfp>; docs/codegen.md)");
+  // Said once per signature and path per process.
+  static std::mutex mu;
+  static std::vector<std::string> told;
+  const std::string key = c.signature() + " " + isa;
+  std::lock_guard<std::mutex> lock(mu);
+  if (std::find(told.begin(), told.end(), key) == told.end()) {
+    told.push_back(key);
+    log_message(LogLevel::info, "no generated kernels for " + c.signature() + " on the " + isa +
+                                    " path in this build; running the generic path");
+  }
+  return &blocks::generic_set();
+}
+
+blocks::MixerSizes mixer_sizes(int steps, int features, int tokens, int channels) {
+  blocks::MixerSizes s;
+  s.steps = steps, s.features = features, s.tokens = tokens, s.channels = channels;
+  return s;
+}
+
+}  // namespace
+
+Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
+    : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)),
+      team_(options.threads, cores, options.spin_us),
+      b_(std::make_unique<Buffers>()) {
+  recompute_ = options.recompute;
+  set_ = choose_set(c_, options.kernels);
+  max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
+  if (max_steps_ > PhaseTimes::kMaxCalls - 1)
+    throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +
+                std::to_string(PhaseTimes::kMaxCalls - 1));
+  const Config& c = c_;
+  const int D = c.hidden_dim;
+  dims_.D = D;
+  dims_.heads = c.num_heads;
+  dims_.dh = D / c.num_heads;
+  dims_.context = c.context_tokens();
+  dims_.tokens = c.denoiser_tokens();
+  dims_.token_dim = c.token_dim();
+  dims_.scale = float(1.0 / std::sqrt(double(dims_.dh)));
+  dims_.dp = c.arch == Arch::dp;
+  agent_sizes_ = mixer_sizes(c.time_len, 9, kMixerTokens, kMixerChannels);
+  lane_sizes_ = mixer_sizes(c.lane_len, 8, kMixerTokens, kMixerChannels);
+  route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, kRouteTokens, kRouteChannels);
+  // Every time of a plan's schedule (DFP: 1, 0, and t_k, t_k^beta per call).
+  const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
+  table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
+  for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
+  b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
+              {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()});
+  arena_.commit("planner");
+  b_->point();
+  sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
+}
+
+Session::~Session() = default;
+
+// Tall (encoder): each member streams its rows against all the weights, in
+// whole 12-row register tiles, four slices per member. Short (decoder):
+// each member reads a share of the weights, by output columns.
+void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
+                     int n0, int n1, const kernels::RowNorm* norm) {
+  if (m <= 0 || n1 <= n0) return;
+  const long work = long(m) * (n1 - n0) * w.p.k;
+  kernels::LinearArgs a;
+  a.x = x;
+  a.ldx = ldx;
+  a.norm = norm;
+  a.w = w.p;
+  a.e = e;
+  a.y = y;
+  a.ldy = ldy;
+  if (m >= 32 * team_.size()) {
+    team_.split(
+        m, 12, work,
+        [&](int b, int en, int) {
+          kernels::LinearArgs s = a;
+          s.m = en - b;
+          s.x = x + std::size_t(b) * ldx;
+          s.y = y + std::size_t(b) * ldy;
+          if (s.e.gate) s.e.gate += std::size_t(b) * e.ldg;
+          if (s.e.row_bias) s.e.row_bias += b;
+          kernels::RowNorm shifted;
+          if (norm && norm->rowt) {
+            shifted = *norm;
+            shifted.rowt += b;
+            s.norm = &shifted;
+          }
+          s.n0 = n0;
+          s.n1 = n1;
+          kernels::linear(s);
+        },
+        kSlicesPerMember);
+  } else {
+    a.m = m;
+    team_.split(n1 - n0, kernels::kPackAlign, work, [&](int b, int en, int) {
+      kernels::LinearArgs s = a;
+      s.n0 = n0 + b;
+      s.n1 = n0 + en;
+      kernels::linear(s);
+    });
+  }
+}
+
+void Session::mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* hidden, float* y, int ldy,
+                  const kernels::RowNorm* norm) {
+  kernels::Epilogue e1;
+  e1.act = w.act;
+  linear(m, x, ldx, w.fc1, e1, hidden, w.fc1.p.n, 0, w.fc1.p.n, norm);
+  linear(m, hidden, w.fc1.p.n, w.fc2, kernels::Epilogue{}, y, ldy, 0, w.fc2.p.n);
+}
+
+void Session::layernorm(int m, const float* x, int ldx, const rt::Norm& w, float* y, int ldy) {
+  if (m <= 0) return;
+  team_.split(m, 1, long(m) * w.n * 4, [&](int b, int e, int) {
+    kernels::layernorm(e - b, w.n, x + std::size_t(b) * ldx, ldx, w.w, w.b, 1e-5f, nullptr, nullptr, 0,
+                       y + std::size_t(b) * ldy, ldy);
+  });
+}
+
+void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  encode(scene, opt);
+  denoise(opt, out);
+  if (opt.profile)
+    opt.profile->total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace dfp

@@ -1,0 +1,34 @@
+// The weights of a loaded model, bound once at load: every Linear packed
+// into the panels the GEMMs read, norms and embeddings pointing into the
+// mapped file. Internal to the runtime (not installed).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "runtime/arena.h"
+#include "runtime/blocks/weights.h"
+
+namespace dfp {
+
+class ModelFile;
+
+struct BoundWeights {
+  rt::MixerEncoder agents, lanes, route;
+  rt::Mlp statics;
+  rt::Lin pos_emb;
+  std::vector<rt::FusionBlock> fusion;
+  rt::Norm fusion_norm;
+  rt::Lin t_mlp0, t_mlp2;
+  rt::Mlp preproj;
+  const float* token_embedding = nullptr;  // DFP pos_embedding [N, D]; DP agent_embedding [2, D]
+  std::vector<rt::DitBlock> dit;
+  rt::FinalLayer final_layer;
+
+  std::vector<AlignedFloats> packed;  // storage of every packed W^T
+
+  // Walks the model file's graph and binds every block's parameters.
+  static std::unique_ptr<BoundWeights> bind(const ModelFile& f);
+};
+
+}  // namespace dfp
