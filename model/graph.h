@@ -21,6 +21,17 @@ enum class OpKind : int {
   transpose, mean_tokens, add, embedding, timestep_features
 };
 enum class Activation : int { none, gelu, gelu_tanh, silu };
+// What a block is within its stage: the binding of the weights and the
+// generator switch on it (never on names).
+enum class Role : int {
+  channel_pre_project, token_pre_project, mixer, type_emb, speed_limit_emb, unknown_speed_emb, traffic_emb, norm,
+  emb_project,                          // a mixer encoder (agents, lanes, route)
+  projection,                           // the static objects' MLP
+  pos_emb, fusion_block, fusion_norm,   // fusion
+  t_embedder,                           // time embedding
+  preproj, token_embedding, dit_block, final_layer  // denoiser
+};
+const char* role_name(Role r);
 
 const char* stage_name(Stage s);
 const char* block_kind_name(BlockKind k);
@@ -37,6 +48,8 @@ struct BlockDesc {
   std::string name;
   Stage stage;
   BlockKind kind;
+  Role role;
+  int index = 0;  // the i of mixer i, fusion block i, DiT block i; else 0
   std::string prefix;
   int tokens = 0, width = 0, hidden = 0, out = 0, heads = 0;
   Activation activation = Activation::none;

@@ -226,6 +226,7 @@ void ModelFile::load(const std::string& name) {
     d.stage = Stage(int(b->stage()));
     d.kind = BlockKind(int(b->kind()));
     d.prefix = b->prefix() ? b->prefix()->str() : "";
+    d.role = want[i].role, d.index = want[i].index;  // not stored: what the block is follows from the rest
     d.tokens = b->tokens(), d.width = b->width(), d.hidden = b->hidden(), d.out = b->out(), d.heads = b->heads();
     d.activation = Activation(int(b->activation()));
     if (b->ops())

@@ -7,6 +7,12 @@
 // reached through a KernelSet of block functions; the executor calls every
 // block through one and never knows which it has.
 //
+// The block headers are compiled into baseline units (the generic set) and
+// into units built with an ISA's -m flags (the generated sets), so their
+// helpers are templates on the policy or `static` (internal linkage): no
+// inline function compiled for one ISA can be picked by the linker for
+// another.
+//
 // Each call struct carries pointers into the session's arena and its thread
 // team. A block splits its work with team->split() so that no reduction
 // order depends on the thread count (the tests compare both kinds of set and

@@ -31,7 +31,7 @@ namespace dfp::blocks {
 
 namespace dit_detail {
 
-inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm, const rt::Lin& l,
+static inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm, const rt::Lin& l,
                                 float* y, int ldy) {
   kernels::LinearArgs a;
   a.m = rows;

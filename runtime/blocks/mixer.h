@@ -27,7 +27,7 @@ inline constexpr int kSlicesPerMember = 4;
 
 // y [rows][n] = act(W . z + b) (+ y) as a token MLP layer: the weights
 // [rows][k] the A side, z [k][n] the row-major B side, b a row bias.
-inline kernels::LinearArgs token_layer(int rows, const float* w, int k, const float* b, const float* z, int n,
+static inline kernels::LinearArgs token_layer(int rows, const float* w, int k, const float* b, const float* z, int n,
                                        kernels::Act act, bool accumulate, float* y) {
   kernels::LinearArgs a;
   a.m = rows;
@@ -44,7 +44,7 @@ inline kernels::LinearArgs token_layer(int rows, const float* w, int k, const fl
   return a;
 }
 
-inline kernels::LinearArgs channel_layer(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
+static inline kernels::LinearArgs channel_layer(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
                                          const rt::Lin& l, kernels::Act act, bool accumulate, float* y, int ldy) {
   kernels::LinearArgs a;
   a.m = rows;
@@ -62,7 +62,7 @@ inline kernels::LinearArgs channel_layer(int rows, const float* x, int ldx, cons
 }
 
 // Mean over `tokens` rows of `channels` columns, in row order.
-inline void mean_rows(int tokens, int channels, const float* x, float* out) {
+static inline void mean_rows(int tokens, int channels, const float* x, float* out) {
   for (int c = 0; c < channels; ++c) out[c] = 0.0f;
   for (int t = 0; t < tokens; ++t) {
     const float* row = x + std::size_t(t) * channels;

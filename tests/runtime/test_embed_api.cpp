@@ -3,6 +3,8 @@
 // its one message to the log handler, Model::from_bytes loads from memory.
 #include <doctest/doctest.h>
 
+#include "kernels/kernels.h"
+
 #include <unistd.h>
 
 #include <cmath>
@@ -110,7 +112,8 @@ TEST_CASE("the library writes nothing to stderr; its message goes to the log han
   CHECK(said == "");
   REQUIRE(log.messages.size() == 1);
   CHECK(log.levels[0] == LogLevel::info);
-  CHECK(log.messages[0] == "no generated kernels for " + c.signature() + " in this build; running the generic path");
+  CHECK(log.messages[0] == "no generated kernels for " + c.signature() + " on the " +
+                               kernels::isa_name(kernels::active_isa()) + " path in this build; running the generic path");
   // Without a handler nothing is called.
   Planner after(model);
   CHECK(log.messages.size() == 1);
