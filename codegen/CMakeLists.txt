@@ -9,9 +9,10 @@
 #
 # It links dfp_model (sizes, graph, the model file's reader), not the dfp
 # library: that would make the generator depend on its own output.
-add_executable(dfp-codegen main.cpp)
+add_executable(dfp-codegen main.cpp template.cpp)
 target_link_libraries(dfp-codegen PRIVATE dfp_model)
 target_include_directories(dfp-codegen PRIVATE "${PROJECT_SOURCE_DIR}")
+target_compile_definitions(dfp-codegen PRIVATE DFP_CODEGEN_TEMPLATES="${CMAKE_CURRENT_SOURCE_DIR}/templates")
 
 if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
   set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
@@ -31,10 +32,27 @@ set(default_models ON)
 if(DEFINED DFP_KERNEL_MODELS)
   list(APPEND models ${DFP_KERNEL_MODELS})
 endif()
+# The ISA paths the generator emits for (SSE4.2 and scalar run the generic set).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(gen_isas avx512 avx2)
+else()
+  set(gen_isas)
+endif()
+if(NOT gen_isas)
+  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/generated_none.cpp")
+  set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
+  return()
+endif()
+list(JOIN gen_isas "," gen_isa_arg)
 set(gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
 set(tmp_dir "${CMAKE_CURRENT_BINARY_DIR}/generated.tmp")
-set(outputs "${gen_dir}/kernel_sets.inc" "${gen_dir}/registry.cpp")
-set(tmp_outputs "${tmp_dir}/kernel_sets.inc" "${tmp_dir}/registry.cpp")
+set(lists kernel_sets.inc gen_linears.inc registry.cpp)
+set(outputs)
+set(tmp_outputs)
+foreach(f IN LISTS lists)
+  list(APPEND outputs "${gen_dir}/${f}")
+  list(APPEND tmp_outputs "${tmp_dir}/${f}")
+endforeach()
 set(sources "${gen_dir}/registry.cpp")
 set(inputs)
 set(args)
@@ -51,9 +69,22 @@ foreach(m IN LISTS models)
     list(APPEND args "${f}")
     list(APPEND inputs "${f}")
   endif()
-  list(APPEND outputs "${gen_dir}/gen_set_${i}.cpp")
-  list(APPEND tmp_outputs "${tmp_dir}/gen_set_${i}.cpp")
-  list(APPEND sources "${gen_dir}/gen_set_${i}.cpp")
+  foreach(isa IN LISTS gen_isas)
+    set(f "${gen_dir}/gen_set_${i}_${isa}.cpp")
+    list(APPEND outputs "${f}")
+    list(APPEND tmp_outputs "${tmp_dir}/gen_set_${i}_${isa}.cpp")
+    list(APPEND sources "${f}")
+    # Each set is compiled for its ISA path only, without fma contraction
+    # (the same bits as the generic kernels, kernels/CMakeLists.txt).
+    get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
+    # GCC 12's avx512fintrin.h reads its own self-initialised _mm512_undefined_ps()
+    # (GCC bug 105593, fixed in 13) wherever an inlined intrinsic uses it.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      list(APPEND flags -Wno-uninitialized)
+    endif()
+    set_source_files_properties("${f}" TARGET_DIRECTORY dfp PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off"
+                                COMPILE_DEFINITIONS DFP_KERNELS_X86=1)
+  endforeach()
   math(EXPR i "${i} + 1")
 endforeach()
 
@@ -62,13 +93,15 @@ endforeach()
 add_custom_command(
   OUTPUT ${outputs}
   COMMAND ${CMAKE_COMMAND} -E make_directory "${tmp_dir}" "${gen_dir}"
-  COMMAND dfp-codegen -o "${tmp_dir}" ${args}
+  COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" ${args}
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${tmp_outputs} "${gen_dir}"
-  DEPENDS dfp-codegen ${inputs}
+  DEPENDS dfp-codegen ${inputs} "${CMAKE_CURRENT_SOURCE_DIR}/templates/kernel-set.cc.in"
   COMMENT "dfp-codegen: kernels for ${i} model size(s)"
   VERBATIM)
 add_custom_target(dfp_generated_kernels DEPENDS ${outputs})
 add_dependencies(dfp dfp_generated_kernels)
 target_sources(dfp PRIVATE ${sources})
+# The generated sets include the kernel templates, hence xsimd (kernels/CMakeLists.txt).
+target_include_directories(dfp SYSTEM PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "${gen_dir}")
 set_property(GLOBAL PROPERTY DFP_GENERATED_DEFAULT_MODELS ${default_models})

@@ -79,10 +79,8 @@ DFP_INLINE void finish(simd::vf<A> (&acc)[MR][NV], int nc, const float* bias, co
   using V = simd::vf<A>;
   constexpr int W = simd::width<A>;
   V bv[NV];
-  if (bias) {
 #pragma GCC unroll 8
-    for (int j = 0; j < NV; ++j) bv[j] = simd::load<A>(bias + nc + j * W);
-  }
+  for (int j = 0; j < NV; ++j) bv[j] = bias ? simd::load<A>(bias + nc + j * W) : V(0.0f);
 #pragma GCC unroll 16
   for (int i = 0; i < MR; ++i) {
     float* yr = y + std::size_t(i) * ldy + nc;
@@ -124,23 +122,29 @@ DFP_INLINE void rows(const float* a, const LinearArgs& g, int r0, int n0, int n1
   constexpr int KS = L::LDB ? L::LDB : 16;
   constexpr int PS = L::LDB ? 16 : 16 * K;
   constexpr bool kPanels = L::LDB == 0;
+  static_assert(!kPanels || L::NV * W % 16 == 0, "a block of panels is whole panels");
   Epilogue e = g.e;
   if (e.row_bias) e.row_bias += r0;
   const float* gate = L::store == Store::gated ? e.gate + std::size_t(r0) * e.ldg : nullptr;
   float* y = g.y + std::size_t(r0) * g.ldy;
   auto act = [](const simd::vf<A>& v) { return activation<A, L::act>(v); };
   auto col = [&](int nc) { return g.w.wt + std::size_t(nc / 16) * PS + nc % 16; };
+  auto one = [&](int nc) {
+    simd::vf<A> acc[R][1];
+    tile<A, R, 1, K, KS, PS, kPanels>(a, col(nc), acc);
+    finish<A, L, R, 1>(acc, nc, g.w.bias, e, y, g.ldy, gate, act);
+  };
   int nc = n0;
+  // Panels: whole blocks start at a panel (their vectors' offsets are then
+  // constants), single vectors up to there (AVX2's second half of a panel).
+  if constexpr (kPanels)
+    for (; nc < n1 && nc % 16 != 0; nc += W) one(nc);
   for (; nc + L::NV * W <= n1; nc += L::NV * W) {
     simd::vf<A> acc[R][L::NV];
     tile<A, R, L::NV, K, KS, PS, kPanels>(a, col(nc), acc);
     finish<A, L, R, L::NV>(acc, nc, g.w.bias, e, y, g.ldy, gate, act);
   }
-  for (; nc < n1; nc += W) {
-    simd::vf<A> acc[R][1];
-    tile<A, R, 1, K, KS, PS, kPanels>(a, col(nc), acc);
-    finish<A, L, R, 1>(acc, nc, g.w.bias, e, y, g.ldy, gate, act);
-  }
+  for (; nc < n1; nc += W) one(nc);
 }
 
 // The A tile of rows [r0, r0 + R): normalised (and modulated) into `tile`,

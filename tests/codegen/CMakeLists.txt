@@ -1,4 +1,7 @@
-# The generated kernels and the generic executor, one suite for both paths.
+# The kernel sets, generated and generic, through one suite: whole plans
+# (golden cases), every block against the fp64 reference, every generated
+# fixed-shape kernel (gen_linears.inc) against the reference and the
+# run-time-sized kernels.
 get_property(gen_dir GLOBAL PROPERTY DFP_GENERATED_DIR)
 get_property(gen_default GLOBAL PROPERTY DFP_GENERATED_DEFAULT_MODELS)
 if(gen_dir)
@@ -8,4 +11,22 @@ if(gen_dir)
   # The default model list includes the golden and the odd sizes: their
   # generated sets must be there, never a silent generic fallback.
   target_compile_definitions(test_codegen PRIVATE DFP_GEN_DEFAULT_MODELS=$<BOOL:${gen_default}>)
+
+  # Each ISA path's kernels are instantiated in a unit built with its flags.
+  set(units)
+  foreach(isa avx512 avx2)
+    get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
+    # GCC 12's avx512fintrin.h reads its own self-initialised _mm512_undefined_ps()
+    # (GCC bug 105593, fixed in 13) wherever an inlined intrinsic uses it.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      list(APPEND flags -Wno-uninitialized)
+    endif()
+    set_source_files_properties(linears-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off"
+                                COMPILE_DEFINITIONS DFP_KERNELS_X86=1)
+    list(APPEND units linears-${isa}.cpp)
+  endforeach()
+  dfp_add_test(test_linears SOURCES test_linears.cpp ${units} LIBS dfp)
+  add_dependencies(test_linears dfp_generated_kernels)
+  target_include_directories(test_linears PRIVATE "${gen_dir}")
+  target_include_directories(test_linears SYSTEM PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 endif()

@@ -10,51 +10,39 @@
 #include <random>
 
 #include "model/format.h"
+#include "runtime/blocks/blocks.h"
 #include "runtime/executor.h"
 #include "runtime/generated.h"
 #include "runtime/model_access.h"
 #include "runtime/team.h"
 #include "kernels/reference.h"
 #include "tests/common/cases.h"
+#include "tests/kernels/kernel_test_util.h"
 
-// Each generated set counts its fusion_block calls (codegen/main.cpp).
-#define DFP_GEN_KERNEL_SET(i, sig)                        \
-  namespace dfp::gen::set##i {                            \
-  extern std::atomic<std::uint64_t> fusion_block_calls;   \
-  }
+// The sets this build generated, from the generator's own X-macro list.
+struct Listed {
+  int index;
+  const char* isa;
+  const char* signature;
+};
+constexpr Listed kListed[] = {
+#define DFP_GEN_KERNEL_SET(i, isa, sig) {i, #isa, sig},
 #include "kernel_sets.inc"
 #undef DFP_GEN_KERNEL_SET
+};
 
 using namespace dfp;
 
 namespace {
 
-// The sets this build generated, from the generator's own X-macro list.
-struct Listed {
-  int index;
-  const char* signature;
-};
-constexpr Listed kListed[] = {
-#define DFP_GEN_KERNEL_SET(i, sig) {i, sig},
-#include "kernel_sets.inc"
-#undef DFP_GEN_KERNEL_SET
-};
-
-// Each set's fusion_block counter, so a test can prove the executor took
-// the generated fusion block.
-struct FusionCounter {
-  const char* signature;
-  std::atomic<std::uint64_t>* calls;
-};
-const FusionCounter kFusionCounters[] = {
-#define DFP_GEN_KERNEL_SET(i, sig) {sig, &dfp::gen::set##i::fusion_block_calls},
-#include "kernel_sets.inc"
-#undef DFP_GEN_KERNEL_SET
-};
-std::uint64_t fusion_calls(const std::string& signature) {
-  for (const FusionCounter& f : kFusionCounters)
-    if (signature == f.signature) return f.calls->load();
-  return 0;
+// The ISA paths the generator emits for, that this machine runs.
+// DFP_ISA caps them, as in tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out
+// of a valgrind run).
+std::vector<kernels::Isa> generated_paths() {
+  std::vector<kernels::Isa> out;
+  for (kernels::Isa isa : {kernels::Isa::avx512, kernels::Isa::avx2})
+    if (kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap()) out.push_back(isa);
+  return out;
 }
 
 // The odd size the build generates for this suite (codegen/CMakeLists.txt).
@@ -72,16 +60,25 @@ std::shared_ptr<const Model> random_model(const Config& c, std::uint64_t seed) {
   return Model::from_bytes(bytes.data(), bytes.size(), "random");
 }
 
-// A set in this build, or a skip; with the default model list the golden
-// and odd sizes must be there (no silent pass on the generic path).
-const gen::KernelSet* set_for(const Config& c) {
-  const gen::KernelSet* k = gen::find(c.signature());
+// Every kernel set to test for a model: the generic one and the generated
+// one of each ISA path this machine runs; with the default model list the
+// golden and odd sizes must have theirs (no silent pass on the generic set).
+struct NamedSet {
+  std::string name;
+  const blocks::KernelSet* set;
+};
+std::vector<NamedSet> sets_for(const Config& c) {
+  std::vector<NamedSet> out{{"generic", &blocks::generic_set()}};
+  for (kernels::Isa isa : generated_paths()) {
+    const blocks::KernelSet* k = gen::find(c.signature(), kernels::isa_name(isa));
 #if DFP_GEN_DEFAULT_MODELS
-  REQUIRE_MESSAGE(k, "no generated kernels for " << c.signature());
+    REQUIRE_MESSAGE(k, "no generated kernels for " << c.signature() << " on " << kernels::isa_name(isa));
 #else
-  if (!k) MESSAGE("skipped: no generated kernels for " << c.signature() << " in this build");
+    if (!k) MESSAGE("skipped: no generated kernels for " << c.signature() << " in this build");
 #endif
-  return k;
+    if (k) out.push_back({std::string(k->generator), k});
+  }
+  return out;
 }
 
 PlannerOptions opts(KernelPath k, int threads = 2) {
@@ -99,13 +96,11 @@ std::vector<float> all_points(const Plan& p) {
   return v;
 }
 
-std::vector<double> widen(const std::vector<float>& v) { return {v.begin(), v.end()}; }
 
-// Tolerances. Whole plans: MODEL.md's 1e-4 against the fp64 golden; the two
-// fp32 paths compute the same operations (the generated kernels call the
-// same dispatched primitives in the same reduction order), held to 1e-5.
+// Whole plans: MODEL.md's 1e-4 against the fp64 golden. The generated and
+// the generic sets compute each value with the same operations in the same
+// order (tests/codegen/test_linears.cpp), so they are compared bit for bit.
 constexpr double kTolGolden = 1e-4;
-constexpr double kTolPaths = 1e-5;
 
 }  // namespace
 
@@ -113,104 +108,118 @@ TEST_CASE("codegen: the X-macro list and the registry agree") {
   const gen::Registry r = gen::registry();
   CHECK(r.count == int(std::size(kListed)));
   for (const Listed& l : kListed) {
-    const gen::KernelSet* k = gen::find(l.signature);
-    REQUIRE_MESSAGE(k, l.signature);
+    const blocks::KernelSet* k = gen::find(l.signature, l.isa);
+    REQUIRE_MESSAGE(k, l.signature << " " << l.isa);
     CHECK(std::string(k->generator).rfind("dfp-codegen", 0) == 0);
+    CHECK(std::string(k->generator).find(l.isa) != std::string::npos);
+    CHECK(bool(k->agents));
+    CHECK(bool(k->lanes));
+    CHECK(bool(k->route));
     CHECK(bool(k->dit_block));
     CHECK(bool(k->final_layer));
-    CHECK(bool(k->mixer_tokens));
     CHECK(bool(k->fusion_block));
+    CHECK(bool(k->preproj));
   }
 }
 
+// The planner on every generated path this machine has (forced), against
+// the golden cases and the generic set.
 TEST_CASE("codegen: golden cases on the generated and the generic path") {
   for (const std::string name : {"dfp_small", "dp_small"}) {
     CAPTURE(name);
     auto model = test::load_case(name);
     const Config& c = model->config();
-    if (!set_for(c)) continue;
-    Planner gen(model, opts(KernelPath::generated));
-    Planner generic(model, opts(KernelPath::generic));
-    CHECK(std::string(gen.kernel_path()).find("dfp-codegen") != std::string::npos);  // the path under test ran
-    CHECK(std::string(generic.kernel_path()) == "generic");
     test::Golden g(name);
     NoiseTape tape = test::noise_tape(name);
     const bool dfp = c.arch == Arch::dfp;
-    for (int i = 0; i < 4; ++i) {
-      const std::string s = "scene_" + std::to_string(i) + "/";
-      CAPTURE(s);
-      Scene scene = Scene::from_npz(test::data(name + "/scene_" + std::to_string(i) + ".npz"), c);
-      PlanOptions o;
-      o.noise = &tape;
-      Trace tg, tc;
-      PlanOptions og = o, oc = o;
-      og.trace = &tg, oc.trace = &tc;
-      const std::uint64_t f0 = fusion_calls(c.signature());
-      Plan pg = gen.plan(scene, og);
-      const std::uint64_t f1 = fusion_calls(c.signature());
-      Plan pc = generic.plan(scene, oc);
-      // The generated fusion block ran once per encoder block, the generic path
-      // never called it, and the encoder output C has the same bits.
-      CHECK(f1 - f0 == std::uint64_t(c.encoder_depth));
-      CHECK(fusion_calls(c.signature()) == f1);
-      REQUIRE(tg.C.size() == tc.C.size());
-      REQUIRE(!tg.C.empty());
-      CHECK(std::memcmp(tg.C.data(), tc.C.data(), tg.C.size() * sizeof(float)) == 0);
-      std::vector<double> want = g.get(s + (dfp ? "traj_norm" : "prediction_norm"));
-      want.resize(pg.ego_norm.size());
-      const double dg = test::max_abs_diff(pg.ego_norm, want), dc = test::max_abs_diff(pc.ego_norm, want);
-      const double dpath = test::max_abs_diff(all_points(pg), widen(all_points(pc)));
-      MESSAGE(name << " " << s << " generated " << dg << ", generic " << dc << ", paths " << dpath);
-      CHECK(dg < kTolGolden);
-      CHECK(dc < kTolGolden);
-      CHECK(dpath < kTolPaths);
+    for (kernels::Isa isa : generated_paths()) {
+      CAPTURE(std::string(kernels::isa_name(isa)));
+      kernels::force_isa(isa);
+      Planner gen(model, opts(KernelPath::generated));
+      Planner generic(model, opts(KernelPath::generic));
+      // The path under test ran: the set of this signature and ISA path.
+      CHECK(std::string(gen.kernel_path()) == gen::find(c.signature(), kernels::isa_name(isa))->generator);
+      CHECK(std::string(generic.kernel_path()) == "generic");
+      for (int i = 0; i < 4; ++i) {
+        const std::string s = "scene_" + std::to_string(i) + "/";
+        CAPTURE(s);
+        Scene scene = Scene::from_npz(test::data(name + "/scene_" + std::to_string(i) + ".npz"), c);
+        PlanOptions o;
+        o.noise = &tape;
+        Trace tg, tc;
+        PlanOptions og = o, oc = o;
+        og.trace = &tg, oc.trace = &tc;
+        Plan pg = gen.plan(scene, og);
+        Plan pc = generic.plan(scene, oc);
+        // The encoder output C has the same bits on both sets.
+        REQUIRE(tg.C.size() == tc.C.size());
+        REQUIRE(!tg.C.empty());
+        CHECK(std::memcmp(tg.C.data(), tc.C.data(), tg.C.size() * sizeof(float)) == 0);
+        std::vector<double> want = g.get(s + (dfp ? "traj_norm" : "prediction_norm"));
+        want.resize(pg.ego_norm.size());
+        const double dg = test::max_abs_diff(pg.ego_norm, want), dc = test::max_abs_diff(pc.ego_norm, want);
+        const std::vector<float> ag = all_points(pg), ac = all_points(pc);
+        MESSAGE(name << " " << s << " " << kernels::isa_name(isa) << " generated " << dg << ", generic " << dc);
+        CHECK(dg < kTolGolden);
+        CHECK(dc < kTolGolden);
+        REQUIRE(ag.size() == ac.size());
+        CHECK(std::memcmp(ag.data(), ac.data(), ag.size() * sizeof(float)) == 0);
+      }
     }
   }
+  kernels::force_isa(kernels::best_isa());
 }
 
 TEST_CASE("codegen: odd size (D 160, 5 heads, depth 2, 48 lanes) generated vs generic") {
   const Config c = odd_config();
   CHECK(c.signature() == "dfp-D160-H5-E2-L2-A32x21-S5-M48x20-R25x20-F80-h20-c20-s20");
-  if (!set_for(c)) return;
   auto model = random_model(c, 7);
-  Planner gen(model, opts(KernelPath::generated)), generic(model, opts(KernelPath::generic));
-  Scene scene = Scene::worst_case(c, 3);
-  PlanOptions o;
-  o.seed = 11;
-  Trace tg, tc;
-  PlanOptions og = o, oc = o;
-  og.trace = &tg, oc.trace = &tc;
-  const std::uint64_t f0 = fusion_calls(c.signature());
-  Plan pg = gen.plan(scene, og);
-  CHECK(fusion_calls(c.signature()) - f0 == std::uint64_t(c.encoder_depth));
-  Plan pc = generic.plan(scene, oc);
-  const double d = test::max_abs_diff(pg.ego_norm, widen(pc.ego_norm));
-  MESSAGE("odd size generated vs generic " << d);
-  CHECK(d < kTolPaths);
-  REQUIRE(tg.C.size() == tc.C.size());
-  CHECK(std::memcmp(tg.C.data(), tc.C.data(), tg.C.size() * sizeof(float)) == 0);
+  for (kernels::Isa isa : generated_paths()) {
+    CAPTURE(std::string(kernels::isa_name(isa)));
+    kernels::force_isa(isa);
+    REQUIRE(gen::find(c.signature(), kernels::isa_name(isa)));
+    Planner gen(model, opts(KernelPath::generated)), generic(model, opts(KernelPath::generic));
+    Scene scene = Scene::worst_case(c, 3);
+    PlanOptions o;
+    o.seed = 11;
+    Trace tg, tc;
+    PlanOptions og = o, oc = o;
+    og.trace = &tg, oc.trace = &tc;
+    Plan pg = gen.plan(scene, og);
+    Plan pc = generic.plan(scene, oc);
+    REQUIRE(pg.ego_norm.size() == pc.ego_norm.size());
+    CHECK(std::memcmp(pg.ego_norm.data(), pc.ego_norm.data(), pg.ego_norm.size() * sizeof(float)) == 0);
+    REQUIRE(tg.C.size() == tc.C.size());
+    CHECK(std::memcmp(tg.C.data(), tc.C.data(), tg.C.size() * sizeof(float)) == 0);
+  }
+  kernels::force_isa(kernels::best_isa());
 }
 
+// One seed, 1 and 2 threads, the same bits; the second member ran slices.
 TEST_CASE("codegen: 1 and 2 threads give the same bits on the generated path") {
   for (const std::string name : {"dfp_small", "dp_small"}) {
     CAPTURE(name);
     auto model = test::load_case(name);
-    if (!set_for(model->config())) continue;
-    Planner one(model, opts(KernelPath::generated, 1)), two(model, opts(KernelPath::generated, 2));
-    Scene scene = Scene::from_npz(test::data(name + "/scene_0.npz"), model->config());
-    NoiseTape tape = test::noise_tape(name);
-    PlanOptions o1, o2;
-    o1.noise = o2.noise = &tape;
-    Trace t1, t2;
-    o1.trace = &t1, o2.trace = &t2;
-    const std::uint64_t f0 = fusion_calls(model->config().signature());
-    const std::vector<float> a = all_points(one.plan(scene, o1)), b = all_points(two.plan(scene, o2));
-    CHECK(fusion_calls(model->config().signature()) - f0 == 2 * std::uint64_t(model->config().encoder_depth));
-    REQUIRE(a.size() == b.size());
-    CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
-    REQUIRE(t1.C.size() == t2.C.size());
-    CHECK(std::memcmp(t1.C.data(), t2.C.data(), t1.C.size() * sizeof(float)) == 0);
+    for (kernels::Isa isa : generated_paths()) {
+      CAPTURE(std::string(kernels::isa_name(isa)));
+      kernels::force_isa(isa);
+      Planner one(model, opts(KernelPath::generated, 1)), two(model, opts(KernelPath::generated, 2));
+      Scene scene = Scene::from_npz(test::data(name + "/scene_0.npz"), model->config());
+      NoiseTape tape = test::noise_tape(name);
+      PlanOptions o1, o2;
+      o1.noise = o2.noise = &tape;
+      Trace t1, t2;
+      o1.trace = &t1, o2.trace = &t2;
+      const std::uint64_t before = two.slices_run(1);
+      const std::vector<float> a = all_points(one.plan(scene, o1)), b = all_points(two.plan(scene, o2));
+      CHECK(two.slices_run(1) > before);  // the second thread did work
+      REQUIRE(a.size() == b.size());
+      CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+      REQUIRE(t1.C.size() == t2.C.size());
+      CHECK(std::memcmp(t1.C.data(), t2.C.data(), t1.C.size() * sizeof(float)) == 0);
+    }
   }
+  kernels::force_isa(kernels::best_isa());
 }
 
 // ---------------------------------------------------------------------------
@@ -311,25 +320,81 @@ DitInputs dit_inputs(const Config& c, int branches, unsigned seed) {
   return in;
 }
 
-// Runs the generated block on a copy of in.h with `team`.
-std::vector<float> run_dit(const gen::KernelSet& k, const Config& c, const rt::DitBlock& w, const DitInputs& in,
+blocks::Dims dims_of(const Config& c) {
+  blocks::Dims d;
+  d.D = c.hidden_dim, d.heads = c.num_heads, d.dh = c.hidden_dim / c.num_heads, d.context = c.context_tokens();
+  d.tokens = c.denoiser_tokens(), d.token_dim = c.token_dim();
+  d.scale = float(1.0 / std::sqrt(double(d.dh)));
+  d.dp = c.arch == Arch::dp;
+  return d;
+}
+
+// Per-member scratch of `floats` floats each.
+struct Scratch {
+  std::vector<AlignedFloats> bufs;
+  std::vector<float*> ptrs;
+  Scratch(int members, std::size_t floats) {
+    for (int i = 0; i < members; ++i) bufs.emplace_back(floats);
+    for (auto& b : bufs) ptrs.push_back(b.data());
+  }
+};
+
+// Runs a set's DiT block on a copy of in.h with `team`.
+std::vector<float> run_dit(const blocks::KernelSet& k, const Config& c, const rt::DitBlock& w, const DitInputs& in,
                            Team& team) {
   const int D = c.hidden_dim, R = in.rows, Nc = c.context_tokens();
+  const blocks::Dims dims = dims_of(c);
   std::vector<float> h = in.h;
-  AlignedFloats a(std::size_t(R) * D), qkv(std::size_t(R) * 3 * D), q(std::size_t(R) * 3 * D), o(std::size_t(R) * D),
-      hid(std::size_t(R) * 4 * D);
-  std::vector<AlignedFloats> sc;
-  std::vector<float*> scp;
-  for (int i = 0; i < team.size(); ++i)
-    sc.emplace_back(std::size_t(std::max(Nc, R * kernels::packed_ld(Nc))) + 16);
-  for (auto& s : sc) scp.push_back(s.data());
-  gen::DitCall call{&w, in.branches, c.denoiser_tokens(), R, h.data(), in.table.data(),
-                    (c.arch == Arch::dfp ? 9 : 6) * D, in.rowt.data(), in.kv.data(), Nc, in.kt.data(),
-                    kernels::packed_ld(Nc),
-                    c.arch == Arch::dp ? in.mask.data() : nullptr, a.data(), qkv.data(), q.data(), o.data(),
-                    hid.data(), const_cast<float*>(in.gates.data()), scp.data(), &team};
+  AlignedFloats qkv(std::size_t(R) * 3 * D), q(std::size_t(R) * D), o(std::size_t(R) * D), hid(std::size_t(R) * 4 * D);
+  Scratch sc(team.size(), std::size_t(std::max(Nc, R * kernels::packed_ld(Nc))) + 16);
+  const blocks::DitCall call{&w, &dims, in.branches, c.denoiser_tokens(), R, h.data(), in.table.data(),
+                             (c.arch == Arch::dfp ? 9 : 6) * D, in.rowt.data(), in.kv.data(), in.kt.data(),
+                             kernels::packed_ld(Nc), c.arch == Arch::dp ? in.mask.data() : nullptr, qkv.data(),
+                             q.data(), o.data(), hid.data(), in.gates.data(), sc.ptrs.data(), &team};
   k.dit_block(call);
   return h;
+}
+
+// feat [steps][features] -> pooled [C] through the per-item stack of a mixer
+// encoder, in fp64 accumulation (one rounding per op).
+std::vector<float> ref_mixer_item(const rt::MixerEncoder& w, const blocks::MixerSizes& s, const float* feat) {
+  const int S = s.steps, T = s.tokens, C = s.channels;
+  std::vector<float> hid(std::size_t(std::max(S, T)) * C), pre(std::size_t(S) * C), x(std::size_t(T) * C),
+      z(std::size_t(T) * C);
+  ref_linear(S, feat, s.features, w.channel_pre.fc1, act(kernels::Act::gelu_erf), hid.data(), C);
+  ref_linear(S, hid.data(), C, w.channel_pre.fc2, kernels::Epilogue{}, pre.data(), C);
+  // y [out][C] (+)= act(W . z + b) with W [out][in] on the left.
+  auto token = [&](const float* wt, const float* b, int out, int in, const float* zin, kernels::Act a, bool acc,
+                   float* y) {
+    for (int i = 0; i < out; ++i)
+      for (int ch = 0; ch < C; ++ch) {
+        double v = b[i];
+        for (int j = 0; j < in; ++j) v += double(wt[std::size_t(i) * in + j]) * zin[std::size_t(j) * C + ch];
+        v = kernels::ref::act(a, v);
+        float& dst = y[std::size_t(i) * C + ch];
+        dst = acc ? float(double(dst) + v) : float(v);
+      }
+  };
+  const rt::TokenMlp& tp = w.token_pre;
+  token(tp.w1, tp.b1, tp.hidden, tp.in, pre.data(), kernels::Act::gelu_erf, false, hid.data());
+  token(tp.w2, tp.b2, tp.out, tp.hidden, hid.data(), kernels::Act::none, false, x.data());
+  kernels::Epilogue acc;
+  acc.accumulate = true;
+  for (const rt::Mixer& b : w.blocks) {
+    kernels::ref::layernorm(T, C, x.data(), C, b.norm1.w, b.norm1.b, 1e-5f, nullptr, nullptr, 0, z.data(), C);
+    token(b.tokens.w1, b.tokens.b1, b.tokens.hidden, b.tokens.in, z.data(), kernels::Act::gelu_erf, false, hid.data());
+    token(b.tokens.w2, b.tokens.b2, b.tokens.out, b.tokens.hidden, hid.data(), kernels::Act::none, true, x.data());
+    kernels::ref::layernorm(T, C, x.data(), C, b.norm2.w, b.norm2.b, 1e-5f, nullptr, nullptr, 0, z.data(), C);
+    ref_linear(T, z.data(), C, b.channels.fc1, act(kernels::Act::gelu_erf), hid.data(), C);
+    ref_linear(T, hid.data(), C, b.channels.fc2, acc, x.data(), C);
+  }
+  std::vector<float> pooled(static_cast<std::size_t>(C));
+  for (int ch = 0; ch < C; ++ch) {
+    double m = 0;
+    for (int t = 0; t < T; ++t) m += x[std::size_t(t) * C + ch];
+    pooled[std::size_t(ch)] = float(m / T);
+  }
+  return pooled;
 }
 
 std::vector<float> ref_dit(const Config& c, const rt::DitBlock& w, const DitInputs& in) {
@@ -385,157 +450,161 @@ std::vector<std::shared_ptr<const Model>> block_models() {
 
 }  // namespace
 
-TEST_CASE("codegen: every generated block matches the scalar reference; 1 and 2 threads give the same bits") {
+TEST_CASE("blocks: every kernel set's DiT blocks, final layer and mixer encoders vs the fp64 reference; 1 and 2 threads") {
   Team t1(1, {}), t2(2, {});
   for (const auto& model : block_models()) {
     const Config& c = model->config();
     const std::string sig = c.signature();
     CAPTURE(sig);
-    const gen::KernelSet* k = set_for(c);
-    if (!k) continue;
     const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, tok = c.token_dim();
-    for (int branches : (c.arch == Arch::dfp ? std::vector<int>{1, 2} : std::vector<int>{1})) {
-      CAPTURE(branches);
-      for (std::size_t blk = 0; blk < bw.dit.size(); ++blk) {
-        CAPTURE(blk);
-        const DitInputs in = dit_inputs(c, branches, unsigned(17 + blk));
-        const std::vector<float> one = run_dit(*k, c, bw.dit[blk], in, t1);
-        const std::vector<float> two = run_dit(*k, c, bw.dit[blk], in, t2);
-        const std::vector<float> ref = ref_dit(c, bw.dit[blk], in);
-        // The block's update h_out - h_in, so a small update is not hidden by |h|.
-        std::vector<float> du(std::size_t(in.rows) * D), dr(du.size());
-        for (std::size_t i = 0; i < du.size(); ++i) du[i] = two[i] - in.h[i], dr[i] = ref[i] - in.h[i];
-        const double d = rel_diff(du, dr);
-        MESSAGE("dit_block " << sig << " block " << blk << " x" << branches << ": rel diff " << d);
+    const blocks::Dims dims = dims_of(c);
+    for (const NamedSet& ns : sets_for(c)) {
+      CAPTURE(ns.name);
+      const blocks::KernelSet& k = *ns.set;
+      for (int branches : (c.arch == Arch::dfp ? std::vector<int>{1, 2} : std::vector<int>{1})) {
+        CAPTURE(branches);
+        for (std::size_t blk = 0; blk < bw.dit.size(); ++blk) {
+          CAPTURE(blk);
+          const DitInputs in = dit_inputs(c, branches, unsigned(17 + blk));
+          const std::vector<float> one = run_dit(k, c, bw.dit[blk], in, t1);
+          const std::vector<float> two = run_dit(k, c, bw.dit[blk], in, t2);
+          const std::vector<float> ref = ref_dit(c, bw.dit[blk], in);
+          // The block's update h_out - h_in, so a small update is not hidden by |h|.
+          std::vector<float> du(std::size_t(in.rows) * D), dr(du.size());
+          for (std::size_t i = 0; i < du.size(); ++i) du[i] = two[i] - in.h[i], dr[i] = ref[i] - in.h[i];
+          const double d = rel_diff(du, dr);
+          MESSAGE("dit_block " << sig << " " << ns.name << " block " << blk << " x" << branches << ": rel diff " << d);
+          CHECK(d < kTolBlock);
+          CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)) == 0);
+          for (int i = 0; i < 16; ++i) CHECK(two[std::size_t(in.rows) * D + i] == kSentinel);
+        }
+        // Final layer.
+        const DitInputs in = dit_inputs(c, branches, 99);
+        Rng rng(5);
+        const std::vector<float> ftab = rng.vec(std::size_t(4) * 2 * D, 0.3f);
+        const int R = in.rows;
+        auto run_final = [&](Team& team) {
+          AlignedFloats a(std::size_t(R) * D), hid(std::size_t(R) * 4 * D);
+          std::vector<float> out(std::size_t(R) * tok + 16, kSentinel);
+          k.final_layer({&bw.final_layer, &dims, R, in.h.data(), ftab.data(), in.rowt.data(), a.data(), hid.data(),
+                         out.data(), &team});
+          return out;
+        };
+        const std::vector<float> f1 = run_final(t1), f2 = run_final(t2);
+        std::vector<float> a(std::size_t(R) * D), hid(std::size_t(R) * 4 * D), ref(std::size_t(R) * tok + 16, kSentinel);
+        const rt::FinalLayer& f = bw.final_layer;
+        ref_norm(R, D, in.h.data(), f.norm_final, ftab.data(), 2 * D, 0, in.rowt.data(), a.data());
+        kernels::ref::layernorm(R, D, a.data(), D, f.proj0.w, f.proj0.b, 1e-5f, nullptr, nullptr, 0, a.data(), D);
+        ref_linear(R, a.data(), D, f.proj1, act(kernels::Act::gelu_tanh), hid.data(), 4 * D);
+        kernels::ref::layernorm(R, 4 * D, hid.data(), 4 * D, f.proj3.w, f.proj3.b, 1e-5f, nullptr, nullptr, 0,
+                                hid.data(), 4 * D);
+        ref_linear(R, hid.data(), 4 * D, f.proj4, kernels::Epilogue{}, ref.data(), tok);
+        const double d = rel_diff(f2, ref);
+        MESSAGE("final_layer " << sig << " " << ns.name << " x" << branches << ": rel diff " << d);
         CHECK(d < kTolBlock);
-        CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)) == 0);
-        for (int i = 0; i < 16; ++i) CHECK(two[std::size_t(in.rows) * D + i] == kSentinel);
+        CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(float)) == 0);
+        for (int i = 0; i < 16; ++i) CHECK(f2[std::size_t(R) * tok + i] == kSentinel);
       }
-      // Final layer.
-      const DitInputs in = dit_inputs(c, branches, 99);
-      Rng rng(5);
-      const std::vector<float> ftab = rng.vec(std::size_t(4) * 2 * D, 0.3f);
-      const int R = in.rows;
-      auto run_final = [&](Team& team) {
-        AlignedFloats a(std::size_t(R) * D), hid(std::size_t(R) * 4 * D);
-        std::vector<float> out(std::size_t(R) * tok + 16, kSentinel);
-        k->final_layer({&bw.final_layer, R, in.h.data(), ftab.data(), in.rowt.data(), a.data(), hid.data(), out.data(),
-                        &team});
-        return out;
+      // The mixer encoders (agents, lanes, route): several items, each against the reference.
+      struct Enc {
+        const char* name;
+        const rt::MixerEncoder* w;
+        blocks::MixerSizes s;
+        void (*fn)(const blocks::MixerCall&);
       };
-      const std::vector<float> f1 = run_final(t1), f2 = run_final(t2);
-      std::vector<float> a(std::size_t(R) * D), hid(std::size_t(R) * 4 * D), ref(std::size_t(R) * tok + 16, kSentinel);
-      const rt::FinalLayer& f = bw.final_layer;
-      ref_norm(R, D, in.h.data(), f.norm_final, ftab.data(), 2 * D, 0, in.rowt.data(), a.data());
-      kernels::ref::layernorm(R, D, a.data(), D, f.proj0.w, f.proj0.b, 1e-5f, nullptr, nullptr, 0, a.data(), D);
-      ref_linear(R, a.data(), D, f.proj1, act(kernels::Act::gelu_tanh), hid.data(), 4 * D);
-      kernels::ref::layernorm(R, 4 * D, hid.data(), 4 * D, f.proj3.w, f.proj3.b, 1e-5f, nullptr, nullptr, 0, hid.data(),
-                              4 * D);
-      ref_linear(R, hid.data(), 4 * D, f.proj4, kernels::Epilogue{}, ref.data(), tok);
-      const double d = rel_diff(f2, ref);
-      MESSAGE("final_layer " << sig << " x" << branches << ": rel diff " << d);
-      CHECK(d < kTolBlock);
-      CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(float)) == 0);
-      for (int i = 0; i < 16; ++i) CHECK(f2[std::size_t(R) * tok + i] == kSentinel);
-    }
-    // Mixer token MLPs: every mixer of the graph (agents, lanes, route).
-    std::vector<const rt::Mixer*> mixers;
-    for (const auto& m : bw.agents.blocks) mixers.push_back(&m);
-    for (const auto& m : bw.lanes.blocks) mixers.push_back(&m);
-    mixers.push_back(&bw.route_mixer);
-    unsigned seed = 1;
-    for (const rt::Mixer* m : mixers) {
-      const int T = m->n_tokens, C = m->n_channels, Hd = m->tokens.hidden;
-      Rng rng(seed++);
-      const std::vector<float> x0 = rng.vec(std::size_t(T) * C, 1.0f);
-      std::vector<float> x = x0, z(std::size_t(T) * C), hid(std::size_t(Hd) * C);
-      k->mixer_tokens({m, x.data(), z.data(), hid.data()});
-      // Reference: x += W2 . gelu(W1 . norm1(x) + b1) + b2, in double.
-      std::vector<float> zr(std::size_t(T) * C);
-      kernels::ref::layernorm(T, C, x0.data(), C, m->norm1.w, m->norm1.b, 1e-5f, nullptr, nullptr, 0, zr.data(), C);
-      std::vector<double> hr(std::size_t(Hd) * C);
-      const rt::TokenMlp& t = m->tokens;
-      for (int i = 0; i < Hd; ++i)
-        for (int ch = 0; ch < C; ++ch) {
-          double s = t.b1[i];
-          for (int j = 0; j < T; ++j) s += double(t.w1[std::size_t(i) * T + j]) * zr[std::size_t(j) * C + ch];
-          hr[std::size_t(i) * C + ch] = kernels::ref::act(kernels::Act::gelu_erf, s);
+      auto sizes = [](int steps, int features, int tokens, int channels) {
+        blocks::MixerSizes m;
+        m.steps = steps, m.features = features, m.tokens = tokens, m.channels = channels;
+        return m;
+      };
+      const Enc encs[] = {
+          {"agents", &bw.agents, sizes(c.time_len, 9, kMixerTokens, kMixerChannels), k.agents},
+          {"lanes", &bw.lanes, sizes(c.lane_len, 8, kMixerTokens, kMixerChannels), k.lanes},
+          {"route", &bw.route, sizes(c.route_num * c.route_len, 4, kRouteTokens, kRouteChannels), k.route}};
+      unsigned seed = 1;
+      for (const Enc& e : encs) {
+        const int items = 5, C = e.s.channels;
+        Rng rng(seed++);
+        const std::vector<float> feat = rng.vec(std::size_t(items) * e.s.steps * e.s.features, 1.0f);
+        auto run = [&](Team& team) {
+          Scratch sc(team.size(), std::size_t(e.s.scratch()));
+          std::vector<float> pooled(std::size_t(items) * C + 16, kSentinel);
+          e.fn({e.w, &e.s, items, feat.data(), pooled.data(), sc.ptrs.data(), &team});
+          return pooled;
+        };
+        const std::vector<float> p1 = run(t1), p2 = run(t2);
+        double worst = 0;
+        for (int i = 0; i < items; ++i) {
+          const std::vector<float> ref = ref_mixer_item(*e.w, e.s, feat.data() + std::size_t(i) * e.s.steps * e.s.features);
+          const std::vector<float> got(p2.begin() + std::ptrdiff_t(i) * C, p2.begin() + std::ptrdiff_t(i + 1) * C);
+          worst = std::max(worst, rel_diff(got, ref));
         }
-      std::vector<float> ref = x0;
-      for (int i = 0; i < T; ++i)
-        for (int ch = 0; ch < C; ++ch) {
-          double s = t.b2[i];
-          for (int j = 0; j < Hd; ++j) s += double(t.w2[std::size_t(i) * Hd + j]) * hr[std::size_t(j) * C + ch];
-          ref[std::size_t(i) * C + ch] = float(double(x0[std::size_t(i) * C + ch]) + s);
-        }
-      const double d = rel_diff(x, ref);
-      MESSAGE("mixer_tokens " << sig << " " << T << "x" << C << ": rel diff " << d);
-      CHECK(d < kTolBlock);
+        MESSAGE("mixer " << e.name << " " << sig << " " << ns.name << ": rel diff " << worst);
+        CHECK(worst < kTolBlock);
+        CHECK(std::memcmp(p1.data(), p2.data(), p1.size() * sizeof(float)) == 0);
+        for (int i = 0; i < 16; ++i) CHECK(p2[std::size_t(items) * C + i] == kSentinel);
+      }
     }
   }
 }
 
 // The encoder's fusion block (DP's SelfAttentionBlock) against the fp64
 // reference: x += out_proj(attn(norm1(x) Wq, x Wk, x Wv, key_mask));
-// x += fc2(gelu_erf(fc1(norm2(x)))); and 1 vs 2 threads bit for bit.
-TEST_CASE("codegen: the generated fusion block matches the scalar reference; 1 and 2 threads give the same bits") {
+// x += fc2(gelu_erf(fc1(norm2(x)))); and 1 vs 2 threads bit for bit, on
+// every kernel set.
+TEST_CASE("blocks: every kernel set's fusion block vs the fp64 reference; 1 and 2 threads give the same bits") {
   Team t1(1, {}), t2(2, {});
   for (const auto& model : block_models()) {
     const Config& c = model->config();
     const std::string sig = c.signature();
     CAPTURE(sig);
-    const gen::KernelSet* k = set_for(c);
-    if (!k) continue;
-    REQUIRE(bool(k->fusion_block));
     const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, Nc = c.context_tokens(), H = c.num_heads, dh = D / H;
     const float scale = float(1.0 / std::sqrt(double(dh)));
-    for (std::size_t blk = 0; blk < bw.fusion.size(); ++blk) {
-      CAPTURE(blk);
-      const rt::FusionBlock& w = bw.fusion[blk];
-      Rng rng(unsigned(31 + blk));
-      std::vector<float> x0 = rng.vec(std::size_t(Nc) * D + 16, 1.0f);
-      for (int i = 0; i < 16; ++i) x0[std::size_t(Nc) * D + i] = kSentinel;
-      // As the encoder masks: token 0 always a key, some others absent.
-      std::vector<std::uint8_t> mask(std::size_t(Nc), 0);
-      for (int j = 1; j < Nc; ++j) mask[std::size_t(j)] = std::uint8_t(j % 4 == 3 || j > Nc - 6);
-      auto run = [&](Team& team) {
-        std::vector<float> x = x0;
-        AlignedFloats z(std::size_t(Nc) * D), qkv(std::size_t(Nc) * 3 * D), o(std::size_t(Nc) * D),
-            hid(std::size_t(Nc) * 4 * D);
-        std::vector<AlignedFloats> sc;
-        std::vector<float*> scp;
-        for (int i = 0; i < team.size(); ++i) sc.emplace_back(std::size_t(Nc) + 16);
-        for (auto& s : sc) scp.push_back(s.data());
-        const std::string s = c.signature();
-        const std::uint64_t f0 = fusion_calls(s);
-        k->fusion_block({&w, Nc, x.data(), mask.data(), z.data(), qkv.data(), o.data(), hid.data(), scp.data(), &team});
-        CHECK(fusion_calls(s) - f0 == 1);
-        return x;
-      };
-      const std::vector<float> one = run(t1), two = run(t2);
-      // Reference, fp64 accumulation.
-      std::vector<float> x = x0, z(std::size_t(Nc) * D), qz(std::size_t(Nc) * 3 * D), qx(qz.size()),
-                         o(std::size_t(Nc) * D), hid(std::size_t(Nc) * 4 * D);
-      kernels::Epilogue acc;
-      acc.accumulate = true;
-      kernels::ref::layernorm(Nc, D, x.data(), D, w.norm1.w, w.norm1.b, 1e-5f, nullptr, nullptr, 0, z.data(), D);
-      ref_linear(Nc, z.data(), D, w.attn.in, kernels::Epilogue{}, qz.data(), 3 * D);  // Q: columns [0, D)
-      ref_linear(Nc, x.data(), D, w.attn.in, kernels::Epilogue{}, qx.data(), 3 * D);  // K, V: [D, 3D)
-      kernels::ref::attention(Nc, Nc, H, dh, scale, qz.data(), 3 * D, qx.data() + D, 3 * D, qx.data() + 2 * D, 3 * D,
-                              mask.data(), o.data(), D, 0, H, nullptr);
-      ref_linear(Nc, o.data(), D, w.attn.out, acc, x.data(), D);
-      kernels::ref::layernorm(Nc, D, x.data(), D, w.norm2.w, w.norm2.b, 1e-5f, nullptr, nullptr, 0, z.data(), D);
-      ref_linear(Nc, z.data(), D, w.mlp.fc1, act(kernels::Act::gelu_erf), hid.data(), 4 * D);
-      ref_linear(Nc, hid.data(), 4 * D, w.mlp.fc2, acc, x.data(), D);
-      std::vector<float> du(std::size_t(Nc) * D), dr(du.size());
-      for (std::size_t i = 0; i < du.size(); ++i) du[i] = two[i] - x0[i], dr[i] = x[i] - x0[i];
-      const double d = rel_diff(du, dr);
-      MESSAGE("fusion_block " << sig << " block " << blk << ": rel diff " << d);
-      CHECK(d < kTolBlock);
-      CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)) == 0);
-      for (int i = 0; i < 16; ++i) CHECK(two[std::size_t(Nc) * D + i] == kSentinel);
+    const blocks::Dims dims = dims_of(c);
+    for (const NamedSet& ns : sets_for(c)) {
+      CAPTURE(ns.name);
+      for (std::size_t blk = 0; blk < bw.fusion.size(); ++blk) {
+        CAPTURE(blk);
+        const rt::FusionBlock& w = bw.fusion[blk];
+        Rng rng(unsigned(31 + blk));
+        std::vector<float> x0 = rng.vec(std::size_t(Nc) * D + 16, 1.0f);
+        for (int i = 0; i < 16; ++i) x0[std::size_t(Nc) * D + i] = kSentinel;
+        // As the encoder masks: token 0 always a key, some others absent.
+        std::vector<std::uint8_t> mask(std::size_t(Nc), 0);
+        for (int j = 1; j < Nc; ++j) mask[std::size_t(j)] = std::uint8_t(j % 4 == 3 || j > Nc - 6);
+        auto run = [&](Team& team) {
+          std::vector<float> x = x0;
+          AlignedFloats qkv(std::size_t(Nc) * 3 * D), o(std::size_t(Nc) * D), hid(std::size_t(Nc) * 4 * D);
+          Scratch sc(team.size(), std::size_t(Nc) + 16);
+          ns.set->fusion_block({&w, &dims, Nc, x.data(), mask.data(), qkv.data(), o.data(), hid.data(), sc.ptrs.data(),
+                                &team});
+          return x;
+        };
+        const std::vector<float> one = run(t1), two = run(t2);
+        // Reference, fp64 accumulation.
+        std::vector<float> x = x0, z(std::size_t(Nc) * D), qz(std::size_t(Nc) * 3 * D), qx(qz.size()),
+                           o(std::size_t(Nc) * D), hid(std::size_t(Nc) * 4 * D);
+        kernels::Epilogue acc;
+        acc.accumulate = true;
+        kernels::ref::layernorm(Nc, D, x.data(), D, w.norm1.w, w.norm1.b, 1e-5f, nullptr, nullptr, 0, z.data(), D);
+        ref_linear(Nc, z.data(), D, w.attn.in, kernels::Epilogue{}, qz.data(), 3 * D);  // Q: columns [0, D)
+        ref_linear(Nc, x.data(), D, w.attn.in, kernels::Epilogue{}, qx.data(), 3 * D);  // K, V: [D, 3D)
+        kernels::ref::attention(Nc, Nc, H, dh, scale, qz.data(), 3 * D, qx.data() + D, 3 * D, qx.data() + 2 * D, 3 * D,
+                                mask.data(), o.data(), D, 0, H, nullptr);
+        ref_linear(Nc, o.data(), D, w.attn.out, acc, x.data(), D);
+        kernels::ref::layernorm(Nc, D, x.data(), D, w.norm2.w, w.norm2.b, 1e-5f, nullptr, nullptr, 0, z.data(), D);
+        ref_linear(Nc, z.data(), D, w.mlp.fc1, act(kernels::Act::gelu_erf), hid.data(), 4 * D);
+        ref_linear(Nc, hid.data(), 4 * D, w.mlp.fc2, acc, x.data(), D);
+        std::vector<float> du(std::size_t(Nc) * D), dr(du.size());
+        for (std::size_t i = 0; i < du.size(); ++i) du[i] = two[i] - x0[i], dr[i] = x[i] - x0[i];
+        const double d = rel_diff(du, dr);
+        MESSAGE("fusion_block " << sig << " " << ns.name << " block " << blk << ": rel diff " << d);
+        CHECK(d < kTolBlock);
+        CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)) == 0);
+        for (int i = 0; i < 16; ++i) CHECK(two[std::size_t(Nc) * D + i] == kSentinel);
+      }
     }
   }
 }

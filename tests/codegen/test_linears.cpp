@@ -1,0 +1,184 @@
+// Every fixed-shape kernel the generator emitted (gen_linears.inc, the list
+// it wrote beside the sets), on every ISA path this machine has: against
+// the fp64 reference (kernels/reference.h) within the GEMM's tolerance, and
+// bit for bit against the run-time-sized kernels::linear on the same path
+// (the same fma chain over k from 0 and the same epilogue, so the generated
+// and the generic sets agree exactly). Rows known only at run time are tried
+// at 1, MR - 1, MR and 2 MR + 3; the head-group column ranges the blocks use;
+// rows with their own adaLN table rows; a strided A side; the gate shared by
+// every row (ldg 0). Output rows carry sentinels past the last column.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "kernels/kernels.h"
+#include "kernels/reference.h"
+#include "tests/codegen/linears.h"
+#include "tests/kernels/kernel_test_util.h"
+
+using namespace dfp;
+using kernels::test::kEps;
+
+namespace {
+
+struct Case {
+  int m, ldx, ranges, n0, n1, stride;
+  bool modulated, shared_gate;
+};
+
+std::vector<Case> cases_of(const test::GenLinear& g, int lanes) {
+  std::vector<int> ms;
+  if (g.m) ms = {g.m};
+  else ms = {1, std::max(1, g.mr - 1), g.mr, 2 * g.mr + 3};
+  std::vector<Case> out;
+  for (int m : ms) {
+    out.push_back({m, g.k, 1, 0, g.n, 0, false, false});
+    if (g.ldb == 0) out.push_back({m, g.k + 3, 1, 0, g.n, 0, g.a == kernels::ASide::layernorm, g.store == kernels::Store::gated});
+    if (g.n >= 3 * lanes) out.push_back({m, g.k, 1, lanes, g.n - lanes, 0, false, false});
+    if (g.n % 3 == 0 && (g.n / 3) % lanes == 0 && g.n / 3 >= 2 * lanes)  // a head group of Q, K and V
+      out.push_back({m, g.k, 3, lanes, g.n / 3, g.n / 3, g.a == kernels::ASide::layernorm, false});
+  }
+  return out;
+}
+
+constexpr float kSentinel = 4242.0f;
+
+void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng, kernels::test::Mismatches& ref_mm,
+               kernels::test::Mismatches& bits) {
+  const int m = cs.m, K = g.k, N = g.n;
+  const bool tokens = g.ldb > 0;
+  // A side: x [m][ldx]; weights W [N][K] (tokens: B [K][ldb] row-major, W^T of it).
+  std::vector<float> x(std::size_t(m) * cs.ldx), w(std::size_t(N) * K), bias(static_cast<std::size_t>(N)), row_bias(static_cast<std::size_t>(m));
+  rng.fill(x, x.size(), -1, 1);
+  rng.fill(w, w.size(), -0.3f, 0.3f);
+  rng.fill(bias, bias.size(), -1, 1);
+  rng.fill(row_bias, row_bias.size(), -1, 1);
+  std::vector<float> packed(tokens ? std::size_t(K) * g.ldb : kernels::packed_size(N, K));
+  kernels::PackedLinear pw;
+  if (tokens) {
+    for (int k = 0; k < K; ++k)
+      for (int n = 0; n < N; ++n) packed[std::size_t(k) * g.ldb + n] = w[std::size_t(n) * K + k];
+    pw = kernels::PackedLinear{packed.data(), nullptr, K, N, g.ldb};
+  } else {
+    kernels::pack_linear(w.data(), N, K, packed.data());
+    pw = kernels::panels(packed.data(), bias.data(), K, N);
+  }
+  // Norm and modulation: three table rows, rows cycling over them in runs.
+  std::vector<float> gamma(static_cast<std::size_t>(K)), beta(static_cast<std::size_t>(K)), table(std::size_t(3) * 3 * K);
+  rng.fill(gamma, gamma.size(), 0.5f, 1.5f);
+  rng.fill(beta, beta.size(), -0.5f, 0.5f);
+  rng.fill(table, table.size(), -0.5f, 0.5f);
+  std::vector<int> rowt(static_cast<std::size_t>(m));
+  for (int r = 0; r < m; ++r) rowt[std::size_t(r)] = (r / 2) % 3;
+  kernels::RowNorm norm{gamma.data(), beta.data()};
+  if (cs.modulated) norm.table = table.data(), norm.table_ld = 3 * K, norm.shift = K, norm.rowt = rowt.data();
+  std::vector<float> gate(std::size_t(m) * N);
+  rng.fill(gate, gate.size(), -2, 2);
+  kernels::LinearArgs a;
+  a.m = m;
+  a.x = x.data();
+  a.ldx = cs.ldx;
+  a.norm = g.a == kernels::ASide::layernorm ? &norm : nullptr;
+  a.w = pw;
+  a.e.act = g.act;
+  if (tokens) a.e.row_bias = row_bias.data();
+  a.e.accumulate = g.store != kernels::Store::store;
+  if (g.store == kernels::Store::gated) a.e.gate = gate.data(), a.e.ldg = cs.shared_gate ? 0 : N;
+  const int ldy = N + 1;
+  std::vector<float> y0(std::size_t(m) * ldy);
+  rng.fill(y0, y0.size(), -3, 3);
+  for (int r = 0; r < m; ++r) y0[std::size_t(r) * ldy + N] = kSentinel;
+  a.ldy = ldy;
+  a.n0 = cs.n0, a.n1 = cs.n1, a.ranges = cs.ranges, a.range_stride = cs.stride;
+
+  std::vector<float> got = y0, generic = y0;
+  a.y = got.data();
+  g.run(a);
+  a.y = generic.data();
+  kernels::linear(a);
+
+  // The reference: the A side in fp64, then ref::linear.
+  std::vector<float> an(std::size_t(m) * K);
+  for (int r = 0; r < m; ++r) {
+    const float* xr = x.data() + std::size_t(r) * cs.ldx;
+    if (!a.norm) {
+      std::copy(xr, xr + K, an.begin() + std::ptrdiff_t(r) * K);
+      continue;
+    }
+    const float* row = cs.modulated ? table.data() + std::size_t(rowt[std::size_t(r)]) * 3 * K + K : nullptr;
+    kernels::ref::layernorm(1, K, xr, K, gamma.data(), beta.data(), 1e-5f, row, row ? row + K : nullptr, 0,
+                            an.data() + std::size_t(r) * K, K);
+  }
+  std::vector<float> want = y0;
+  kernels::Epilogue e = a.e;
+  for (int rg = 0; rg < cs.ranges; ++rg) {
+    const int c0 = cs.n0 + rg * cs.stride, c1 = cs.n1 + rg * cs.stride;
+    std::vector<float> wr(std::size_t(c1 - c0) * K);
+    for (int n = c0; n < c1; ++n) std::copy_n(w.begin() + std::ptrdiff_t(n) * K, K, wr.begin() + std::ptrdiff_t(n - c0) * K);
+    kernels::Epilogue er = e;
+    if (er.gate) er.gate += c0;
+    kernels::ref::linear(m, an.data(), K, wr.data(), c1 - c0, K, tokens ? nullptr : bias.data() + c0, er,
+                         want.data() + c0, ldy);
+  }
+  const std::string where = std::string(g.set) + "/" + g.isa + "/" + g.scope + "/" + g.site + " m=" + std::to_string(m) +
+                            " K=" + std::to_string(K) + " N=" + std::to_string(N) + " cols [" + std::to_string(cs.n0) +
+                            "," + std::to_string(cs.n1) + ") x" + std::to_string(cs.ranges);
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    diff += kernels::test::bits_of(got[i]) != kernels::test::bits_of(generic[i]);
+    // An LN'd A side has values of order 1/std; the sum of K products of
+    // |a w| <= 0.3 |a| errs by about K roundings of it (the GEMM's bound,
+    // tests/kernels/test_gemm.cpp), the LayerNorm by a few ulp of |a|.
+    const int r = int(i / std::size_t(ldy)), c = int(i % std::size_t(ldy));
+    double mag = 1.0;
+    for (int k = 0; k < K; ++k) mag += std::fabs(double(an[std::size_t(r) * K + k])) * 0.3;
+    const double tol = 1.13 * (K + 8) * kEps * mag * (g.store == kernels::Store::gated ? 2.0 : 1.0) +
+                       4 * kEps * std::fabs(double(y0[i])) + 1e-6;
+    const double err = std::fabs(double(got[i]) - double(want[i]));
+    if (err <= tol) {  // the common case without building a message
+      ++ref_mm.checked;
+      ref_mm.worst = std::max(ref_mm.worst, err / tol);
+    } else {
+      ref_mm.check(got[i], want[i], tol, where + " at row " + std::to_string(r) + " col " + std::to_string(c));
+    }
+  }
+  bits.check(float(diff), 0, 0, where + ": values differing from kernels::linear");
+}
+
+}  // namespace
+
+TEST_CASE("generated kernels: every fixed-shape kernel of gen_linears.inc vs the fp64 reference and kernels::linear") {
+  struct Path {
+    kernels::Isa isa;
+    test::GenLinears list;
+    int lanes;
+  };
+  const Path paths[] = {{kernels::Isa::avx512, test::gen_linears_avx512(), 16},
+                        {kernels::Isa::avx2, test::gen_linears_avx2(), 8}};
+  int tested_paths = 0;
+  for (const Path& p : paths) {
+    if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
+    CAPTURE(std::string(kernels::isa_name(p.isa)));
+    REQUIRE(p.list.count > 0);
+    kernels::force_isa(p.isa);  // kernels::linear, the bits to match, on the same path
+    kernels::test::Rng rng(17);
+    kernels::test::Mismatches ref_mm, bits;
+    int n = 0;
+    for (int i = 0; i < p.list.count; ++i)
+      for (const Case& cs : cases_of(p.list.list[i], p.lanes)) {
+        check_one(p.list.list[i], cs, rng, ref_mm, bits);
+        ++n;
+      }
+    MESSAGE(std::string(kernels::isa_name(p.isa)) << ": " << p.list.count << " kernels, " << n << " cases, worst |err| / tol "
+                                     << ref_mm.worst);
+    DFP_CHECK_MISMATCHES(ref_mm);
+    DFP_CHECK_MISMATCHES(bits);
+    ++tested_paths;
+  }
+  kernels::force_isa(kernels::best_isa());
+  MESSAGE(tested_paths << " ISA paths with generated kernels tested");
+  CHECK(tested_paths >= (kernels::isa_supported(kernels::Isa::avx2) ? 1 : 0));
+}
