@@ -1,7 +1,6 @@
 # Generated vs generic kernels, per block and per denoiser call.
 get_property(gen_dir GLOBAL PROPERTY DFP_GENERATED_DIR)
 if(gen_dir)
-  return()  # rewritten below
   add_executable(bench_codegen bench_codegen.cpp)
   target_link_libraries(bench_codegen PRIVATE dfp benchmark::benchmark Threads::Threads)
   add_dependencies(bench_codegen dfp_generated_kernels)
