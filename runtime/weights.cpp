@@ -1,6 +1,5 @@
 #include "runtime/weights.h"
 
-#include <cstring>
 #include <string>
 
 #include "model/graph.h"
@@ -58,82 +57,98 @@ Act act_of(Activation a) {
   }
 }
 
-bool ends_with(const std::string& s, const char* suffix) {
-  const std::size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
-}
-
 }  // namespace
 
+// Each block is bound by what it is (its stage and role, model/graph.h), its
+// tensors found by name under its prefix (the loader has checked every one
+// against the shape this code expects); a block of a role this code does not
+// bind is an error, never skipped.
 std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
   auto w = std::make_unique<BoundWeights>();
   Binder b{f, *w};
   for (const BlockDesc& blk : f.graph()) {
-    const std::string& n = blk.name;
-    rt::MixerEncoder* enc = blk.stage == Stage::agent_encoder ? &w->agents
-                            : blk.stage == Stage::lane_encoder ? &w->lanes
-                                                               : nullptr;
-    switch (blk.stage) {
-      case Stage::agent_encoder:
-      case Stage::lane_encoder:
-        if (ends_with(n, ".channel_pre_project")) enc->channel_pre = b.mlp(blk.prefix, act_of(blk.activation));
-        else if (ends_with(n, ".token_pre_project")) enc->token_pre = b.token_mlp(blk.prefix);
-        else if (blk.kind == BlockKind::mixer) enc->blocks.push_back(b.mixer(blk));
-        else if (ends_with(n, ".type_emb")) enc->type_emb = b.lin(blk.prefix);
-        else if (ends_with(n, ".speed_limit_emb")) enc->speed_emb = b.lin(blk.prefix);
-        else if (ends_with(n, ".unknown_speed_emb")) enc->unknown_speed = b.t(blk.prefix + "weight");
-        else if (ends_with(n, ".traffic_emb")) enc->traffic_emb = b.lin(blk.prefix);
-        else if (ends_with(n, ".norm")) enc->norm = b.norm(blk.prefix);
-        else if (ends_with(n, ".emb_project")) enc->emb_project = b.mlp(blk.prefix, act_of(blk.activation));
-        else throw Error(f.name() + ": graph block '" + n + "' has no binding");
+    const std::string& p = blk.prefix;
+    rt::MixerEncoder* enc = blk.stage == Stage::agent_encoder   ? &w->agents
+                            : blk.stage == Stage::lane_encoder  ? &w->lanes
+                            : blk.stage == Stage::route_encoder ? &w->route
+                                                                : nullptr;
+    auto unbound = [&]() {
+      return Error(f.name() + ": graph block '" + blk.name + "' (" + stage_name(blk.stage) + ", " +
+                   role_name(blk.role) + ") has no binding");
+    };
+    switch (blk.role) {
+      case Role::channel_pre_project:
+        if (!enc) throw unbound();
+        enc->channel_pre = b.mlp(p, act_of(blk.activation));
         break;
-      case Stage::static_encoder: w->statics = b.mlp(blk.prefix, act_of(blk.activation)); break;
-      case Stage::fusion:
-        if (blk.kind == BlockKind::linear) w->pos_emb = b.lin(blk.prefix);
-        else if (blk.kind == BlockKind::layer_norm) w->fusion_norm = b.norm(blk.prefix);
-        else
-          w->fusion.push_back({b.norm(blk.prefix + "norm1."), b.norm(blk.prefix + "norm2."), b.mha(blk.prefix + "attn."),
-                               b.mlp(blk.prefix + "mlp.", Act::gelu_erf)});
+      case Role::token_pre_project:
+        if (!enc) throw unbound();
+        enc->token_pre = b.token_mlp(p);
         break;
-      case Stage::route_encoder:
-        if (ends_with(n, ".channel_pre_project")) w->route.channel_pre = b.mlp(blk.prefix, Act::gelu_erf);
-        else if (ends_with(n, ".token_pre_project")) w->route.token_pre = b.token_mlp(blk.prefix);
-        else if (blk.kind == BlockKind::mixer) w->route.blocks.push_back(b.mixer(blk));
-        else if (blk.kind == BlockKind::layer_norm) w->route.norm = b.norm(blk.prefix);
-        else w->route.emb_project = b.mlp(blk.prefix, Act::gelu_erf);
+      case Role::mixer:
+        if (!enc) throw unbound();
+        enc->blocks.push_back(b.mixer(blk));
         break;
-      case Stage::time_embedding:
-        w->t_mlp0 = b.lin(blk.prefix + "mlp.0.");
-        w->t_mlp2 = b.lin(blk.prefix + "mlp.2.");
+      case Role::type_emb:
+        if (!enc) throw unbound();
+        enc->type_emb = b.lin(p);
         break;
-      case Stage::denoiser:
-        if (blk.kind == BlockKind::mlp) {
-          w->preproj = b.mlp(blk.prefix, Act::gelu_erf);
-        } else if (blk.kind == BlockKind::embedding) {
-          w->token_embedding = b.t(blk.prefix + "weight");
-        } else if (blk.kind == BlockKind::final_layer) {
-          const std::string& p = blk.prefix;
-          w->final_layer = {b.lin(p + "adaLN_modulation.1."), b.norm(p + "norm_final."), b.norm(p + "proj.0."),
-                            b.norm(p + "proj.3."), b.lin(p + "proj.1."), b.lin(p + "proj.4.")};
+      case Role::speed_limit_emb:
+        if (!enc) throw unbound();
+        enc->speed_emb = b.lin(p);
+        break;
+      case Role::unknown_speed_emb:
+        if (!enc) throw unbound();
+        enc->unknown_speed = b.t(p + "weight");
+        break;
+      case Role::traffic_emb:
+        if (!enc) throw unbound();
+        enc->traffic_emb = b.lin(p);
+        break;
+      case Role::norm:
+        if (!enc) throw unbound();
+        enc->norm = b.norm(p);
+        break;
+      case Role::emb_project:
+        if (!enc) throw unbound();
+        enc->emb_project = b.mlp(p, act_of(blk.activation));
+        break;
+      case Role::projection: w->statics = b.mlp(p, act_of(blk.activation)); break;
+      case Role::pos_emb: w->pos_emb = b.lin(p); break;
+      case Role::fusion_block:
+        w->fusion.push_back(
+            {b.norm(p + "norm1."), b.norm(p + "norm2."), b.mha(p + "attn."), b.mlp(p + "mlp.", act_of(blk.activation))});
+        break;
+      case Role::fusion_norm: w->fusion_norm = b.norm(p); break;
+      case Role::t_embedder:
+        w->t_mlp0 = b.lin(p + "mlp.0.");
+        w->t_mlp2 = b.lin(p + "mlp.2.");
+        break;
+      case Role::preproj: w->preproj = b.mlp(p, act_of(blk.activation)); break;
+      case Role::token_embedding: w->token_embedding = b.t(p + "weight"); break;
+      case Role::final_layer:
+        w->final_layer = {b.lin(p + "adaLN_modulation.1."), b.norm(p + "norm_final."), b.norm(p + "proj.0."),
+                          b.norm(p + "proj.3."), b.lin(p + "proj.1."), b.lin(p + "proj.4.")};
+        break;
+      case Role::dit_block: {
+        rt::DitBlock d;
+        d.ada = b.lin(p + "adaLN_modulation.1.");
+        d.norm1 = b.norm(p + "norm1.");
+        d.norm2 = b.norm(p + "norm2.");
+        d.norm3 = b.norm(p + "norm3.");
+        d.attn = b.mha(p + "attn.");
+        d.cross = b.mha(p + "cross_attn.");
+        if (blk.kind == BlockKind::dfp_dit) {
+          d.mlp = b.mlp(p + "mlp.", act_of(blk.activation));
         } else {
-          const std::string& p = blk.prefix;
-          rt::DitBlock d;
-          d.ada = b.lin(p + "adaLN_modulation.1.");
-          d.norm1 = b.norm(p + "norm1.");
-          d.norm2 = b.norm(p + "norm2.");
-          d.norm3 = b.norm(p + "norm3.");
-          d.attn = b.mha(p + "attn.");
-          d.cross = b.mha(p + "cross_attn.");
-          if (blk.kind == BlockKind::dfp_dit) {
-            d.mlp = b.mlp(p + "mlp.", Act::gelu_tanh);
-          } else {
-            d.norm4 = b.norm(p + "norm4.");
-            d.mlp = b.mlp(p + "mlp1.", Act::gelu_tanh);
-            d.mlp2 = b.mlp(p + "mlp2.", Act::gelu_tanh);
-          }
-          w->dit.push_back(std::move(d));
+          d.norm4 = b.norm(p + "norm4.");
+          d.mlp = b.mlp(p + "mlp1.", act_of(blk.activation));
+          d.mlp2 = b.mlp(p + "mlp2.", act_of(blk.activation));
         }
+        w->dit.push_back(std::move(d));
         break;
+      }
+      default: throw unbound();
     }
   }
   return w;

@@ -210,11 +210,19 @@ TEST_CASE("codegen: 1 and 2 threads give the same bits on the generated path") {
       o1.noise = o2.noise = &tape;
       Trace t1, t2;
       o1.trace = &t1, o2.trace = &t2;
+      // Slices go to whichever member claims them first: on a loaded machine
+      // the caller may take every one of a plan, so plan until the second
+      // member has run some (each plan checked for the same bits).
       const std::uint64_t before = two.slices_run(1);
-      const std::vector<float> a = all_points(one.plan(scene, o1)), b = all_points(two.plan(scene, o2));
+      const std::vector<float> a = all_points(one.plan(scene, o1));
+      std::vector<float> b;
+      for (int tries = 0; tries < 20 && two.slices_run(1) == before; ++tries) {
+        t2 = Trace{};
+        b = all_points(two.plan(scene, o2));
+        REQUIRE(a.size() == b.size());
+        CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+      }
       CHECK(two.slices_run(1) > before);  // the second thread did work
-      REQUIRE(a.size() == b.size());
-      CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
       REQUIRE(t1.C.size() == t2.C.size());
       CHECK(std::memcmp(t1.C.data(), t2.C.data(), t1.C.size() * sizeof(float)) == 0);
     }
