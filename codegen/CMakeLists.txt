@@ -35,6 +35,8 @@ endif()
 # The ISA paths the generator emits for (SSE4.2 and scalar run the generic set).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   set(gen_isas avx512 avx2)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  set(gen_isas neon)
 else()
   set(gen_isas)
 endif()

@@ -53,10 +53,11 @@ std::vector<float> randn(std::size_t n, float s, unsigned seed) {
 }
 
 // The sets to compare: 0 generic, then the generated set of each ISA path
-// this machine runs (1 avx512, 2 avx2).
+// this machine runs (1 avx512, or neon on aarch64; 2 avx2).
 const blocks::KernelSet* set_number(const Config& c, int i) {
   if (i == 0) return &blocks::generic_set();
-  const kernels::Isa isa = i == 1 ? kernels::Isa::avx512 : kernels::Isa::avx2;
+  const kernels::Isa first = kernels::isa_supported(kernels::Isa::neon) ? kernels::Isa::neon : kernels::Isa::avx512;
+  const kernels::Isa isa = i == 1 ? first : kernels::Isa::avx2;
   if (!kernels::isa_supported(isa)) return nullptr;
   return gen::find(c.signature(), kernels::isa_name(isa));
 }

@@ -14,7 +14,9 @@ if(gen_dir)
 
   # Each ISA path's kernels are instantiated in a unit built with its flags.
   set(units)
-  foreach(isa avx512 avx2)
+  get_property(isas GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS)
+  list(REMOVE_ITEM isas sse42)  # the generator emits for the FMA paths only
+  foreach(isa IN LISTS isas)
     get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
     # GCC 12's avx512fintrin.h reads its own self-initialised _mm512_undefined_ps()
     # (GCC bug 105593, fixed in 13) wherever an inlined intrinsic uses it.

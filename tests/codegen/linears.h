@@ -25,5 +25,6 @@ struct GenLinears {
 
 GenLinears gen_linears_avx512();
 GenLinears gen_linears_avx2();
+GenLinears gen_linears_neon();
 
 }  // namespace dfp::test

@@ -40,7 +40,7 @@ namespace {
 // of a valgrind run).
 std::vector<kernels::Isa> generated_paths() {
   std::vector<kernels::Isa> out;
-  for (kernels::Isa isa : {kernels::Isa::avx512, kernels::Isa::avx2})
+  for (kernels::Isa isa : {kernels::Isa::avx512, kernels::Isa::avx2, kernels::Isa::neon})
     if (kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap()) out.push_back(isa);
   return out;
 }

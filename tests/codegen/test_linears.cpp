@@ -156,8 +156,12 @@ TEST_CASE("generated kernels: every fixed-shape kernel of gen_linears.inc vs the
     test::GenLinears list;
     int lanes;
   };
+#if defined(__aarch64__)
+  const Path paths[] = {{kernels::Isa::neon, test::gen_linears_neon(), 4}};
+#else
   const Path paths[] = {{kernels::Isa::avx512, test::gen_linears_avx512(), 16},
                         {kernels::Isa::avx2, test::gen_linears_avx2(), 8}};
+#endif
   int tested_paths = 0;
   for (const Path& p : paths) {
     if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
@@ -180,5 +184,6 @@ TEST_CASE("generated kernels: every fixed-shape kernel of gen_linears.inc vs the
   }
   kernels::force_isa(kernels::best_isa());
   MESSAGE(tested_paths << " ISA paths with generated kernels tested");
-  CHECK(tested_paths >= (kernels::isa_supported(kernels::Isa::avx2) ? 1 : 0));
+  const bool fma_path = kernels::isa_supported(kernels::Isa::avx2) || kernels::isa_supported(kernels::Isa::neon);
+  CHECK(tested_paths >= (fma_path ? 1 : 0));
 }
