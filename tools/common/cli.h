@@ -53,6 +53,18 @@ inline double parse_number(const std::string& text, const std::string& what, dou
   return x;
 }
 
+// "0,1": CPU numbers for --cores, each 0 .. 1023 (`what` names the option).
+inline std::vector<int> parse_cpu_list(const std::string& text, const std::string& what) {
+  std::vector<int> v;
+  for (std::size_t i = 0; i < text.size();) {
+    std::size_t j = text.find(',', i);
+    if (j == std::string::npos) j = text.size();
+    v.push_back(int(parse_integer(text.substr(i, j - i), what + " (CPU numbers like 0,1)", 0, 1023)));
+    i = j + 1;
+  }
+  return v;
+}
+
 class Args {
  public:
   // `flags` take no value; every other "--x" takes one.

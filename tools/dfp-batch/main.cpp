@@ -37,18 +37,6 @@ Exit status: 0 every scene planned, 1 some scene failed, 2 usage or other error.
 A progress bar goes to stderr when it is a terminal.
 )";
 
-std::vector<int> cpu_list(const std::string& s) {
-  std::vector<int> v;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    std::size_t j = s.find(',', i);
-    if (j == std::string::npos) j = s.size();
-    v.push_back(int(dfp::cli::parse_integer(s.substr(i, j - i), "option --cores (CPU numbers like 0,1)", 0, 1023)));
-    i = j + 1;
-  }
-  return v;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,7 +62,7 @@ int main(int argc, char** argv) {
     batch::Options o;
     o.jobs = int(a.integer("jobs", 1, 1, 256));
     o.pin = !a.has("no-pin");
-    if (a.has("cores")) o.cores = cpu_list(a.get("cores"));
+    if (a.has("cores")) o.cores = dfp::cli::parse_cpu_list(a.get("cores"), "option --cores");
     const double fmax = dfp::cli::kFloatMax;
     o.plan.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
     if (a.has("w")) o.plan.cfg_weight = float(a.number("w", 0, -fmax, fmax));

@@ -78,19 +78,6 @@ std::vector<std::string> scene_args(int argc, char** argv) {
   return v;
 }
 
-std::vector<int> int_list(const std::string& s, const char* option) {
-  std::vector<int> v;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    std::size_t j = s.find(',', i);
-    if (j == std::string::npos) j = s.size();
-    v.push_back(int(dfp::cli::parse_integer(s.substr(i, j - i),
-                                            std::string("option --") + option + " (CPU numbers like 0,1)", 0, 1023)));
-    i = j + 1;
-  }
-  return v;
-}
-
 dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** argv) {
   dfp::bench::RunOptions r;
   r.model = a.get("model");
@@ -98,7 +85,7 @@ dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** arg
   r.worst_case = !a.has("no-worst-case");
   r.threads = int(a.integer("threads", 2, 1, 64));
   r.pin = !a.has("no-pin");
-  if (a.has("cores")) r.cores = int_list(a.get("cores"), "cores");
+  if (a.has("cores")) r.cores = dfp::cli::parse_cpu_list(a.get("cores"), "option --cores");
   r.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
   if (a.has("steps")) r.steps = int(a.integer("steps", 10, 1, 1000));
   if (a.has("w")) r.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));

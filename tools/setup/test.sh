@@ -42,7 +42,7 @@ ctest --preset asan-ubsan
 step "build (tsan preset: gcc -fsanitize=thread, -O1 -g, build/tsan; the tests that run 2 threads)"
 cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j"$jobs"
-step "thread team, golden/determinism and generated-block tests under TSan"
+step "thread team, golden/determinism, generated-block and dfp-batch tests under TSan"
 ctest --preset tsan
 # --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. ---
 step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
