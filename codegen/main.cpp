@@ -248,7 +248,7 @@ Shapes shapes_of(const Model& md) {
 // The register tile of a shape on an ISA: the (MR, NV) of least estimated
 // cycles. Per k a tile issues MR * NV fmas on two fma pipes and MR + NV loads
 // on two load ports; a tile also pays its epilogue and loop entry. Rows known
-// only at run time are costed per 12 rows, as if many.
+// only at run time are costed per row over whole tiles, as if many.
 
 struct Tile {
   int mr, nv;
@@ -258,7 +258,7 @@ double tile_cost(int m, int n, int k, int w, Tile t) {
   auto one = [&](int mr, int nv) {
     return double(k) * std::max({mr * nv / 2.0, (mr + nv) / 2.0, 1.0}) + 2.0 * mr * nv + 24.0;
   };
-  const int rows = m ? m : 12 * t.mr, vectors = n / w;
+  const int rows = m ? m : t.mr, vectors = n / w;
   double cost = 0;
   for (int r = 0; r < rows; r += t.mr) {
     const int mr = std::min(t.mr, rows - r);
@@ -266,7 +266,7 @@ double tile_cost(int m, int n, int k, int w, Tile t) {
     for (; v + t.nv <= vectors; v += t.nv) cost += one(mr, t.nv);
     for (; v < vectors; ++v) cost += one(mr, 1);
   }
-  return cost;
+  return m ? cost : cost / rows;
 }
 
 Tile choose_tile(const Shape& s, const Isa& isa) {
@@ -274,7 +274,9 @@ Tile choose_tile(const Shape& s, const Isa& isa) {
   double best_cost = 0;
   for (int nv = 1; nv <= 4; ++nv)
     for (int mr = 1; mr <= 12; ++mr) {
-      if (mr * nv + nv + 1 > isa.registers - 1) continue;  // accumulators, B vectors, a broadcast, a spare
+      // Accumulators in at most 3/4 of the registers (24 of 32, 12 of 16), so the
+      // B vectors, the broadcast and the addresses never spill.
+      if (mr * nv > isa.registers * 3 / 4 || mr * nv + nv + 1 > isa.registers - 1) continue;
       if (s.ldb == 0 && nv * isa.lanes % 16 != 0) continue;  // a block of panels is whole panels
       const Tile t{mr, nv};
       const double cost = tile_cost(s.m, s.n, s.k, isa.lanes, t);
