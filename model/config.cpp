@@ -8,6 +8,8 @@
 #include <string_view>
 
 #include "model/io/error.h"
+#include "model/io/json.h"
+#include "model/values.h"
 
 namespace dfp {
 
@@ -62,14 +64,8 @@ void check_sizes(const Config& c) {
 
 void Config::validate() const {
   check_sizes(*this);
-  std::uint64_t weight_bytes = 0;
-  for (const TensorSpec& t : expected_tensors(*this)) {
-    std::uint64_t n = 4;
-    for (std::int64_t d : t.shape) n *= std::uint64_t(d);  // bounded sizes: no overflow
-    weight_bytes += n;
-  }
-  if (weight_bytes > kMaxWeightBytes)
-    fail("the weights of these sizes need " + std::to_string(weight_bytes) + " bytes: expected at most " +
+  if (const std::uint64_t bytes = weight_bytes(*this); bytes > kMaxWeightBytes)
+    fail("the weights of these sizes need " + std::to_string(bytes) + " bytes: expected at most " +
          std::to_string(kMaxWeightBytes) + " (a model file is one FlatBuffers buffer, under 2 GiB)");
   if (arch == Arch::dfp) {
     if (state_normalizer.size() != 1)
@@ -109,6 +105,17 @@ void Config::validate() const {
          std::to_string(sampler.history_anneal_beta) + ": expected finite numbers");
   if (!(std::isfinite(sampler.init_noise_std) && sampler.init_noise_std >= 0.0f))
     fail("sampler: init_noise_std = " + std::to_string(sampler.init_noise_std) + ": expected a finite number >= 0");
+  // Finite is not enough: 1e-38 as a std or -1e30 as beta plan garbage.
+  for (auto& [key, n] : observation_normalizer) {
+    check_values(n.mean.data(), n.mean.size(), kMaxAbsNormalizerMean, ("observation_normalizer." + key + ".mean").c_str());
+    check_values(n.std.data(), n.std.size(), kNormalizerStd, ("observation_normalizer." + key + ".std").c_str());
+  }
+  for (std::size_t i = 0; i < state_normalizer.size(); ++i) {
+    const std::string s = "state_normalizer[" + std::to_string(i) + "]";
+    check_values(state_normalizer[i].mean.data(), 4, kMaxAbsNormalizerMean, (s + ".mean").c_str());
+    check_values(state_normalizer[i].std.data(), 4, kNormalizerStd, (s + ".std").c_str());
+  }
+  check_sampler(sampler.cfg_weight, sampler.history_anneal_beta, sampler.init_noise_std, "sampler");
   if (!(sampler.t_0 > 0.0 && sampler.t_0 < sampler.t_max && sampler.t_max <= 1.0))
     fail("sampler: t_0 = " + std::to_string(sampler.t_0) + ", t_max = " + std::to_string(sampler.t_max) +
          ": expected 0 < t_0 < t_max <= 1 (DPM-Solver's times)");
@@ -194,12 +201,9 @@ Config parse_args_json(const std::string& text, const std::string& name) {
   json j;
   try {
     // DP's args.json nests 5 deep. Without a bound, a deep one overflows the
-    // stack in flatten() or when an error message dumps it.
-    constexpr int kMaxDepth = 64;
-    j = json::parse(text, [&](int depth, json::parse_event_t, json&) {
-      if (depth > kMaxDepth) fail(name + ": JSON nests deeper than " + std::to_string(kMaxDepth) + " levels");
-      return true;
-    });
+    // stack in flatten() or when an error message dumps it. A key given twice
+    // is an error, not the last value silently.
+    j = io::parse_json(text.data(), text.data() + text.size(), name, "JSON", 64);
   } catch (const json::exception& e) {
     fail(name + ": not valid JSON: " + e.what());
   }
@@ -321,6 +325,16 @@ struct SpecList {
 };
 
 }  // namespace
+
+std::uint64_t weight_bytes(const Config& c) {
+  std::uint64_t bytes = 0;
+  for (const TensorSpec& t : expected_tensors(c)) {
+    std::uint64_t n = 4;
+    for (std::int64_t d : t.shape) n *= std::uint64_t(d);
+    bytes += n;
+  }
+  return bytes;
+}
 
 std::vector<TensorSpec> expected_tensors(const Config& c) {
   SpecList s;

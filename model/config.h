@@ -122,5 +122,7 @@ struct TensorSpec {
 };
 // Every tensor the architecture needs, in a fixed order.
 std::vector<TensorSpec> expected_tensors(const Config& c);
+// Their fp32 bytes together (sizes within their limits: no overflow).
+std::uint64_t weight_bytes(const Config& c);
 
 }  // namespace dfp

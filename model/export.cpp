@@ -2,6 +2,7 @@
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
+#include "model/values.h"
 
 namespace dfp {
 
@@ -13,12 +14,16 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 
 }  // namespace
 
-io::TensorMap read_checkpoint(const std::string& weights) {
-  if (ends_with(weights, ".safetensors")) return io::read_safetensors(weights);
-  if (ends_with(weights, ".pth") || ends_with(weights, ".pt") || ends_with(weights, ".ckpt") ||
-      ends_with(weights, ".bin"))
-    return io::read_pth(weights);
-  throw Error(weights + ": unknown weights format (expected .pth, .pt, .ckpt or .safetensors)");
+io::TensorMap read_checkpoint(const std::string& weights, const Config& c) {
+  const bool st = ends_with(weights, ".safetensors");
+  if (!st && !ends_with(weights, ".pth") && !ends_with(weights, ".pt") && !ends_with(weights, ".ckpt") &&
+      !ends_with(weights, ".bin"))
+    throw Error(weights + ": unknown weights format (expected .pth, .pt, .ckpt or .safetensors)");
+  const std::vector<std::uint8_t> file = io::read_file(weights);
+  io::ReadLimits limits;
+  limits.max_bytes = 2 * std::uint64_t(file.size()) + 2 * weight_bytes(c) + (std::uint64_t(16) << 20);
+  return st ? io::read_safetensors(file.data(), file.size(), weights, limits)
+            : io::read_pth(file.data(), file.size(), weights, limits);
 }
 
 Weights weights_from_state_dict(const Config& c, const io::TensorMap& sd, const std::string& source,
@@ -44,7 +49,8 @@ Weights weights_from_state_dict(const Config& c, const io::TensorMap& sd, const 
     if (t.shape != s.shape)
       throw Error(source + ": tensor '" + s.name + "' has shape " + io::shape_str(t.shape) + ", expected " +
                   io::shape_str(s.shape));
-    w[s.name] = WeightTensor{t.shape, t.to_f32()};
+    WeightTensor& wt = w[s.name] = WeightTensor{t.shape, t.to_f32()};
+    check_values(wt.data.data(), wt.data.size(), kMaxAbsWeight, (source + ": tensor '" + s.name + "'").c_str());
   }
   if (ignored)
     for (const auto& [name, t] : sd)

@@ -7,6 +7,7 @@
 #include "model/graph.h"
 #include "model/io/error.h"
 #include "model/io/tensor.h"
+#include "model/weights_hash.h"
 #include "schema/dfp_model_generated.h"
 
 namespace dfp {
@@ -51,17 +52,23 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   b.ForceDefaults(true);  // every scalar stored, so tools and tests can read and patch it in place
   // Tensors: data vectors first (force_align 64), sorted by name for lookup.
   std::vector<flatbuffers::Offset<fb::Tensor>> tensors;
-  std::map<std::size_t, flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>>> data_of_size;  // share_data
+  struct Stored {
+    flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>> data;
+    const float* values;
+  };
+  std::map<std::size_t, Stored> data_of_size;  // share_data: the first tensor of each byte size
+  WeightsHash hash;                            // of the data as stored
   for (auto& s : specs) {
     const auto& t = w.at(s.name);
     const std::size_t bytes = t.data.size() * 4;
-    flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>> data;
-    if (auto it = data_of_size.find(bytes); options.share_data && it != data_of_size.end()) {
-      data = it->second;
-    } else {
+    auto it = data_of_size.find(bytes);
+    if (!options.share_data || it == data_of_size.end()) {
       b.ForceVectorAlignment(bytes, 1, std::size_t(options.data_alignment));
-      data = data_of_size[bytes] = b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), bytes);
+      it = data_of_size.insert_or_assign(bytes, Stored{b.CreateVector(reinterpret_cast<const std::uint8_t*>(t.data.data()), bytes),
+                                                       t.data.data()}).first;
     }
+    const auto data = it->second.data;
+    hash.add(it->second.values, bytes);
     auto shape = b.CreateVector(s.shape);
     auto name = b.CreateString(s.name);
     tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::F32, data));
@@ -94,9 +101,21 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   }
   auto graph = fb::CreateGraphDirect(b, &blocks);
 
-  auto model = fb::CreateModel(b, options.schema_version, c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP,
-                               sizes, state_vec, obs_vec, sampler, tensor_vec, graph, b.CreateString(producer),
-                               b.CreateString(c.signature()));
+  auto producer_str = b.CreateString(producer);
+  auto signature_str = b.CreateString(c.signature());
+  fb::ModelBuilder mb(b);
+  mb.add_schema_version(options.schema_version);
+  mb.add_architecture(c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP);
+  mb.add_sizes(sizes);
+  mb.add_state_normalizer(state_vec);
+  mb.add_observation_normalizer(obs_vec);
+  mb.add_sampler(sampler);
+  mb.add_tensors(tensor_vec);
+  mb.add_graph(graph);
+  mb.add_producer(producer_str);
+  mb.add_signature(signature_str);
+  if (options.write_checksum) mb.add_weights_xxh3(hash.digest());
+  auto model = mb.Finish();
   fb::FinishModelBuffer(b, model);
   // Pad the buffer to a multiple of 64 so that the data, aligned relative to
   // the buffer's end, is aligned relative to its (page-aligned) start.

@@ -35,6 +35,8 @@ struct WriteOptions {
   // of that size (the format allows it), which keeps a fuzz seed of tiny
   // sizes small (tests/fuzz/make_seeds.cpp passes all-zero weights).
   bool share_data = false;
+  // Test-only: false writes no weights_xxh3 (a file the loader refuses).
+  bool write_checksum = true;
 };
 std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, const std::string& producer,
                                            std::vector<std::string>* ignored = nullptr,

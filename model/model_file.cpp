@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -13,6 +14,8 @@
 #include "model/format.h"
 #include "model/io/error.h"
 #include "model/io/tensor.h"
+#include "model/values.h"
+#include "model/weights_hash.h"
 #include "schema/dfp_model_generated.h"
 
 namespace dfp {
@@ -26,6 +29,12 @@ const char* dtype_str(fb::DType t) {
     case fb::DType::BF16: return "bf16";
   }
   return "unknown";
+}
+
+std::string hex64(std::uint64_t v) {
+  char b[24];
+  std::snprintf(b, sizeof b, "0x%016llx", static_cast<unsigned long long>(v));
+  return b;
 }
 
 std::vector<float> floats(const flatbuffers::Vector<float>* v) {
@@ -211,6 +220,22 @@ void ModelFile::load(const std::string& name) {
   if (!present.empty())
     throw Error(f + ": unexpected tensor '" + present.begin()->first + "' (not part of a " + arch_name(c.arch) +
                 " model of these sizes)");
+
+  // The weights: the bytes the writer hashed (a flipped byte anywhere in
+  // them is caught here), then every value finite and in range (a file
+  // edited and re-hashed, or written by another tool).
+  const flatbuffers::Optional<std::uint64_t> recorded = m->weights_xxh3();
+  if (!recorded.has_value())
+    throw Error(f + ": no weights checksum (weights_xxh3): written by a dfp-export that did not checksum its "
+                    "weights; export it again");
+  WeightsHash hash;
+  for (const TensorInfo& t : tensors_) hash.add(t.data, t.bytes);
+  weights_xxh3_ = hash.digest();
+  if (weights_xxh3_ != *recorded)
+    throw Error(f + ": weights checksum mismatch: the file records " + hex64(*recorded) +
+                ", its weights hash to " + hex64(weights_xxh3_) + " (corrupt weights; export the model again)");
+  for (const TensorInfo& t : tensors_)
+    check_values(t.data, t.bytes / 4, kMaxAbsWeight, (f + ": tensor '" + t.name + "'").c_str());
 
   // The graph must be the one this code builds for these sizes.
   const auto want = build_graph(c);

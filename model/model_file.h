@@ -39,6 +39,8 @@ class ModelFile {
   const float* tensor(const std::string& name) const;
   const TensorInfo& tensor_info(const std::string& name) const;
   std::uint32_t schema_version() const { return schema_version_; }
+  // XXH3-64 of the weights (model/weights_hash.h), verified at load.
+  std::uint64_t weights_xxh3() const { return weights_xxh3_; }
   const std::string& producer() const { return producer_; }
   const std::string& name() const { return name_; }
   std::size_t file_size() const { return size_; }
@@ -56,6 +58,7 @@ class ModelFile {
   std::vector<BlockDesc> graph_;
   std::vector<TensorInfo> tensors_;
   std::uint32_t schema_version_ = 0;
+  std::uint64_t weights_xxh3_ = 0;
   std::string producer_;
 };
 

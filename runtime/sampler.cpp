@@ -7,6 +7,7 @@
 
 #include "model/io/error.h"
 #include "runtime/executor.h"
+#include "runtime/input_checks.h"
 #include "runtime/session_buffers.h"
 
 namespace dfp {
@@ -68,8 +69,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
   const float beta = opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta);
   const float sigma = opt.init_noise_std.value_or(c.sampler.init_noise_std);
-  if (!std::isfinite(w) || !std::isfinite(beta) || !std::isfinite(sigma))
-    throw Error("plan: cfg_weight, history_anneal_beta and init_noise_std must be finite");
+  check_plan_inputs(c, steps, w, beta, sigma, opt.noise);
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
   auto clock = Clock::now();
@@ -89,20 +89,6 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   // Noise: the tape, or the seeded generator (one stream per use, so the
   // plan does not depend on which branches run).
   const NoiseTape* tape = opt.noise;
-  if (tape) {
-    auto need = [&](const std::vector<float>& v, std::size_t n, const char* name) {
-      if (v.size() != n)
-        throw Error(std::string("noise tape: '") + name + "' has " + std::to_string(v.size()) + " values, expected " +
-                    std::to_string(n));
-    };
-    if (dfp) {
-      need(tape->x_T, std::size_t(NF) * tok, "x_T");
-      need(tape->eps_u, std::size_t(steps + 1) * NH * tok, "eps_u");
-      need(tape->eps_g, std::size_t(steps + 1) * NH * tok, "eps_g");
-    } else {
-      need(tape->eps, std::size_t(c.dp_agents()) * F * 4, "eps");
-    }
-  }
 
   Schedule& sched = sched_;
   sched.reset(c.sampler.t_max, c.sampler.t_0, steps);

@@ -7,6 +7,7 @@
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
+#include "runtime/input_checks.h"
 
 namespace dfp {
 
@@ -195,7 +196,7 @@ bool is_ignored_scene_key(std::string_view key) {
 
 Scene Scene::from_npz(const std::string& path, const Config& c) {
   std::vector<std::string> skipped;
-  io::TensorMap m = io::read_npz(path, &skipped);
+  io::TensorMap m = io::read_npz(path, &skipped, scene_read_limits(c));  // only the model's keys are decompressed
   auto reads = [&c](std::string_view key) {
     for (const auto& k : observation_keys(c.arch))
       if (key == k.key) return true;

@@ -6,6 +6,7 @@ add_library(dfp_io STATIC
   zip_archive.cpp
   pth.cpp
   safetensors.cpp
-  npz.cpp)
+  npz.cpp
+  json.cpp)
 target_include_directories(dfp_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(dfp_io PUBLIC libzip::zip PRIVATE nlohmann_json::nlohmann_json)

@@ -12,6 +12,18 @@
 
 namespace dfp::io::detail {
 
+// ReadLimits::max_bytes as one read spends it.
+class Budget {
+ public:
+  explicit Budget(std::uint64_t max_bytes) : max_(max_bytes) {}
+  // Spends n bytes on `what`, or throws dfp::Error "<what>: n bytes would
+  // exceed the read budget of max bytes (used already read)" spending nothing.
+  void take(std::uint64_t n, const std::string& what);
+
+ private:
+  std::uint64_t max_, used_ = 0;
+};
+
 // a * b, or false on int64 overflow / negative operands.
 bool mul_ok(std::int64_t a, std::int64_t b, std::int64_t* out);
 bool add_ok(std::int64_t a, std::int64_t b, std::int64_t* out);

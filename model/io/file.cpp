@@ -8,13 +8,20 @@
 
 namespace dfp::io {
 
-std::vector<std::uint8_t> read_file(const std::string& path) {
+std::vector<std::uint8_t> read_file(const std::string& path, std::uint64_t max_bytes) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
   std::vector<std::uint8_t> data;
   struct stat st {};
-  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
+  auto too_big = [&](std::uint64_t n) {
+    ::close(fd);
+    throw Error(path + ": " + std::to_string(n) + " bytes, more than the read budget of " + std::to_string(max_bytes) +
+                " bytes");
+  };
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    if (std::uint64_t(st.st_size) > max_bytes) too_big(std::uint64_t(st.st_size));
     data.reserve(static_cast<std::size_t>(st.st_size));
+  }
   std::uint8_t buf[1 << 16];
   for (;;) {
     const ssize_t n = ::read(fd, buf, sizeof buf);
@@ -25,6 +32,7 @@ std::vector<std::uint8_t> read_file(const std::string& path) {
       throw Error(path + ": cannot read: " + std::strerror(e));
     }
     if (n == 0) break;
+    if (data.size() + std::size_t(n) > max_bytes) too_big(data.size() + std::size_t(n));
     data.insert(data.end(), buf, buf + n);
   }
   ::close(fd);

@@ -270,9 +270,7 @@ bool read_npy(const std::vector<std::uint8_t>& m, const std::string& where, RawT
   if (!npy_type(descr->s, &nt)) return false;
 
   const std::size_t es = dtype_size(nt.dtype);
-  std::int64_t numel = 0, need = 0;
-  if (!detail::checked_numel(dims, &numel) || !detail::mul_ok(numel, static_cast<std::int64_t>(es), &need))
-    throw Error(where + ": shape " + shape_str(dims) + " overflows");
+  const auto need = static_cast<std::int64_t>(checked_bytes(dims, es, where));
   const std::size_t data_off = pre + static_cast<std::size_t>(hlen);
   const std::uint64_t have = m.size() - data_off;
   if (have < static_cast<std::uint64_t>(need))
@@ -343,17 +341,22 @@ std::vector<std::uint8_t> encode_npy(const std::string& key, const RawTensor& t)
 }  // namespace
 
 TensorMap read_npz(const std::uint8_t* data, std::size_t size, const std::string& name,
-                   std::vector<std::string>* skipped) {
+                   std::vector<std::string>* skipped, const ReadLimits& limits) {
   ZipReader zip(data, size, name);
+  detail::Budget budget(limits.max_bytes);
   TensorMap out;
   for (std::size_t i = 0; i < zip.size(); ++i) {
     const std::string& entry = zip.entry_name(i);
     if (!entry.empty() && entry.back() == '/') continue;  // directory
     std::string key = entry;
     if (key.size() > 4 && key.compare(key.size() - 4, 4, ".npy") == 0) key.resize(key.size() - 4);
+    if (!limits.only.empty() && std::find(limits.only.begin(), limits.only.end(), key) == limits.only.end()) {
+      if (skipped) skipped->push_back(key);  // listed, never decompressed
+      continue;
+    }
     const std::string where = name + ": " + detail::quote(key);
     RawTensor t;
-    if (!read_npy(zip.read(i), where, &t)) {
+    if (!read_npy(zip.read(i, &budget), where, &t)) {
       if (skipped) skipped->push_back(key);
       continue;
     }
@@ -362,9 +365,9 @@ TensorMap read_npz(const std::uint8_t* data, std::size_t size, const std::string
   return out;
 }
 
-TensorMap read_npz(const std::string& path, std::vector<std::string>* skipped) {
+TensorMap read_npz(const std::string& path, std::vector<std::string>* skipped, const ReadLimits& limits) {
   const std::vector<std::uint8_t> data = read_file(path);
-  return read_npz(data.data(), data.size(), path, skipped);
+  return read_npz(data.data(), data.size(), path, skipped, limits);
 }
 
 std::vector<std::uint8_t> write_npz_bytes(const TensorMap& arrays) {

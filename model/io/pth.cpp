@@ -34,6 +34,15 @@ constexpr int kMaxDepth = 256;               // nesting of containers
 // state makes tens of thousands; each value costs ~100 bytes, and a deflated
 // data.pkl of 18 KB can ask for millions (8M took 1.2 GB and 11 s under ASan).
 constexpr std::size_t kMaxObjects = 1u << 20;
+// Memory the values may take, bounded by the pickle's own size: a real
+// state dict's values take about 15 bytes per pickle byte (the golden
+// checkpoints: 15.7 for dfp_small/model.pth, 13.5 for dp_small's training
+// checkpoint). Without it, a few opcodes repeated (BINGET of one long key +
+// SETITEM into fresh dicts, APPEND of one value) grow containers and key
+// copies without creating values.
+constexpr std::size_t kMemoryPerByte = 128;
+constexpr std::size_t kMemoryFloor = std::size_t(1) << 20;
+constexpr std::size_t kMaxMemory = std::size_t(512) << 20;
 
 enum class Kind : std::uint8_t { none, boolean, integer, real, str, bytes, list, tuple, dict, global, storage, tensor };
 
@@ -98,7 +107,8 @@ std::string hex2(unsigned v) {
 
 class Machine {
  public:
-  Machine(const std::uint8_t* p, std::size_t n, std::string where) : p_(p), n_(n), where_(std::move(where)) {
+  Machine(const std::uint8_t* p, std::size_t n, std::string where)
+      : p_(p), n_(n), where_(std::move(where)), max_memory_(std::min(kMaxMemory, kMemoryFloor + kMemoryPerByte * n)) {
     // Shared constants: None, False, True.
     add(Kind::none);
     add(Kind::boolean).i = 0;
@@ -124,10 +134,18 @@ class Machine {
     throw Error(where_ + ": " + msg + " at byte " + std::to_string(op_pos_) + tail);
   }
 
+  // Every allocation that grows with the input is counted here.
+  void spend(std::size_t bytes) {
+    if (bytes > max_memory_ - memory_)
+      fail("the pickle's values need more than " + std::to_string(max_memory_) + " bytes (" +
+           std::to_string(kMemoryPerByte) + " per byte of its " + std::to_string(n_) + ")");
+    memory_ += bytes;
+  }
   Value& add(Kind k) {
     if (vals_.size() >= kMaxObjects)
       throw Error(where_ + ": more than " + std::to_string(kMaxObjects) + " objects at byte " +
                   std::to_string(op_pos_));
+    spend(sizeof(Value));
     vals_.emplace_back();
     vals_.back().kind = k;
     return vals_.back();
@@ -205,6 +223,7 @@ class Machine {
     int d = 1;
     for (int it : items) d = std::max(d, at(it).depth + 1);
     check_depth(d);
+    spend(items.size() * sizeof(int));
     const int t = new_value(Kind::tuple);
     val(t).items = std::move(items);
     val(t).depth = d;
@@ -238,6 +257,7 @@ class Machine {
     if (it != index.end()) {
       val(dict).items[it->second + 1] = v;
     } else {
+      spend(hk.size() + 64 + 2 * sizeof(int));  // the index node and the two items
       index.emplace(std::move(hk), at(dict).items.size());
       val(dict).items.push_back(k);
       val(dict).items.push_back(v);
@@ -247,13 +267,16 @@ class Machine {
     if (at(list).kind != Kind::list)
       fail(std::string(op) + " on " + a_kind(at(list).kind) + ", expected a list");
     grow_depth(list, v);
+    spend(sizeof(int));
     val(list).items.push_back(v);
   }
 
   void memo_put(std::uint64_t idx) {
     if (stack_.empty()) fail("stack underflow in memo put");
-    if (memo_.size() >= kMaxObjects && !memo_.count(idx))
-      fail("more than " + std::to_string(kMaxObjects) + " memo entries");
+    if (!memo_.count(idx)) {
+      if (memo_.size() >= kMaxObjects) fail("more than " + std::to_string(kMaxObjects) + " memo entries");
+      spend(48);  // a hash node
+    }
     memo_[idx] = stack_.back();
   }
   void memo_get(std::uint64_t idx) {
@@ -286,6 +309,7 @@ class Machine {
   std::string where_;
   std::size_t pos_ = 0;
   std::size_t op_pos_ = 0;
+  std::size_t max_memory_, memory_ = 0;
   std::vector<Value> vals_;
   std::vector<int> stack_;
   std::vector<std::size_t> marks_;
@@ -295,6 +319,7 @@ class Machine {
 
 int Machine::do_global(const std::string& module, const std::string& name) {
   const std::string full = module + "." + name;
+  spend(full.size());
   const int g = new_value(Kind::global);
   val(g).s = full;
   if (module == "collections" && name == "OrderedDict") {
@@ -471,6 +496,7 @@ int Machine::run() {
         const char* nm = op == 'X' ? "BINUNICODE" : op == 0x8c ? "SHORT_BINUNICODE" : op == 'B' ? "BINBYTES" : "SHORT_BINBYTES";
         const std::size_t len = static_cast<std::size_t>(le(shrt ? 1 : 4, nm));
         const std::uint8_t* q = take(len, nm);
+        spend(len);
         const int x = new_value(op == 'X' || op == 0x8c ? Kind::str : Kind::bytes);
         val(x).s.assign(reinterpret_cast<const char*>(q), len);
         push(x);
@@ -590,22 +616,23 @@ Archive locate(const ZipReader& zip, const std::string& name) {
 
 }  // namespace
 
-TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string& name) {
+TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string& name, const ReadLimits& limits) {
   if (size >= 2 && data[0] == 0x80 && data[1] <= 5)
     throw Error(name + ": legacy (non-zip) torch.save format is not supported; re-save with torch >= 1.6");
   ZipReader zip(data, size, name);
   const Archive ar = locate(zip, name);
+  detail::Budget budget(limits.max_bytes);
 
   const long bo = zip.find(ar.root + "byteorder");
   if (bo >= 0) {
-    const std::vector<std::uint8_t> b = zip.read(static_cast<std::size_t>(bo));
+    const std::vector<std::uint8_t> b = zip.read(static_cast<std::size_t>(bo), &budget);
     std::string order(b.begin(), b.end());
     while (!order.empty() && (order.back() == '\n' || order.back() == ' ')) order.pop_back();
     if (order != "little")
       throw Error(name + ": byteorder is " + detail::quote(order) + ", only 'little' is supported");
   }
 
-  const std::vector<std::uint8_t> pkl = zip.read(static_cast<std::size_t>(ar.pkl));
+  const std::vector<std::uint8_t> pkl = zip.read(static_cast<std::size_t>(ar.pkl), &budget);
   Machine m(pkl.data(), pkl.size(), name + ": data.pkl");
   const int top = m.run();
   if (m.at(top).kind != Kind::dict)
@@ -651,12 +678,13 @@ TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string
     if (it == storages.end()) {
       const long idx = zip.find(entry);
       if (idx < 0) throw Error(tname + ": storage entry '" + entry + "' is not in the archive");
-      it = storages.emplace(sv.s, zip.read(static_cast<std::size_t>(idx))).first;
+      // torch.save writes numel x dtype bytes: never inflate more.
+      const std::uint64_t recorded = zip.entry_size(static_cast<std::size_t>(idx));
+      if (recorded != static_cast<std::uint64_t>(storage_bytes))
+        throw Error(tname + ": storage '" + entry + "' holds " + std::to_string(recorded) + " bytes, expected " +
+                    std::to_string(storage_bytes) + " (" + std::to_string(sv.i) + " x " + dtype_name(dtype) + ")");
+      it = storages.emplace(sv.s, zip.read(static_cast<std::size_t>(idx), &budget)).first;
     }
-    const std::vector<std::uint8_t>& st = it->second;
-    if (static_cast<std::uint64_t>(storage_bytes) > st.size())
-      throw Error(tname + ": storage '" + entry + "' holds " + std::to_string(st.size()) + " bytes, expected " +
-                  std::to_string(storage_bytes) + " (" + std::to_string(sv.i) + " x " + dtype_name(dtype) + ")");
     std::int64_t needed = 0;  // elements
     if (extent > 0 && !detail::add_ok(tv.i, extent, &needed))
       throw Error(tname + ": invalid view offset " + std::to_string(tv.i));
@@ -666,11 +694,16 @@ TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string
                   ", size " + shape_str(shape) + ", stride " + shape_str(stride) + ", " + dtype_name(dtype) +
                   ") needs " + std::to_string(needed) + " x " + std::to_string(es) + " = " +
                   std::to_string(needed_bytes) + " bytes, the storage has " + std::to_string(storage_bytes));
+    const std::vector<std::uint8_t>& st = it->second;
+    // A view may repeat its storage (stride 0): the tensor is sized by its
+    // shape, checked, and paid for before it is allocated.
+    const std::uint64_t bytes = checked_bytes(shape, es, tname);
+    budget.take(bytes, tname);
 
     RawTensor t;
     t.dtype = dtype;
     t.shape = shape;
-    t.bytes.resize(static_cast<std::size_t>(numel) * es);
+    t.bytes.resize(static_cast<std::size_t>(bytes));
     detail::strided_copy(st.data(), es, tv.i, shape, stride, t.bytes.data());
     const std::string out_key = detail::strip_module(key);
     if (!out.emplace(out_key, std::move(t)).second)
@@ -680,9 +713,9 @@ TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string
   return out;
 }
 
-TensorMap read_pth(const std::string& path) {
+TensorMap read_pth(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> data = read_file(path);
-  return read_pth(data.data(), data.size(), path);
+  return read_pth(data.data(), data.size(), path, limits);
 }
 
 }  // namespace dfp::io

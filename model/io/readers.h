@@ -15,8 +15,23 @@
 
 namespace dfp::io {
 
-// Whole file into memory ("<path>: cannot open: <strerror>" on failure).
-std::vector<std::uint8_t> read_file(const std::string& path);
+// What one read may produce beyond the file it reads: at most `max_bytes`
+// in total of members decompressed and tensors copied or materialised,
+// checked before anything is allocated or decompressed; beyond it, a
+// dfp::Error naming the tensor or member and the sizes. The default covers
+// the largest model (model/sizes.inc) in f64; callers that know the model
+// pass what it needs (model/export.cpp, Scene::from_npz).
+inline constexpr std::uint64_t kDefaultReadBudget = std::uint64_t(5) << 30;
+struct ReadLimits {
+  std::uint64_t max_bytes = kDefaultReadBudget;
+  // .npz only: the keys to read; the other members are not decompressed
+  // (they go to *skipped). Empty: every member.
+  std::vector<std::string> only;
+};
+
+// Whole file into memory ("<path>: cannot open: <strerror>" on failure; a
+// file larger than `max_bytes` is an error before it is read).
+std::vector<std::uint8_t> read_file(const std::string& path, std::uint64_t max_bytes = kDefaultReadBudget);
 
 // torch.save of a state dict (zip archive with <root>/data.pkl and
 // <root>/data/<key> storages). The pickle is interpreted by a restricted
@@ -27,22 +42,26 @@ std::vector<std::uint8_t> read_file(const std::string& path);
 // "model"; the DDP prefix "module." is stripped from every key. Tensors are
 // materialised contiguous (storage offset and strides honoured, shared
 // storages allowed).
-TensorMap read_pth(const std::string& path);
-TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string& name);
+TensorMap read_pth(const std::string& path, const ReadLimits& limits = {});
+TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string& name,
+                   const ReadLimits& limits = {});
 
 // safetensors: 8-byte little-endian header length, JSON header, data.
-// "module." is stripped as above; "__metadata__" is ignored.
-TensorMap read_safetensors(const std::string& path);
-TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std::string& name);
+// "module." is stripped as above; "__metadata__" is ignored; a key given
+// twice is an error.
+TensorMap read_safetensors(const std::string& path, const ReadLimits& limits = {});
+TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std::string& name,
+                           const ReadLimits& limits = {});
 
 // NumPy .npz (zip of .npy, stored or deflated). Keys are the member names
 // without ".npy" ("scene_0/C" for "scene_0/C.npy"). Arrays of dtypes that
 // RawTensor cannot hold (strings '<U', objects 'O', ...) are skipped and
 // their keys listed in *skipped when it is given. Fortran-order arrays are
 // transposed to C order.
-TensorMap read_npz(const std::string& path, std::vector<std::string>* skipped = nullptr);
+TensorMap read_npz(const std::string& path, std::vector<std::string>* skipped = nullptr,
+                   const ReadLimits& limits = {});
 TensorMap read_npz(const std::uint8_t* data, std::size_t size, const std::string& name,
-                   std::vector<std::string>* skipped = nullptr);
+                   std::vector<std::string>* skipped = nullptr, const ReadLimits& limits = {});
 
 // Writes an uncompressed .npz that numpy.load reads (npy format 1.0).
 void write_npz(const std::string& path, const TensorMap& arrays);

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/io/detail.h"
+#include "model/io/json.h"
 #include "model/io/readers.h"
 
 namespace dfp::io {
@@ -32,7 +33,8 @@ struct Entry {
 
 }  // namespace
 
-TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std::string& name) {
+TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std::string& name,
+                           const ReadLimits& limits) {
   using nlohmann::json;
   if (size < 8)
     throw Error(name + ": file size " + std::to_string(size) + " is smaller than the 8-byte header length");
@@ -48,13 +50,9 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
   json header;
   try {
     // A header nests 3 deep. Without a bound, a deep one ("shape": [[[[...)
-    // overflows the stack when an error message dumps it.
-    constexpr int kMaxDepth = 64;
-    header = json::parse(hbeg, hend, [&](int depth, json::parse_event_t, json&) {
-      if (depth > kMaxDepth)
-        throw Error(name + ": header nests deeper than " + std::to_string(kMaxDepth) + " levels");
-      return true;
-    });
+    // overflows the stack when an error message dumps it. A tensor named
+    // twice is an error, not the last one silently.
+    header = parse_json(reinterpret_cast<const char*>(hbeg), reinterpret_cast<const char*>(hend), name, "header", 64);
   } catch (const json::exception& e) {
     throw Error(name + ": header is not valid JSON: " + e.what());
   }
@@ -100,11 +98,8 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
     if (e.end > data_size)
       throw Error(tn + ": " + offs + " exceed the data size " + std::to_string(data_size) + " (file size " +
                   std::to_string(size) + ", header length " + std::to_string(hlen) + ")");
-    std::int64_t numel = 0, bytes = 0;
-    if (!detail::checked_numel(e.shape, &numel) ||
-        !detail::mul_ok(numel, static_cast<std::int64_t>(dtype_size(e.dtype)), &bytes))
-      throw Error(tn + ": shape " + shape_str(e.shape) + " overflows");
-    if (static_cast<std::uint64_t>(bytes) != e.end - e.begin)
+    const std::uint64_t bytes = checked_bytes(e.shape, dtype_size(e.dtype), tn);
+    if (bytes != e.end - e.begin)
       throw Error(tn + ": " + offs + " span " + std::to_string(e.end - e.begin) + " bytes, expected " +
                   std::to_string(bytes) + " (shape " + shape_str(e.shape) + " x " + ds + ")");
     entries.push_back(std::move(e));
@@ -129,7 +124,9 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
   }
 
   TensorMap out;
+  detail::Budget budget(limits.max_bytes);
   for (const Entry& e : entries) {
+    budget.take(e.end - e.begin, name + ": tensor " + detail::quote(e.key));
     RawTensor t;
     t.dtype = e.dtype;
     t.shape = e.shape;
@@ -141,9 +138,9 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
   return out;
 }
 
-TensorMap read_safetensors(const std::string& path) {
+TensorMap read_safetensors(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> data = read_file(path);
-  return read_safetensors(data.data(), data.size(), path);
+  return read_safetensors(data.data(), data.size(), path, limits);
 }
 
 }  // namespace dfp::io

@@ -1,7 +1,9 @@
+#include <cstdint>
 #include <cstring>
 #include <sstream>
 
 #include "model/io/detail.h"
+#include "model/io/error.h"
 #include "model/io/tensor.h"
 
 namespace dfp::io {
@@ -90,7 +92,32 @@ std::string shape_str(const std::vector<std::int64_t>& shape) {
   return s + "]";
 }
 
+std::uint64_t checked_bytes(const std::vector<std::int64_t>& shape, std::size_t elem_size, const std::string& what) {
+  std::int64_t numel = 0, bytes = 0;
+  if (!detail::checked_numel(shape, &numel) || !detail::mul_ok(numel, static_cast<std::int64_t>(elem_size), &bytes))
+    throw Error(what + ": shape " + shape_str(shape) + " x " + std::to_string(elem_size) + " bytes overflows");
+  return static_cast<std::uint64_t>(bytes);
+}
+
+std::uint64_t checked_product(std::initializer_list<std::uint64_t> factors, const std::string& what) {
+  std::int64_t p = 1;
+  for (std::uint64_t f : factors)
+    if (f > std::uint64_t(INT64_MAX) || !detail::mul_ok(p, static_cast<std::int64_t>(f), &p)) {
+      std::string s;
+      for (std::uint64_t g : factors) s += (s.empty() ? "" : " x ") + std::to_string(g);
+      throw Error(what + ": " + s + " overflows");
+    }
+  return static_cast<std::uint64_t>(p);
+}
+
 namespace detail {
+
+void Budget::take(std::uint64_t n, const std::string& what) {
+  if (n > max_ - used_)
+    throw Error(what + ": " + std::to_string(n) + " bytes would exceed the read budget of " + std::to_string(max_) +
+                " bytes (" + std::to_string(used_) + " already read)");
+  used_ += n;
+}
 
 bool mul_ok(std::int64_t a, std::int64_t b, std::int64_t* out) {
   if (a < 0 || b < 0) return false;

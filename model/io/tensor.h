@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <string>
 #include <vector>
@@ -27,6 +28,14 @@ struct RawTensor {
 
 // "[3, 4]"
 std::string shape_str(const std::vector<std::int64_t>& shape);
+
+// The size products of the project, checked: numel(shape) x elem_size, or a
+// product of counts (a buffer's rows x columns x sizeof). dfp::Error
+// "<what>: shape [...] x 4 bytes overflows" / "<what>: 65536 x ... overflows"
+// when an extent is negative or the product exceeds 2^63 - 1; every reader
+// sizes tensors with it.
+std::uint64_t checked_bytes(const std::vector<std::int64_t>& shape, std::size_t elem_size, const std::string& what);
+std::uint64_t checked_product(std::initializer_list<std::uint64_t> factors, const std::string& what);
 
 using TensorMap = std::map<std::string, RawTensor>;
 

@@ -2,14 +2,48 @@
 
 #include <zip.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
+#include "model/io/detail.h"
 #include "model/io/error.h"
 
 namespace dfp::io {
 
 namespace {
+
+std::uint32_t le32(const std::uint8_t* p) {
+  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+}
+std::uint16_t le16(const std::uint8_t* p) { return std::uint16_t(p[0] | p[1] << 8); }
+
+// libzip refuses an archive that names a member twice ("File already
+// exists") without saying which: find the first repeated name in the central
+// directory (the end record, then its entries, every read bounds-checked).
+// Empty when the directory cannot be walked (a zip64 archive, say).
+std::string repeated_member(const std::uint8_t* data, std::size_t size) {
+  if (size < 22) return {};
+  std::size_t eocd = size - 22;
+  const std::size_t lowest = size > 22 + 65535 ? size - 22 - 65535 : 0;
+  while (le32(data + eocd) != 0x06054b50) {
+    if (eocd == lowest) return {};
+    --eocd;
+  }
+  const std::size_t entries = le16(data + eocd + 10);
+  std::size_t p = le32(data + eocd + 16);
+  std::vector<std::string> seen;
+  for (std::size_t i = 0; i < entries; ++i) {
+    if (p > eocd || eocd - p < 46 || le32(data + p) != 0x02014b50) return {};
+    const std::size_t n = le16(data + p + 28), extra = le16(data + p + 30), comment = le16(data + p + 32);
+    if (eocd - p - 46 < n) return {};
+    std::string name(reinterpret_cast<const char*>(data + p + 46), n);
+    if (std::find(seen.begin(), seen.end(), name) != seen.end()) return name;
+    seen.push_back(std::move(name));
+    p += 46 + n + extra + comment;
+  }
+  return {};
+}
 
 struct ZipErrorGuard {
   zip_error_t e;
@@ -30,6 +64,9 @@ ZipReader::ZipReader(const std::uint8_t* data, std::size_t size, std::string nam
   za_ = zip_open_from_source(src, ZIP_RDONLY | ZIP_CHECKCONS, &err.e);
   if (!za_) {
     zip_source_free(src);
+    if (zip_error_code_zip(&err.e) == ZIP_ER_EXISTS)
+      if (const std::string dup = repeated_member(data, size); !dup.empty())
+        throw Error(name_ + ": zip archive names the member " + detail::quote(dup) + " twice");
     throw Error(name_ + ": cannot read zip archive: " + err.str());
   }
   const zip_int64_t n = zip_get_num_entries(za_, 0);
@@ -64,7 +101,7 @@ std::uint64_t ZipReader::entry_size(std::size_t i) const {
   return st.size;
 }
 
-std::vector<std::uint8_t> ZipReader::read(std::size_t i) const {
+std::vector<std::uint8_t> ZipReader::read(std::size_t i, detail::Budget* budget) const {
   const std::uint64_t size = entry_size(i);
   {
     // Refuse sizes no archive of this length can hold before allocating:
@@ -80,6 +117,7 @@ std::vector<std::uint8_t> ZipReader::read(std::size_t i) const {
                     std::to_string(archive_size_));
     }
   }
+  if (budget) budget->take(size, name_ + ": zip entry '" + names_[i] + "'");
   zip_file_t* f = zip_fopen_index(za_, i, 0);
   if (!f) throw Error(name_ + ": zip entry '" + names_[i] + "': cannot open: " + zip_strerror(za_));
   std::unique_ptr<zip_file_t, int (*)(zip_file_t*)> guard(f, zip_fclose);

@@ -12,6 +12,10 @@ struct zip;
 
 namespace dfp::io {
 
+namespace detail {
+class Budget;
+}
+
 class ZipReader {
  public:
   // `data` must outlive the reader. `name` prefixes every error message.
@@ -27,8 +31,9 @@ class ZipReader {
   long find(const std::string& entry) const;
   // Uncompressed size as recorded in the central directory.
   std::uint64_t entry_size(std::size_t i) const;
-  // The whole uncompressed entry (CRC checked by libzip).
-  std::vector<std::uint8_t> read(std::size_t i) const;
+  // The whole uncompressed entry (CRC checked by libzip), its recorded size
+  // taken from `budget` (when given) before anything is decompressed.
+  std::vector<std::uint8_t> read(std::size_t i, detail::Budget* budget = nullptr) const;
 
  private:
   std::string name_;

@@ -24,7 +24,7 @@ inline std::string data(const std::string& rel) { return std::string(DFP_TEST_DA
 // weights ("model.safetensors", "model.pth" or "model_full.pth").
 inline std::vector<std::uint8_t> export_case(const std::string& name, const std::string& weights = "model.safetensors") {
   Config c = read_args_json(data(name + "/args.json"));
-  auto sd = read_checkpoint(data(name + "/" + weights));
+  auto sd = read_checkpoint(data(name + "/" + weights), c);
   Weights w = weights_from_state_dict(c, sd, weights, nullptr);
   return build_model_file(c, w, "test");
 }

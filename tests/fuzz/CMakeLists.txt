@@ -2,9 +2,8 @@
 # generator of the committed corpus. Built only with DFP_BUILD_FUZZERS=ON by
 # clang with the fuzz preset's flags (CMakePresets.json):
 #   cmake --preset fuzz && cmake --build --preset fuzz      (tools/setup/fuzz.sh runs them)
-# The targets link dfp_model (the readers, the model file) and compile
-# runtime/scene.cpp themselves rather than link the dfp library: a parser's
-# fuzzer needs no kernels.
+# The targets link the dfp library: c_scene plans through the C API (the
+# fuzz preset builds it without generated kernels, DFP_KERNEL_MODELS="").
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "DFP_BUILD_FUZZERS needs clang (libFuzzer): cmake --preset fuzz")
 endif()
@@ -13,11 +12,11 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "fuzzer-no-link")
                       "(CMAKE_CXX_FLAGS with -fsanitize=fuzzer-no-link,address,undefined)")
 endif()
 
-add_library(dfp_fuzz_entry STATIC entry_points.cpp "${PROJECT_SOURCE_DIR}/runtime/scene.cpp")
+add_library(dfp_fuzz_entry STATIC entry_points.cpp entry_c_scene.cpp)
 target_include_directories(dfp_fuzz_entry PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(dfp_fuzz_entry PUBLIC dfp_model)
+target_link_libraries(dfp_fuzz_entry PUBLIC dfp)
 
-set(DFP_FUZZ_TARGETS model_file pth safetensors args_json npz_scene)
+set(DFP_FUZZ_TARGETS model_file pth safetensors args_json npz_scene c_scene)
 foreach(t ${DFP_FUZZ_TARGETS})
   add_executable(fuzz_${t} fuzz_${t}.cpp)
   target_link_libraries(fuzz_${t} PRIVATE dfp_fuzz_entry)

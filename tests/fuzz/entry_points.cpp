@@ -5,6 +5,7 @@
 #include "model/io/error.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
+#include "runtime/input_checks.h"
 #include "runtime/scene.h"
 
 namespace dfp::fuzz {
@@ -21,17 +22,38 @@ void touch(const io::TensorMap& m) {
   }
 }
 
+
 template <class F>
 bool accepted(F&& f) {
+  set_last_error("");
   try {
     f();
     return true;
-  } catch (const Error&) {
+  } catch (const Error& e) {
+    set_last_error(e.what());
     return false;
   }
 }
 
+// The readers' budget here: the targets' inputs are at most 256 KiB, and a
+// memory bomb must fail against it long before the fuzzer's RSS limit.
+io::ReadLimits fuzz_limits() {
+  io::ReadLimits l;
+  l.max_bytes = kReadBudget;
+  return l;
+}
+
 }  // namespace
+
+namespace {
+std::string& last_error_slot() {
+  thread_local std::string s;
+  return s;
+}
+}  // namespace
+
+const std::string& last_error() { return last_error_slot(); }
+void set_last_error(const std::string& e) { last_error_slot() = e; }
 
 bool model_file(const std::uint8_t* data, std::size_t size) {
   return accepted([&] {
@@ -45,11 +67,11 @@ bool model_file(const std::uint8_t* data, std::size_t size) {
 }
 
 bool pth(const std::uint8_t* data, std::size_t size) {
-  return accepted([&] { touch(io::read_pth(data, size, "fuzz.pth")); });
+  return accepted([&] { touch(io::read_pth(data, size, "fuzz.pth", fuzz_limits())); });
 }
 
 bool safetensors(const std::uint8_t* data, std::size_t size) {
-  return accepted([&] { touch(io::read_safetensors(data, size, "fuzz.safetensors")); });
+  return accepted([&] { touch(io::read_safetensors(data, size, "fuzz.safetensors", fuzz_limits())); });
 }
 
 bool args_json(const std::uint8_t* data, std::size_t size) {
@@ -69,7 +91,10 @@ Config scene_config(Arch arch) {
 
 bool npz_scene(const std::uint8_t* data, std::size_t size) {
   io::TensorMap m;
-  if (!accepted([&] { m = io::read_npz(data, size, "fuzz.npz"); })) return false;
+  // As Scene::from_npz reads a file: the DFP keys (DP's are a subset) only.
+  std::vector<std::string> skipped;
+  if (!accepted([&] { m = io::read_npz(data, size, "fuzz.npz", &skipped, scene_read_limits(scene_config(Arch::dfp))); }))
+    return false;
   bool any = false;
   for (Arch arch : {Arch::dfp, Arch::dp}) {
     any = accepted([&] {

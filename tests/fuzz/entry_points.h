@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 
 #include "model/config.h"
 
@@ -24,9 +25,22 @@ bool pth(const std::uint8_t* data, std::size_t size);
 bool safetensors(const std::uint8_t* data, std::size_t size);
 // model/config.h: parse_args_json.
 bool args_json(const std::uint8_t* data, std::size_t size);
-// model/io/readers.h: io::read_npz (buffer overload), then a Scene built from
-// it as Scene::from_npz does, validated against scene_config(dfp) and (dp).
+// model/io/readers.h: io::read_npz (buffer overload) within
+// scene_read_limits(scene_config(dfp)), then a Scene built from it as
+// Scene::from_npz does, validated against scene_config(dfp) and (dp).
 bool npz_scene(const std::uint8_t* data, std::size_t size);
+// runtime/dfp.h: a program of C API scene calls (entry_c_scene.cpp): sets of
+// keys with shapes and values from the input, dfp_encode, dfp_plan with the
+// input's sampler parameters, on a tiny DFP or DP model. True if a plan ran.
+bool c_scene(const std::uint8_t* data, std::size_t size);
+
+// The message of the dfp::Error the last call on this thread threw ("" if
+// it accepted its input): the tests check each class input's exact error.
+const std::string& last_error();
+void set_last_error(const std::string& e);
+
+// The read budget of the pth and safetensors targets (io::ReadLimits).
+inline constexpr std::uint64_t kReadBudget = std::uint64_t(16) << 20;
 
 // The small configuration the npz_scene target checks scenes against (the
 // seeds in corpus/npz_scene/ are scenes of these sizes).
@@ -46,6 +60,7 @@ inline constexpr Target kTargets[] = {
     {"safetensors", safetensors, 64 * 1024},
     {"args_json", args_json, 32 * 1024},
     {"npz_scene", npz_scene, 64 * 1024},
+    {"c_scene", c_scene, 4 * 1024},
 };
 
 }  // namespace dfp::fuzz

@@ -21,6 +21,7 @@
 #include "model/format.h"
 #include "model/io/error.h"
 #include "runtime/scene.h"
+#include "tests/fuzz/class_inputs.h"
 #include "tests/fuzz/entry_points.h"
 #include "tests/io/io_test_util.h"
 
@@ -254,6 +255,7 @@ int main(int argc, char** argv) {
     safetensors_seeds();
     args_seeds();
     npz_seeds();
+    for (const auto& x : fuzz::class_inputs()) write(x.target, x.file, x.bytes);
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "dfp-fuzz-seeds: " << e.what() << "\n";

@@ -38,7 +38,10 @@ struct Pickle {
   Pickle& integer(std::int64_t v) {
     if (v >= 0 && v < 256) return op('K').op(static_cast<std::uint8_t>(v));
     if (v >= 0 && v < 65536) return op('M').op(static_cast<std::uint8_t>(v)).op(static_cast<std::uint8_t>(v >> 8));
-    return op('J').u32(static_cast<std::uint32_t>(v));
+    if (v >= INT32_MIN && v <= INT32_MAX) return op('J').u32(static_cast<std::uint32_t>(v));
+    op(0x8a).op(8);  // LONG1 of 8 bytes
+    for (int k = 0; k < 8; ++k) b.push_back(static_cast<std::uint8_t>(static_cast<std::uint64_t>(v) >> (8 * k)));
+    return *this;
   }
   Pickle& real(double d) {
     std::uint64_t u;

@@ -93,6 +93,11 @@ TEST_CASE("args.json errors name the key and the expected value") {
   CHECK(err(with("dfp_small", [](auto& j) { j["observation_normalizer"]["lanes"]["std"][0] = 0; })) ==
         "args.json: observation_normalizer.lanes.std: expected every value > 0, got 0.000000");
   CHECK(err("{not json") .rfind("args.json: not valid JSON", 0) == 0);
+  // A key given twice (nlohmann kept the last one silently), at the top or nested.
+  const std::string good = golden_args("dfp_small");
+  CHECK(err("{\"hidden_dim\": 64, " + good.substr(good.find('{') + 1)) == "args.json: key 'hidden_dim' appears twice");
+  CHECK(err(R"({"state_normalizer": {"mean": [1], "mean": [2]}})") ==
+        "args.json: key 'mean' appears twice (in 'state_normalizer')");
 }
 
 TEST_CASE("the signatures of the default sizes") {

@@ -15,7 +15,7 @@ namespace {
 void check_round_trip(const std::string& name, const std::string& weights) {
   auto bytes = test::export_case(name, weights);
   auto f = ModelFile::from_bytes(bytes.data(), bytes.size(), name);
-  auto sd = read_checkpoint(test::data(name + "/" + weights));
+  auto sd = read_checkpoint(test::data(name + "/" + weights), f->config());
   REQUIRE(f->tensors().size() == expected_tensors(f->config()).size());
   for (const auto& t : f->tensors()) {
     const io::RawTensor& src = sd.at(t.name);
@@ -58,7 +58,7 @@ TEST_CASE("the loaded model keeps the checkpoint's sizes, normalisers and sample
 
 TEST_CASE("fp16 and bf16 checkpoints are widened exactly") {
   Config c = read_args_json(test::data("dfp_small/args.json"));
-  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"));
+  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"), c);
   // Re-encode one tensor as bf16 (truncate) and one as f16 (values exactly representable).
   io::RawTensor& b = sd.at("encoder.encoder.pos_emb.weight");
   std::vector<float> v = b.to_f32();
@@ -99,7 +99,7 @@ TEST_CASE("fp16 and bf16 checkpoints are widened exactly") {
 
 TEST_CASE("checkpoint errors name the tensor, the expected and the actual value") {
   Config c = read_args_json(test::data("dfp_small/args.json"));
-  auto good = read_checkpoint(test::data("dfp_small/model.safetensors"));
+  auto good = read_checkpoint(test::data("dfp_small/model.safetensors"), c);
   SUBCASE("missing tensor") {
     auto sd = good;
     sd.erase("decoder.decoder.dit.final_layer.proj.4.weight");
@@ -131,7 +131,7 @@ TEST_CASE("checkpoint errors name the tensor, the expected and the actual value"
           "ckpt: tensor 'decoder.decoder.dit.preproj.fc1.weight' has shape [512, 80], expected [512, 324]");
   }
   SUBCASE("unknown weights format") {
-    CHECK_THROWS_WITH_AS(read_checkpoint("model.onnx"),
+    CHECK_THROWS_WITH_AS(read_checkpoint("model.onnx", Config{}),
                          "model.onnx: unknown weights format (expected .pth, .pt, .ckpt or .safetensors)", Error);
   }
 }

@@ -101,7 +101,7 @@ TEST_CASE("unexpected tensor") {
   // to an unknown name *and* keep the expected set complete is impossible by
   // patching, so build it with the writer's ignore list turned off.
   Config c = read_args_json(test::data("dfp_small/args.json"));
-  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"));
+  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"), c);
   Weights w = weights_from_state_dict(c, sd, "ckpt", nullptr);
   w["extra.weight"] = WeightTensor{{2}, {1.0f, 2.0f}};
   CHECK_THROWS_WITH_AS(build_model_file(c, w, "test"),
@@ -144,7 +144,7 @@ TEST_CASE("out-of-bounds data") {
 
 TEST_CASE("misaligned data") {
   Config c = read_args_json(test::data("dfp_small/args.json"));
-  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"));
+  auto sd = read_checkpoint(test::data("dfp_small/model.safetensors"), c);
   Weights w = weights_from_state_dict(c, sd, "ckpt", nullptr);
   WriteOptions o;
   o.data_alignment = 4;

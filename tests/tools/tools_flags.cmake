@@ -63,6 +63,10 @@ if(SOAK)
   expect_error(2 "option --plans expects an integer in 10 .. 10000000, got '9223372036854775807'"
                "${SOAK}" ${M} --plans 9223372036854775807)
 endif()
+# A noise tape for 10 steps given to a plan of 9: the error names the file.
+expect_error(1 "${NOISE}: noise tape: 'eps_u' has 880 values, expected 800"
+             "${PLAN}" ${M} --worst-case --threads 1 --quiet --steps 9 --noise "${NOISE}")
+
 if(EXISTS "${WORK}/never.dfp")
   message(FATAL_ERROR "dfp-export wrote a model from a bad flag")
 endif()

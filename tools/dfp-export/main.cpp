@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
       a.only({"args", "weights", "o", "output"});
       if (!a.has("args") || !a.has("weights")) throw std::invalid_argument("need --args and --weights (or --random)");
       c = dfp::read_args_json(a.get("args"));
-      const auto sd = dfp::read_checkpoint(a.get("weights"));
+      const auto sd = dfp::read_checkpoint(a.get("weights"), c);
       w = dfp::weights_from_state_dict(c, sd, a.get("weights"), &ignored);
       producer += "from " + a.get("weights");
     }

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     std::printf("file            %s (%zu bytes)\n", argv[1], f->file_size());
     std::printf("schema version  %u (this runtime reads up to %u)\n", f->schema_version(), dfp::kSchemaVersion);
     std::printf("producer        %s\n", f->producer().c_str());
+    std::printf("weights xxh3    0x%016llx (verified at load)\n", static_cast<unsigned long long>(f->weights_xxh3()));
     std::printf("architecture    %s\n", dfp::arch_name(c.arch));
     std::printf("signature       %s\n", c.signature().c_str());
     std::string paths, generator;

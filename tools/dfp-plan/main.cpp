@@ -14,6 +14,7 @@
 
 #include "model/io/error.h"
 #include "model/io/readers.h"
+#include "runtime/input_checks.h"
 #include "runtime/planner.h"
 #include "runtime/team.h"
 #include "tools/common/cli.h"
@@ -333,6 +334,11 @@ int main(int argc, char** argv) {
         tape.eps_g = take(m, f, "eps_g");
       } else {
         tape.eps = take(m, f, "eps");
+      }
+      try {  // before planning, so that the error names the file
+        dfp::check_noise_tape(c, opt.steps.value_or(c.sampler.steps), tape);
+      } catch (const dfp::Error& e) {
+        throw dfp::Error(f + ": " + e.what());
       }
       opt.noise = &tape;
     }

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# Fuzzes every parser: builds the libFuzzer targets (cmake --preset fuzz:
-# clang, ASan + UBSan, build/fuzz) and runs each for DFP_FUZZ_SECONDS
-# (default 60) from the committed seeds in tests/fuzz/corpus/<target>/ (and
+# Fuzzes every parser and the C API's scene path: builds the libFuzzer
+# targets (cmake --preset fuzz: clang, ASan + UBSan, build/fuzz) and runs each
+# for DFP_FUZZ_SECONDS (default 50) from the committed seeds in tests/fuzz/corpus/<target>/ (and
 # what earlier runs found, in build/fuzz/corpus/<target>/, where new inputs
 # go: never into the source tree).
 #
 # Fails if any target crashes, trips a sanitizer, leaks, exceeds the memory
-# limit (-rss_limit_mb) or hangs on one input (-timeout). The input is left in
+# limits (-rss_limit_mb for the process, -malloc_limit_mb for one allocation:
+# the readers' budget is 16 MiB, so a memory bomb is a failure) or hangs on
+# one input (-timeout). The input is left in
 # build/fuzz/findings/<target>/ (crash-*, leak-*, oom-*, timeout-*): fix the
 # bug, copy the input into tests/fuzz/regressions/<target>/ (the replay test
 # in tests/reliability/ runs it in every build) and say so in the commit.
@@ -14,10 +16,11 @@
 #   DFP_FUZZ_SECONDS=600 DFP_FUZZ_TARGETS="pth npz_scene" tools/setup/fuzz.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-secs=${DFP_FUZZ_SECONDS:-60}
-read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene}"
+secs=${DFP_FUZZ_SECONDS:-50}
+read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene c_scene}"
 jobs=${DFP_JOBS:-2}
-rss_mb=${DFP_FUZZ_RSS_MB:-2048}
+rss_mb=${DFP_FUZZ_RSS_MB:-1024}      # the process, ASan's shadow and quarantine included
+malloc_mb=${DFP_FUZZ_MALLOC_MB:-128}  # one allocation
 
 # The fuzz build configures the whole project with clang, whose OpenMP
 # runtime is libomp (the fuzzers themselves use no OpenMP).
@@ -45,7 +48,7 @@ for t in "${targets[@]}"; do
   dirs=("$work" "tests/fuzz/corpus/$t")
   start=$SECONDS
   rc=0
-  "$B/fuzz_$t" -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb="$rss_mb" -malloc_limit_mb="$rss_mb" \
+  "$B/fuzz_$t" -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb="$rss_mb" -malloc_limit_mb="$malloc_mb" \
     -timeout=25 -print_final_stats=1 -artifact_prefix="$findings/" "${dirs[@]}" >"$log" 2>&1 || rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2 || true)

@@ -1,0 +1,58 @@
+#include "runtime/input_checks.h"
+
+#include <string>
+#include <vector>
+
+#include "model/io/error.h"
+#include "model/values.h"
+#include "runtime/scene.h"
+
+namespace dfp {
+
+namespace {
+
+void check_entry(const std::vector<float>& v, std::size_t n, const char* name) {
+  if (v.size() != n)
+    throw Error(std::string("noise tape: '") + name + "' has " + std::to_string(v.size()) + " values, expected " +
+                std::to_string(n));
+  // The message names the entry; the prefix is built only on failure.
+  try {
+    check_values(v.data(), v.size(), kMaxAbsNoise, "");
+  } catch (const Error& e) {
+    throw Error(std::string("noise tape: '") + name + "'" + e.what());
+  }
+}
+
+}  // namespace
+
+io::ReadLimits scene_read_limits(const Config& c) {
+  io::ReadLimits l;
+  l.max_bytes = 0;
+  for (const auto& k : observation_keys(c.arch)) {
+    l.only.push_back(k.key);
+    std::uint64_t n = 1;
+    for (std::int64_t d : scene_shape(c, k.key)) n *= std::uint64_t(d);  // sizes within their limits
+    l.max_bytes += 10000 + 128 + 8 * n;
+  }
+  return l;
+}
+
+void check_noise_tape(const Config& c, int steps, const NoiseTape& tape) {
+  const std::size_t tok = std::size_t(c.token_dim());
+  if (c.arch == Arch::dfp) {
+    const std::size_t NH = std::size_t(c.history_chunks()), NF = std::size_t(c.future_chunks());
+    check_entry(tape.x_T, NF * tok, "x_T");
+    check_entry(tape.eps_u, std::size_t(steps + 1) * NH * tok, "eps_u");
+    check_entry(tape.eps_g, std::size_t(steps + 1) * NH * tok, "eps_g");
+  } else {
+    check_entry(tape.eps, std::size_t(c.dp_agents()) * std::size_t(c.future_len) * 4, "eps");
+  }
+}
+
+void check_plan_inputs(const Config& c, int steps, float cfg_weight, float history_anneal_beta, float init_noise_std,
+                       const NoiseTape* tape) {
+  check_sampler(cfg_weight, history_anneal_beta, init_noise_std, "plan");
+  if (tape) check_noise_tape(c, steps, *tape);
+}
+
+}  // namespace dfp

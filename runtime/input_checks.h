@@ -1,0 +1,30 @@
+// What a planner is given besides the model, checked: the limits of reading
+// a scene file, the sampler parameters (from PlanOptions or the model's
+// defaults) and a noise tape. Session::denoise checks the plan's values
+// before it plans; dfp-plan checks a tape as soon as it has read it, to name
+// the file.
+#pragma once
+
+#include "model/config.h"
+#include "model/io/readers.h"
+#include "runtime/planner.h"
+
+namespace dfp {
+
+// What Scene::from_npz reads of an .npz: the model's keys only (the other
+// members are listed, never decompressed), together at most their f64 size
+// and a 10000-byte .npy header each.
+io::ReadLimits scene_read_limits(const Config& c);
+
+// Each tape entry of the size MODEL.md section 5 gives for `steps` and every
+// value finite within kMaxAbsNoise: "noise tape: 'eps_u' has 879 values,
+// expected 880"; "noise tape: 'x_T' value nan at flat index 3 is not finite".
+void check_noise_tape(const Config& c, int steps, const NoiseTape& tape);
+
+// The sampler parameters in their ranges (model/values.h: "plan:
+// history_anneal_beta = -1e+30: expected 0 .. 100"), then the tape if given.
+// Allocates nothing unless it throws (plan() allocates nothing).
+void check_plan_inputs(const Config& c, int steps, float cfg_weight, float history_anneal_beta, float init_noise_std,
+                       const NoiseTape* tape);
+
+}  // namespace dfp

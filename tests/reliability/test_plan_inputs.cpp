@@ -1,0 +1,115 @@
+// The values a plan is given besides the scene: sampler parameters out of
+// their ranges and noise tapes with NaN, Inf or absurd values are errors
+// naming the value, its index and the range; the planner stays usable.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "runtime/input_checks.h"
+#include "tests/common/cases.h"
+
+using namespace dfp;
+
+namespace {
+
+std::string g9(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+std::string plan_error(Planner& p, const Scene& s, const PlanOptions& o) {
+  try {
+    Plan out;
+    p.plan(s, o, out);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+bool same_bits(const Plan& a, const Plan& b) {
+  return a.ego_norm.size() == b.ego_norm.size() &&
+         std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("sampler parameters outside their ranges are refused, naming the parameter and the range") {
+  auto model = test::load_case("dfp_small");
+  PlannerOptions po;
+  po.threads = 1;
+  Planner p(model, po);
+  const Scene s = Scene::from_npz(test::data("dfp_small/scene_0.npz"), model->config());
+  struct Case {
+    float w, beta, sigma;
+    std::string error;
+  } cases[] = {
+      {0.2f, -1e30f, 0.5f, "plan: history_anneal_beta = " + g9(-1e30f) + ": expected 0 .. 100"},
+      {0.2f, NAN, 0.5f, "plan: history_anneal_beta = nan: expected 0 .. 100"},
+      {0.2f, -0.5f, 0.5f, "plan: history_anneal_beta = -0.5: expected 0 .. 100"},
+      {1e30f, 2.0f, 0.5f, "plan: cfg_weight = " + g9(1e30f) + ": expected -10 .. 10"},
+      {INFINITY, 2.0f, 0.5f, "plan: cfg_weight = inf: expected -10 .. 10"},
+      {0.2f, 2.0f, -1.0f, "plan: init_noise_std = -1: expected 0 .. 10"},
+      {0.2f, 2.0f, 1e20f, "plan: init_noise_std = " + g9(1e20f) + ": expected 0 .. 10"},
+  };
+  PlanOptions good;
+  good.seed = 5;
+  const Plan before = p.plan(s, good);
+  for (const Case& c : cases) {
+    PlanOptions o = good;
+    o.cfg_weight = c.w, o.history_anneal_beta = c.beta, o.init_noise_std = c.sigma;
+    CHECK(plan_error(p, s, o) == c.error);
+  }
+  // The ends of the ranges plan, and a refused plan leaves the planner as it was.
+  for (float beta : {0.0f, 100.0f}) {
+    PlanOptions o = good;
+    o.history_anneal_beta = beta;
+    o.cfg_weight = 10.0f;
+    o.init_noise_std = 0.0f;
+    CHECK(plan_error(p, s, o) == "no error");
+  }
+  CHECK(same_bits(p.plan(s, good), before));
+}
+
+TEST_CASE("a noise tape with NaN, Inf or absurd values is refused, naming the entry and the index") {
+  auto model = test::load_case("dfp_small");
+  PlannerOptions po;
+  po.threads = 1;
+  Planner p(model, po);
+  const Scene s = Scene::from_npz(test::data("dfp_small/scene_0.npz"), model->config());
+  const NoiseTape good = test::noise_tape("dfp_small");
+  PlanOptions o;
+  o.noise = &good;
+  const Plan before = p.plan(s, o);
+  auto with = [&](std::vector<float> NoiseTape::*entry, std::size_t i, float v) {
+    NoiseTape t = good;
+    (t.*entry)[i] = v;
+    PlanOptions ot = o;
+    ot.noise = &t;
+    return plan_error(p, s, ot);
+  };
+  CHECK(with(&NoiseTape::x_T, 3, NAN) == "noise tape: 'x_T' value nan at flat index 3 is not finite");
+  CHECK(with(&NoiseTape::eps_u, 879, INFINITY) == "noise tape: 'eps_u' value inf at flat index 879 is not finite");
+  CHECK(with(&NoiseTape::eps_g, 0, -2e3f) == "noise tape: 'eps_g' value -2000 at flat index 0: expected |value| <= 1000");
+  CHECK(with(&NoiseTape::eps_g, 0, 9.5f) == "no error");  // a rare but possible N(0, 1) sample
+  CHECK(same_bits(p.plan(s, o), before));
+  // DP's tape.
+  auto dp = test::load_case("dp_small");
+  Planner q(dp, po);
+  const Scene ds = Scene::from_npz(test::data("dp_small/scene_0.npz"), dp->config());
+  NoiseTape t = test::noise_tape("dp_small");
+  t.eps[7] = NAN;
+  PlanOptions od;
+  od.noise = &t;
+  CHECK(plan_error(q, ds, od) == "noise tape: 'eps' value nan at flat index 7 is not finite");
+}
+
+TEST_CASE("check_noise_tape checks a tape without a planner (dfp-plan names the file with it)") {
+  const Config c = read_args_json(test::data("dfp_small/args.json"));
+  NoiseTape t = test::noise_tape("dfp_small");
+  CHECK_NOTHROW(check_noise_tape(c, 10, t));
+  CHECK_THROWS_WITH_AS(check_noise_tape(c, 9, t), "noise tape: 'eps_u' has 880 values, expected 800", Error);
+}
