@@ -1,6 +1,9 @@
 #include "model/values.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <cstdio>
 #include <string>
 
@@ -25,10 +28,16 @@ std::string num(double v) {
 }  // namespace
 
 void check_values(const float* v, std::size_t n, float max_abs, const char* what) {
-  // One branch-free pass (it vectorises), then the first bad index.
-  bool ok = true;
-  for (std::size_t i = 0; i < n; ++i) ok &= std::fabs(v[i]) <= max_abs;
-  if (ok) return;
+  // One branch-free pass over the magnitudes' bits (an unsigned max: it
+  // vectorises; NaN and Inf have the largest), then the first bad index.
+  std::uint32_t limit, worst = 0;
+  std::memcpy(&limit, &max_abs, 4);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t b;
+    std::memcpy(&b, v + i, 4);
+    worst = std::max(worst, b & 0x7fffffffu);
+  }
+  if (worst <= limit) return;
   for (std::size_t i = 0;; ++i)
     if (!(std::fabs(v[i]) <= max_abs)) bad_value(v, i, "|value| <= " + num(max_abs), what);
 }

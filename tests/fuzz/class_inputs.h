@@ -180,24 +180,34 @@ inline std::vector<ClassInput> args_inputs() {
   return v;
 }
 
-// The tiny DFP model file of the seeds, with `edit` applied to its weights
-// before writing (the checksum is of the edited weights) or `patch` to its
-// bytes after (the checksum is stale).
-inline Config tiny_model_config() {
+// The tiny sizes of the model-file seeds. A real tiny model is ~900 KB (the
+// mixers' widths are fixed: 128 channels, 512 preproj hidden); with all-zero
+// weights whose tensors of one byte size share one data vector
+// (WriteOptions::share_data) the file is under 200 KB.
+inline Config tiny_config(Arch arch) {
   Config c;
+  c.arch = arch;
   c.hidden_dim = 16, c.num_heads = 2, c.encoder_depth = 1, c.decoder_depth = 1;
   c.agent_num = 2, c.time_len = 3, c.static_objects_num = 1;
   c.lane_num = 2, c.lane_len = 2, c.route_num = 1, c.route_len = 2;
-  c.future_len = 4, c.history_len = 2, c.chunk_len = 2, c.chunk_stride = 2, c.predicted_neighbor_num = 0;
+  c.future_len = 4;
+  if (arch == Arch::dfp) {
+    c.history_len = 2, c.chunk_len = 2, c.chunk_stride = 2, c.predicted_neighbor_num = 0;
+  } else {
+    c.predicted_neighbor_num = 1;
+    c.future_len = 1;  // DP tokens are (1 + future_len) x 4: keeps the seed under 200 KB
+  }
   c.sampler.steps = 2;
   set_default_normalizers(c);
   c.validate();
   return c;
 }
 
+// The tiny model file, with `edit` applied to its zero weights before writing
+// (the checksum is of the edited weights).
 template <class Edit>
-std::vector<std::uint8_t> tiny_model(Edit&& edit, const WriteOptions& o = {}) {
-  const Config c = tiny_model_config();
+std::vector<std::uint8_t> tiny_model(Arch arch, Edit&& edit, const WriteOptions& o = {}) {
+  const Config c = tiny_config(arch);
   Weights w;
   for (const auto& s : expected_tensors(c)) {
     std::size_t n = 1;
@@ -213,9 +223,9 @@ std::vector<std::uint8_t> tiny_model(Edit&& edit, const WriteOptions& o = {}) {
 inline std::vector<ClassInput> model_inputs() {
   std::vector<ClassInput> v;
   // The first tensor holds data of its own (the later ones of its size share it).
-  const std::string first = expected_tensors(tiny_model_config()).front().name;
+  const std::string first = expected_tensors(tiny_config(Arch::dfp)).front().name;
   {  // One flipped byte inside a weight tensor (loaded and planned before).
-    auto b = tiny_model([](Weights&) {});
+    auto b = tiny_model(Arch::dfp, [](Weights&) {});
     auto* m = fb::GetMutableModel(b.data());
     m->mutable_tensors()->GetMutableObject(0)->mutable_data()->Mutate(0, 0x5a);
     v.push_back({"model_file", "flipped_weight_byte.dfp.bin", b,
@@ -224,7 +234,7 @@ inline std::vector<ClassInput> model_inputs() {
   for (const auto& bad : {std::pair<const char*, float>{"nan", NAN}, {"inf", INFINITY}, {"3e38", 3e38f}}) {
     const char* name = bad.first;
     const float value = bad.second;
-    auto b = tiny_model([&](Weights& w) { w.at(first).data[3] = value; });
+    auto b = tiny_model(Arch::dfp, [&](Weights& w) { w.at(first).data[3] = value; });
     v.push_back({"model_file", std::string("weight_") + name + "_rehashed.dfp.bin", b,
                  "fuzz.dfp: tensor '" + first + "' value " +
                      (std::string(name) == "3e38" ? g9(value) + " at flat index 3: expected |value| <= 65504"
@@ -233,16 +243,16 @@ inline std::vector<ClassInput> model_inputs() {
   {
     WriteOptions o;
     o.write_checksum = false;
-    v.push_back({"model_file", "no_weights_checksum.dfp.bin", tiny_model([](Weights&) {}, o),
+    v.push_back({"model_file", "no_weights_checksum.dfp.bin", tiny_model(Arch::dfp, [](Weights&) {}, o),
                  "fuzz.dfp: no weights checksum (weights_xxh3): written by a dfp-export that did not checksum its "
                  "weights; export it again"});
   }
   {  // Sampler and normaliser values patched into a good file.
-    auto b = tiny_model([](Weights&) {});
+    auto b = tiny_model(Arch::dfp, [](Weights&) {});
     fb::GetMutableModel(b.data())->mutable_sampler()->mutate_history_anneal_beta(-1e30f);
     v.push_back({"model_file", "beta_minus_1e30.dfp.bin", b,
                  "fuzz.dfp: sampler: history_anneal_beta = " + g9(-1e30f) + ": expected 0 .. 100"});
-    b = tiny_model([](Weights&) {});
+    b = tiny_model(Arch::dfp, [](Weights&) {});
     fb::GetMutableModel(b.data())->mutable_state_normalizer()->GetMutableObject(0)->mutable_std()->Mutate(1, 1e-38f);
     v.push_back({"model_file", "std_1e-38.dfp.bin", b,
                  "fuzz.dfp: state_normalizer[0].std value " + g9(1e-38f) + " at flat index 1: expected 0.0001 .. 10000"});

@@ -47,43 +47,10 @@ std::vector<std::uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.
 
 // --- model files ---
 
-Config tiny_config(Arch arch) {
-  Config c;
-  c.arch = arch;
-  c.hidden_dim = 16, c.num_heads = 2, c.encoder_depth = 1, c.decoder_depth = 1;
-  c.agent_num = 2, c.time_len = 3, c.static_objects_num = 1;
-  c.lane_num = 2, c.lane_len = 2, c.route_num = 1, c.route_len = 2;
-  c.future_len = 4;
-  if (arch == Arch::dfp) {
-    c.history_len = 2, c.chunk_len = 2, c.chunk_stride = 2, c.predicted_neighbor_num = 0;
-  } else {
-    c.predicted_neighbor_num = 1;
-    c.future_len = 1;  // DP tokens are (1 + future_len) x 4: keeps the seed under 200 KB
-  }
-  c.sampler.steps = 2;
-  set_default_normalizers(c);
-  c.validate();
-  return c;
-}
-
-// A model file as dfp-export writes it, with all-zero weights whose tensors
-// of one byte size share one data vector (WriteOptions::share_data).
-std::vector<std::uint8_t> shared_data_model(const Config& c) {
-  Weights zeros;
-  for (const auto& s : expected_tensors(c)) {
-    std::size_t numel = 1;
-    for (auto d : s.shape) numel *= std::size_t(d);
-    zeros[s.name] = {s.shape, std::vector<float>(numel, 0.0f)};
-  }
-  WriteOptions o;
-  o.share_data = true;
-  return build_model_file(c, zeros, "dfp-fuzz-seeds (shared data)", nullptr, o);
-}
-
 // Named *.dfp.bin: the repository ignores *.dfp (built model files).
 void model_seeds() {
-  const auto dfp = shared_data_model(tiny_config(Arch::dfp));
-  const auto dp = shared_data_model(tiny_config(Arch::dp));
+  const auto dfp = fuzz::class_detail::tiny_model(Arch::dfp, [](Weights&) {});
+  const auto dp = fuzz::class_detail::tiny_model(Arch::dp, [](Weights&) {});
   write("model_file", "valid_tiny_dfp.dfp.bin", dfp);
   write("model_file", "valid_tiny_dp.dfp.bin", dp);
   write("model_file", "header_only.dfp.bin", {dfp.begin(), dfp.begin() + 64});

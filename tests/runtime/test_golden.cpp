@@ -72,6 +72,54 @@ void check_dfp_scene(Planner& planner, const test::Golden& g, int i, bool full) 
   }
 }
 
+void check_dp_scene(Planner& planner, const test::Golden& g, int i) {
+  const Config& c = planner.model().config();
+  const NoiseTape tape = test::noise_tape("dp_small");
+  const std::string s = "scene_" + std::to_string(i) + "/";
+  CAPTURE(s);
+  Scene scene = Scene::from_npz(test::data("dp_small/scene_" + std::to_string(i) + ".npz"), c);
+  Trace tr;
+  PlanOptions o;
+  o.noise = &tape;
+  o.trace = &tr;
+  Plan plan = planner.plan(scene, o);
+  CHECK(test::max_abs_diff(tr.C, g.get(s + "C")) < kTolNorm);
+  CHECK(test::max_abs_diff(tr.r, g.get(s + "r")) < kTolNorm);
+  CHECK(test::max_abs_diff(tr.token_invalid, g.get(s + "token_invalid")) == 0);
+  REQUIRE(tr.u_X.size() == 11);
+  CHECK(test::max_abs_diff(tr.u_X[0], g.get(s + "first_X")) < 1e-5);
+  CHECK(test::max_abs_diff(tr.u_out[0], g.get(s + "first_out")) < kTolNorm);
+  // prediction [P, F, 4], de-normalised per agent.
+  std::vector<float> pred;
+  for (const auto& q : plan.ego) pred.insert(pred.end(), {q.x, q.y, q.cos_h, q.sin_h});
+  for (const auto& n : plan.neighbors)
+    for (const auto& q : n) pred.insert(pred.end(), {q.x, q.y, q.cos_h, q.sin_h});
+  const double dm = test::max_abs_diff(pred, g.get(s + "prediction"));
+  auto pn = g.get(s + "prediction_norm");
+  pn.resize(std::size_t(c.future_len) * 4);  // the ego's rows
+  const double dn = test::max_abs_diff(plan.ego_norm, pn);
+  MESSAGE(s << " prediction max |diff| " << dm << " m, ego normalised " << dn);
+  CHECK(dm < kTolMetres);
+  CHECK(dn < kTolNorm);
+}
+
+// Runs f on every ISA path this CPU has, checking that the path ran.
+template <class F>
+void on_every_isa(F&& f) {
+  const kernels::Isa before = kernels::active_isa();
+  for (int k = 0; k < kernels::kIsaCount; ++k) {
+    const auto isa = kernels::Isa(k);
+    if (!kernels::isa_supported(isa)) continue;
+    const std::string isa_str = kernels::isa_name(isa);
+    CAPTURE(isa_str);
+    kernels::force_isa(isa);
+    const auto calls = kernels::isa_calls(isa);
+    f();
+    CHECK(kernels::isa_calls(isa) > calls);  // the path under test really ran
+  }
+  kernels::force_isa(before);
+}
+
 }  // namespace
 
 TEST_CASE("dfp_small: every scene matches the golden tensors and trajectories") {
@@ -81,56 +129,27 @@ TEST_CASE("dfp_small: every scene matches the golden tensors and trajectories") 
   for (int i = 0; i < 4; ++i) check_dfp_scene(planner, g, i, true);
 }
 
-TEST_CASE("dfp_small: every ISA path this CPU has plans within tolerance") {
+TEST_CASE("dfp_small: every scene on every ISA path this CPU has plans within tolerance") {
   auto model = test::load_case("dfp_small");
   Planner planner(model);
   test::Golden g("dfp_small");
-  const kernels::Isa before = kernels::active_isa();
-  for (int i = 0; i < kernels::kIsaCount; ++i) {
-    const auto isa = kernels::Isa(i);
-    if (!kernels::isa_supported(isa)) continue;
-    const std::string isa_str = kernels::isa_name(isa);
-    CAPTURE(isa_str);
-    kernels::force_isa(isa);
-    const auto calls = kernels::isa_calls(isa);
-    check_dfp_scene(planner, g, 0, false);
-    CHECK(kernels::isa_calls(isa) > calls);  // the path under test really ran
-  }
-  kernels::force_isa(before);
+  on_every_isa([&] {
+    for (int i = 0; i < 4; ++i) check_dfp_scene(planner, g, i, false);
+  });
 }
 
 TEST_CASE("dp_small: every scene matches the golden tensors and predictions") {
   auto model = test::load_case("dp_small");
   Planner planner(model);
-  const Config& c = model->config();
   test::Golden g("dp_small");
-  NoiseTape tape = test::noise_tape("dp_small");
-  for (int i = 0; i < 4; ++i) {
-    const std::string s = "scene_" + std::to_string(i) + "/";
-    CAPTURE(s);
-    Scene scene = Scene::from_npz(test::data("dp_small/scene_" + std::to_string(i) + ".npz"), c);
-    Trace tr;
-    PlanOptions o;
-    o.noise = &tape;
-    o.trace = &tr;
-    Plan plan = planner.plan(scene, o);
-    CHECK(test::max_abs_diff(tr.C, g.get(s + "C")) < kTolNorm);
-    CHECK(test::max_abs_diff(tr.r, g.get(s + "r")) < kTolNorm);
-    CHECK(test::max_abs_diff(tr.token_invalid, g.get(s + "token_invalid")) == 0);
-    REQUIRE(tr.u_X.size() == 11);
-    CHECK(test::max_abs_diff(tr.u_X[0], g.get(s + "first_X")) < 1e-5);
-    CHECK(test::max_abs_diff(tr.u_out[0], g.get(s + "first_out")) < kTolNorm);
-    // prediction [P, F, 4], de-normalised per agent.
-    std::vector<float> pred;
-    for (const auto& q : plan.ego) pred.insert(pred.end(), {q.x, q.y, q.cos_h, q.sin_h});
-    for (const auto& n : plan.neighbors)
-      for (const auto& q : n) pred.insert(pred.end(), {q.x, q.y, q.cos_h, q.sin_h});
-    const double dm = test::max_abs_diff(pred, g.get(s + "prediction"));
-    auto pn = g.get(s + "prediction_norm");
-    pn.resize(std::size_t(c.future_len) * 4);  // the ego's rows
-    const double dn = test::max_abs_diff(plan.ego_norm, pn);
-    MESSAGE(s << " prediction max |diff| " << dm << " m, ego normalised " << dn);
-    CHECK(dm < kTolMetres);
-    CHECK(dn < kTolNorm);
-  }
+  for (int i = 0; i < 4; ++i) check_dp_scene(planner, g, i);
+}
+
+TEST_CASE("dp_small: every scene on every ISA path this CPU has plans within tolerance") {
+  auto model = test::load_case("dp_small");
+  Planner planner(model);
+  test::Golden g("dp_small");
+  on_every_isa([&] {
+    for (int i = 0; i < 4; ++i) check_dp_scene(planner, g, i);
+  });
 }
