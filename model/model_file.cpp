@@ -199,10 +199,7 @@ void ModelFile::load(const std::string& name) {
     if (t->dtype() != fb::DType::F32)
       throw Error(f + ": tensor '" + spec.name + "' has dtype " + dtype_str(t->dtype()) +
                   ", expected f32 (this runtime executes fp32 weights)");
-    // Shapes are the expected ones, each <= 65536 * 9, so the product fits.
-    std::uint64_t numel = 1;
-    for (auto d : shape) numel *= std::uint64_t(d);
-    const std::uint64_t want = numel * 4;
+    const std::uint64_t want = io::checked_bytes(shape, 4, f + ": tensor '" + spec.name + "'");
     const std::uint64_t got = t->data() ? t->data()->size() : 0;
     if (got != want)
       throw Error(f + ": tensor '" + spec.name + "' holds " + std::to_string(got) + " bytes, expected " +

@@ -19,9 +19,14 @@ class Budget {
   // Spends n bytes on `what`, or throws dfp::Error "<what>: n bytes would
   // exceed the read budget of max bytes (used already read)" spending nothing.
   void take(std::uint64_t n, const std::string& what);
+  // For a std::bad_alloc within the budget: dfp::Error "<what>: cannot
+  // allocate n bytes (out of memory)" of the last take (or "<name>: out of memory").
+  [[noreturn]] void out_of_memory(const std::string& name) const;
 
  private:
   std::uint64_t max_, used_ = 0;
+  std::string last_what_;
+  std::uint64_t last_n_ = 0;
 };
 
 // a * b, or false on int64 overflow / negative operands.

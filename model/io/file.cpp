@@ -1,6 +1,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
+#include <new>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -20,7 +21,12 @@ std::vector<std::uint8_t> read_file(const std::string& path, std::uint64_t max_b
   };
   if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
     if (std::uint64_t(st.st_size) > max_bytes) too_big(std::uint64_t(st.st_size));
-    data.reserve(static_cast<std::size_t>(st.st_size));
+    try {
+      data.reserve(static_cast<std::size_t>(st.st_size));
+    } catch (const std::bad_alloc&) {
+      ::close(fd);
+      throw Error(path + ": cannot allocate " + std::to_string(st.st_size) + " bytes to read it (out of memory)");
+    }
   }
   std::uint8_t buf[1 << 16];
   for (;;) {

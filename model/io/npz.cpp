@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <new>
 
 #include "model/io/detail.h"
 #include "model/io/readers.h"
@@ -356,7 +357,13 @@ TensorMap read_npz(const std::uint8_t* data, std::size_t size, const std::string
     }
     const std::string where = name + ": " + detail::quote(key);
     RawTensor t;
-    if (!read_npy(zip.read(i, &budget), where, &t)) {
+    bool held = false;
+    try {
+      held = read_npy(zip.read(i, &budget), where, &t);
+    } catch (const std::bad_alloc&) {
+      budget.out_of_memory(name);
+    }
+    if (!held) {
       if (skipped) skipped->push_back(key);
       continue;
     }

@@ -19,6 +19,7 @@
 // numel) to a storage reference; BUILD is accepted only to attach
 // {'_metadata': ...} to an OrderedDict, and ignored.
 #include <cstring>
+#include <new>
 #include <unordered_map>
 
 #include "model/io/detail.h"
@@ -614,14 +615,27 @@ Archive locate(const ZipReader& zip, const std::string& name) {
   return a;
 }
 
+// The reader proper; read_pth turns a std::bad_alloc in it into a dfp::Error.
+TensorMap read_pth_in(const std::uint8_t* data, std::size_t size, const std::string& name, detail::Budget& budget);
+
 }  // namespace
 
 TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string& name, const ReadLimits& limits) {
   if (size >= 2 && data[0] == 0x80 && data[1] <= 5)
     throw Error(name + ": legacy (non-zip) torch.save format is not supported; re-save with torch >= 1.6");
+  detail::Budget budget(limits.max_bytes);
+  try {
+    return read_pth_in(data, size, name, budget);
+  } catch (const std::bad_alloc&) {
+    budget.out_of_memory(name);
+  }
+}
+
+namespace {
+
+TensorMap read_pth_in(const std::uint8_t* data, std::size_t size, const std::string& name, detail::Budget& budget) {
   ZipReader zip(data, size, name);
   const Archive ar = locate(zip, name);
-  detail::Budget budget(limits.max_bytes);
 
   const long bo = zip.find(ar.root + "byteorder");
   if (bo >= 0) {
@@ -712,6 +726,8 @@ TensorMap read_pth(const std::uint8_t* data, std::size_t size, const std::string
   if (out.empty()) throw Error(name + ": data.pkl: the state dict (" + which + ") holds no tensors");
   return out;
 }
+
+}  // namespace
 
 TensorMap read_pth(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> data = read_file(path);

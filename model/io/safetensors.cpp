@@ -2,6 +2,7 @@
 // {name: {dtype, shape, data_offsets: [begin, end]}, "__metadata__": {...}},
 // then the data; offsets are relative to the start of the data.
 #include <algorithm>
+#include <new>
 
 #include <nlohmann/json.hpp>
 
@@ -130,7 +131,11 @@ TensorMap read_safetensors(const std::uint8_t* data, std::size_t size, const std
     RawTensor t;
     t.dtype = e.dtype;
     t.shape = e.shape;
-    t.bytes.assign(body + e.begin, body + e.end);
+    try {
+      t.bytes.assign(body + e.begin, body + e.end);
+    } catch (const std::bad_alloc&) {
+      budget.out_of_memory(name);
+    }
     const std::string key = detail::strip_module(e.key);
     if (!out.emplace(key, std::move(t)).second)
       throw Error(name + ": tensor " + detail::quote(key) + " present twice (with and without 'module.')");

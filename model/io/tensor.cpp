@@ -117,6 +117,13 @@ void Budget::take(std::uint64_t n, const std::string& what) {
     throw Error(what + ": " + std::to_string(n) + " bytes would exceed the read budget of " + std::to_string(max_) +
                 " bytes (" + std::to_string(used_) + " already read)");
   used_ += n;
+  last_what_ = what;
+  last_n_ = n;
+}
+
+void Budget::out_of_memory(const std::string& name) const {
+  if (last_what_.empty()) throw Error(name + ": out of memory");
+  throw Error(last_what_ + ": cannot allocate " + std::to_string(last_n_) + " bytes (out of memory)");
 }
 
 bool mul_ok(std::int64_t a, std::int64_t b, std::int64_t* out) {

@@ -7,3 +7,5 @@ dfp_add_test(test_reliability
 target_compile_definitions(test_reliability PRIVATE DFP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz")
 # Its own executable: it forks, and the child of a process without threads may allocate.
 dfp_add_test(test_realtime SOURCES test_realtime.cpp LIBS dfp)
+# Its own executable: it forks, and limits the child's address space.
+dfp_add_test(test_out_of_memory SOURCES test_out_of_memory.cpp LIBS dfp_io)
