@@ -111,6 +111,16 @@ SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Prog
 
 namespace {
 
+// One line of `in` without its newline; false at the end of input.
+bool read_line(std::FILE* in, std::string& line) {
+  line.clear();
+  for (int c; (c = std::fgetc(in)) != EOF;) {
+    if (c == '\n') return true;
+    line += char(c);
+  }
+  return !line.empty();
+}
+
 void put_line(std::FILE* out, const json& j) {
   const std::string s = j.dump() + "\n";
   if (std::fwrite(s.data(), 1, s.size(), out) != s.size() || std::fflush(out) != 0)
@@ -123,17 +133,15 @@ int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
   try {
     Bench bench(o);
     put_line(out, {{"meta", meta_json(bench.meta())}, {"scenes", bench.scene_names()}});
-    char* buf = nullptr;
-    std::size_t cap = 0;
-    while (getline(&buf, &cap, in) > 0) {
-      std::istringstream cmd(buf);
+    for (std::string line; read_line(in, line);) {
+      std::istringstream cmd(line);
       std::string verb;
       long scene = -1, n = -1;
       cmd >> verb >> scene >> n;
       if (verb.empty()) continue;
       if (!cmd || scene < 0 || std::size_t(scene) >= bench.scene_names().size() || n < 1 ||
           (verb != "warmup" && verb != "run"))
-        throw Error(std::string("--serve: bad command '") + buf + "'");
+        throw Error("--serve: bad command '" + line + "'");
       if (verb == "warmup") {
         bench.warmup(std::size_t(scene), n);
         put_line(out, {{"ok", true}});
@@ -144,7 +152,6 @@ int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
         put_line(out, {{"samples", samples}});
       }
     }
-    std::free(buf);
     return 0;
   } catch (const std::exception& e) {
     try {
@@ -194,19 +201,19 @@ class Child {
     if (out_) std::fclose(out_);
     int status = 0;
     if (pid_ > 0) waitpid(pid_, &status, 0);
-    std::free(buf_);
   }
 
   json ask(const std::string& command) {
     if (!command.empty() && (std::fputs((command + "\n").c_str(), in_) < 0 || std::fflush(in_) != 0))
       throw Error(label_ + " (" + bin_ + "): it stopped taking commands");
-    if (getline(&buf_, &cap_, out_) <= 0)
+    std::string line;
+    if (!read_line(out_, line))
       throw Error(label_ + " (" + bin_ + "): it ended without an answer (does it know --serve? see its stderr)");
     json j;
     try {
-      j = json::parse(buf_);
+      j = json::parse(line);
     } catch (const json::exception& e) {
-      throw Error(label_ + " (" + bin_ + "): not a --serve answer: " + std::string(buf_).substr(0, 200));
+      throw Error(label_ + " (" + bin_ + "): not a --serve answer: " + line.substr(0, 200));
     }
     if (j.contains("error")) throw Error(label_ + " (" + bin_ + "): " + j.at("error").get<std::string>());
     return j;
@@ -218,8 +225,6 @@ class Child {
   pid_t pid_ = -1;
   std::FILE* in_ = nullptr;
   std::FILE* out_ = nullptr;
-  char* buf_ = nullptr;
-  std::size_t cap_ = 0;
 };
 
 SceneRun block_from_json(const json& j, const std::string& scene, const std::string& what) {
