@@ -20,10 +20,18 @@ if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
 endif()
 
 # Named models come in addition to the defaults, which the tests need.
+# DFP_KERNEL_DEFAULT_SIZES OFF leaves out the default DFP and DP sizes (the
+# sanitizer presets: the same templates at larger constants, two of the five
+# sets to compile per ISA path); the golden and odd sizes stay, for the tests.
+option(DFP_KERNEL_DEFAULT_SIZES "Generate kernels for the default DFP and DP sizes" ON)
 set(golden "${PROJECT_SOURCE_DIR}/tests/data")
-set(models
-    "sizes=arch=dfp"                                  # the default DFP size
-    "sizes=arch=dp"                                   # the default DP size
+set(models)
+if(DFP_KERNEL_DEFAULT_SIZES)
+  list(APPEND models
+       "sizes=arch=dfp"                               # the default DFP size
+       "sizes=arch=dp")                               # the default DP size
+endif()
+list(APPEND models
     "args=${golden}/dfp_small/args.json"              # the golden cases
     "args=${golden}/dp_small/args.json"
     # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
@@ -32,14 +40,9 @@ set(default_models ON)
 if(DEFINED DFP_KERNEL_MODELS)
   list(APPEND models ${DFP_KERNEL_MODELS})
 endif()
-# The ISA paths the generator emits for (SSE4.2 and scalar run the generic set).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-  set(gen_isas avx512 avx2)
-elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
-  set(gen_isas neon)
-else()
-  set(gen_isas)
-endif()
+# The ISA paths the generator emits for: those of kernels/isa.inc marked gen
+# that this target builds (kernels/CMakeLists.txt; the others run the generic set).
+get_property(gen_isas GLOBAL PROPERTY DFP_KERNEL_GEN_ISAS)
 if(NOT gen_isas)
   target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/generated_none.cpp")
   set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
@@ -84,8 +87,7 @@ foreach(m IN LISTS models)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
       list(APPEND flags -Wno-uninitialized)
     endif()
-    set_source_files_properties("${f}" TARGET_DIRECTORY dfp PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off"
-                                COMPILE_DEFINITIONS DFP_KERNELS_X86=1)
+    set_source_files_properties("${f}" TARGET_DIRECTORY dfp PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off")
   endforeach()
   math(EXPR i "${i} + 1")
 endforeach()

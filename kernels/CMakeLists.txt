@@ -6,7 +6,17 @@
 # dispatch.cpp is baseline code: it checks the CPU and fills the table.
 # No -march=native: the same library runs on any CPU of its architecture.
 
-set(DFP_KERNEL_OPS f32-gemm f32-layernorm f32-vact f32-vexp f32-softmax f32-attention)
+# The kernels: kernels/kernels.inc, one X(a, op, name, unit, ...) per line; the
+# unit of each is compiled once per path (kernels/<unit>-<isa>.cpp).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS kernels.inc)
+file(STRINGS kernels.inc kernel_lines REGEX "^X\\(a, ")
+set(DFP_KERNEL_OPS)
+foreach(line IN LISTS kernel_lines)
+  if(NOT line MATCHES "^X\\(a, [a-z0-9_]+, [a-z0-9_]+, ([a-z0-9-]+), ")
+    message(FATAL_ERROR "kernels/kernels.inc: cannot read '${line}'")
+  endif()
+  list(APPEND DFP_KERNEL_OPS ${CMAKE_MATCH_1})
+endforeach()
 
 add_library(dfp_kernels STATIC dispatch.cpp pack-linear.cpp reference.cpp)
 
@@ -24,10 +34,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS isa.inc)
 file(STRINGS isa.inc isa_lines REGEX "^DFP_ISA_PATH\\(")
 set(simd_isas)
 foreach(line IN LISTS isa_lines)
-  if(NOT line MATCHES "^DFP_ISA_PATH\\(([a-z0-9_]+), \"([^\"]*)\", ([a-z0-9_]+), [^,]+, \"([^\"]*)\"\\)$")
+  if(NOT line MATCHES "^DFP_ISA_PATH\\(([a-z0-9_]+), \"([^\"]*)\", ([a-z0-9_]+), [^,]+, \"([^\"]*)\", [0-9]+, [0-9]+, (gen|none)\\)$")
     message(FATAL_ERROR "kernels/isa.inc: cannot read '${line}'\n"
-                        "(want DFP_ISA_PATH(id, \"name\", family, arch, \"flags\") on one line)")
+                        "(want DFP_ISA_PATH(id, \"name\", family, arch, \"flags\", lanes, registers, gen|none) on one line)")
   endif()
+  set(generated ${CMAKE_MATCH_5})
   set(isa ${CMAKE_MATCH_1})
   set(family ${CMAKE_MATCH_3})
   separate_arguments(flags UNIX_COMMAND "${CMAKE_MATCH_4}")
@@ -37,6 +48,10 @@ foreach(line IN LISTS isa_lines)
   elseif(family STREQUAL DFP_ISA_FAMILY)
     set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
     list(APPEND simd_isas ${isa})
+    # The paths dfp-codegen writes kernel sets for (codegen/CMakeLists.txt).
+    if(generated STREQUAL "gen")
+      set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_GEN_ISAS ${isa})
+    endif()
   else()
     continue()
   endif()

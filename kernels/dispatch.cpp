@@ -29,7 +29,7 @@ namespace dfp::kernels {
 namespace {
 
 constexpr const char* kIsaNames[kIsaCount] = {
-#define DFP_ISA_PATH(id, name, family, arch, flags) name,
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) name,
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
 };
@@ -83,7 +83,7 @@ struct Platform {
     // Every path compiled here, switched on where the CPU runs it (scalar
     // always: cpu_isa_mask() sets its bit).
     const std::uint32_t cpu = cpu_isa_mask();
-#define DFP_ISA_PATH(id, name, family, arch, flags)                            \
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...)                            \
   DFP_ISA_BUILT_##family(static const KernelTable id = DFP_KERNEL_TABLE(id); \
                          if (cpu & (1u << int(Isa::id))) table[int(Isa::id)] = &id;)
 #include "kernels/isa.inc"
@@ -105,10 +105,28 @@ const Platform& platform() {
 // -1 until the first use resolves DFP_ISA.
 std::atomic<int> g_active{-1};
 
-struct alignas(64) CallCounter {
-  std::atomic<std::uint64_t> n{0};
+// The per-path call counts (isa_calls), kept per thread so that no two
+// threads of a plan write the same cache line on every kernel call: each
+// thread takes a slot of its own at its first call (threads past kSlots share
+// the last one, still correct), and a read sums the slots. Relaxed counts: a
+// read is exact once the counting threads have synchronised with the reader
+// (a team job's end does that). A slot of one thread is bumped with a plain
+// load and store (no locked instruction); the shared last slot with fetch_add.
+constexpr int kSlots = 64;
+struct alignas(64) Slot {
+  std::atomic<std::uint64_t> n[kIsaCount];
 };
-CallCounter g_calls[kIsaCount];
+Slot g_calls[kSlots];
+std::atomic<int> g_slots{0};
+
+Slot& my_slot() {
+  thread_local Slot* slot = nullptr;
+  if (!slot) {
+    const int i = g_slots.fetch_add(1, std::memory_order_relaxed);
+    slot = &g_calls[i < kSlots ? i : kSlots - 1];
+  }
+  return *slot;
+}
 
 std::string names_in(std::uint32_t mask) {
   std::string s;
@@ -126,7 +144,12 @@ bool valid(Isa isa) { return int(isa) >= 0 && int(isa) < kIsaCount; }
 const KernelTable& use() {
   int v = g_active.load(std::memory_order_relaxed);
   if (v < 0) v = int(active_isa());
-  g_calls[v].n.fetch_add(1, std::memory_order_relaxed);
+  Slot& s = my_slot();
+  if (&s != &g_calls[kSlots - 1]) {
+    s.n[v].store(s.n[v].load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  } else {
+    s.n[v].fetch_add(1, std::memory_order_relaxed);
+  }
   return *platform().table[v];
 }
 
@@ -195,31 +218,19 @@ void force_isa(Isa isa) {
   g_active.store(int(isa), std::memory_order_release);
 }
 
-std::uint64_t isa_calls(Isa isa) { return valid(isa) ? g_calls[int(isa)].n.load(std::memory_order_relaxed) : 0; }
+std::uint64_t isa_calls(Isa isa) {
+  if (!valid(isa)) return 0;
+  std::uint64_t n = 0;
+  for (const Slot& s : g_calls) n += s.n[int(isa)].load(std::memory_order_relaxed);
+  return n;
+}
 
 // The kernels: count the call, run the active path.
 
-void gemm(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0,
-          int n1) {
-  use().gemm(m, x, ldx, w, e, y, ldy, n0, n1);
-}
-
-void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,
-               const float* shift, const float* scale, int ldm, float* y, int ldy) {
-  use().layernorm(m, n, x, ldx, gamma, beta, eps, shift, scale, ldm, y, ldy);
-}
-
-void activate(Act act, int n, float* x) { use().activate(act, n, x); }
-
-void softmax(int n, float* x) { use().softmax(n, x); }
-
-void exp(int n, const float* x, float* y) { use().exp(n, x, y); }
-
-void attention(int lq, int lk, int heads, int dh, float scale, const float* q, int ldq, const float* k, int ldk,
-               const float* v, int ldv, const std::uint8_t* key_mask, float* o, int ldo, int h0, int h1,
-               float* scratch) {
-  use().attention(lq, lk, heads, dh, scale, q, ldq, k, ldk, v, ldv, key_mask, o, ldo, h0, h1, scratch);
-}
+#define DFP_KERNEL_DISPATCH(a, op, name, unit, params, args) \
+  void name params { use().name args; }
+DFP_KERNELS(DFP_KERNEL_DISPATCH, _)
+#undef DFP_KERNEL_DISPATCH
 
 void transpose(int rows, int cols, const float* x, int ldx, float* y, int ldy) {
   for (int r = 0; r < rows; ++r)

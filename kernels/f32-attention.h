@@ -30,7 +30,7 @@ struct f32_attention {
                                     float* scratch) const
 
 // One instance per xsimd path (kernels/isa.inc), each in its own unit.
-#define DFP_ISA_PATH(id, name, family, arch, flags) \
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) \
   DFP_ISA_SIMD_##family(extern template DFP_F32_ATTENTION_INSTANCE(arch_##id);)
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH

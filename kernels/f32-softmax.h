@@ -18,7 +18,7 @@ struct f32_softmax {
 #define DFP_F32_SOFTMAX_INSTANCE(A) void f32_softmax::operator()<A>(A, int n, float* x) const
 
 // One instance per xsimd path (kernels/isa.inc), each in its own unit.
-#define DFP_ISA_PATH(id, name, family, arch, flags) \
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) \
   DFP_ISA_SIMD_##family(extern template DFP_F32_SOFTMAX_INSTANCE(arch_##id);)
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH

@@ -16,7 +16,7 @@ struct f32_vact {
 #define DFP_F32_VACT_INSTANCE(A) void f32_vact::operator()<A>(A, Act act, int n, float* x) const
 
 // One instance per xsimd path (kernels/isa.inc), each in its own unit.
-#define DFP_ISA_PATH(id, name, family, arch, flags) \
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) \
   DFP_ISA_SIMD_##family(extern template DFP_F32_VACT_INSTANCE(arch_##id);)
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH

@@ -16,7 +16,7 @@ struct f32_vexp {
 #define DFP_F32_VEXP_INSTANCE(A) void f32_vexp::operator()<A>(A, int n, const float* x, float* y) const
 
 // One instance per xsimd path (kernels/isa.inc), each in its own unit.
-#define DFP_ISA_PATH(id, name, family, arch, flags) \
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) \
   DFP_ISA_SIMD_##family(extern template DFP_F32_VEXP_INSTANCE(arch_##id);)
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH

@@ -5,7 +5,7 @@
 // portable one). With them an expansion of the list names only functions that
 // exist:
 //
-//   #define DFP_ISA_PATH(id, name, family, arch, flags) DFP_ISA_SIMD_##family(use(arch_##id);)
+//   #define DFP_ISA_PATH(id, name, family, arch, flags, ...) DFP_ISA_SIMD_##family(use(arch_##id);)
 //   #include "kernels/isa.inc"
 //   #undef DFP_ISA_PATH
 //
@@ -42,3 +42,8 @@
 #define DFP_ISA_BUILT_aarch64 DFP_ISA_DROP_
 #endif
 #define DFP_ISA_SIMD_aarch64 DFP_ISA_BUILT_aarch64
+
+// DFP_ISA_GEN_<generated>(...): its arguments for the paths dfp-codegen writes
+// kernel sets for (isa.inc's last column), nothing for the others.
+#define DFP_ISA_GEN_gen DFP_ISA_KEEP_
+#define DFP_ISA_GEN_none DFP_ISA_DROP_

@@ -25,12 +25,12 @@ namespace dfp::kernels {
 // lists them (Isa i is its i-th entry). `scalar` is the portable path (plain
 // C++, float accumulation), always present.
 enum class Isa : int {
-#define DFP_ISA_PATH(id, name, family, arch, flags) id,
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) id,
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
 };
 inline constexpr int kIsaCount = 0
-#define DFP_ISA_PATH(id, name, family, arch, flags) +1
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) +1
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
     ;

@@ -32,7 +32,7 @@ namespace dfp::kernels {
 
 // The xsimd architecture behind each ISA path this target compiles:
 // arch_<id> of every entry of kernels/isa.inc but the portable one.
-#define DFP_ISA_PATH(id, name, family, arch, flags) DFP_ISA_SIMD_##family(using arch_##id = arch;)
+#define DFP_ISA_PATH(id, name, family, arch, flags, ...) DFP_ISA_SIMD_##family(using arch_##id = arch;)
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
 
@@ -95,6 +95,45 @@ DFP_INLINE vf<A> fmadd(const vf<A>& a, const vf<A>& b, const vf<A>& c) {
 #endif
   {
     return xsimd::fma(a, b, c);
+  }
+}
+
+// 1 / q for finite q != 0: the ISA's reciprocal estimate refined by
+// Newton-Raphson, r' = r (2 - q r), to within about an ulp of the division.
+// The activations divide once per vector, and a vector division is slow on
+// some of the CPUs this runs on (on Intel's server cores VDIVPS zmm issues
+// once per ~10 cycles, longer than the 13 fmas of the erf around it).
+template <class A>
+DFP_INLINE vf<A> recip(const vf<A>& q) {
+  using V = vf<A>;
+  const V two(2.0f);
+#if defined(__AVX512F__)
+  if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
+    const V r(_mm512_rcp14_ps(q));  // 2^-14
+    return r * fmadd<A>(-q, r, two);
+  } else
+#endif
+#if defined(__AVX__)
+  if constexpr (std::is_base_of_v<xsimd::avx, A>) {
+    const V r(_mm256_rcp_ps(q));  // 1.5 * 2^-12
+    return r * fmadd<A>(-q, r, two);
+  } else
+#endif
+#if defined(__SSE2__)
+  if constexpr (std::is_base_of_v<xsimd::sse2, A>) {
+    const V r(_mm_rcp_ps(q));
+    return r * fmadd<A>(-q, r, two);
+  } else
+#endif
+#if defined(__aarch64__)
+  if constexpr (std::is_base_of_v<xsimd::neon64, A>) {
+    V r(vrecpeq_f32(q));  // 2^-8, two steps
+    r = r * V(vrecpsq_f32(q, r));
+    return r * V(vrecpsq_f32(q, r));
+  } else
+#endif
+  {
+    return V(1.0f) / q;
   }
 }
 
@@ -169,7 +208,7 @@ DFP_INLINE vf<A> erf_fast(const vf<A>& a) {
   q = fmadd<A>(q, s, V(-1.68282697438203e-03f));
   q = fmadd<A>(q, s, V(-7.37332916720468e-03f));
   q = fmadd<A>(q, s, V(-1.42647390514189e-02f));
-  return p * x / q;
+  return p * x * recip<A>(q);  // q <= -1.4e-2 on [-4, 4]: never 0
 }
 template <class A>
 DFP_INLINE vf<A> gelu_erf(const vf<A>& x) {
@@ -177,18 +216,19 @@ DFP_INLINE vf<A> gelu_erf(const vf<A>& x) {
   return half * x * (one + erf_fast<A>(x * rsqrt2));
 }
 // 0.5 x (1 + tanh(u)) = x sigmoid(2u) = x / (1 + exp(-2u)), u = k0 (x + k1 x^3):
-// one exp and one division, where tanh costs an exp, a division and a
-// polynomial branch. exp(-2u) overflows to +inf for x << 0, giving x / inf = -0,
-// the limit.
+// one exp and one reciprocal, where tanh costs an exp, a division and a
+// polynomial branch. The exponent is capped at 80 so that 1 + exp stays
+// finite for the reciprocal; for x << 0 the result is then x * 1.8e-35
+// instead of -0, both far inside the tolerance.
 template <class A>
 DFP_INLINE vf<A> gelu_tanh(const vf<A>& x) {
   const vf<A> one(1.0f), k0(-2.0f * 0.79788456080286535588f), k1(0.044715f);
-  const vf<A> m2u = k0 * x * fmadd<A>(k1, x * x, one);
-  return x / (one + xsimd::exp(m2u));
+  const vf<A> m2u = xsimd::min(k0 * x * fmadd<A>(k1, x * x, one), vf<A>(80.0f));
+  return x * recip<A>(one + xsimd::exp(m2u));
 }
 template <class A>
 DFP_INLINE vf<A> silu(const vf<A>& x) {
-  return x / (vf<A>(1.0f) + xsimd::exp(-x));
+  return x * recip<A>(vf<A>(1.0f) + xsimd::exp(xsimd::min(-x, vf<A>(80.0f))));
 }
 // f(fn) with `act` as an inlinable function object vf<A> -> vf<A>: the
 // switch on the activation is taken once per call of the caller (a GEMM

@@ -28,6 +28,18 @@ class AlignedFloats {
   std::size_t n_ = 0;
 };
 
+// `members` buffers of `floats` each and the array of their pointers (the
+// per-member scratch a block's call takes), outside an arena: tests and
+// benchmarks.
+struct PerMember {
+  std::vector<AlignedFloats> bufs;
+  std::vector<float*> ptrs;
+  PerMember(int members, std::size_t floats) {
+    for (int i = 0; i < members; ++i) bufs.emplace_back(floats, "per-member scratch");
+    for (auto& b : bufs) ptrs.push_back(b.data());
+  }
+};
+
 // A slice of an Arena.
 struct Buf {
   float* p = nullptr;

@@ -92,7 +92,7 @@ void Session::run_encoder() {
 void Session::agents(float* tokens, float* pos) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, T = c.time_len, Ch = kMixerChannels;
+  const int T = c.time_len, Ch = kMixerChannels;
   int n = 0;
   for (int a = 0; a < c.agent_num; ++a) {
     const float* ag = b.agents.data() + std::size_t(a) * T * kAgentFeatures;
@@ -117,8 +117,16 @@ void Session::agents(float* tokens, float* pos) {
   if (n == 0) return;
   set_->agents({&w_.agents, &agent_sizes_, n, b.feat.data(), b.pooled.data(), b.mix_ptrs.data(), &team_});
   linear(n, b.side.data(), 3, w_.agents.type_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
-  const kernels::RowNorm norm{w_.agents.norm.w, w_.agents.norm.b};
-  mlp(n, b.pooled.data(), Ch, w_.agents.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
+  embed_items(w_.agents, n, tokens);
+}
+
+// The pooled items [n][128] of a mixer encoder -> norm -> emb_project ->
+// their token rows (b.index[i] from `tokens`).
+void Session::embed_items(const rt::MixerEncoder& w, int n, float* tokens) {
+  Buffers& b = *b_;
+  const int D = c_.hidden_dim;
+  const kernels::RowNorm norm{w.norm.w, w.norm.b};
+  mlp(n, b.pooled.data(), kMixerChannels, w.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
   for (int i = 0; i < n; ++i)
     std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
                 sizeof(float) * D);
@@ -187,11 +195,7 @@ void Session::lanes(float* tokens, float* pos) {
     }
   }
   linear(n, b.side.data(), 4, w_.lanes.traffic_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
-  const kernels::RowNorm norm{w_.lanes.norm.w, w_.lanes.norm.b};
-  mlp(n, b.pooled.data(), Ch, w_.lanes.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
-  for (int i = 0; i < n; ++i)
-    std::memcpy(tokens + std::size_t(l0 + b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
-                sizeof(float) * D);
+  embed_items(w_.lanes, n, tokens + std::size_t(l0) * D);
 }
 
 // Fusion: + pos_emb on valid tokens, the self-attention blocks, the norm.

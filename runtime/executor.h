@@ -53,6 +53,7 @@ class Session {
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);
   void lanes(float* tokens, float* pos);
+  void embed_items(const rt::MixerEncoder& w, int n, float* tokens);
   void fusion();
   void route();
   // denoiser.cpp

@@ -62,15 +62,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +
                 std::to_string(PhaseTimes::kMaxCalls - 1));
   const Config& c = c_;
-  const int D = c.hidden_dim;
-  dims_.D = D;
-  dims_.heads = c.num_heads;
-  dims_.dh = D / c.num_heads;
-  dims_.context = c.context_tokens();
-  dims_.tokens = c.denoiser_tokens();
-  dims_.token_dim = c.token_dim();
-  dims_.scale = float(1.0 / std::sqrt(double(dims_.dh)));
-  dims_.dp = c.arch == Arch::dp;
+  dims_ = blocks::dims_of(c);
   agent_sizes_ = mixer_sizes(c.time_len, 9, kMixerTokens, kMixerChannels);
   lane_sizes_ = mixer_sizes(c.lane_len, 8, kMixerTokens, kMixerChannels);
   route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, kRouteTokens, kRouteChannels);

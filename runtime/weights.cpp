@@ -57,6 +57,23 @@ Act act_of(Activation a) {
   }
 }
 
+// A block of a mixer encoder (agents, lanes, route), by its role.
+void bind_mixer_encoder(Binder& b, const BlockDesc& blk, rt::MixerEncoder& enc) {
+  const std::string& p = blk.prefix;
+  switch (blk.role) {
+    case Role::channel_pre_project: enc.channel_pre = b.mlp(p, act_of(blk.activation)); break;
+    case Role::token_pre_project: enc.token_pre = b.token_mlp(p); break;
+    case Role::mixer: enc.blocks.push_back(b.mixer(blk)); break;
+    case Role::type_emb: enc.type_emb = b.lin(p); break;
+    case Role::speed_limit_emb: enc.speed_emb = b.lin(p); break;
+    case Role::unknown_speed_emb: enc.unknown_speed = b.t(p + "weight"); break;
+    case Role::traffic_emb: enc.traffic_emb = b.lin(p); break;
+    case Role::norm: enc.norm = b.norm(p); break;
+    case Role::emb_project: enc.emb_project = b.mlp(p, act_of(blk.activation)); break;
+    default: break;  // the caller lists the roles of a mixer encoder
+  }
+}
+
 }  // namespace
 
 // Each block is bound by what it is (its stage and role, model/graph.h), its
@@ -78,40 +95,16 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
     };
     switch (blk.role) {
       case Role::channel_pre_project:
-        if (!enc) throw unbound();
-        enc->channel_pre = b.mlp(p, act_of(blk.activation));
-        break;
       case Role::token_pre_project:
-        if (!enc) throw unbound();
-        enc->token_pre = b.token_mlp(p);
-        break;
       case Role::mixer:
-        if (!enc) throw unbound();
-        enc->blocks.push_back(b.mixer(blk));
-        break;
       case Role::type_emb:
-        if (!enc) throw unbound();
-        enc->type_emb = b.lin(p);
-        break;
       case Role::speed_limit_emb:
-        if (!enc) throw unbound();
-        enc->speed_emb = b.lin(p);
-        break;
       case Role::unknown_speed_emb:
-        if (!enc) throw unbound();
-        enc->unknown_speed = b.t(p + "weight");
-        break;
       case Role::traffic_emb:
-        if (!enc) throw unbound();
-        enc->traffic_emb = b.lin(p);
-        break;
       case Role::norm:
-        if (!enc) throw unbound();
-        enc->norm = b.norm(p);
-        break;
       case Role::emb_project:
         if (!enc) throw unbound();
-        enc->emb_project = b.mlp(p, act_of(blk.activation));
+        bind_mixer_encoder(b, blk, *enc);
         break;
       case Role::projection: w->statics = b.mlp(p, act_of(blk.activation)); break;
       case Role::pos_emb: w->pos_emb = b.lin(p); break;

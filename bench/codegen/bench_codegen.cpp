@@ -52,14 +52,20 @@ std::vector<float> randn(std::size_t n, float s, unsigned seed) {
   return v;
 }
 
-// The sets to compare: 0 generic, then the generated set of each ISA path
-// this machine runs (1 avx512, or neon on aarch64; 2 avx2).
+// The sets to compare: 0 generic, then the generated sets of the model's
+// signature this machine runs, in the registry's order (the build's
+// kernel_sets.inc).
 const blocks::KernelSet* set_number(const Config& c, int i) {
   if (i == 0) return &blocks::generic_set();
-  const kernels::Isa first = kernels::isa_supported(kernels::Isa::neon) ? kernels::Isa::neon : kernels::Isa::avx512;
-  const kernels::Isa isa = i == 1 ? first : kernels::Isa::avx2;
-  if (!kernels::isa_supported(isa)) return nullptr;
-  return gen::find(c.signature(), kernels::isa_name(isa));
+  const gen::Registry r = gen::registry();
+  for (int k = 0; k < r.count; ++k) {
+    kernels::Isa isa;
+    if (c.signature() != r.sets[k]->signature || !kernels::parse_isa(r.sets[k]->isa, &isa) ||
+        !kernels::isa_supported(isa))
+      continue;
+    if (--i == 0) return r.sets[k];
+  }
+  return nullptr;
 }
 
 // Runs `body` with the set (and, for the generic set, the dispatched path
@@ -75,22 +81,7 @@ void with_set(benchmark::State& st, const Config& c, F&& body) {
   st.SetLabel(k->generator);
 }
 
-blocks::Dims dims_of(const Config& c) {
-  blocks::Dims d;
-  d.D = c.hidden_dim, d.heads = c.num_heads, d.dh = c.hidden_dim / c.num_heads, d.context = c.context_tokens();
-  d.tokens = c.denoiser_tokens(), d.token_dim = c.token_dim(), d.scale = float(1.0 / std::sqrt(double(d.dh)));
-  d.dp = c.arch == Arch::dp;
-  return d;
-}
 
-struct Scratch {
-  std::vector<AlignedFloats> bufs;
-  std::vector<float*> ptrs;
-  Scratch(int members, std::size_t floats) {
-    for (int i = 0; i < members; ++i) bufs.emplace_back(floats);
-    for (auto& b : bufs) ptrs.push_back(b.data());
-  }
-};
 
 void flops(benchmark::State& st, double per_iteration) {
   st.counters["GFLOP/s"] =
@@ -103,7 +94,7 @@ void BM_dit_block(benchmark::State& st) {
   const Config& c = m->config();
   const int D = c.hidden_dim, Nc = c.context_tokens(), N = c.dfp_tokens(), rows = int(st.range(2)) * N;
   Team team(int(st.range(1)), {});
-  const blocks::Dims dims = dims_of(c);
+  const blocks::Dims dims = blocks::dims_of(c);
   std::vector<float> h = randn(std::size_t(rows) * D, 1, 1), table = randn(4 * std::size_t(9 * D), 0.3f, 2);
   const std::vector<float> h0 = h, kv = randn(std::size_t(Nc) * 3 * D, 1, 3), gates = randn(std::size_t(rows) * 3 * D, 0.3f, 4);
   std::vector<float> kt(std::size_t(D) * kernels::packed_ld(Nc), 0.0f);
@@ -112,7 +103,7 @@ void BM_dit_block(benchmark::State& st) {
       hid(std::size_t(rows) * 4 * D);
   std::vector<int> rowt(static_cast<std::size_t>(rows));
   for (int r = 0; r < rows; ++r) rowt[std::size_t(r)] = std::min(3, r % N);
-  Scratch sc(team.size(), std::size_t(std::max(Nc, rows * kernels::packed_ld(Nc))) + 16);
+  PerMember sc(team.size(), std::size_t(std::max(Nc, rows * kernels::packed_ld(Nc))) + 16);
   const blocks::DitCall call{&model_weights(*m).dit[0], &dims, int(st.range(2)), N, rows, h.data(), table.data(),
                              9 * D, rowt.data(), kv.data(), kt.data(), kernels::packed_ld(Nc), nullptr, qkv.data(),
                              q.data(), o.data(), hid.data(), gates.data(), sc.ptrs.data(), &team};
@@ -132,7 +123,7 @@ void BM_final_layer(benchmark::State& st) {
   const Config& c = m->config();
   const int D = c.hidden_dim, rows = int(st.range(2)) * c.dfp_tokens();
   Team team(int(st.range(1)), {});
-  const blocks::Dims dims = dims_of(c);
+  const blocks::Dims dims = blocks::dims_of(c);
   const std::vector<float> h = randn(std::size_t(rows) * D, 1, 1), table = randn(4 * std::size_t(2 * D), 0.3f, 2);
   std::vector<int> rowt(static_cast<std::size_t>(rows), 1);
   AlignedFloats a(std::size_t(rows) * D), hid(std::size_t(rows) * 4 * D), out(std::size_t(rows) * c.token_dim());
@@ -160,7 +151,7 @@ void BM_mixer(benchmark::State& st) {
   const rt::MixerEncoder& w = lanes ? model_weights(*m).lanes : model_weights(*m).agents;
   const std::vector<float> feat = randn(std::size_t(items) * s.steps * s.features, 1, 5);
   std::vector<float> pooled(std::size_t(items) * s.channels);
-  Scratch sc(team.size(), std::size_t(s.scratch()));
+  PerMember sc(team.size(), std::size_t(s.scratch()));
   const blocks::MixerCall call{&w, &s, items, feat.data(), pooled.data(), sc.ptrs.data(), &team};
   with_set(st, c, [&](const blocks::KernelSet& k) {
     for (auto _ : st) {
@@ -180,13 +171,13 @@ void BM_fusion_block(benchmark::State& st) {
   const Config& c = m->config();
   Team team(int(st.range(1)), {});
   const int D = c.hidden_dim, Nc = c.context_tokens();
-  const blocks::Dims dims = dims_of(c);
+  const blocks::Dims dims = blocks::dims_of(c);
   const std::vector<float> x0 = randn(std::size_t(Nc) * D, 1, 6);
   std::vector<float> x = x0;
   AlignedFloats qkv(std::size_t(Nc) * 3 * D), o(std::size_t(Nc) * D), hid(std::size_t(Nc) * 4 * D);
   std::vector<std::uint8_t> mask(std::size_t(Nc), 0);
   for (int j = 1; j < Nc; ++j) mask[std::size_t(j)] = std::uint8_t(j % 5 == 4);
-  Scratch sc(team.size(), std::size_t(Nc) + 16);
+  PerMember sc(team.size(), std::size_t(Nc) + 16);
   const blocks::FusionCall call{&model_weights(*m).fusion[0], &dims, Nc, x.data(), mask.data(), qkv.data(), o.data(),
                                 hid.data(), sc.ptrs.data(), &team};
   with_set(st, c, [&](const blocks::KernelSet& k) {

@@ -23,6 +23,7 @@
 #include "model/format.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
+#include "runtime/flops.h"
 #include "runtime/planner.h"
 
 namespace {
@@ -58,50 +59,6 @@ double measure_peak(kernels::Isa isa, int threads) {
   return best;
 }
 
-// Multiply-adds x 2 of the encoder on a scene with `agents`, `statics`, `lanes` valid.
-double encoder_flops(const Config& c, int agents, int statics, int lanes) {
-  const double D = c.hidden_dim, T = kMixerTokens, Ch = kMixerChannels, Nc = c.context_tokens();
-  auto mixer = [](double t, double ch) { return 2 * t * t * ch + 2 * t * ch * ch; };
-  auto item = [&](double steps, double feat) {
-    return steps * (feat * Ch + Ch * Ch) + T * steps * Ch + T * T * Ch + c.encoder_depth * mixer(T, Ch) + Ch * D +
-           D * D;
-  };
-  const double RP = double(c.route_num) * c.route_len, RT = kRouteTokens, RC = kRouteChannels;
-  double f = agents * item(c.time_len, 9) + lanes * item(c.lane_len, 8) + statics * (10 * D + D * D);
-  f += Nc * 7 * D + c.encoder_depth * Nc * (12 * D * D + 2 * Nc * D) + c.decoder_depth * Nc * 2 * D * D;
-  f += RP * (4 * RC + RC * RC) + RT * RP * RC + RT * RT * RC + mixer(RT, RC) + RC * D + D * D;
-  return 2 * f;
-}
-
-// One DFP denoiser call with `branches` branches (cached path).
-double call_flops(const Config& c, int branches) {
-  const double D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim(), Nc = c.context_tokens();
-  const double P = branches * c.history_chunks() + c.future_chunks();
-  double f = P * (tok * kPreprojHidden + kPreprojHidden * D);
-  f += c.decoder_depth * (M * 14 * D * D + 2 * branches * N * N * D + 2 * M * Nc * D);
-  f += M * (4 * D * D + 4 * D * tok);
-  return 2 * f;
-}
-
-double plan_flops(const Config& c, const Scene& s, int branches) {
-  int agents = 0, statics = 0, lanes = 0;
-  auto valid_rows = [&](const char* key, int rows, int per_row, int check) {
-    const SceneArray* a = s.find(key);
-    int n = 0;
-    for (int r = 0; r < rows; ++r) {
-      bool any = false;
-      for (int i = 0; i < per_row && !any; ++i)
-        for (int f = 0; f < check; ++f) any |= a->data[(std::size_t(r) * per_row + i) * a->shape.back() + f] != 0;
-      n += any;
-    }
-    return n;
-  };
-  agents = valid_rows("neighbor_agents_past", c.agent_num, c.time_len, 8);
-  statics = valid_rows("static_objects", c.static_objects_num, 1, kStaticFeatures);
-  lanes = valid_rows("lanes", c.lane_num, c.lane_len, 8);
-  return encoder_flops(c, agents, statics, lanes) + (c.sampler.steps + 1) * call_flops(c, branches);
-}
-
 void counters(benchmark::State& st, double flops) {
   st.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
   st.counters["peak_GFLOP/s"] = g_peak2;
@@ -126,7 +83,7 @@ void BM_encoder(benchmark::State& st) {
   Planner p(g_model, po);
   const Scene& s = scene_of(int(st.range(0)));
   for (auto _ : st) p.encode(s);
-  const double f = plan_flops(g_model->config(), s, 0);
+  const double f = plan_flops(g_model->config(), s).encoder;
   counters(st, f);
   st.counters["peak_frac"] = benchmark::Counter(f / 1e9 / g_peak2, benchmark::Counter::kIsIterationInvariantRate);
   st.SetLabel(scene_name(int(st.range(0))));
@@ -140,7 +97,7 @@ void BM_denoiser_call(benchmark::State& st) {
   po.recompute = st.range(2) != 0;
   Planner p(g_model, po);
   dfp::bench::time_denoiser_calls(st, p, scene_of(int(st.range(0))));
-  counters(st, call_flops(g_model->config(), 2));
+  counters(st, plan_flops(g_model->config(), scene_of(int(st.range(0)))).denoiser);
   st.SetLabel(po.recompute ? "recompute" : "cached");
 }
 
@@ -176,7 +133,7 @@ void BM_plan(benchmark::State& st) {
   st.counters["caches_ms"] = median(caches);
   st.counters["denoiser_ms"] = median(den);
   const int branches = st.range(3) == 0 || st.range(3) == 10 ? 1 : 2;
-  counters(st, plan_flops(g_model->config(), s, branches));
+  counters(st, plan_flops(g_model->config(), s, o).plan());
   st.SetLabel(std::string(scene_name(int(st.range(0)))) + (po.recompute ? " recompute" : " cached") +
               (branches == 1 ? " unguided" : " cfg") + " " + p.kernel_path());
 }

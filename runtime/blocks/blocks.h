@@ -21,10 +21,12 @@
 
 #include <cstdint>
 
+#include "kernels/kernels.h"
 #include "runtime/blocks/weights.h"
 
 namespace dfp {
 class Team;
+struct Config;
 }
 
 namespace dfp::blocks {
@@ -39,6 +41,36 @@ struct Dims {
   float scale = 0;   // 1 / sqrt(dh), as float(1 / sqrt(double(dh)))
   bool dp = false;   // DP's DiT block (else DFP's)
 };
+Dims dims_of(const Config& c);
+
+// A linear layer's arguments over all its columns: `rows` rows of x (stride
+// ldx), the A side as they are or normalised by `norm`, into y (stride ldy).
+static inline kernels::LinearArgs linear_args(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
+                                              const kernels::PackedLinear& w, float* y, int ldy) {
+  kernels::LinearArgs a;
+  a.m = rows;
+  a.x = x;
+  a.ldx = ldx;
+  a.norm = norm;
+  a.w = w;
+  a.y = y;
+  a.ldy = ldy;
+  a.n0 = 0;
+  a.n1 = w.n;
+  return a;
+}
+
+// f(r0, r1) over the runs [r0, r1) of rows [0, rows) that share a table row
+// (rowt[r] equal): the modulated LayerNorms take one call per run.
+template <class F>
+void for_each_run(int rows, const int* rowt, F&& f) {
+  for (int r0 = 0; r0 < rows;) {
+    int r1 = r0 + 1;
+    while (r1 < rows && rowt[r1] == rowt[r0]) ++r1;
+    f(r0, r1);
+    r0 = r1;
+  }
+}
 
 // The per-item part of a mixer encoder (agents, lanes or the route) on
 // items [0, items): feat [items][steps][features] -> channel MLP ->

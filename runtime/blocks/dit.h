@@ -32,16 +32,8 @@ namespace dfp::blocks {
 namespace dit_detail {
 
 static inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm, const rt::Lin& l,
-                                float* y, int ldy) {
-  kernels::LinearArgs a;
-  a.m = rows;
-  a.x = x;
-  a.ldx = ldx;
-  a.norm = norm;
-  a.w = l.p;
-  a.y = y;
-  a.ldy = ldy;
-  return a;
+                                       float* y, int ldy) {
+  return linear_args(rows, x, ldx, norm, l.p, y, ldy);
 }
 
 // `a` over columns [0, n) split by p.col_align<S, R>() columns.
@@ -55,6 +47,37 @@ void by_columns(const P& p, Team& team, int n, kernels::LinearArgs a) {
   });
 }
 
+// One team step by heads: norm (+ adaLN) on the A side of this member's
+// heads' Q, K and V columns of the fused in_proj (one A side for the three
+// ranges), then `attend(h0, h1, member)`.
+template <int R, class P, class F>
+void qkv_heads(const P& p, const DitCall& c, const kernels::RowNorm& norm, long work, F&& attend) {
+  const int D = p.D, dh = p.dh, rows = R ? R : c.rows;
+  c.team->split(p.heads, 1, work, [&](int h0, int h1, int member) {
+    kernels::LinearArgs a = args(rows, c.h, D, &norm, c.w->attn.in, c.qkv, 3 * D);
+    a.n0 = h0 * dh;
+    a.n1 = h1 * dh;
+    a.ranges = 3;
+    a.range_stride = D;
+    p.template linear<Site::dit_qkv, R>(a);
+    attend(h0, h1, member);
+  });
+}
+
+// One team step by heads: norm (+ adaLN) -> cross-attention Q of this
+// member's heads -> attention over the plan's cached K^T and V of C.
+template <int R, class P>
+void cross_heads(const P& p, const DitCall& c, const kernels::RowNorm& norm) {
+  const int D = p.D, dh = p.dh, rows = R ? R : c.rows;
+  c.team->split(p.heads, 1, long(rows) * D * D + 2L * rows * c.ldkt * D, [&](int h0, int h1, int member) {
+    kernels::LinearArgs a = args(rows, c.h, D, &norm, c.w->cross.in, c.q, D);
+    a.n0 = h0 * dh;
+    a.n1 = h1 * dh;
+    p.template linear<Site::dit_cross_q, R>(a);
+    p.attention_kt(rows, c.q, D, c.kt, c.ldkt, c.kv + 2 * D, 3 * D, c.o, D, h0, h1, c.attn_scratch[member]);
+  });
+}
+
 }  // namespace dit_detail
 
 template <class P, int kRows>
@@ -62,20 +85,14 @@ void dfp_dit_block(const P& p, const DitCall& c) {
   using namespace dit_detail;
   const rt::DitBlock& w = *c.w;
   Team& team = *c.team;
-  const int D = p.D, heads = p.heads, dh = p.dh, rows = kRows ? kRows : c.rows, N = c.tokens;
+  const int D = p.D, rows = kRows ? kRows : c.rows, N = c.tokens;
   const long proj = long(rows) * D * D;
   const kernels::RowNorm n1{w.norm1.w, w.norm1.b, c.table, c.table_ld, 0, c.rowt};
   const kernels::RowNorm n2{w.norm2.w, w.norm2.b, c.table, c.table_ld, 3 * D, c.rowt};
   const kernels::RowNorm n3{w.norm3.w, w.norm3.b, c.table, c.table_ld, 6 * D, c.rowt};
 
   // 1. norm1 -> QKV (this member's heads) -> self-attention per branch.
-  team.split(heads, 1, 3 * proj + 2L * rows * N * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &n1, w.attn.in, c.qkv, 3 * D);
-    a.n0 = h0 * dh;
-    a.n1 = h1 * dh;
-    a.ranges = 3;
-    a.range_stride = D;
-    p.template linear<Site::dit_qkv, kRows>(a);
+  qkv_heads<kRows>(p, c, n1, 3 * proj + 2L * rows * N * D, [&](int h0, int h1, int member) {
     for (int g = 0; g < rows / N; ++g) {
       const float* q = c.qkv + std::size_t(g) * N * 3 * D;
       p.attention(N, N, q, 3 * D, q + D, 3 * D, q + 2 * D, 3 * D, nullptr, c.o + std::size_t(g) * N * D, D, h0, h1,
@@ -89,13 +106,7 @@ void dfp_dit_block(const P& p, const DitCall& c) {
   out.e.accumulate = true;
   by_columns<Site::dit_out, kRows>(p, team, D, out);
   // 3. norm2 -> cross Q (this member's heads) -> cross-attention over the cached K^T, V.
-  team.split(heads, 1, proj + 2L * rows * c.ldkt * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &n2, w.cross.in, c.q, D);
-    a.n0 = h0 * dh;
-    a.n1 = h1 * dh;
-    p.template linear<Site::dit_cross_q, kRows>(a);
-    p.attention_kt(rows, c.q, D, c.kt, c.ldkt, c.kv + 2 * D, 3 * D, c.o, D, h0, h1, c.attn_scratch[member]);
-  });
+  cross_heads<kRows>(p, c, n2);
   // 4. cross out_proj, h += gate2 (.).
   out.w = w.cross.out.p;
   out.e.gate = c.gates + D;
@@ -116,7 +127,7 @@ void dp_dit_block(const P& p, const DitCall& c) {
   using namespace dit_detail;
   const rt::DitBlock& w = *c.w;
   Team& team = *c.team;
-  const int D = p.D, heads = p.heads, dh = p.dh, rows = kRows ? kRows : c.rows;
+  const int D = p.D, rows = kRows ? kRows : c.rows;
   const long proj = long(rows) * D * D;
   // One time per call: every row's modulation is table row rowt[0].
   const float* mod = c.table + std::size_t(c.rowt[0]) * c.table_ld;
@@ -126,13 +137,7 @@ void dp_dit_block(const P& p, const DitCall& c) {
   const kernels::RowNorm n4{w.norm4.w, w.norm4.b};
 
   // 1. norm1 + adaLN(shift_msa, scale_msa) -> QKV (this member's heads) -> masked self-attention.
-  team.split(heads, 1, 3 * proj + 2L * rows * rows * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &n1, w.attn.in, c.qkv, 3 * D);
-    a.n0 = h0 * dh;
-    a.n1 = h1 * dh;
-    a.ranges = 3;
-    a.range_stride = D;
-    p.template linear<Site::dit_qkv, kRows>(a);
+  qkv_heads<kRows>(p, c, n1, 3 * proj + 2L * rows * rows * D, [&](int h0, int h1, int member) {
     p.attention(rows, rows, c.qkv, 3 * D, c.qkv + D, 3 * D, c.qkv + 2 * D, 3 * D, c.key_mask, c.o, D, h0, h1,
                 c.attn_scratch[member]);
   });
@@ -152,13 +157,7 @@ void dp_dit_block(const P& p, const DitCall& c) {
   down.e.accumulate = true;
   by_columns<Site::dit_fc2, kRows>(p, team, D, down);
   // 5. norm3 -> cross Q (this member's heads) -> cross-attention; out_proj stores h.
-  team.split(heads, 1, proj + 2L * rows * c.ldkt * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &n3, w.cross.in, c.q, D);
-    a.n0 = h0 * dh;
-    a.n1 = h1 * dh;
-    p.template linear<Site::dit_cross_q, kRows>(a);
-    p.attention_kt(rows, c.q, D, c.kt, c.ldkt, c.kv + 2 * D, 3 * D, c.o, D, h0, h1, c.attn_scratch[member]);
-  });
+  cross_heads<kRows>(p, c, n3);
   by_columns<Site::dp_cross_out, kRows>(p, team, D, args(rows, c.o, D, nullptr, w.cross.out, c.h, D));
   // 6. norm4 -> mlp2.fc1 + GELU_tanh; mlp2.fc2 stores h.
   kernels::LinearArgs up2 = args(rows, c.h, D, &n4, w.mlp2.fc1, c.hidden, 4 * D);

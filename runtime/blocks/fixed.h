@@ -55,14 +55,11 @@ struct FixedKernels {
   }
   static void layernorm_modulated(int rows, int n, const float* x, const rt::Norm& w, const float* table, int ld,
                                   int shift, const int* rowt, float* y) {
-    for (int r0 = 0; r0 < rows;) {
-      int r1 = r0 + 1;
-      while (r1 < rows && rowt[r1] == rowt[r0]) ++r1;
+    for_each_run(rows, rowt, [&](int r0, int r1) {
       const float* row = table + std::size_t(rowt[r0]) * ld + shift;
       kernels::f32_layernorm{}(A{}, r1 - r0, n, x + std::size_t(r0) * n, n, w.w, w.b, 1e-5f, row, row + n, 0,
                                y + std::size_t(r0) * n, n);
-      r0 = r1;
-    }
+    });
   }
 };
 

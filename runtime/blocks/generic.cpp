@@ -2,11 +2,28 @@
 // policy (run-time sizes, dispatched kernels), for any model.
 #include "runtime/blocks/generic.h"
 
+#include <cmath>
+
+#include "model/config.h"
+
 #include "runtime/blocks/dit.h"
 #include "runtime/blocks/fusion.h"
 #include "runtime/blocks/mixer.h"
 
 namespace dfp::blocks {
+
+Dims dims_of(const Config& c) {
+  Dims d;
+  d.D = c.hidden_dim;
+  d.heads = c.num_heads;
+  d.dh = c.hidden_dim / c.num_heads;
+  d.context = c.context_tokens();
+  d.tokens = c.denoiser_tokens();
+  d.token_dim = c.token_dim();
+  d.scale = float(1.0 / std::sqrt(double(d.dh)));
+  d.dp = c.arch == Arch::dp;
+  return d;
+}
 
 int MixerSizes::scratch() const {
   return (steps + (steps > tokens ? steps : tokens) + 2 * tokens) * channels;

@@ -29,35 +29,18 @@ inline constexpr int kSlicesPerMember = 4;
 // [rows][k] the A side, z [k][n] the row-major B side, b a row bias.
 static inline kernels::LinearArgs token_layer(int rows, const float* w, int k, const float* b, const float* z, int n,
                                        kernels::Act act, bool accumulate, float* y) {
-  kernels::LinearArgs a;
-  a.m = rows;
-  a.x = w;
-  a.ldx = k;
-  a.w = kernels::PackedLinear{z, nullptr, k, n, n};
+  kernels::LinearArgs a = linear_args(rows, w, k, nullptr, kernels::PackedLinear{z, nullptr, k, n, n}, y, n);
   a.e.act = act;
   a.e.row_bias = b;
   a.e.accumulate = accumulate;
-  a.y = y;
-  a.ldy = n;
-  a.n0 = 0;
-  a.n1 = n;
   return a;
 }
 
 static inline kernels::LinearArgs channel_layer(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
                                          const rt::Lin& l, kernels::Act act, bool accumulate, float* y, int ldy) {
-  kernels::LinearArgs a;
-  a.m = rows;
-  a.x = x;
-  a.ldx = ldx;
-  a.norm = norm;
-  a.w = l.p;
+  kernels::LinearArgs a = linear_args(rows, x, ldx, norm, l.p, y, ldy);
   a.e.act = act;
   a.e.accumulate = accumulate;
-  a.y = y;
-  a.ldy = ldy;
-  a.n0 = 0;
-  a.n1 = l.p.n;
   return a;
 }
 

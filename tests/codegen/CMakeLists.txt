@@ -14,8 +14,7 @@ if(gen_dir)
 
   # Each ISA path's kernels are instantiated in a unit built with its flags.
   set(units)
-  get_property(isas GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS)
-  list(REMOVE_ITEM isas sse42)  # the generator emits for the FMA paths only
+  get_property(isas GLOBAL PROPERTY DFP_KERNEL_GEN_ISAS)  # the paths the generator emits for
   foreach(isa IN LISTS isas)
     get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
     # GCC 12's avx512fintrin.h reads its own self-initialised _mm512_undefined_ps()
@@ -23,9 +22,11 @@ if(gen_dir)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
       list(APPEND flags -Wno-uninitialized)
     endif()
-    set_source_files_properties(linears-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off"
-                                COMPILE_DEFINITIONS DFP_KERNELS_X86=1)
-    list(APPEND units linears-${isa}.cpp)
+    set(ISA ${isa})
+    set(unit "${CMAKE_CURRENT_BINARY_DIR}/linears-${isa}.cpp")
+    configure_file(linears.cpp.in "${unit}" @ONLY)
+    set_source_files_properties("${unit}" PROPERTIES COMPILE_OPTIONS "${flags};-ffp-contract=off")
+    list(APPEND units "${unit}")
   endforeach()
   dfp_add_test(test_linears SOURCES test_linears.cpp ${units} LIBS dfp)
   add_dependencies(test_linears dfp_generated_kernels)

@@ -1,9 +1,10 @@
 // Every fixed-shape kernel of the build's generated sets (gen_linears.inc,
 // written by codegen/dfp-codegen from the same shapes it emits), as a table
 // per ISA path: each entry is the kernel itself, instantiated in a unit
-// compiled with that path's flags (linears-<isa>.cpp).
+// compiled with that path's flags (linears.cpp.in, configured per path).
 #pragma once
 
+#include "kernels/isa.h"
 #include "kernels/kernels.h"
 
 namespace dfp::test {
@@ -23,8 +24,11 @@ struct GenLinears {
   int count;
 };
 
-GenLinears gen_linears_avx512();
-GenLinears gen_linears_avx2();
-GenLinears gen_linears_neon();
+// gen_linears_<id>() for each path of kernels/isa.inc the generator emits
+// for and this target builds (tests/codegen/linears.cpp.in).
+#define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
+  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated(GenLinears gen_linears_##id();))
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
 
 }  // namespace dfp::test

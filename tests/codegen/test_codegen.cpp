@@ -15,6 +15,7 @@
 #include "runtime/generated.h"
 #include "runtime/model_access.h"
 #include "runtime/team.h"
+#include "kernels/isa.h"
 #include "kernels/reference.h"
 #include "tests/common/cases.h"
 #include "tests/kernels/kernel_test_util.h"
@@ -35,13 +36,20 @@ using namespace dfp;
 
 namespace {
 
-// The ISA paths the generator emits for, that this machine runs.
-// DFP_ISA caps them, as in tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out
-// of a valgrind run).
+// The ISA paths the generator emits for (kernels/isa.inc's gen column) that
+// this target builds and this machine runs. DFP_ISA caps them, as in
+// tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out of a valgrind run).
 std::vector<kernels::Isa> generated_paths() {
+  const kernels::Isa listed[] = {
+#define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
+  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated(kernels::Isa::id, ))
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
+      kernels::Isa::scalar};  // the end
   std::vector<kernels::Isa> out;
-  for (kernels::Isa isa : {kernels::Isa::avx512, kernels::Isa::avx2, kernels::Isa::neon})
-    if (kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap()) out.push_back(isa);
+  for (kernels::Isa isa : listed)
+    if (isa != kernels::Isa::scalar && kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap())
+      out.push_back(isa);
   return out;
 }
 
@@ -328,33 +336,16 @@ DitInputs dit_inputs(const Config& c, int branches, unsigned seed) {
   return in;
 }
 
-blocks::Dims dims_of(const Config& c) {
-  blocks::Dims d;
-  d.D = c.hidden_dim, d.heads = c.num_heads, d.dh = c.hidden_dim / c.num_heads, d.context = c.context_tokens();
-  d.tokens = c.denoiser_tokens(), d.token_dim = c.token_dim();
-  d.scale = float(1.0 / std::sqrt(double(d.dh)));
-  d.dp = c.arch == Arch::dp;
-  return d;
-}
 
-// Per-member scratch of `floats` floats each.
-struct Scratch {
-  std::vector<AlignedFloats> bufs;
-  std::vector<float*> ptrs;
-  Scratch(int members, std::size_t floats) {
-    for (int i = 0; i < members; ++i) bufs.emplace_back(floats);
-    for (auto& b : bufs) ptrs.push_back(b.data());
-  }
-};
 
 // Runs a set's DiT block on a copy of in.h with `team`.
 std::vector<float> run_dit(const blocks::KernelSet& k, const Config& c, const rt::DitBlock& w, const DitInputs& in,
                            Team& team) {
   const int D = c.hidden_dim, R = in.rows, Nc = c.context_tokens();
-  const blocks::Dims dims = dims_of(c);
+  const blocks::Dims dims = blocks::dims_of(c);
   std::vector<float> h = in.h;
   AlignedFloats qkv(std::size_t(R) * 3 * D), q(std::size_t(R) * D), o(std::size_t(R) * D), hid(std::size_t(R) * 4 * D);
-  Scratch sc(team.size(), std::size_t(std::max(Nc, R * kernels::packed_ld(Nc))) + 16);
+  PerMember sc(team.size(), std::size_t(std::max(Nc, R * kernels::packed_ld(Nc))) + 16);
   const blocks::DitCall call{&w, &dims, in.branches, c.denoiser_tokens(), R, h.data(), in.table.data(),
                              (c.arch == Arch::dfp ? 9 : 6) * D, in.rowt.data(), in.kv.data(), in.kt.data(),
                              kernels::packed_ld(Nc), c.arch == Arch::dp ? in.mask.data() : nullptr, qkv.data(),
@@ -466,7 +457,7 @@ TEST_CASE("blocks: every kernel set's DiT blocks, final layer and mixer encoders
     CAPTURE(sig);
     const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, tok = c.token_dim();
-    const blocks::Dims dims = dims_of(c);
+    const blocks::Dims dims = blocks::dims_of(c);
     for (const NamedSet& ns : sets_for(c)) {
       CAPTURE(ns.name);
       const blocks::KernelSet& k = *ns.set;
@@ -536,7 +527,7 @@ TEST_CASE("blocks: every kernel set's DiT blocks, final layer and mixer encoders
         Rng rng(seed++);
         const std::vector<float> feat = rng.vec(std::size_t(items) * e.s.steps * e.s.features, 1.0f);
         auto run = [&](Team& team) {
-          Scratch sc(team.size(), std::size_t(e.s.scratch()));
+          PerMember sc(team.size(), std::size_t(e.s.scratch()));
           std::vector<float> pooled(std::size_t(items) * C + 16, kSentinel);
           e.fn({e.w, &e.s, items, feat.data(), pooled.data(), sc.ptrs.data(), &team});
           return pooled;
@@ -570,7 +561,7 @@ TEST_CASE("blocks: every kernel set's fusion block vs the fp64 reference; 1 and 
     const BoundWeights& bw = model_weights(*model);
     const int D = c.hidden_dim, Nc = c.context_tokens(), H = c.num_heads, dh = D / H;
     const float scale = float(1.0 / std::sqrt(double(dh)));
-    const blocks::Dims dims = dims_of(c);
+    const blocks::Dims dims = blocks::dims_of(c);
     for (const NamedSet& ns : sets_for(c)) {
       CAPTURE(ns.name);
       for (std::size_t blk = 0; blk < bw.fusion.size(); ++blk) {
@@ -585,7 +576,7 @@ TEST_CASE("blocks: every kernel set's fusion block vs the fp64 reference; 1 and 
         auto run = [&](Team& team) {
           std::vector<float> x = x0;
           AlignedFloats qkv(std::size_t(Nc) * 3 * D), o(std::size_t(Nc) * D), hid(std::size_t(Nc) * 4 * D);
-          Scratch sc(team.size(), std::size_t(Nc) + 16);
+          PerMember sc(team.size(), std::size_t(Nc) + 16);
           ns.set->fusion_block({&w, &dims, Nc, x.data(), mask.data(), qkv.data(), o.data(), hid.data(), sc.ptrs.data(),
                                 &team});
           return x;

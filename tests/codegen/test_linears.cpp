@@ -156,14 +156,15 @@ TEST_CASE("generated kernels: every fixed-shape kernel of gen_linears.inc vs the
     test::GenLinears list;
     int lanes;
   };
-#if defined(__aarch64__)
-  const Path paths[] = {{kernels::Isa::neon, test::gen_linears_neon(), 4}};
-#else
-  const Path paths[] = {{kernels::Isa::avx512, test::gen_linears_avx512(), 16},
-                        {kernels::Isa::avx2, test::gen_linears_avx2(), 8}};
-#endif
+  const Path paths[] = {
+#define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
+  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated({kernels::Isa::id, test::gen_linears_##id(), lanes}, ))
+#include "kernels/isa.inc"
+#undef DFP_ISA_PATH
+      {kernels::Isa::scalar, {nullptr, 0}, 1}};  // the end
   int tested_paths = 0;
   for (const Path& p : paths) {
+    if (!p.list.list) continue;  // the end of the list
     if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
     CAPTURE(std::string(kernels::isa_name(p.isa)));
     REQUIRE(p.list.count > 0);

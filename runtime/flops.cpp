@@ -1,0 +1,80 @@
+#include "runtime/flops.h"
+
+#include <cstddef>
+
+namespace dfp {
+
+namespace {
+
+// Rows of `key` (rows x per_row x features) with any of the first `check`
+// features of any of their per_row steps non-zero: the valid items.
+int valid_rows(const Scene& s, const char* key, int rows, int per_row, int check) {
+  const SceneArray* a = s.find(key);
+  if (!a || a->shape.empty()) return 0;
+  const std::size_t f = std::size_t(a->shape.back());
+  int n = 0;
+  for (int r = 0; r < rows; ++r) {
+    bool any = false;
+    for (int i = 0; i < per_row && !any; ++i)
+      for (int k = 0; k < check && !any; ++k) any = a->data[(std::size_t(r) * per_row + i) * f + std::size_t(k)] != 0;
+    n += any;
+  }
+  return n;
+}
+
+// Multiply-adds of a mixer block on T tokens x C channels.
+double mixer(double T, double C) { return 2 * T * T * C + 2 * T * C * C; }
+
+// Multiply-adds of one item of a mixer encoder up to the mean-pool.
+double item(double steps, double features, double T, double C, int depth) {
+  return steps * (features * C + C * C) + T * steps * C + T * T * C + depth * mixer(T, C);
+}
+
+}  // namespace
+
+PhaseFlops plan_flops(const Config& c, const Scene& s, const PlanOptions& o) {
+  const double D = c.hidden_dim, Nc = c.context_tokens(), T = kMixerTokens, C = kMixerChannels;
+  const bool dfp = c.arch == Arch::dfp;
+  const int steps = o.steps.value_or(c.sampler.steps);
+  const float w = o.cfg_weight.value_or(c.sampler.cfg_weight);
+  PhaseFlops f;
+  f.branches = dfp && w != 0.0f && w != 1.0f ? 2 : 1;
+  f.calls = steps + 1;
+
+  // Encoder: the valid items of each encoder, the fusion blocks, the route.
+  const int agents = valid_rows(s, "neighbor_agents_past", c.agent_num, c.time_len, 8);
+  const int statics = valid_rows(s, "static_objects", c.static_objects_num, 1, kStaticFeatures);
+  const int lanes = valid_rows(s, "lanes", c.lane_num, c.lane_len, 8);
+  const double emb = C * D + D * D;  // emb_project
+  double e = agents * (item(c.time_len, 9, T, C, c.encoder_depth) + 3 * C + emb);
+  e += lanes * (item(c.lane_len, 8, T, C, c.encoder_depth) + 4 * C + emb);
+  e += statics * (kStaticFeatures * D + D * D);
+  e += Nc * 7 * D + c.encoder_depth * (Nc * 12 * D * D + 2 * Nc * Nc * D);
+  if (valid_rows(s, "route_lanes", c.route_num, c.route_len, 4) > 0) {
+    const double RP = double(c.route_num) * c.route_len;
+    e += item(RP, 4, kRouteTokens, kRouteChannels, 1) + kRouteChannels * D + D * D;
+  }
+  f.encoder = 2 * e;
+
+  // Caches: cross-attention K/V of C per block, the time embeddings and
+  // modulations of every time of the schedule, the current token's preproj.
+  const double tok = c.token_dim(), pre = tok * kPreprojHidden + kPreprojHidden * D;
+  const double times = dfp ? 2.0 * (steps + 1) + 2 : steps + 1;
+  const double ada = (dfp ? 9 : 6) * D * c.decoder_depth + 2 * D;
+  f.caches = 2 * (c.decoder_depth * Nc * 2 * D * D + times * (kTimeFeatures * D + D * D + D * ada) + (dfp ? pre : 0));
+
+  // One denoiser call with every active branch.
+  if (dfp) {
+    const double N = c.dfp_tokens(), M = f.branches * N;
+    const double P = f.branches * c.history_chunks() + c.future_chunks();
+    const double blocks = c.decoder_depth * (M * 14 * D * D + 2 * f.branches * N * N * D + 2 * M * Nc * D);
+    f.denoiser = 2 * (P * pre + blocks + M * (4 * D * D + 4 * D * tok));
+  } else {
+    const double M = c.dp_agents();
+    const double blocks = c.decoder_depth * (M * 22 * D * D + 2 * M * M * D + 2 * M * Nc * D);
+    f.denoiser = 2 * (M * pre + blocks + M * (4 * D * D + 4 * D * tok));
+  }
+  return f;
+}
+
+}  // namespace dfp
