@@ -9,14 +9,18 @@
 # The kernels: kernels/kernels.inc, one X(a, op, name, unit, ...) per line; the
 # unit of each is compiled once per path (kernels/<unit>-<isa>.cpp).
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS kernels.inc)
-file(STRINGS kernels.inc kernel_lines REGEX "^X\\(a, ")
+# (file(READ), not file(STRINGS): each line ends in a backslash, which would
+# escape the list separator and join the lines into one element.)
+file(READ kernels.inc kernel_text)
+string(REGEX MATCHALL "\nX\\(a, [a-z0-9_]+, [a-z0-9_]+, [a-z0-9-]+, " kernel_lines "${kernel_text}")
 set(DFP_KERNEL_OPS)
 foreach(line IN LISTS kernel_lines)
-  if(NOT line MATCHES "^X\\(a, [a-z0-9_]+, [a-z0-9_]+, ([a-z0-9-]+), ")
-    message(FATAL_ERROR "kernels/kernels.inc: cannot read '${line}'")
-  endif()
-  list(APPEND DFP_KERNEL_OPS ${CMAKE_MATCH_1})
+  string(REGEX REPLACE "^\nX\\(a, [a-z0-9_]+, [a-z0-9_]+, ([a-z0-9-]+), $" "\\1" op "${line}")
+  list(APPEND DFP_KERNEL_OPS ${op})
 endforeach()
+if(NOT DFP_KERNEL_OPS)
+  message(FATAL_ERROR "kernels/kernels.inc: no X(a, op, name, unit, ...) entries read")
+endif()
 
 add_library(dfp_kernels STATIC dispatch.cpp pack-linear.cpp reference.cpp)
 
@@ -85,3 +89,21 @@ if(TARGET xtl)
 else()
   target_include_directories(dfp_kernels SYSTEM PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 endif()
+
+# dfp_add_fma_peak_probes(target): the fp32 FMA-peak probe (bench/kernels) is ISA code, one unit per
+# xsimd path this build compiles (kernels/isa.inc), each with the kernels'
+# flags of its path, and fma-peak-probes.cpp to find them by Isa.
+function(dfp_add_fma_peak_probes target)
+  set(dir "${PROJECT_SOURCE_DIR}/bench/kernels")
+  target_sources(${target} PRIVATE "${dir}/fma-peak-probes.cpp")
+  get_property(isas GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS)
+  foreach(isa IN LISTS isas)
+    get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa})
+    target_sources(${target} PRIVATE "${dir}/f32-fma-peak-${isa}.cpp")
+    if(flags)
+      set_source_files_properties("${dir}/f32-fma-peak-${isa}.cpp" TARGET_DIRECTORY ${target}
+                                  PROPERTIES COMPILE_OPTIONS "${flags}")
+    endif()
+  endforeach()
+  target_include_directories(${target} SYSTEM PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
+endfunction()

@@ -1,6 +1,14 @@
 // fma_peak_probe(): the per-path probes by Isa (baseline code, no ISA flags).
 #include "bench/kernels/fma-peak-probes.h"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
+#include <vector>
+
 #include "kernels/isa.h"
 
 namespace dfp::kernels::bench {
@@ -19,6 +27,36 @@ FmaPeakProbe fma_peak_probe(Isa isa) {
     default: break;
   }
   return {};
+}
+
+double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
+  const FmaPeakProbe probe = fma_peak_probe(isa);
+  if (!probe.run || !isa_supported(isa) || threads < 1) return 0;
+  double best = 0;
+  std::vector<float> sink(static_cast<std::size_t>(threads));
+  for (int rep = 0; rep < reps; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::thread> ts;
+    for (int i = 0; i < threads; ++i) {
+      ts.emplace_back([&, i] { sink[std::size_t(i)] = probe.run(iters); });
+      const int cpu = std::size_t(i) < cpus.size() ? cpus[std::size_t(i)] : -1;
+      if (cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(cpu, &set);
+        // Best effort: a refused pin leaves the inherited affinity.
+        (void)pthread_setaffinity_np(ts.back().native_handle(), sizeof(set), &set);
+      }
+    }
+    for (auto& t : ts) t.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    best = std::max(best, 2.0 * double(iters) * probe.lanes * threads / s / 1e9);
+  }
+  // The checksums feed a volatile so the probes' work is not dead code.
+  volatile float keep = 0;
+  for (float v : sink) keep = keep + v;
+  (void)keep;
+  return best;
 }
 
 }  // namespace dfp::kernels::bench

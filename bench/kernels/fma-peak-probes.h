@@ -1,10 +1,12 @@
 // The fp32 FMA-peak probe of every ISA path this build compiles: one unit
 // bench/kernels/f32-fma-peak-<id>.cpp per xsimd path of kernels/isa.inc, built
 // with the path's flags (dfp_add_fma_peak_probes in bench/kernels/CMakeLists.txt).
-// bench_kernels and bench_plan read kernel and planner rates against it.
+// bench_kernels, bench_plan and dfp-bench read kernel and planner rates
+// against it.
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "kernels/kernels.h"
 
@@ -18,5 +20,15 @@ struct FmaPeakProbe {
 // The probe of `isa`; {} (run == nullptr) for a path without one here: the
 // scalar path, or one of another CPU family. The caller checks isa_supported().
 FmaPeakProbe fma_peak_probe(Isa isa);
+
+// The FMA peak of `isa` in GFLOP/s with `threads` threads running its probe
+// at once: the best of `reps` wall-clock runs of `iters` iterations per
+// thread (20M: ~3 ms on one AVX-512 core). 0 when the path has no probe here
+// or this CPU does not run it. With `cpus` (a planner's cores(): -1 = not
+// pinned), probe thread i runs on cpus[i] as the planner's member i does;
+// otherwise the threads inherit the caller's affinity (a caller pinned to
+// one CPU would get a one-CPU "2-thread" peak).
+double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus = {}, std::int64_t iters = 20'000'000,
+                       int reps = 5);
 
 }  // namespace dfp::kernels::bench

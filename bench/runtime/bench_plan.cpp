@@ -37,28 +37,6 @@ Scene g_worst, g_typical;
 double g_peaks[kernels::kIsaCount][2] = {};
 double g_peak1 = 0, g_peak2 = 0;
 
-// Peak of `isa` with `threads` threads running the probe at once (wall time);
-// 0 when the path has no probe here (scalar) or is not supported.
-double measure_peak(kernels::Isa isa, int threads) {
-  const kernels::bench::FmaPeakProbe probe = kernels::bench::fma_peak_probe(isa);
-  const auto fn = probe.run;
-  const int lanes = probe.lanes;
-  if (!fn || !kernels::isa_supported(isa)) return 0;
-  const std::int64_t iters = 20'000'000;
-  double best = 0;
-  for (int rep = 0; rep < 5; ++rep) {
-    auto t0 = std::chrono::steady_clock::now();
-    std::vector<std::thread> ts;
-    std::vector<float> sink(static_cast<std::size_t>(threads));
-    for (int i = 0; i < threads; ++i) ts.emplace_back([&, i] { sink[std::size_t(i)] = fn(iters); });
-    for (auto& t : ts) t.join();
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    benchmark::DoNotOptimize(sink.data());
-    best = std::max(best, 2.0 * double(iters) * lanes * threads / s / 1e9);
-  }
-  return best;
-}
-
 void counters(benchmark::State& st, double flops) {
   st.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
   st.counters["peak_GFLOP/s"] = g_peak2;
@@ -179,7 +157,7 @@ int main(int argc, char** argv) {
     }
   }
   for (int isa = 0; isa < kernels::kIsaCount; ++isa)
-    for (int threads : {1, 2}) g_peaks[isa][threads - 1] = measure_peak(kernels::Isa(isa), threads);
+    for (int threads : {1, 2}) g_peaks[isa][threads - 1] = kernels::bench::fma_peak_gflops(kernels::Isa(isa), threads);
   g_peak1 = g_peaks[int(kernels::active_isa())][0];
   g_peak2 = g_peaks[int(kernels::active_isa())][1];
   std::fprintf(stderr, "model %s, ISA %s, FMA peak %.1f GFLOP/s (1 thread), %.1f (2 threads)\n",

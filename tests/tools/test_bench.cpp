@@ -264,6 +264,73 @@ TEST_CASE("bench: JSON has the documented schema and parses back") {
   CHECK_FALSE(bench::compare(back, back).regression());
 }
 
+TEST_CASE("bench: the work of a phase and the fraction of the in-run FMA peak its median reaches") {
+  bench::Report r = report(1.0, 3);
+  r.meta.kernels = "generic";
+  r.meta.fma_peak_gflops = 400;
+  bench::Phase* plan = r.scenes[0].find("plan");
+  bench::Phase* den = r.scenes[0].find("denoiser");
+  REQUIRE(plan);
+  REQUIRE(den);
+  plan->samples_ms = {9, 10, 11};  // p50 10 ms
+  plan->gflop = 2.0;               // 2 GFLOP in 10 ms = 200 GFLOP/s = 0.5 of 400
+  den->gflop = 0.04;
+  CHECK(bench::peak_fraction(*plan, 400) == doctest::Approx(0.5));
+  CHECK(bench::peak_fraction(*plan, 0) == 0);                                 // no peak probed
+  CHECK(bench::peak_fraction(*r.scenes[0].find("solver"), 400) == 0);         // no counted work
+  const nlohmann::json j = nlohmann::json::parse(bench::to_json(r).dump());
+  CHECK(j.at("meta").at("kernels") == "generic");
+  CHECK(j.at("meta").at("fma_peak_gflops") == 400.0);
+  CHECK(j.at("phases").at("plan").at("gflop") == 2.0);
+  CHECK(j.at("phases").at("plan").at("peak_fraction") == 0.5);
+  CHECK(j.at("phases").at("denoiser").contains("peak_fraction"));
+  CHECK_FALSE(j.at("phases").at("solver").contains("gflop"));
+  CHECK_FALSE(j.at("phases").at("solver").contains("peak_fraction"));
+  const bench::Report back = bench::from_json(j);
+  CHECK(back.meta.kernels == "generic");
+  CHECK(back.meta.fma_peak_gflops == 400.0);
+  CHECK(back.scenes[0].find("plan")->gflop == 2.0);
+  CHECK(back.scenes[0].find("solver")->gflop == 0);
+  // The table: the peak and the kernels in the header, a GFLOP and a peak column.
+  const std::string t = bench::table(r);
+  CHECK(t.find("kernels generic  FMA peak 400.0 GFLOP/s (2 threads, probed in this run)") != std::string::npos);
+  CHECK(t.find("GFLOP   peak") != std::string::npos);
+  CHECK(t.find("   2.000   0.50") != std::string::npos);
+  // A report without them (an older tool's) reads as "not counted".
+  nlohmann::json old = j;
+  old.at("meta").erase("fma_peak_gflops");
+  old.at("phases").at("plan").erase("gflop");
+  CHECK(bench::from_json(old).meta.fma_peak_gflops == 0);
+  CHECK(bench::from_json(old).scenes[0].find("plan")->gflop == 0);
+  nlohmann::json bad = j;
+  bad.at("phases").at("plan").at("gflop") = -1.0;
+  CHECK_THROWS_WITH_AS(bench::from_json(bad, "x.json"),
+                       "x.json: scene 'worst-case': phase 'plan': gflop = -1.0: expected a number >= 0", dfp::Error);
+  bad = j;
+  bad.at("meta").at("fma_peak_gflops") = -3.0;
+  CHECK_THROWS_WITH_AS(bench::from_json(bad, "x.json"), doctest::Contains("fma_peak_gflops = -3.0: expected GFLOP/s > 0 or null"),
+                       dfp::Error);
+}
+
+TEST_CASE("bench: --kernels and --base-kernels take generated, generic or auto") {
+  const std::string dir = DFP_BINARY_DIR "/tests/tools";
+  const std::string cmd = std::string(DFP_BENCH_EXE) + " --model none.dfp --kernels fast > " + dir + "/kernels.txt 2>&1";
+  const int rc = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 2);
+  std::ifstream f(dir + "/kernels.txt");
+  std::string first;
+  std::getline(f, first);
+  CHECK(first == "dfp-bench: option --kernels 'fast': expected generated, generic or auto");
+  const std::string cmd2 = std::string(DFP_BENCH_EXE) + " --model none.dfp --base-kernels generic > " + dir + "/kernels.txt 2>&1";
+  const int rc2 = std::system(cmd2.c_str());
+  REQUIRE(WIFEXITED(rc2));
+  CHECK(WEXITSTATUS(rc2) == 2);
+  std::ifstream f2(dir + "/kernels.txt");
+  std::getline(f2, first);
+  CHECK(first == "dfp-bench: --base-kernels needs --ab");
+}
+
 TEST_CASE("bench: a report with a missing, empty or negative sample list is a named error") {
   const nlohmann::json j = bench::to_json(report(1.0, 1));
   nlohmann::json broken = j;

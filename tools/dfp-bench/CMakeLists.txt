@@ -26,6 +26,7 @@ add_library(dfp_bench_lib STATIC bench_lib.cpp gate.cpp runner.cpp)
 target_include_directories(dfp_bench_lib PUBLIC "${PROJECT_SOURCE_DIR}"
                                          PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/gen")
 target_link_libraries(dfp_bench_lib PUBLIC dfp dfp_svg dfp_stats nlohmann_json::nlohmann_json)
+dfp_add_fma_peak_probes(dfp_bench_lib)  # meta.fma_peak_gflops (kernels/CMakeLists.txt)
 
 add_executable(dfp-bench main.cpp)
 target_link_libraries(dfp-bench PRIVATE dfp_bench_lib)

@@ -52,7 +52,7 @@ std::size_t SceneRun::plans() const {
 
 void SceneRun::append_block(const SceneRun& more) {
   if (phases.empty()) {
-    for (const auto& p : more.phases) phases.push_back({p.name, {}});
+    for (const auto& p : more.phases) phases.push_back({p.name, {}, p.gflop});
   }
   for (auto& p : phases) {
     const Phase* m = more.find(p.name);
@@ -60,6 +60,12 @@ void SceneRun::append_block(const SceneRun& more) {
     p.samples_ms.insert(p.samples_ms.end(), m->samples_ms.begin(), m->samples_ms.end());
   }
   blocks.push_back(long(more.plans()));
+}
+
+double peak_fraction(const Phase& p, double peak_gflops) {
+  if (!(p.gflop > 0) || !(peak_gflops > 0) || p.samples_ms.empty()) return 0;
+  const double p50 = stats::summarize(p.samples_ms).p50;
+  return p50 > 0 ? p.gflop / (p50 * 1e-3) / peak_gflops : 0;
 }
 
 long count_misses(const SceneRun& s, double deadline_ms) {
@@ -164,7 +170,7 @@ namespace {
 // 0.1 microsecond resolution keeps the files small and loses nothing real.
 double round_ms(double v) { return std::round(v * 1e4) / 1e4; }
 
-json phase_json(const Phase& p, const SceneRun& s) {
+json phase_json(const Phase& p, const SceneRun& s, double peak_gflops) {
   const Stats st = stats::summarize(p.samples_ms);
   json j = {{"samples", st.n},         {"min_ms", round_ms(st.min)},   {"p50_ms", round_ms(st.p50)},
             {"p90_ms", round_ms(st.p90)}, {"p99_ms", round_ms(st.p99)},   {"max_ms", round_ms(st.max)},
@@ -173,6 +179,10 @@ json phase_json(const Phase& p, const SceneRun& s) {
   json samples = json::array();
   for (double v : p.samples_ms) samples.push_back(round_ms(v));
   j["samples_ms"] = std::move(samples);
+  if (p.gflop > 0) {
+    j["gflop"] = std::round(p.gflop * 1e6) / 1e6;
+    if (peak_gflops > 0) j["peak_fraction"] = std::round(peak_fraction(p, peak_gflops) * 1e4) / 1e4;
+  }
   return j;
 }
 
@@ -225,17 +235,17 @@ std::vector<long> blocks_from_json(const json& j, std::size_t plans, const std::
   return v;
 }
 
-json scene_json(const SceneRun& s) {
-  json j = {{"phases", phases_json(s)}};
+json scene_json(const SceneRun& s, double peak_gflops) {
+  json j = {{"phases", phases_json(s, peak_gflops)}};
   if (!s.blocks.empty()) j["blocks"] = s.blocks;
   return j;
 }
 
 }  // namespace
 
-json phases_json(const SceneRun& s) {
+json phases_json(const SceneRun& s, double peak_gflops) {
   json j = json::object();
-  for (const auto& p : s.phases) j[p.name] = phase_json(p, s);
+  for (const auto& p : s.phases) j[p.name] = phase_json(p, s, peak_gflops);
   return j;
 }
 
@@ -252,7 +262,12 @@ SceneRun scene_from_json(const json& phases, const std::string& name, const std:
     if (!phases.contains(k)) continue;
     const json& pj = phases.at(k);
     const std::string wp = w + ": phase '" + k + "'";
-    s.phases.push_back({k, samples_from_json(pj, wp)});
+    s.phases.push_back({k, samples_from_json(pj, wp), 0});
+    if (pj.contains("gflop")) {
+      const double g = field<double>(pj, "gflop", wp);
+      if (!std::isfinite(g) || g < 0) throw Error(wp + ": gflop = " + pj.at("gflop").dump() + ": expected a number >= 0");
+      s.phases.back().gflop = g;
+    }
     if (k == "plan" && pj.contains("deadline_misses")) s.deadline_misses = field<long>(pj, "deadline_misses", wp);
   }
   if (s.phases.empty()) throw Error(w + ": no phases");
@@ -269,6 +284,8 @@ json meta_json(const Meta& m) {
   meta["interleave"] = m.interleave_id.empty()
                            ? json(nullptr)
                            : json{{"id", m.interleave_id}, {"side", m.interleave_side}, {"order", m.interleave_order}};
+  if (!m.kernels.empty()) meta["kernels"] = m.kernels;
+  meta["fma_peak_gflops"] = m.fma_peak_gflops > 0 ? json(std::round(m.fma_peak_gflops * 10) / 10) : json(nullptr);
   return meta;
 }
 
@@ -295,6 +312,11 @@ Meta meta_from_json(const json& m, const std::string& w) {
   r.deadline_ms = m.contains("deadline_ms") && m.at("deadline_ms").is_number() ? m.at("deadline_ms").get<double>() : 0;
   if (!std::isfinite(r.deadline_ms) || r.deadline_ms < 0)
     throw Error(w + ": deadline_ms = " + m.at("deadline_ms").dump() + ": expected a time > 0 ms or null");
+  r.kernels = str("kernels", "");
+  r.fma_peak_gflops =
+      m.contains("fma_peak_gflops") && m.at("fma_peak_gflops").is_number() ? m.at("fma_peak_gflops").get<double>() : 0;
+  if (!std::isfinite(r.fma_peak_gflops) || r.fma_peak_gflops < 0)
+    throw Error(w + ": fma_peak_gflops = " + m.at("fma_peak_gflops").dump() + ": expected GFLOP/s > 0 or null");
   if (m.contains("interleave") && m.at("interleave").is_object()) {
     const json& iv = m.at("interleave");
     r.interleave_id = field<std::string>(iv, "id", w + ".interleave");
@@ -308,11 +330,12 @@ json to_json(const Report& r) {
   json meta = meta_json(r.meta);
   meta["scene"] = r.scenes.empty() ? "" : r.scenes[0].name;
   json j = {{"schema", "dfp-bench/1"}, {"meta", meta}};
-  j["phases"] = r.scenes.empty() ? json::object() : phases_json(r.scenes[0]);
+  const double peak = r.meta.fma_peak_gflops;
+  j["phases"] = r.scenes.empty() ? json::object() : phases_json(r.scenes[0], peak);
   if (!r.scenes.empty() && !r.scenes[0].blocks.empty()) j["blocks"] = r.scenes[0].blocks;
   json others = json::array();
   for (std::size_t i = 1; i < r.scenes.size(); ++i) {
-    json s = scene_json(r.scenes[i]);
+    json s = scene_json(r.scenes[i], peak);
     s["name"] = r.scenes[i].name;
     others.push_back(std::move(s));
   }
@@ -408,6 +431,13 @@ std::string meta_lines(const Meta& m) {
   std::string o = "commit " + m.commit + "  date " + m.date + "\n";
   o += "model " + m.signature + (m.model.empty() ? "" : " (" + m.model + ")") + "\n";
   o += "cpu " + m.cpu + "  isa " + m.isa + "  threads " + std::to_string(m.threads) + ", " + m.pinning + "\n";
+  if (!m.kernels.empty() || m.fma_peak_gflops > 0) {
+    o += "kernels " + (m.kernels.empty() ? std::string("not recorded") : m.kernels);
+    o += m.fma_peak_gflops > 0 ? format("  FMA peak %.1f GFLOP/s", m.fma_peak_gflops) +
+                                     " (" + std::to_string(m.threads) + " threads, probed in this run)"
+                               : std::string("  FMA peak not probed");
+    o += "\n";
+  }
   return o;
 }
 
@@ -422,13 +452,17 @@ std::string table(const Report& r) {
       o += ", deadline " + format("%g", m.deadline_ms) + " ms: " + std::to_string(s.deadline_misses) + " misses";
     o += "\n";
     char line[256];
-    std::snprintf(line, sizeof line, "  %-13s %8s %9s %9s %9s %9s %9s %9s %9s\n", "phase [ms]", "n", "min", "p50",
-                  "p90", "p99", "max", "mean", "stddev");
+    std::snprintf(line, sizeof line, "  %-13s %8s %9s %9s %9s %9s %9s %9s %9s %8s %6s\n", "phase [ms]", "n", "min",
+                  "p50", "p90", "p99", "max", "mean", "stddev", "GFLOP", "peak");
     o += line;
     for (const auto& p : s.phases) {
       const Stats st = stats::summarize(p.samples_ms);
-      std::snprintf(line, sizeof line, "  %-13s %8zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f\n", p.name.c_str(),
-                    st.n, st.min, st.p50, st.p90, st.p99, st.max, st.mean, st.stddev);
+      const double frac = peak_fraction(p, m.fma_peak_gflops);
+      const std::string gf = p.gflop > 0 ? format("%.3f", p.gflop) : "-";
+      const std::string pk = frac > 0 ? format("%.2f", frac) : "-";
+      std::snprintf(line, sizeof line, "  %-13s %8zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8s %6s\n",
+                    p.name.c_str(), st.n, st.min, st.p50, st.p90, st.p99, st.max, st.mean, st.stddev, gf.c_str(),
+                    pk.c_str());
       o += line;
     }
   }

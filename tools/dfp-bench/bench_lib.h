@@ -21,11 +21,14 @@
 //       "pinning": "pinned to CPUs 0,1" | "not pinned", "date": "2026-12-12T08:00:00Z",
 //       "runs": 1000, "warmup": 20, "steps": 10, "seed": 0,
 //       "deadline_ms": 50.0 | null, "scene": "worst-case",
-//       "interleave": null | { "id": "<run id>", "side": "base" | "head", "order": "ABBA" }
+//       "interleave": null | { "id": "<run id>", "side": "base" | "head", "order": "ABBA" },
+//       "kernels": "generated (dfp-codegen 3)" | "generic",
+//       "fma_peak_gflops": 412.3 | null   // probed in this run, for meta.threads threads
 //     },
 //     "phases": {                    // the first scene
 //       "<phase>": { "samples": n, "min_ms", "p50_ms", "p90_ms", "p99_ms", "max_ms",
-//                    "mean_ms", "stddev_ms", "samples_ms": [n numbers, in run order] },
+//                    "mean_ms", "stddev_ms", "samples_ms": [n numbers, in run order],
+//                    "gflop": 1.23, "peak_fraction": 0.61 },   // when counted (see below)
 //       ...                          // "plan" also has "deadline_misses" when meta.deadline_ms is set
 //     },
 //     "blocks": [plans per block, in run order] | absent (one run: no block structure),
@@ -36,6 +39,12 @@
 // runtime/phases.inc's in its order: a per-plan phase is one sample per plan,
 // a per-call phase ("denoiser") one sample per call (steps + 1 per plan) and
 // "<name>_sum", their sum per plan. Percentiles are tools/common/stats.h's.
+//
+// "gflop" is the floating-point work of one sample of the phase
+// (runtime/flops.h: 2 x the multiply-adds of its linear layers and
+// attention); "peak_fraction" = gflop / p50 / meta.fma_peak_gflops, the
+// fraction of the in-run FMA peak the phase's median reaches. A phase
+// without counted work (normalise, solver, stitch) has neither.
 #pragma once
 
 #include <cstdint>
@@ -78,7 +87,10 @@ using Stats = stats::Summary;
 struct Phase {
   std::string name;
   std::vector<double> samples_ms;
+  double gflop = 0;  // work per sample; 0: not counted
 };
+// gflop / p50 / peak_gflops; 0 when either is not known.
+double peak_fraction(const Phase& p, double peak_gflops);
 
 struct SceneRun {
   std::string name;
@@ -106,6 +118,8 @@ struct Meta {
   // Interleaved A/B: the run's id (the same in both sides' reports), this
   // side, and the block order. Empty id: not interleaved.
   std::string interleave_id, interleave_side, interleave_order;
+  std::string kernels;         // Planner::kernel_path(); empty: not recorded
+  double fma_peak_gflops = 0;  // the in-run FMA peak for `threads`; 0: not probed
 };
 
 struct Report {
@@ -142,8 +156,9 @@ std::string pinning_of(const Planner& planner);
 nlohmann::json meta_json(const Meta& m);
 Meta meta_from_json(const nlohmann::json& m, const std::string& what);
 nlohmann::json to_json(const Report& r);
-// The phases of one scene, {"<phase>": {"samples_ms": [...], ...}}.
-nlohmann::json phases_json(const SceneRun& s);
+// The phases of one scene, {"<phase>": {"samples_ms": [...], ...}};
+// peak_fraction per counted phase when peak_gflops > 0.
+nlohmann::json phases_json(const SceneRun& s, double peak_gflops = 0);
 // Throws dfp::Error naming the file, the scene, the phase and the field
 // when a field is missing or mistyped, a phase has no samples, a sample is
 // negative or not finite, or the blocks do not add up (`what` names the file).

@@ -33,6 +33,8 @@ Runs W warm-up plans, then N timed plans, of every scene: the worst case
   --no-worst-case     only the --scene files
   --deadline-ms X     count plans slower than X ms (and gate on them)
   --steps K --w W --seed S   sampler overrides (default: the model's)
+  --kernels K         generated | generic | auto (default auto: the generated
+                      set when this build has one for the model)
   --json out.json     every sample and the summary (schema in docs/benchmarking.md)
   --csv out.csv       one row per scene and phase
   --svg out.svg       percentile plot per phase (comparing: base dashed, the verdict)
@@ -42,6 +44,7 @@ Interleaved A/B (base and head in the same minutes; no --base-*: A/A, the noise 
   --ab                run base and head alternately, one block each, and compare
   --base-model F      the base side's model file (default: --model)
   --base-bin F        the base side's dfp-bench, another build (default: this one)
+  --base-kernels K    the base side's --kernels (generic vs generated in one run)
   --head-bin F        the head side's dfp-bench (default: this one)
   --block-runs K      timed plans per block (default 10; --runs / K rounds)
   --base-json F       write the base side's report too (--json is the head's)
@@ -78,6 +81,13 @@ std::vector<std::string> scene_args(int argc, char** argv) {
   return v;
 }
 
+dfp::KernelPath kernel_path(const std::string& v, const char* option) {
+  if (v == "auto") return dfp::KernelPath::automatic;
+  if (v == "generic") return dfp::KernelPath::generic;
+  if (v == "generated") return dfp::KernelPath::generated;
+  throw std::invalid_argument(std::string("option --") + option + " '" + v + "': expected generated, generic or auto");
+}
+
 dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** argv) {
   dfp::bench::RunOptions r;
   r.model = a.get("model");
@@ -89,6 +99,7 @@ dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** arg
   r.seed = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
   if (a.has("steps")) r.steps = int(a.integer("steps", 10, 1, 1000));
   if (a.has("w")) r.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
+  r.kernels = kernel_path(a.get("kernels", "auto"), "kernels");
   if (!r.worst_case && r.scenes.empty())
     throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
   return r;
@@ -122,7 +133,7 @@ int main(int argc, char** argv) {
             "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "tail-threshold",
             "misses-threshold", "confidence", "resamples", "min-delta-ms", "report", "gate", "ab", "base-model",
             "base-bin", "head-bin", "block-runs", "base-json", "serve", "allow-mismatch", "verdict-json", "markdown",
-            "list-phases"});
+            "list-phases", "kernels", "base-kernels"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     if (a.has("list-phases")) {
       for (const auto& p : bench::kPhaseInfo)
@@ -150,7 +161,7 @@ int main(int argc, char** argv) {
       co.gate_given = true;
     }
     const bool ab = a.has("ab");
-    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json"})
+    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json", "base-kernels"})
       if (a.has(f) && !ab) throw std::invalid_argument(std::string("--") + f + " needs --ab");
     if (ab && (a.has("compare") || a.has("report")))
       throw std::invalid_argument("--ab compares its own two sides: no --compare or --report");
@@ -175,6 +186,7 @@ int main(int argc, char** argv) {
       bench::Side head{a.get("head-bin", self), run_options(a, argc, argv)};
       bench::Side base_side = {a.get("base-bin", self), head.run};
       base_side.run.model = a.get("base-model", head.run.model);
+      if (a.has("base-kernels")) base_side.run.kernels = kernel_path(a.get("base-kernels"), "base-kernels");
       std::tie(base, report) = bench::run_interleaved(base_side, head, io);
       have_base = true;
       if (a.has("base-json")) bench::save_json(base, a.get("base-json"));

@@ -11,8 +11,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "bench/kernels/fma-peak-probes.h"
 #include "kernels/kernels.h"
 #include "model/io/error.h"
+#include "runtime/flops.h"
 
 namespace dfp::bench {
 
@@ -38,6 +40,7 @@ std::vector<std::string> RunOptions::flags() const {
   if (steps) f.insert(f.end(), {"--steps", std::to_string(*steps)});
   if (cfg_weight) f.insert(f.end(), {"--w", format("%.9g", double(*cfg_weight))});
   if (!worst_case) f.push_back("--no-worst-case");
+  if (kernels != KernelPath::automatic) f.insert(f.end(), {"--kernels", kernels == KernelPath::generic ? "generic" : "generated"});
   for (const auto& s : scenes) f.insert(f.end(), {"--scene", s});
   return f;
 }
@@ -64,7 +67,9 @@ Bench::Bench(const RunOptions& o) : o_(o) {
   po.pin = o.pin;
   po.pin_caller = o.pin;  // the measuring thread too, as the stored baselines ran
   po.cores = o.cores;
+  po.kernels = o.kernels;
   planner_ = std::make_unique<Planner>(model_, po);
+  peak_gflops_ = kernels::bench::fma_peak_gflops(kernels::active_isa(), planner_->threads(), planner_->cores());
   opt_.seed = o.seed;
   opt_.steps = o.steps;
   opt_.cfg_weight = o.cfg_weight;
@@ -84,6 +89,8 @@ Meta Bench::meta() const {
   m.isa = kernels::isa_name(kernels::active_isa());
   m.threads = planner_->threads();
   m.pinning = pinning_of(*planner_);
+  m.kernels = planner_->kernel_path();
+  m.fma_peak_gflops = peak_gflops_;
   m.date = utc_now();
   m.steps = opt_.steps.value_or(c.sampler.steps);
   m.seed = opt_.seed;
@@ -104,7 +111,19 @@ SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Prog
     rec.add(times_, std::chrono::duration<double, std::milli>(t1 - t0).count());
     if (progress && done) progress->update(names_[scene], ++*done);
   }
-  return rec.finish(deadline_ms);
+  SceneRun r = rec.finish(deadline_ms);
+  // The work of each phase (runtime/flops.h; its fields are the phases' names).
+  const PhaseFlops f = plan_flops(model_->config(), s, opt_);
+  for (Phase& p : r.phases) {
+    if (p.name == "plan") p.gflop = f.plan() / 1e9;
+#define DFP_PLAN_PHASE(ph, what) \
+  if (p.name == #ph) p.gflop = f.ph / 1e9;
+#define DFP_CALL_PHASE(ph, what)                    \
+  if (p.name == #ph) p.gflop = f.ph / 1e9;          \
+  if (p.name == #ph "_sum") p.gflop = f.calls * f.ph / 1e9;
+#include "runtime/phases.inc"
+  }
+  return r;
 }
 
 // ---- serving a coordinator -----------------------------------------------------------
@@ -147,9 +166,12 @@ int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
         put_line(out, {{"ok", true}});
       } else {
         const SceneRun r = bench.run(std::size_t(scene), n, 0);
-        json samples = json::object();
-        for (const auto& p : r.phases) samples[p.name] = p.samples_ms;
-        put_line(out, {{"samples", samples}});
+        json samples = json::object(), gflop = json::object();
+        for (const auto& p : r.phases) {
+          samples[p.name] = p.samples_ms;
+          if (p.gflop > 0) gflop[p.name] = p.gflop;
+        }
+        put_line(out, {{"samples", samples}, {"gflop", gflop}});
       }
     }
     return 0;
@@ -230,7 +252,10 @@ class Child {
 SceneRun block_from_json(const json& j, const std::string& scene, const std::string& what) {
   if (!j.contains("samples") || !j.at("samples").is_object()) throw Error(what + ": an answer without samples");
   json phases = json::object();
-  for (const auto& [k, v] : j.at("samples").items()) phases[k] = {{"samples_ms", v}};
+  for (const auto& [k, v] : j.at("samples").items()) {
+    phases[k] = {{"samples_ms", v}};
+    if (j.contains("gflop") && j.at("gflop").is_object() && j.at("gflop").contains(k)) phases[k]["gflop"] = j.at("gflop").at(k);
+  }
   return scene_from_json(phases, scene, what);
 }
 

@@ -29,6 +29,7 @@ struct RunOptions {
   std::optional<int> steps;
   std::optional<float> cfg_weight;
   std::uint64_t seed = 0;
+  KernelPath kernels = KernelPath::automatic;  // --kernels generic|generated
   // The same as dfp-bench flags, for a child: "--model", m, "--threads", ...
   std::vector<std::string> flags() const;
 };
@@ -38,7 +39,9 @@ class Bench {
  public:
   explicit Bench(const RunOptions& o);
   ~Bench();
-  // The facts of this side (runs, warm-up and deadline left to the caller).
+  // The facts of this side (runs, warm-up and deadline left to the caller),
+  // with the FMA peak of the planner's ISA path and thread count, probed
+  // when the Bench was made.
   Meta meta() const;
   const std::vector<std::string>& scene_names() const { return names_; }
   void warmup(std::size_t scene, long plans);
@@ -53,6 +56,7 @@ class Bench {
   std::vector<Scene> scenes_;
   std::vector<std::string> names_;
   PlanOptions opt_;
+  double peak_gflops_ = 0;
   PhaseTimes times_;
   Plan plan_;
 };
