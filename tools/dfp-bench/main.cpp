@@ -193,6 +193,7 @@ int main(int argc, char** argv) {
     } else {
       if (!a.has("model")) throw std::invalid_argument("missing --model (or --report)");
       bench::Bench b(run_options(a, argc, argv));
+      b.probe_peak();
       report.meta = b.meta();
       report.meta.runs = runs;
       report.meta.warmup = warmup;

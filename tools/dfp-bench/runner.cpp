@@ -69,7 +69,6 @@ Bench::Bench(const RunOptions& o) : o_(o) {
   po.cores = o.cores;
   po.kernels = o.kernels;
   planner_ = std::make_unique<Planner>(model_, po);
-  peak_gflops_ = kernels::bench::fma_peak_gflops(kernels::active_isa(), planner_->threads(), planner_->cores());
   opt_.seed = o.seed;
   opt_.steps = o.steps;
   opt_.cfg_weight = o.cfg_weight;
@@ -95,6 +94,11 @@ Meta Bench::meta() const {
   m.steps = opt_.steps.value_or(c.sampler.steps);
   m.seed = opt_.seed;
   return m;
+}
+
+double Bench::probe_peak() {
+  peak_gflops_ = kernels::bench::fma_peak_gflops(kernels::active_isa(), planner_->threads(), planner_->cores());
+  return peak_gflops_;
 }
 
 void Bench::warmup(std::size_t scene, long plans) {
@@ -159,9 +163,11 @@ int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
       cmd >> verb >> scene >> n;
       if (verb.empty()) continue;
       if (!cmd || scene < 0 || std::size_t(scene) >= bench.scene_names().size() || n < 1 ||
-          (verb != "warmup" && verb != "run"))
+          (verb != "warmup" && verb != "run" && verb != "peak"))
         throw Error("--serve: bad command '" + line + "'");
-      if (verb == "warmup") {
+      if (verb == "peak") {
+        put_line(out, {{"fma_peak_gflops", bench.probe_peak()}});
+      } else if (verb == "warmup") {
         bench.warmup(std::size_t(scene), n);
         put_line(out, {{"ok", true}});
       } else {
@@ -274,6 +280,12 @@ std::pair<Report, Report> run_interleaved(const Side& base_side, const Side& hea
     names[s] = hello.at("scenes").get<std::vector<std::string>>();
   }
   if (names[0] != names[1]) throw Error("base and head have different scenes");
+  // The FMA peak, one side at a time (two probes at once would halve each).
+  for (int s = 0; s < 2; ++s) {
+    const json a = sides[s]->ask("peak 0 1");
+    if (a.contains("fma_peak_gflops") && a.at("fma_peak_gflops").is_number())
+      reports[s].meta.fma_peak_gflops = a.at("fma_peak_gflops").get<double>();
+  }
   const std::string id = utc_now() + "/" + std::to_string(getpid());
   for (int s = 0; s < 2; ++s) {
     Meta& m = reports[s].meta;

@@ -40,9 +40,12 @@ class Bench {
   explicit Bench(const RunOptions& o);
   ~Bench();
   // The facts of this side (runs, warm-up and deadline left to the caller),
-  // with the FMA peak of the planner's ISA path and thread count, probed
-  // when the Bench was made.
+  // with the FMA peak of probe_peak() (0 before it).
   Meta meta() const;
+  // Probes the FMA peak of the planner's ISA path on its CPUs and thread
+  // count (bench/kernels/fma-peak-probes.h); the caller makes sure nothing
+  // else of its own runs meanwhile (--ab probes one side at a time).
+  double probe_peak();
   const std::vector<std::string>& scene_names() const { return names_; }
   void warmup(std::size_t scene, long plans);
   // `plans` timed plans of one scene.
@@ -65,6 +68,7 @@ class Bench {
 // answers the coordinator's commands on `in`, one JSON line each, until
 // end of input. Returns the exit status. Protocol (docs/benchmarking.md):
 //   -> {"meta": {...}, "scenes": ["worst-case", ...]}
+//   <- "peak 0 1"     -> {"fma_peak_gflops": 412.3}
 //   <- "warmup S N"   -> {"ok": true}
 //   <- "run S N"      -> {"samples": {"plan": [...], "normalise": [...], ...}}
 //   on failure        -> {"error": "..."} and exit status 2
