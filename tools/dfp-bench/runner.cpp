@@ -155,7 +155,9 @@ void put_line(std::FILE* out, const json& j) {
 int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
   try {
     Bench bench(o);
-    put_line(out, {{"meta", meta_json(bench.meta())}, {"scenes", bench.scene_names()}});
+    put_line(out, {{"meta", meta_json(bench.meta())},
+                   {"scenes", bench.scene_names()},
+                   {"commands", {"warmup", "run", "peak"}}});
     for (std::string line; read_line(in, line);) {
       std::istringstream cmd(line);
       std::string verb;
@@ -274,14 +276,19 @@ std::pair<Report, Report> run_interleaved(const Side& base_side, const Side& hea
   Child* sides[2] = {&base, &head};
   Report reports[2];
   std::vector<std::string> names[2];
+  bool knows_peak[2] = {false, false};
   for (int s = 0; s < 2; ++s) {
     const json hello = sides[s]->ask("");
     reports[s].meta = meta_from_json(hello.at("meta"), sides[s]->label() + " hello");
     names[s] = hello.at("scenes").get<std::vector<std::string>>();
+    // A dfp-bench from before "peak" has no "commands": its peak stays unknown.
+    if (hello.contains("commands") && hello.at("commands").is_array())
+      for (const auto& cmd : hello.at("commands")) knows_peak[s] = knows_peak[s] || cmd == "peak";
   }
   if (names[0] != names[1]) throw Error("base and head have different scenes");
   // The FMA peak, one side at a time (two probes at once would halve each).
   for (int s = 0; s < 2; ++s) {
+    if (!knows_peak[s]) continue;
     const json a = sides[s]->ask("peak 0 1");
     if (a.contains("fma_peak_gflops") && a.at("fma_peak_gflops").is_number())
       reports[s].meta.fma_peak_gflops = a.at("fma_peak_gflops").get<double>();

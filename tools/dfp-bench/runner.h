@@ -67,8 +67,8 @@ class Bench {
 // dfp-bench --serve: builds a Bench from `o`, writes a hello line and then
 // answers the coordinator's commands on `in`, one JSON line each, until
 // end of input. Returns the exit status. Protocol (docs/benchmarking.md):
-//   -> {"meta": {...}, "scenes": ["worst-case", ...]}
-//   <- "peak 0 1"     -> {"fma_peak_gflops": 412.3}
+//   -> {"meta": {...}, "scenes": ["worst-case", ...], "commands": ["warmup", "run", "peak"]}
+//   <- "peak 0 1"     -> {"fma_peak_gflops": 412.3}   (only to a side whose hello lists it)
 //   <- "warmup S N"   -> {"ok": true}
 //   <- "run S N"      -> {"samples": {"plan": [...], "normalise": [...], ...}}
 //   on failure        -> {"error": "..."} and exit status 2
