@@ -34,12 +34,12 @@ print_timings() {
 }
 trap print_timings EXIT
 
-step "build (asan-ubsan preset: gcc -fsanitize=address,undefined, -O1 -g, build/asan)"
+step "build (asan-ubsan preset: gcc -fsanitize=address,undefined, -O1 -g1, build/asan)"
 cmake --preset asan-ubsan >/dev/null
 cmake --build --preset asan-ubsan -j"$jobs"
 step "unit, golden and tool tests under ASan + UBSan"
 ctest --preset asan-ubsan
-step "build (tsan preset: gcc -fsanitize=thread, -O1 -g, build/tsan; the tests that run 2 threads)"
+step "build (tsan preset: gcc -fsanitize=thread, -O1 -g1, build/tsan; the tests that run 2 threads)"
 cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j"$jobs"
 step "thread team, golden/determinism, generated-block and dfp-batch tests under TSan"
