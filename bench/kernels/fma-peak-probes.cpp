@@ -32,6 +32,22 @@ FmaPeakProbe fma_peak_probe(Isa isa) {
 double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
   const FmaPeakProbe probe = fma_peak_probe(isa);
   if (!probe.run || !isa_supported(isa) || threads < 1) return 0;
+  if (iters <= 0) {
+    // Warm the unit up for 10 ms first (wide vector units come up to speed
+    // after a first burst), timing each short run; size the runs from the last.
+    constexpr std::int64_t kFirst = 200'000;
+    const auto start = std::chrono::steady_clock::now();
+    double s = 0;
+    volatile float first = 0;
+    do {
+      const auto t0 = std::chrono::steady_clock::now();
+      first = first + probe.run(kFirst);
+      const auto t1 = std::chrono::steady_clock::now();
+      s = std::chrono::duration<double>(t1 - t0).count();
+      if (std::chrono::duration<double>(t1 - start).count() > 10e-3) break;
+    } while (true);
+    iters = std::clamp<std::int64_t>(std::int64_t(double(kFirst) * 3e-3 / std::max(s, 1e-9)), kFirst, 20'000'000);
+  }
   double best = 0;
   std::vector<float> sink(static_cast<std::size_t>(threads));
   for (int rep = 0; rep < reps; ++rep) {

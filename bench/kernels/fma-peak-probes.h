@@ -23,12 +23,14 @@ FmaPeakProbe fma_peak_probe(Isa isa);
 
 // The FMA peak of `isa` in GFLOP/s with `threads` threads running its probe
 // at once: the best of `reps` wall-clock runs of `iters` iterations per
-// thread (20M: ~3 ms on one AVX-512 core). 0 when the path has no probe here
+// thread; iters 0 (the default) sizes the runs to about 3 ms each from a
+// short first run (20M iterations on one AVX-512 core; far fewer in a
+// sanitizer build, where the probe runs a hundred times slower). 0 when the path has no probe here
 // or this CPU does not run it. With `cpus` (a planner's cores(): -1 = not
 // pinned), probe thread i runs on cpus[i] as the planner's member i does;
 // otherwise the threads inherit the caller's affinity (a caller pinned to
 // one CPU would get a one-CPU "2-thread" peak).
-double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus = {}, std::int64_t iters = 20'000'000,
+double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus = {}, std::int64_t iters = 0,
                        int reps = 5);
 
 }  // namespace dfp::kernels::bench
