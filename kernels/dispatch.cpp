@@ -263,8 +263,12 @@ void linear(const LinearArgs& a) {
         int j = i + 1;
         while (j < r1 && nm.rowt[j] == nm.rowt[i]) ++j;
         const float* row = nm.table + std::size_t(nm.rowt[i]) * nm.table_ld + nm.shift;
-        layernorm(j - i, k, a.x + std::size_t(i) * a.ldx, a.ldx, nm.gamma, nm.beta, 1e-5f, row, row + k, 0,
-                  tile + std::size_t(i - r0) * k, k);
+        if (nm.table_affine)
+          layernorm(j - i, k, a.x + std::size_t(i) * a.ldx, a.ldx, row, row + k, 1e-5f, nullptr, nullptr, 0,
+                    tile + std::size_t(i - r0) * k, k);
+        else
+          layernorm(j - i, k, a.x + std::size_t(i) * a.ldx, a.ldx, nm.gamma, nm.beta, 1e-5f, row, row + k, 0,
+                    tile + std::size_t(i - r0) * k, k);
         i = j;
       }
     }

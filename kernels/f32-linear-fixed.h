@@ -169,11 +169,17 @@ DFP_INLINE const float* a_side(const LinearArgs& g, int r0, float* tile) {
       }
       const float* xi = x + std::size_t(i) * g.ldx;
       float* ti = tile + i * K;
+      // A table_affine row is the LayerNorm's gamma and beta (no "1 +").
+      const bool affine = sh && nm.table_affine;
+      const float* gamma = affine ? sh : nm.gamma;
+      const float* beta = affine ? sh + K : nm.beta;
+      const float* shift = affine ? nullptr : sh;
+      const float* scale = sh && !affine ? sh + K : nullptr;
       if (same == 4) {
-        layernorm_detail::rows<A, 4>(K, xi, g.ldx, nm.gamma, nm.beta, 1e-5f, sh, sh ? sh + K : nullptr, 0, ti, K);
+        layernorm_detail::rows<A, 4>(K, xi, g.ldx, gamma, beta, 1e-5f, shift, scale, 0, ti, K);
       } else {
         same = 1;
-        layernorm_detail::rows<A, 1>(K, xi, g.ldx, nm.gamma, nm.beta, 1e-5f, sh, sh ? sh + K : nullptr, 0, ti, K);
+        layernorm_detail::rows<A, 1>(K, xi, g.ldx, gamma, beta, 1e-5f, shift, scale, 0, ti, K);
       }
       i += same;
     }

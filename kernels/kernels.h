@@ -127,6 +127,11 @@ struct RowNorm {
   int table_ld = 0;
   int shift = 0;
   const int* rowt = nullptr;     // indexed from row 0 of x
+  // With a table: its row holds gamma at `shift` and beta at `shift + K`
+  // instead, the LayerNorm's own gamma/beta are not used, and a row is
+  // LN(x) * gamma + beta with no "1 +" (Flow Planner's adaptive LayerNorm,
+  // FLOW_PLANNER.md 4.3; the bits of layernorm() with that gamma and beta).
+  bool table_affine = false;
 };
 struct LinearArgs {
   int m = 0;

@@ -6,7 +6,8 @@
 // and the generic sets agree exactly). Rows known only at run time are tried
 // at 1, MR - 1, MR and 2 MR + 3; the head-group column ranges the blocks use;
 // rows with their own adaLN table rows; a strided A side; the gate shared by
-// every row (ldg 0). Output rows carry sentinels past the last column.
+// every row (ldg 0); table rows that are a LayerNorm's gamma and beta
+// (RowNorm::table_affine). Output rows carry sentinels past the last column.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -27,6 +28,7 @@ namespace {
 struct Case {
   int m, ldx, ranges, n0, n1, stride;
   bool modulated, shared_gate;
+  bool affine = false;  // the table rows are gamma, beta (RowNorm::table_affine)
 };
 
 std::vector<Case> cases_of(const test::GenLinear& g, int lanes) {
@@ -37,6 +39,7 @@ std::vector<Case> cases_of(const test::GenLinear& g, int lanes) {
   for (int m : ms) {
     out.push_back({m, g.k, 1, 0, g.n, 0, false, false});
     if (g.ldb == 0) out.push_back({m, g.k + 3, 1, 0, g.n, 0, g.a == kernels::ASide::layernorm, g.store == kernels::Store::gated});
+    if (g.a == kernels::ASide::layernorm) out.push_back({m, g.k, 1, 0, g.n, 0, true, false, true});
     if (g.n >= 3 * lanes) out.push_back({m, g.k, 1, lanes, g.n - lanes, 0, false, false});
     if (g.n % 3 == 0 && (g.n / 3) % lanes == 0 && g.n / 3 >= 2 * lanes)  // a head group of Q, K and V
       out.push_back({m, g.k, 3, lanes, g.n / 3, g.n / 3, g.a == kernels::ASide::layernorm, false});
@@ -75,6 +78,7 @@ void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng
   for (int r = 0; r < m; ++r) rowt[std::size_t(r)] = (r / 2) % 3;
   kernels::RowNorm norm{gamma.data(), beta.data()};
   if (cs.modulated) norm.table = table.data(), norm.table_ld = 3 * K, norm.shift = K, norm.rowt = rowt.data();
+  norm.table_affine = cs.affine;
   std::vector<float> gate(std::size_t(m) * N);
   rng.fill(gate, gate.size(), -2, 2);
   kernels::LinearArgs a;
@@ -109,8 +113,11 @@ void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng
       continue;
     }
     const float* row = cs.modulated ? table.data() + std::size_t(rowt[std::size_t(r)]) * 3 * K + K : nullptr;
-    kernels::ref::layernorm(1, K, xr, K, gamma.data(), beta.data(), 1e-5f, row, row ? row + K : nullptr, 0,
-                            an.data() + std::size_t(r) * K, K);
+    if (cs.affine)
+      kernels::ref::layernorm(1, K, xr, K, row, row + K, 1e-5f, nullptr, nullptr, 0, an.data() + std::size_t(r) * K, K);
+    else
+      kernels::ref::layernorm(1, K, xr, K, gamma.data(), beta.data(), 1e-5f, row, row ? row + K : nullptr, 0,
+                              an.data() + std::size_t(r) * K, K);
   }
   std::vector<float> want = y0;
   kernels::Epilogue e = a.e;

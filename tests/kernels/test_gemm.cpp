@@ -316,3 +316,61 @@ TEST_CASE("gemm: a right operand not padded to packed_ld (ldw = N, N + 3) is rea
 }
 
 }  // namespace dfp::kernels::test
+
+namespace dfp::kernels::test {
+
+// linear() with a LayerNorm'd A side whose table rows are gamma and beta
+// (RowNorm::table_affine: LN(x) * gamma + beta, no "1 +"): bit for bit
+// layernorm() with that gamma and beta, then gemm(); and within the GEMM's
+// bound of the fp64 reference of the same LayerNorm and product.
+TEST_CASE("linear: an A side LayerNorm'd with a table row's gamma and beta (table_affine) vs layernorm + gemm and the fp64 reference") {
+  for_each_isa([&](Isa) {
+    Rng rng(23);
+    Mismatches mm;
+    std::size_t diff = 0;
+    for (Shape s : {Shape{1, 48, 144}, {9, 80, 240}, {21, 48, 32}, {13, 17, 20}, {40, 192, 48}}) {
+      const int m = s.m, K = s.k, N = s.n, ld = 2 * K + 5;
+      std::vector<float> x(std::size_t(m) * K), w(std::size_t(N) * K), bias(std::size_t(N)), table(std::size_t(3) * ld);
+      rng.fill(x, x.size(), -2, 2);
+      rng.fill(w, w.size(), -0.3f, 0.3f);
+      rng.fill(bias, bias.size(), -1, 1);
+      rng.fill(table, table.size(), -1.5f, 1.5f);
+      std::vector<float> wt(packed_size(N, K));
+      pack_linear(w.data(), N, K, wt.data());
+      std::vector<int> rowt(std::size_t(m));
+      for (int r = 0; r < m; ++r) rowt[std::size_t(r)] = (r / 3) % 3;  // runs of rows sharing a table row
+      RowNorm norm;
+      norm.table = table.data(), norm.table_ld = ld, norm.shift = 3, norm.rowt = rowt.data(), norm.table_affine = true;
+      LinearArgs a;
+      a.m = m, a.x = x.data(), a.ldx = K, a.norm = &norm, a.w = panels(wt.data(), bias.data(), K, N);
+      a.e.act = Act::gelu_erf;
+      std::vector<float> got(std::size_t(m) * N), want(std::size_t(m) * N), an(std::size_t(m) * K), ref_an(std::size_t(m) * K);
+      a.y = got.data(), a.ldy = N, a.n0 = 0, a.n1 = N;
+      linear(a);
+      for (int r = 0; r < m; ++r) {
+        const float* row = table.data() + std::size_t(rowt[std::size_t(r)]) * ld + 3;
+        layernorm(1, K, x.data() + std::size_t(r) * K, K, row, row + K, 1e-5f, nullptr, nullptr, 0,
+                  an.data() + std::size_t(r) * K, K);
+        ref::layernorm(1, K, x.data() + std::size_t(r) * K, K, row, row + K, 1e-5f, nullptr, nullptr, 0,
+                       ref_an.data() + std::size_t(r) * K, K);
+      }
+      std::vector<float> composed(std::size_t(m) * N);
+      gemm(m, an.data(), K, a.w, a.e, composed.data(), N, 0, N);
+      for (std::size_t i = 0; i < got.size(); ++i) diff += bits_of(got[i]) != bits_of(composed[i]);
+      ref::linear(m, ref_an.data(), K, w.data(), N, K, bias.data(), a.e, want.data(), N);
+      for (int r = 0; r < m; ++r)
+        for (int c = 0; c < N; ++c) {
+          // The normalised row has values of order |gamma| / std + |beta|; the
+          // sum of K products errs by about K roundings of its magnitude.
+          double mag = 1.0;
+          for (int k = 0; k < K; ++k) mag += std::fabs(double(ref_an[std::size_t(r) * K + k]) * w[std::size_t(c) * K + k]);
+          const std::size_t i = std::size_t(r) * N + c;
+          mm.check(got[i], want[i], 1.13 * (K + 8) * kEps * mag + 1e-6, "M=" + std::to_string(m) + " K=" + std::to_string(K));
+        }
+    }
+    CHECK(diff == 0);
+    DFP_CHECK_MISMATCHES(mm);
+  });
+}
+
+}  // namespace dfp::kernels::test
