@@ -37,6 +37,7 @@ if(NOT TARGET libzip::zip)
   add_library(libzip::zip ALIAS PkgConfig::LIBZIP)
 endif()
 find_package(Threads REQUIRED)
+find_package(yaml-cpp REQUIRED)  # Flow Planner's .hydra/config.yaml (model/fp_config.cpp)
 
 add_subdirectory(schema)
 add_subdirectory(kernels)

@@ -10,7 +10,7 @@
 # It links dfp_model (sizes, graph, the model file's reader), not the dfp
 # library: that would make the generator depend on its own output.
 add_executable(dfp-codegen main.cpp template.cpp)
-target_link_libraries(dfp-codegen PRIVATE dfp_model)
+target_link_libraries(dfp-codegen PRIVATE dfp_model dfp_fp_config)
 target_include_directories(dfp-codegen PRIVATE "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(dfp-codegen PRIVATE DFP_CODEGEN_TEMPLATES="${CMAKE_CURRENT_SOURCE_DIR}/templates")
 

@@ -7,13 +7,14 @@
 #include <sstream>
 #include <string_view>
 
+#include "model/flow_planner.h"
 #include "model/io/error.h"
 #include "model/io/json.h"
 #include "model/values.h"
 
 namespace dfp {
 
-const char* arch_name(Arch a) { return a == Arch::dfp ? "dfp" : "dp"; }
+const char* arch_name(Arch a) { return a == Arch::dfp ? "dfp" : a == Arch::dp ? "dp" : "fp"; }
 
 namespace {
 
@@ -23,6 +24,23 @@ constexpr SizeField kSizes[] = {
 #define DFP_SIZE(name, dflt, min, max, arch, sig, sig_add) {#name, &Config::name, dflt, min, max, SizeArch::arch, sig, sig_add},
 #include "model/sizes.inc"
 };
+
+// Flow Planner: the chunks tile the 80 future points (FLOW_PLANNER.md 1).
+void check_fp_sizes(const Config& c) {
+  if (c.future_len != kFpFutureLen)
+    fail("future_len = " + std::to_string(c.future_len) + ": expected " + std::to_string(kFpFutureLen) +
+         " (Flow Planner's encoder counts its chunk tokens with the code default 80)");
+  if (c.action_overlap >= c.action_len)
+    fail("action_overlap = " + std::to_string(c.action_overlap) + ": expected 0 .. action_len - 1 = " +
+         std::to_string(c.action_len - 1));
+  const int stride = c.action_len - c.action_overlap;
+  if (c.future_len < c.action_len || (c.future_len - c.action_overlap) % stride != 0)
+    fail("future_len = " + std::to_string(c.future_len) + " does not divide into chunks: (future_len - action_overlap) = " +
+         std::to_string(c.future_len - c.action_overlap) + " is not a positive multiple of action_len - action_overlap = " +
+         std::to_string(stride));
+  if (c.sampler.cfg_neighbor_num < 0 || c.sampler.cfg_neighbor_num > 1024)
+    fail("cfg_neighbor_num = " + std::to_string(c.sampler.cfg_neighbor_num) + ": expected 0 .. 1024");
+}
 
 // The sizes part of Config::validate(), which parse_args_json also runs before
 // it sizes anything (the state normalisers) by them. Every size is bounded
@@ -53,6 +71,8 @@ void check_sizes(const Config& c) {
       fail("future_len = " + std::to_string(c.future_len) + " does not divide into chunks: (future_len - chunk_len) = " +
            std::to_string(c.future_len - c.chunk_len) + " is not a non-negative multiple of chunk_stride = " +
            std::to_string(c.chunk_stride));
+  } else if (c.arch == Arch::fp) {
+    check_fp_sizes(c);
   } else {
     if (c.predicted_neighbor_num > c.agent_num)
       fail("predicted_neighbor_num = " + std::to_string(c.predicted_neighbor_num) + ": expected 0 .. agent_num = " +
@@ -67,9 +87,10 @@ void Config::validate() const {
   if (const std::uint64_t bytes = weight_bytes(*this); bytes > kMaxWeightBytes)
     fail("the weights of these sizes need " + std::to_string(bytes) + " bytes: expected at most " +
          std::to_string(kMaxWeightBytes) + " (a model file is one FlatBuffers buffer, under 2 GiB)");
-  if (arch == Arch::dfp) {
+  if (arch != Arch::dp) {
     if (state_normalizer.size() != 1)
-      fail("dfp: expected 1 state normaliser (ego), got " + std::to_string(state_normalizer.size()));
+      fail(std::string(arch_name(arch)) + ": expected 1 state normaliser (ego), got " +
+           std::to_string(state_normalizer.size()));
   } else {
     if (int(state_normalizer.size()) != dp_agents())
       fail("dp: expected " + std::to_string(dp_agents()) + " state normalisers (1 + predicted_neighbor_num), got " +
@@ -137,6 +158,13 @@ const SizeField* find_size(std::string_view name) {
 }
 
 ObservationKeys observation_keys(Arch a) {
+  // Flow Planner reads no ego key (the current state is not a token).
+  static constexpr ObservationKey fp[] = {
+      {"neighbor_agents_past", kAgentFeatures, true}, {"static_objects", kStaticFeatures, true},
+      {"lanes", kLaneFeatures, true},                 {"lanes_speed_limit", 1, true},
+      {"lanes_has_speed_limit", 1, false},            {"route_lanes", kLaneFeatures, true},
+  };
+  if (a == Arch::fp) return ObservationKeys{fp, std::size(fp)};
   static constexpr ObservationKey k[] = {
       {"ego_current_state", kEgoFeatures, true}, {"neighbor_agents_past", kAgentFeatures, true},
       {"static_objects", kStaticFeatures, true}, {"lanes", kLaneFeatures, true},
@@ -218,6 +246,9 @@ Config parse_args_json(const std::string& text, const std::string& name) {
     c.arch = Arch::dfp;
   else if (arch == "dp")
     c.arch = Arch::dp;
+  else if (arch == "fp")
+    fail(name + ": architecture 'fp' (Flow Planner) takes its sizes from the run's .hydra/config.yaml, not an "
+                "args.json (dfp-export --config config.yaml)");
   else
     fail(name + ": unknown architecture '" + arch + "' (expected 'dfp' or 'dp')");
 
@@ -336,7 +367,21 @@ std::uint64_t weight_bytes(const Config& c) {
   return bytes;
 }
 
+Config default_config(Arch a) {
+  Config c;
+  c.arch = a;
+  if (a == Arch::dfp) c.predicted_neighbor_num = 0;
+  if (a == Arch::fp) {
+    c.hidden_dim = 256, c.num_heads = 8, c.decoder_depth = 4;
+    c.sampler.steps = 4;
+    c.sampler.cfg_weight = 1.8f;
+    c.sampler.init_noise_std = 1.0f;
+  }
+  return c;
+}
+
 std::vector<TensorSpec> expected_tensors(const Config& c) {
+  if (c.arch == Arch::fp) return fp_expected_tensors(c);
   SpecList s;
   const int D = c.hidden_dim;
   const std::string E = "encoder.encoder.";

@@ -30,7 +30,18 @@ Weights weights_from_state_dict(const Config& c, const io::TensorMap& sd, const 
                                 std::vector<std::string>* ignored) {
   // DP builds the route encoder's token projection with lane_len where
   // route_len belongs; say so precisely when the checkpoint disagrees.
-  const std::string route = "decoder.decoder.dit.route_encoder.token_pre_project.fc1.weight";
+  const std::string route = c.arch == Arch::fp ? "model_encoder.route_encoder.token_pre_project.fc1.weight"
+                                               : "decoder.decoder.dit.route_encoder.token_pre_project.fc1.weight";
+  // Flow Planner's distance bias has one tau per key token and head: its
+  // rows count the tokens (FLOW_PLANNER.md 2).
+  if (c.arch == Arch::fp && c.decoder_depth > 0) {
+    const std::string taus = "model_decoder.dit.blocks.0.joint_attn.gen_taus.weight";
+    const std::int64_t want = std::int64_t(c.fp_tokens()) * c.num_heads;
+    if (auto it = sd.find(taus); it != sd.end() && it->second.shape.size() == 2 && it->second.shape[0] != want)
+      throw Error(source + ": tensor '" + taus + "' has " + std::to_string(it->second.shape[0]) +
+                  " rows, but tokens * heads = (" + std::to_string(c.context_tokens()) + " + " +
+                  std::to_string(c.fp_chunks()) + ") * " + std::to_string(c.num_heads) + " = " + std::to_string(want));
+  }
   if (auto it = sd.find(route); it != sd.end() && it->second.shape.size() == 2 &&
                                 it->second.shape[1] != std::int64_t(c.route_num) * c.route_len)
     throw Error(source + ": tensor '" + route + "' takes " + std::to_string(it->second.shape[1]) +

@@ -82,13 +82,15 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
 
   std::vector<flatbuffers::Offset<fb::Normalizer>> state, obs;
   for (std::size_t i = 0; i < c.state_normalizer.size(); ++i)
-    state.push_back(normalizer(b, c.arch == Arch::dfp ? "ego" : "agent_" + std::to_string(i), c.state_normalizer[i]));
+    state.push_back(normalizer(b, c.arch != Arch::dp ? "ego" : "agent_" + std::to_string(i), c.state_normalizer[i]));
   for (auto& [key, n] : c.observation_normalizer) obs.push_back(normalizer(b, key, n));
   auto state_vec = b.CreateVector(state);
   auto obs_vec = b.CreateVectorOfSortedTables(&obs);
 
-  auto sampler = fb::CreateSamplerDefaults(b, c.sampler.steps, c.sampler.cfg_weight, c.sampler.history_anneal_beta,
-                                           c.sampler.init_noise_std, c.sampler.t_0, c.sampler.t_max);
+  const SamplerDefaults& sd = c.sampler;
+  auto sampler = fb::CreateSamplerDefaults(b, sd.steps, sd.cfg_weight, sd.history_anneal_beta, sd.init_noise_std, sd.t_0,
+                                           sd.t_max, std::uint8_t(sd.ode_method), std::uint8_t(sd.assembly),
+                                           std::uint8_t(sd.cfg_drop), sd.cfg_neighbor_num, sd.obs_normalized);
 
   std::vector<flatbuffers::Offset<fb::Block>> blocks;
   for (const auto& blk : build_graph(c)) {
@@ -105,7 +107,9 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   auto signature_str = b.CreateString(c.signature());
   fb::ModelBuilder mb(b);
   mb.add_schema_version(options.schema_version);
-  mb.add_architecture(c.arch == Arch::dfp ? fb::Architecture::DFP : fb::Architecture::DP);
+  mb.add_architecture(c.arch == Arch::dfp  ? fb::Architecture::DFP
+                      : c.arch == Arch::dp ? fb::Architecture::DP
+                                           : fb::Architecture::FP);
   mb.add_sizes(sizes);
   mb.add_state_normalizer(state_vec);
   mb.add_observation_normalizer(obs_vec);
@@ -164,9 +168,10 @@ Weights random_weights(const Config& c, std::uint64_t seed) {
   // LayerNorm parameters are the 1-D weights/biases whose sibling is a norm:
   // recognised by name, as the shapes alone do not tell a norm from a bias.
   auto is_norm = [](const std::string& n) {
-    return n.find("norm") != std::string::npos || n.find("proj.0.") != std::string::npos ||
-           n.find("proj.3.") != std::string::npos;
+    return (n.find("norm") != std::string::npos && n.find("to_cond") == std::string::npos) ||
+           n.find("proj.0.") != std::string::npos || n.find("proj.3.") != std::string::npos;
   };
+  const bool fp = c.arch == Arch::fp;
   for (const auto& s : expected_tensors(c)) {
     WeightTensor t;
     t.shape = s.shape;
@@ -189,7 +194,30 @@ Weights random_weights(const Config& c, std::uint64_t seed) {
     } else {
       scale = 0.5;  // embeddings
     }
+    if (fp && ends_with(s.name, ".g")) scale = 0.1, offset = 1.0;  // Flow Planner's RMSNorm gain
     for (auto& v : t.data) v = float(offset + scale * rng.uniform());
+    if (fp && (s.name.find("to_cond.1.") != std::string::npos || s.name.find("modalities_gate_proj") != std::string::npos)) {
+      // Flow Planner's adaptive LayerNorm (gamma, beta) and gates: small
+      // weights, gamma and the gates near 1 (its initialisation is weights 0,
+      // gamma and the gates 1).
+      const bool bias = ends_with(s.name, "bias");
+      const std::size_t half = t.data.size() / 2;
+      for (std::size_t i = 0; i < t.data.size(); ++i) {
+        t.data[i] *= 0.25f;
+        if (bias && (i < half || s.name.find("modalities_gate_proj") != std::string::npos)) t.data[i] += 0.75f;
+      }
+    }
+    if (fp && ends_with(s.name, "action_pe")) {
+      // The fixed_sin buffer: sin / cos of p_j * 100^(-2i/D), p_j = j (L - O) + L / 2.
+      const int D = c.hidden_dim;
+      for (int j = 0; j < int(s.shape[0]); ++j)
+        for (int i = 0; 2 * i < D; ++i) {
+          const double p = double(j) * (c.action_len - c.action_overlap) + c.action_len / 2.0;
+          const double a = p * std::exp(-std::log(kFpActionPeBase) * (2.0 * i) / D);
+          t.data[std::size_t(j) * D + 2 * i] = float(std::sin(a));
+          if (2 * i + 1 < D) t.data[std::size_t(j) * D + 2 * i + 1] = float(std::cos(a));
+        }
+    }
     w.emplace(s.name, std::move(t));
   }
   return w;
@@ -207,7 +235,7 @@ void set_default_normalizers(Config& c) {
     return r;
   };
   const Normalizer state = stats(4, {10, 0, 0, 0}, {20, 20, 1, 1});
-  c.state_normalizer.assign(c.arch == Arch::dfp ? 1 : std::size_t(c.dp_agents()), state);
+  c.state_normalizer.assign(c.arch == Arch::dp ? std::size_t(c.dp_agents()) : 1, state);
   c.observation_normalizer.clear();
   c.observation_normalizer["ego_current_state"] = stats(kEgoFeatures, {10}, {20, 20, 1, 1, 20, 20, 20, 20});
   c.observation_normalizer["neighbor_agents_past"] = stats(kAgentFeatures, {10}, {20, 20, 1, 1, 20, 20, 20, 20});
@@ -215,6 +243,7 @@ void set_default_normalizers(Config& c) {
   c.observation_normalizer["lanes"] = stats(kLaneFeatures, {10}, {20, 20, 20, 20, 20, 20, 20, 20});
   c.observation_normalizer["lanes_speed_limit"] = stats(1, {0}, {20});
   c.observation_normalizer["route_lanes"] = stats(kLaneFeatures, {10}, {20, 20, 20, 20, 20, 20, 20, 20});
+  if (c.arch == Arch::fp) c.observation_normalizer.erase("ego_current_state");  // Flow Planner reads no ego key
 }
 
 }  // namespace dfp

@@ -8,14 +8,15 @@ const char* stage_name(Stage s) {
   return n[int(s)];
 }
 const char* block_kind_name(BlockKind k) {
-  static const char* n[] = {"Mlp", "Linear", "LayerNorm", "MixerBlock", "SelfAttentionBlock",
-                            "DfpDitBlock", "DpDitBlock", "FinalLayer", "TimestepEmbedder", "Embedding"};
+  static const char* n[] = {"Mlp",        "Linear",     "LayerNorm",        "MixerBlock",
+                            "SelfAttentionBlock", "DfpDitBlock", "DpDitBlock", "FinalLayer",
+                            "TimestepEmbedder",   "Embedding",   "MmditBlock", "RmsNorm"};
   return n[int(k)];
 }
 const char* op_kind_name(OpKind k) {
   static const char* n[] = {"Linear", "Mlp", "LayerNorm", "Modulate", "Attention", "Gelu", "GeluTanh", "Silu",
                             "Residual", "GatedResidual", "Transpose", "MeanTokens", "Add", "Embedding",
-                            "TimestepFeatures"};
+                            "TimestepFeatures", "RmsNorm", "JointAttention"};
   return n[int(k)];
 }
 
@@ -24,7 +25,9 @@ const char* role_name(Role r) {
                             "speed_limit_emb",     "unknown_speed_emb", "traffic_emb", "norm",
                             "emb_project",         "projection",        "pos_emb",     "fusion_block",
                             "fusion_norm",         "t_embedder",        "preproj",     "token_embedding",
-                            "dit_block",           "final_layer"};
+                            "dit_block",           "final_layer",       "mmdit_block", "rms_norm",
+                            "modality_in_proj",    "post_fusion",       "pooled_norm", "pooled_mlp",
+                            "cfg_embedding",       "action_embedding"};
   return n[int(r)];
 }
 
@@ -73,28 +76,74 @@ struct Builder {
              {O::mlp, "channels_mlp.", {channels, channels, channels}}, {O::residual, "", {tokens, channels}}};
   }
   // Encoder of agents or lanes: per step features -> channel MLP -> token MLP -> mixers -> pooled.
-  void mixer_encoder(Stage st, const std::string& who, const std::string& p, int items, int steps, int features,
-                     int depth, int D) {
-    mlp(who + ".channel_pre_project", st, Role::channel_pre_project, p + "channel_pre_project.", steps, features,
-        kMixerChannels, kMixerChannels, Activation::gelu);
-    mlp(who + ".token_pre_project", st, Role::token_pre_project, p + "token_pre_project.", kMixerChannels, steps,
-        kMixerTokens, kMixerTokens, Activation::gelu);
-    for (int i = 0; i < depth; ++i)
-      mixer(who + ".mixer." + std::to_string(i), st, p + "blocks." + std::to_string(i) + ".", i, kMixerTokens,
-            kMixerChannels);
-    (void)items;
+  void mixer_encoder(Stage st, const std::string& who, const std::string& p, int steps, int features,
+                     Config::MixerDims m, int D) {
+    const int Ch = m.channels, Tk = m.tokens;
+    mlp(who + ".channel_pre_project", st, Role::channel_pre_project, p + "channel_pre_project.", steps, features, Ch,
+        Ch, Activation::gelu);
+    mlp(who + ".token_pre_project", st, Role::token_pre_project, p + "token_pre_project.", Ch, steps, Tk, Tk,
+        Activation::gelu);
+    for (int i = 0; i < m.depth; ++i)
+      mixer(who + ".mixer." + std::to_string(i), st, p + "blocks." + std::to_string(i) + ".", i, Tk, Ch);
     if (st == Stage::agent_encoder) {
-      linear(who + ".type_emb", st, Role::type_emb, p + "type_emb.", 1, 3, kMixerChannels);
+      linear(who + ".type_emb", st, Role::type_emb, p + "type_emb.", 1, 3, Ch);
     } else {
-      linear(who + ".speed_limit_emb", st, Role::speed_limit_emb, p + "speed_limit_emb.", 1, 1, kMixerChannels);
+      linear(who + ".speed_limit_emb", st, Role::speed_limit_emb, p + "speed_limit_emb.", 1, 1, Ch);
       auto& e = block(who + ".unknown_speed_emb", st, BlockKind::embedding, Role::unknown_speed_emb,
                       p + "unknown_speed_emb.");
-      e.tokens = 1, e.width = kMixerChannels, e.out = kMixerChannels;
-      e.ops = {{O::embedding, "", {1, kMixerChannels}}};
-      linear(who + ".traffic_emb", st, Role::traffic_emb, p + "traffic_emb.", 1, 4, kMixerChannels);
+      e.tokens = 1, e.width = Ch, e.out = Ch;
+      e.ops = {{O::embedding, "", {1, Ch}}};
+      linear(who + ".traffic_emb", st, Role::traffic_emb, p + "traffic_emb.", 1, 4, Ch);
     }
-    norm(who + ".norm", st, Role::norm, p + "norm.", 1, kMixerChannels);
-    mlp(who + ".emb_project", st, Role::emb_project, p + "emb_project.", 1, kMixerChannels, D, D, Activation::gelu);
+    norm(who + ".norm", st, Role::norm, p + "norm.", 1, Ch);
+    mlp(who + ".emb_project", st, Role::emb_project, p + "emb_project.", 1, Ch, D, D, Activation::gelu);
+  }
+  // The route encoder: its points as one item, one mixer block named Mixer.
+  void route_encoder(const std::string& R, int route_points, Config::MixerDims m, int D) {
+    mlp("route.channel_pre_project", Stage::route_encoder, Role::channel_pre_project, R + "channel_pre_project.",
+        route_points, 4, m.channels, m.channels, Activation::gelu);
+    mlp("route.token_pre_project", Stage::route_encoder, Role::token_pre_project, R + "token_pre_project.", m.channels,
+        route_points, m.tokens, m.tokens, Activation::gelu);
+    mixer("route.mixer", Stage::route_encoder, R + "Mixer.", 0, m.tokens, m.channels);
+    norm("route.norm", Stage::route_encoder, Role::norm, R + "norm.", 1, m.channels);
+    mlp("route.emb_project", Stage::route_encoder, Role::emb_project, R + "emb_project.", 1, m.channels, D, D,
+        Activation::gelu);
+  }
+  void t_embedder(const std::string& p, int D, int period) {
+    auto& t = block("time.t_embedder", Stage::time_embedding, BlockKind::timestep_embedder, Role::t_embedder, p);
+    t.width = kTimeFeatures, t.hidden = D, t.out = D, t.activation = Activation::silu;
+    // DFP and DP: the period 10000 of DP's embedder is implied; Flow Planner's is named.
+    std::vector<int> features{kTimeFeatures};
+    if (period != 10000) features.push_back(period);
+    t.ops = {{O::timestep_features, "", features}, {O::linear, "mlp.0.", {kTimeFeatures, D}},
+             {O::silu, "", {D}}, {O::linear, "mlp.2.", {D, D}}, {O::add, "", {D}}};
+  }
+  void final_layer(const std::string& p, int tokens, int D, int out) {
+    auto& f = block("denoiser.final_layer", Stage::denoiser, BlockKind::final_layer, Role::final_layer, p);
+    f.tokens = tokens, f.width = D, f.hidden = 4 * D, f.out = out, f.activation = Activation::gelu_tanh;
+    f.ops = {{O::silu, "", {D}},
+             {O::linear, "adaLN_modulation.1.", {D, 2 * D}},
+             {O::layer_norm, "norm_final.", {D}},
+             {O::modulate, "", {D}},
+             {O::layer_norm, "proj.0.", {D}},
+             {O::linear, "proj.1.", {D, 4 * D}},
+             {O::gelu_tanh, "", {4 * D}},
+             {O::layer_norm, "proj.3.", {4 * D}},
+             {O::linear, "proj.4.", {4 * D, out}}};
+  }
+  // DP's SelfAttentionBlock: x += attn(norm1 x, x, x, mask); x += mlp(norm2 x).
+  BlockDesc& self_attention(std::string name, Stage st, Role r, std::string prefix, int index, int n, int D,
+                            int heads) {
+    auto& blk = block(std::move(name), st, BlockKind::self_attention, r, std::move(prefix), index);
+    blk.tokens = n, blk.width = D, blk.hidden = 4 * D, blk.out = D, blk.heads = heads;
+    blk.activation = Activation::gelu;
+    blk.ops.push_back({O::layer_norm, "norm1.", {D}});
+    mha_ops(blk.ops, "attn.", n, n, D, heads);
+    blk.ops.push_back({O::residual, "", {n, D}});
+    blk.ops.push_back({O::layer_norm, "norm2.", {D}});
+    blk.ops.push_back({O::mlp, "mlp.", {D, 4 * D, D}});
+    blk.ops.push_back({O::residual, "", {n, D}});
+    return blk;
   }
   void mha_ops(std::vector<OpDesc>& ops, const std::string& p, int q, int k, int D, int heads) {
     ops.push_back({O::linear, p + "in_proj", {D, 3 * D}});
@@ -105,50 +154,26 @@ struct Builder {
 
 }  // namespace
 
+std::vector<BlockDesc> build_flow_planner_graph(const Config& c);
+
 std::vector<BlockDesc> build_graph(const Config& c) {
+  if (c.arch == Arch::fp) return build_flow_planner_graph(c);
   Builder b;
   const int D = c.hidden_dim, Nc = c.context_tokens();
   const std::string E = "encoder.encoder.";
-  b.mixer_encoder(Stage::agent_encoder, "agents", E + "neighbor_encoder.", c.agent_num, c.time_len, 9,
-                  c.encoder_depth, D);
+  b.mixer_encoder(Stage::agent_encoder, "agents", E + "neighbor_encoder.", c.time_len, 9, c.agent_mixer(), D);
   b.mlp("static.projection", Stage::static_encoder, Role::projection, E + "static_encoder.projection.",
         c.static_objects_num, kStaticFeatures, D, D, Activation::gelu);
-  b.mixer_encoder(Stage::lane_encoder, "lanes", E + "lane_encoder.", c.lane_num, c.lane_len, 8, c.encoder_depth, D);
+  b.mixer_encoder(Stage::lane_encoder, "lanes", E + "lane_encoder.", c.lane_len, 8, c.lane_mixer(), D);
   b.linear("fusion.pos_emb", Stage::fusion, Role::pos_emb, E + "pos_emb.", Nc, 7, D);
-  for (int i = 0; i < c.encoder_depth; ++i) {
-    auto& blk = b.block("fusion.block." + std::to_string(i), Stage::fusion, BlockKind::self_attention,
-                        Role::fusion_block, E + "fusion.blocks." + std::to_string(i) + ".", i);
-    blk.tokens = Nc, blk.width = D, blk.hidden = 4 * D, blk.out = D, blk.heads = c.num_heads;
-    blk.activation = Activation::gelu;
-    blk.ops.push_back({O::layer_norm, "norm1.", {D}});
-    b.mha_ops(blk.ops, "attn.", Nc, Nc, D, c.num_heads);
-    blk.ops.push_back({O::residual, "", {Nc, D}});
-    blk.ops.push_back({O::layer_norm, "norm2.", {D}});
-    blk.ops.push_back({O::mlp, "mlp.", {D, 4 * D, D}});
-    blk.ops.push_back({O::residual, "", {Nc, D}});
-  }
+  for (int i = 0; i < c.encoder_depth; ++i)
+    b.self_attention("fusion.block." + std::to_string(i), Stage::fusion, Role::fusion_block,
+                     E + "fusion.blocks." + std::to_string(i) + ".", i, Nc, D, c.num_heads);
   b.norm("fusion.norm", Stage::fusion, Role::fusion_norm, E + "fusion.norm.", Nc, D);
 
   const std::string T = "decoder.decoder.dit.";
-  const std::string R = T + "route_encoder.";
-  const int route_points = c.route_num * c.route_len;
-  b.mlp("route.channel_pre_project", Stage::route_encoder, Role::channel_pre_project, R + "channel_pre_project.",
-        route_points, 4, kRouteChannels, kRouteChannels, Activation::gelu);
-  b.mlp("route.token_pre_project", Stage::route_encoder, Role::token_pre_project, R + "token_pre_project.",
-        kRouteChannels, route_points, kRouteTokens, kRouteTokens, Activation::gelu);
-  b.mixer("route.mixer", Stage::route_encoder, R + "Mixer.", 0, kRouteTokens, kRouteChannels);
-  b.norm("route.norm", Stage::route_encoder, Role::norm, R + "norm.", 1, kRouteChannels);
-  b.mlp("route.emb_project", Stage::route_encoder, Role::emb_project, R + "emb_project.", 1, kRouteChannels, D, D,
-        Activation::gelu);
-
-  {
-    auto& t = b.block("time.t_embedder", Stage::time_embedding, BlockKind::timestep_embedder, Role::t_embedder,
-                      T + "t_embedder.");
-    t.width = kTimeFeatures, t.hidden = D, t.out = D, t.activation = Activation::silu;
-    t.ops = {{O::timestep_features, "", {kTimeFeatures}}, {O::linear, "mlp.0.", {kTimeFeatures, D}},
-             {O::silu, "", {D}}, {O::linear, "mlp.2.", {D, D}}, {O::add, "", {D}}};
-  }
-
+  b.route_encoder(T + "route_encoder.", c.route_num * c.route_len, c.route_mixer(), D);
+  b.t_embedder(T + "t_embedder.", D, 10000);
   const int tokens = c.denoiser_tokens(), tok = c.token_dim();
   b.mlp("denoiser.preproj", Stage::denoiser, Role::preproj, T + "preproj.", tokens, tok, kPreprojHidden, D,
         Activation::gelu);
@@ -193,20 +218,87 @@ std::vector<BlockDesc> build_graph(const Config& c) {
       o.push_back({O::mlp, "mlp2.", {D, 4 * D, D}});
     }
   }
+  b.final_layer(T + "final_layer.", tokens, D, tok);
+  return b.g;
+}
+
+// Flow Planner (FLOW_PLANNER.md 3-4): DP's sub-encoders at width E (the
+// route at D), pos_emb on valid tokens, no fusion; the decoder's MMDiT
+// blocks over the three modalities, RMSNorm, the in-projections, PostFusion
+// and the final layer.
+std::vector<BlockDesc> build_flow_planner_graph(const Config& c) {
+  Builder b;
+  const int D = c.hidden_dim, E = c.encoder_dim, Nc = c.context_tokens(), K = c.fp_chunks(), N = c.fp_tokens();
+  const int heads = c.num_heads, tok = c.token_dim();
+  const std::string M = "model_encoder.";
+  b.mixer_encoder(Stage::agent_encoder, "agents", M + "neighbor_encoder.", c.time_len, 9, c.agent_mixer(), E);
+  b.mlp("static.projection", Stage::static_encoder, Role::projection, M + "static_encoder.projection.",
+        c.static_objects_num, kStaticFeatures, E, E, Activation::gelu);
+  b.mixer_encoder(Stage::lane_encoder, "lanes", M + "lane_encoder.", c.lane_len, 8, c.lane_mixer(), E);
+  b.linear("encoder.pos_emb", Stage::fusion, Role::pos_emb, M + "pos_emb.", Nc, 7, E);
+  b.route_encoder(M + "route_encoder.", c.route_num * c.route_len, c.route_mixer(), D);
+
+  const std::string T = "model_decoder.";
+  b.t_embedder(T + "t_embedder.", D, int(kFpTimePeriod));
+  b.mlp("denoiser.preproj", Stage::denoiser, Role::preproj, T + "preproj.", K, tok, kFpPreprojHidden, D,
+        Activation::gelu);
   {
-    auto& f = b.block("denoiser.final_layer", Stage::denoiser, BlockKind::final_layer, Role::final_layer,
-                      T + "final_layer.");
-    f.tokens = tokens, f.width = D, f.hidden = 4 * D, f.out = tok, f.activation = Activation::gelu_tanh;
-    f.ops = {{O::silu, "", {D}},
-             {O::linear, "adaLN_modulation.1.", {D, 2 * D}},
-             {O::layer_norm, "norm_final.", {D}},
-             {O::modulate, "", {D}},
-             {O::layer_norm, "proj.0.", {D}},
-             {O::linear, "proj.1.", {D, 4 * D}},
-             {O::gelu_tanh, "", {4 * D}},
-             {O::layer_norm, "proj.3.", {4 * D}},
-             {O::linear, "proj.4.", {4 * D, tok}}};
+    auto& e = b.block("denoiser.action_pe", Stage::denoiser, BlockKind::embedding, Role::action_embedding, T);
+    e.tokens = K, e.width = D, e.out = D;
+    e.ops = {{O::embedding, "action_pe", {K, D}}};
+    auto& f = b.block("denoiser.cfg_embedding", Stage::denoiser, BlockKind::embedding, Role::cfg_embedding,
+                      T + "cfg_embedding.");
+    f.tokens = K, f.width = D, f.out = D;
+    f.ops = {{O::embedding, "", {2, D}}};
   }
+  const int dims[3] = {E, E, D};
+  for (int i = 0; i < c.decoder_depth; ++i) {
+    auto& blk = b.block("denoiser.mmdit." + std::to_string(i), Stage::denoiser, BlockKind::mmdit, Role::mmdit_block,
+                        T + "dit.blocks." + std::to_string(i) + ".", i);
+    blk.tokens = N, blk.width = D, blk.hidden = 4 * D, blk.out = D, blk.heads = heads;
+    blk.activation = Activation::gelu;
+    auto& o = blk.ops;
+    for (int m = 0; m < 3; ++m) {
+      const std::string s = std::to_string(m);
+      o.push_back({O::silu, "", {D}});
+      o.push_back({O::linear, "modalities_gate_proj." + s + ".1.", {D, 2 * dims[m]}});
+      o.push_back({O::linear, "attn_layernorms." + s + ".to_cond.1.", {D, 2 * dims[m]}});
+      o.push_back({O::layer_norm, "", {dims[m]}});
+      o.push_back({O::modulate, "", {dims[m]}});
+      o.push_back({O::linear, "joint_attn.in_proj." + s + ".", {dims[m], 3 * D}});
+    }
+    o.push_back({O::linear, "joint_attn.gen_taus.", {D, N * heads}});
+    o.push_back({O::joint_attention, "", {N, N, D, heads}});
+    for (int m = 0; m < 3; ++m) {
+      const std::string s = std::to_string(m);
+      o.push_back({O::linear, "joint_attn.out_proj." + s + ".", {D, dims[m]}});
+      o.push_back({O::gated_residual, "", {dims[m]}});
+      o.push_back({O::linear, "ff_layernorms." + s + ".to_cond.1.", {D, 2 * dims[m]}});
+      o.push_back({O::layer_norm, "", {dims[m]}});
+      o.push_back({O::modulate, "", {dims[m]}});
+      o.push_back({O::mlp, "feedforwards." + s + ".ffn.", {dims[m], 4 * dims[m], dims[m]}});
+      o.push_back({O::gated_residual, "", {dims[m]}});
+    }
+  }
+  for (int m = 0; m < 3; ++m) {
+    auto& r = b.block("denoiser.rms_norm." + std::to_string(m), Stage::denoiser, BlockKind::rms_norm, Role::rms_norm,
+                      T + "dit.norms." + std::to_string(m) + ".", m);
+    r.tokens = m == 0 ? c.agent_num + c.static_objects_num : m == 1 ? c.lane_num : K;
+    r.width = r.out = dims[m];
+    r.ops = {{O::rms_norm, "", {dims[m]}}};
+  }
+  if (E != D) {
+    b.linear("denoiser.agents_in_proj", Stage::denoiser, Role::modality_in_proj, T + "agents_in_proj.",
+             c.agent_num + c.static_objects_num, E, D);
+    b.linear("denoiser.lane_in_proj", Stage::denoiser, Role::modality_in_proj, T + "lane_in_proj.", c.lane_num, E, D);
+    b.g.back().index = 1;
+  }
+  b.self_attention("denoiser.post_fusion", Stage::denoiser, Role::post_fusion, T + "post_fusion.attend.", 0, N, D,
+                   heads);
+  b.norm("denoiser.post_fusion.norm", Stage::denoiser, Role::pooled_norm, T + "post_fusion.norm.", 1, D);
+  b.mlp("denoiser.post_fusion.mlp", Stage::denoiser, Role::pooled_mlp, T + "post_fusion.mlp.", 1, D, kFpPoolHidden,
+        D, Activation::gelu);
+  b.final_layer(T + "final_layer.", K, D, tok);
   return b.g;
 }
 

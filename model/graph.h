@@ -1,4 +1,4 @@
-// The graph of a DFP/DP network: the ordered blocks (and the ops inside each)
+// The graph of a DFP, DP or Flow Planner network: the ordered blocks (and the ops inside each)
 // that the generic executor runs and the generator specialises. It is built
 // here from the sizes, written into the model file, and checked at load
 // against what this code builds — a file never tells the runtime what to run.
@@ -14,11 +14,13 @@ namespace dfp {
 // Values equal the schema's enums (schema/dfp_model.fbs).
 enum class Stage : int { agent_encoder, static_encoder, lane_encoder, fusion, route_encoder, time_embedding, denoiser };
 enum class BlockKind : int {
-  mlp, linear, layer_norm, mixer, self_attention, dfp_dit, dp_dit, final_layer, timestep_embedder, embedding
+  mlp, linear, layer_norm, mixer, self_attention, dfp_dit, dp_dit, final_layer, timestep_embedder, embedding,
+  mmdit, rms_norm  // Flow Planner
 };
 enum class OpKind : int {
   linear, mlp, layer_norm, modulate, attention, gelu, gelu_tanh, silu, residual, gated_residual,
-  transpose, mean_tokens, add, embedding, timestep_features
+  transpose, mean_tokens, add, embedding, timestep_features,
+  rms_norm, joint_attention  // Flow Planner
 };
 enum class Activation : int { none, gelu, gelu_tanh, silu };
 // What a block is within its stage: the binding of the weights and the
@@ -29,7 +31,12 @@ enum class Role : int {
   projection,                           // the static objects' MLP
   pos_emb, fusion_block, fusion_norm,   // fusion
   t_embedder,                           // time embedding
-  preproj, token_embedding, dit_block, final_layer  // denoiser
+  preproj, token_embedding, dit_block, final_layer,  // denoiser
+  // Flow Planner's decoder (FLOW_PLANNER.md 4): the MMDiT blocks, the
+  // per-modality RMSNorm (index = modality), the E -> D in-projections
+  // (index 0 agents, 1 lanes), the PostFusion attention block, its pooled
+  // norm and MLP, the CFG flag and action position embeddings.
+  mmdit_block, rms_norm, modality_in_proj, post_fusion, pooled_norm, pooled_mlp, cfg_embedding, action_embedding
 };
 const char* role_name(Role r);
 

@@ -131,8 +131,10 @@ void ModelFile::load(const std::string& name) {
   switch (m->architecture()) {
     case fb::Architecture::DFP: c.arch = Arch::dfp; break;
     case fb::Architecture::DP: c.arch = Arch::dp; break;
+    case fb::Architecture::FP: c.arch = Arch::fp; break;
     default:
-      throw Error(f + ": unknown architecture " + std::to_string(int(m->architecture())) + " (expected 0 = DFP or 1 = DP)");
+      throw Error(f + ": unknown architecture " + std::to_string(int(m->architecture())) +
+                  " (expected 0 = DFP, 1 = DP or 2 = FP)");
   }
   // Every size (model/sizes.inc); validate() below bounds them before
   // anything is computed from them.
@@ -162,6 +164,15 @@ void ModelFile::load(const std::string& name) {
     c.sampler.init_noise_std = sd->init_noise_std();
     c.sampler.t_0 = sd->t_0();
     c.sampler.t_max = sd->t_max();
+    if (sd->ode_method() > 1 || sd->assembly() > 1 || sd->cfg_drop() > 1)
+      throw Error(f + ": sampler ode_method = " + std::to_string(sd->ode_method()) + ", assembly = " +
+                  std::to_string(sd->assembly()) + ", cfg_drop = " + std::to_string(sd->cfg_drop()) +
+                  ": expected 0 or 1 each");
+    c.sampler.ode_method = OdeMethod(sd->ode_method());
+    c.sampler.assembly = Assembly(sd->assembly());
+    c.sampler.cfg_drop = CfgDrop(sd->cfg_drop());
+    c.sampler.cfg_neighbor_num = sd->cfg_neighbor_num();
+    c.sampler.obs_normalized = sd->obs_normalized();
   }
   try {
     c.validate();

@@ -7,10 +7,15 @@
 //               dfp-codegen's sizes= key
 //     default   Config's default (DP's published configuration; DFP's chunks)
 //     min, max  the limits every reader enforces (Config::validate)
-//     arch      all, dfp or dp: the architecture that uses it. args.json must
-//               give an `all` size, and a `dp` one for DP; a `dfp` one is
-//               optional (the default; chunk_stride defaults to chunk_len).
-//               args.json and dfp-export give a DFP model 0 for a dp size.
+//     arch      all, dfp, dp, fp or dfp_dp: the architecture(s) that use it
+//               (fp: Flow Planner, FLOW_PLANNER.md; dfp_dp: DFP and DP).
+//               args.json must give an `all` or `dfp_dp` size, and a `dp`
+//               one for DP; a `dfp` one is optional (the default;
+//               chunk_stride defaults to chunk_len). args.json and
+//               dfp-export give a DFP model 0 for a dp size. A Flow Planner
+//               model's sizes come from its .hydra/config.yaml
+//               (model/flow_planner.h); the sizes it does not use keep
+//               their defaults.
 //     sig       what precedes the value in Config::signature(), which prints
 //               the sizes of the model's architecture, value + sig_add
 //
@@ -31,7 +36,7 @@
 
 DFP_SIZE(hidden_dim,             192, 1, 4096, all, "-D", 0)
 DFP_SIZE(num_heads,                6, 1,  256, all, "-H", 0)
-DFP_SIZE(encoder_depth,            3, 1,   64, all, "-E", 0)
+DFP_SIZE(encoder_depth,            3, 1,   64, dfp_dp, "-E", 0)
 DFP_SIZE(decoder_depth,            3, 1,   64, all, "-L", 0)
 DFP_SIZE(agent_num,               32, 1, 1024, all, "-A", 0)
 DFP_SIZE(time_len,                21, 1, 1024, all, "x",  0)
@@ -45,6 +50,19 @@ DFP_SIZE(history_len,             20, 0, 1024, dfp, "-h", 0)
 DFP_SIZE(chunk_len,               20, 1, 4096, dfp, "-c", 0)
 DFP_SIZE(chunk_stride,            20, 1, 4096, dfp, "-s", 0)
 DFP_SIZE(predicted_neighbor_num,  10, 0, 1024, dp,  "-P", 1)  // the signature shows P = 1 + this
+// Flow Planner (FLOW_PLANNER.md section 1): the encoder width E, each mixer
+// encoder's depth and widths, the action chunks.
+DFP_SIZE(encoder_dim,            192, 1, 4096, fp,  "-e", 0)
+DFP_SIZE(agent_mixer_depth,        3, 1,   64, fp,  "-ma", 0)
+DFP_SIZE(agent_mixer_tokens,      64, 1, 4096, fp,  "x",  0)
+DFP_SIZE(agent_mixer_channels,   128, 1, 4096, fp,  "x",  0)
+DFP_SIZE(lane_mixer_depth,         3, 1,   64, fp,  "-ml", 0)
+DFP_SIZE(lane_mixer_tokens,       64, 1, 4096, fp,  "x",  0)
+DFP_SIZE(lane_mixer_channels,    128, 1, 4096, fp,  "x",  0)
+DFP_SIZE(route_mixer_tokens,      32, 1, 4096, fp,  "-mr", 0)
+DFP_SIZE(route_mixer_channels,    64, 1, 4096, fp,  "x",  0)
+DFP_SIZE(action_len,              20, 1, 4096, fp,  "-a", 0)
+DFP_SIZE(action_overlap,          10, 0, 4095, fp,  "-o", 0)
 
 DFP_SIZE_PRODUCT(agent_num, time_len,  65536, "agent steps")
 DFP_SIZE_PRODUCT(lane_num,  lane_len,  65536, "lane points")

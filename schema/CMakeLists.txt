@@ -10,7 +10,7 @@ file(STRINGS "${DFP_SIZES_INC}" size_lines REGEX "^DFP_SIZE\\(")
 set(DFP_SIZES_FIELDS "")
 foreach(line IN LISTS size_lines)
   # DFP_SIZE(name, default, min, max, arch, sig, sig_add)
-  if(NOT line MATCHES "^DFP_SIZE\\( *([a-z_0-9]+), *(-?[0-9]+), *(-?[0-9]+), *(-?[0-9]+), *([a-z]+),")
+  if(NOT line MATCHES "^DFP_SIZE\\( *([a-z_0-9]+), *(-?[0-9]+), *(-?[0-9]+), *(-?[0-9]+), *([a-z_]+),")
     message(FATAL_ERROR "model/sizes.inc: cannot read '${line}'")
   endif()
   string(APPEND DFP_SIZES_FIELDS

@@ -1,6 +1,6 @@
 # One small folder per command.
 add_executable(dfp-export dfp-export/main.cpp)
-target_link_libraries(dfp-export PRIVATE dfp)
+target_link_libraries(dfp-export PRIVATE dfp_model dfp_fp_config)
 add_executable(dfp-inspect dfp-inspect/main.cpp)
 target_link_libraries(dfp-inspect PRIVATE dfp)
 add_executable(dfp-plan dfp-plan/main.cpp)

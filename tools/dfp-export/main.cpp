@@ -1,10 +1,12 @@
-// dfp-export: a PyTorch checkpoint (args.json + .pth or .safetensors) or
+// dfp-export: a PyTorch checkpoint (DFP/DP: args.json + .pth or .safetensors;
+// Flow Planner: the run's .hydra/config.yaml + .pth or .safetensors) or
 // random weights of any sizes -> a verified .dfp model file. No Python.
 #include <cstdio>
 #include <iostream>
 
 #include "model/export.h"
 #include "model/format.h"
+#include "model/fp_config.h"
 #include "model/io/error.h"
 #include "model/model_file.h"
 #include "tools/common/cli.h"
@@ -15,14 +17,24 @@ namespace {
 std::string usage() {
   std::string u = R"(usage:
   dfp-export --args args.json --weights model.pth|model.safetensors -o model.dfp
-  dfp-export --random [--args args.json | --arch dfp|dp] [--<size> N ...] [--seed S] -o model.dfp
+  dfp-export --config run/.hydra/config.yaml --weights model.pth|model.safetensors [--obs_normalized false] -o model.dfp
+  dfp-export --random [--args args.json | --config config.yaml | --arch dfp|dp|fp] [--<size> N ...] [--seed S] -o model.dfp
+
+--config reads a Flow Planner run (FLOW_PLANNER.md; checkpoints of upstream
+DiffusionAD/Flow-Planner 2325849: ema_state_dict, else model, keys 'module.'
+stripped). --obs_normalized false: a checkpoint trained before upstream
+5e8a46e, which saw raw observations (default true).
 
 Sizes (override args.json or the defaults, DP's published configuration):
 )";
   char line[160];
   for (const dfp::SizeField& f : dfp::size_fields()) {
     std::snprintf(line, sizeof line, "  --%-24s %d .. %d, default %d%s\n", f.name, f.min, f.max, f.dflt,
-                  f.arch == dfp::SizeArch::dfp ? " (DFP)" : f.arch == dfp::SizeArch::dp ? " (DP)" : "");
+                  f.arch == dfp::SizeArch::dfp      ? " (DFP)"
+                  : f.arch == dfp::SizeArch::dp     ? " (DP)"
+                  : f.arch == dfp::SizeArch::fp     ? " (FP)"
+                  : f.arch == dfp::SizeArch::dfp_dp ? " (DFP, DP)"
+                                                    : "");
     u += line;
   }
   std::snprintf(line, sizeof line, "  --%-24s 1 .. %d, default 10\n", "diffusion_steps", dfp::kMaxSteps);
@@ -46,34 +58,49 @@ int main(int argc, char** argv) {
     dfp::Weights w;
     std::string producer = "dfp-export 1 ";
     std::vector<std::string> ignored;
+    // --obs_normalized true|false (Flow Planner's raw-observation switch).
+    dfp::FpConfigOptions fp_options;
+    if (a.has("obs_normalized")) {
+      const std::string v = a.get("obs_normalized");
+      if (v != "true" && v != "false")
+        throw std::invalid_argument("--obs_normalized: '" + v + "', expected true or false");
+      fp_options.obs_normalized = v == "true";
+    }
+    if (a.has("args") && a.has("config")) throw std::invalid_argument("--args and --config exclude each other");
     if (a.has("random")) {
       if (a.has("weights")) throw std::invalid_argument("--random and --weights exclude each other");
       if (a.has("args")) {
         c = dfp::read_args_json(a.get("args"));
+      } else if (a.has("config")) {
+        c = dfp::read_fp_config(a.get("config"), fp_options);
       } else {
         const std::string arch = a.get("arch", "dfp");
-        if (arch == "dp")
-          c.arch = dfp::Arch::dp;
-        else if (arch != "dfp")
-          throw dfp::Error("--arch: unknown architecture '" + arch + "' (expected 'dfp' or 'dp')");
-        if (c.arch == dfp::Arch::dfp) c.predicted_neighbor_num = 0;
+        if (arch == "dfp" || arch == "dp" || arch == "fp")
+          c = dfp::default_config(arch == "dfp" ? dfp::Arch::dfp : arch == "dp" ? dfp::Arch::dp : dfp::Arch::fp);
+        else
+          throw dfp::Error("--arch: unknown architecture '" + arch + "' (expected 'dfp', 'dp' or 'fp')");
+        c.sampler.obs_normalized = fp_options.obs_normalized;
       }
       for (auto& [k, v] : a.all()) {
         if (const dfp::SizeField* f = dfp::find_size(k)) c.*f->member = int(a.integer(k, 0, f->min, f->max));
         else if (k == "diffusion_steps") c.sampler.steps = int(a.integer(k, 0, 1, dfp::kMaxSteps));
-        else if (k != "random" && k != "args" && k != "arch" && k != "seed" && k != "o" && k != "output")
+        else if (k != "random" && k != "args" && k != "config" && k != "arch" && k != "seed" && k != "o" &&
+                 k != "output" && k != "obs_normalized")
           throw std::invalid_argument("unknown option --" + k);
       }
       if (c.arch == dfp::Arch::dfp) c.chunk_stride = a.has("chunk_stride") ? c.chunk_stride : c.chunk_len;
-      if (!a.has("args")) dfp::set_default_normalizers(c);
+      if (!a.has("args") && !a.has("config")) dfp::set_default_normalizers(c);
       c.validate();
       const auto seed = std::uint64_t(a.integer("seed", 1, 0, dfp::cli::kMaxSeed));
       w = dfp::random_weights(c, seed);
       producer += "--random --seed " + std::to_string(seed);
     } else {
-      a.only({"args", "weights", "o", "output"});
-      if (!a.has("args") || !a.has("weights")) throw std::invalid_argument("need --args and --weights (or --random)");
-      c = dfp::read_args_json(a.get("args"));
+      a.only({"args", "config", "obs_normalized", "weights", "o", "output"});
+      if ((!a.has("args") && !a.has("config")) || !a.has("weights"))
+        throw std::invalid_argument("need --args (DFP, DP) or --config (Flow Planner), and --weights (or --random)");
+      if (a.has("obs_normalized") && !a.has("config"))
+        throw std::invalid_argument("--obs_normalized is Flow Planner's (with --config)");
+      c = a.has("config") ? dfp::read_fp_config(a.get("config"), fp_options) : dfp::read_args_json(a.get("args"));
       const auto sd = dfp::read_checkpoint(a.get("weights"), c);
       w = dfp::weights_from_state_dict(c, sd, a.get("weights"), &ignored);
       producer += "from " + a.get("weights");

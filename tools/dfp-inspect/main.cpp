@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "model/config.h"
 #include "model/format.h"
 #include "model/io/tensor.h"
 #include "runtime/generated.h"
@@ -34,20 +35,45 @@ int main(int argc, char** argv) {
                   paths.c_str());
     else
       std::printf("kernels         generic (no generated kernels for this signature in this build)\n");
-    std::printf("sizes           D %d, heads %d, encoder depth %d, decoder depth %d\n", c.hidden_dim, c.num_heads,
-                c.encoder_depth, c.decoder_depth);
-    std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",
-                c.agent_num, c.time_len, c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len,
-                c.future_len);
-    if (c.arch == dfp::Arch::dfp)
-      std::printf("                history %d, chunk %d, stride %d -> N_H %d + 1 + N_F %d = %d tokens\n",
-                  c.history_len, c.chunk_len, c.chunk_stride, c.history_chunks(), c.future_chunks(), c.dfp_tokens());
-    else
-      std::printf("                predicted neighbours %d -> P = %d tokens\n", c.predicted_neighbor_num, c.dp_agents());
-    std::printf("context tokens  %d\n", c.context_tokens());
-    std::printf("sampler         steps %d, w %g, beta %g, sigma_init %g, t_0 %g, t_T %g\n", c.sampler.steps,
-                double(c.sampler.cfg_weight), double(c.sampler.history_anneal_beta), double(c.sampler.init_noise_std),
-                c.sampler.t_0, c.sampler.t_max);
+    if (c.arch == dfp::Arch::fp) {
+      const auto ag = c.agent_mixer(), ln = c.lane_mixer(), rt = c.route_mixer();
+      std::printf("sizes           D %d, E %d, heads %d (dh %d), depth %d\n", c.hidden_dim, c.encoder_dim, c.num_heads,
+                  c.hidden_dim / c.num_heads, c.decoder_depth);
+      std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",
+                  c.agent_num, c.time_len, c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len,
+                  c.future_len);
+      std::printf("                mixers: agents %d x (%d tokens, %d channels), lanes %d x (%d, %d), route %d, %d\n",
+                  ag.depth, ag.tokens, ag.channels, ln.depth, ln.tokens, ln.channels, rt.tokens, rt.channels);
+      std::printf("                chunks K %d of L %d, overlap O %d -> N = %d + %d = %d tokens\n", c.fp_chunks(),
+                  c.action_len, c.action_overlap, c.context_tokens(), c.fp_chunks(), c.fp_tokens());
+      std::printf("context tokens  %d\n", c.context_tokens());
+      const dfp::SamplerDefaults& s = c.sampler;
+      std::printf("sampler         %s x %d steps, cfg %s drop (cfg_neighbor_num %d), w %g, temperature %g, assembly %s\n",
+                  s.ode_method == dfp::OdeMethod::midpoint ? "midpoint" : "euler", s.steps,
+                  s.cfg_drop == dfp::CfgDrop::neighbors ? "neighbors" : "lanes", s.cfg_neighbor_num,
+                  double(s.cfg_weight), double(s.init_noise_std), s.assembly == dfp::Assembly::average ? "average" : "linear");
+      std::printf("observations    %s\n", s.obs_normalized ? "normalised (upstream 5e8a46e and later)"
+                                                          : "raw (a checkpoint trained before upstream 5e8a46e)");
+    } else {
+      std::printf("sizes           D %d, heads %d, encoder depth %d, decoder depth %d\n", c.hidden_dim, c.num_heads,
+                  c.encoder_depth, c.decoder_depth);
+      std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",
+                  c.agent_num, c.time_len, c.static_objects_num, c.lane_num, c.lane_len, c.route_num, c.route_len,
+                  c.future_len);
+      if (c.arch == dfp::Arch::dfp)
+        std::printf("                history %d, chunk %d, stride %d -> N_H %d + 1 + N_F %d = %d tokens\n",
+                    c.history_len, c.chunk_len, c.chunk_stride, c.history_chunks(), c.future_chunks(), c.dfp_tokens());
+      else
+        std::printf("                predicted neighbours %d -> P = %d tokens\n", c.predicted_neighbor_num, c.dp_agents());
+      std::printf("context tokens  %d\n", c.context_tokens());
+      std::printf("sampler         steps %d, w %g, beta %g, sigma_init %g, t_0 %g, t_T %g\n", c.sampler.steps,
+                  double(c.sampler.cfg_weight), double(c.sampler.history_anneal_beta), double(c.sampler.init_noise_std),
+                  c.sampler.t_0, c.sampler.t_max);
+    }
+    std::printf("every size     ");
+    for (const dfp::SizeField& sf : dfp::size_fields())
+      if (sf.used_by(c.arch)) std::printf(" %s=%d", sf.name, c.*sf.member);
+    std::printf("\n");
     std::size_t total = 0, params = 0;
     std::printf("\ntensors (%zu)\n", f->tensors().size());
     for (const auto& t : f->tensors()) {

@@ -8,7 +8,7 @@
 # Idempotent; runs dpkg and apt-get only when something is missing.
 set -euo pipefail
 pkgs=(g++-aarch64-linux-gnu qemu-user
-      libxsimd-dev:arm64 libflatbuffers-dev:arm64 libbenchmark-dev:arm64 libzip-dev:arm64)
+      libxsimd-dev:arm64 libflatbuffers-dev:arm64 libbenchmark-dev:arm64 libzip-dev:arm64 libyaml-cpp-dev:arm64)
 SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 if ! dpkg --print-foreign-architectures | grep -qx arm64; then
   $SUDO dpkg --add-architecture arm64  # the :arm64 packages below are then missing: apt-get update runs

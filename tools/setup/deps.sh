@@ -4,7 +4,7 @@
 set -euo pipefail
 pkgs=(cmake ninja-build g++ pkg-config git
       libxsimd-dev libflatbuffers-dev flatbuffers-compiler doctest-dev libbenchmark-dev
-      libzip-dev nlohmann-json3-dev libxxhash-dev
+      libzip-dev nlohmann-json3-dev libxxhash-dev libyaml-cpp-dev
       clang libclang-rt-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do
