@@ -63,13 +63,13 @@ void dfp_set_log_callback(dfp_log_callback callback, void* user);
 
 /* ---- model -------------------------------------------------------------- */
 
-enum { DFP_ARCH_DFP = 0, DFP_ARCH_DP = 1 };
+enum { DFP_ARCH_DFP = 0, DFP_ARCH_DP = 1, DFP_ARCH_FP = 2 /* Flow Planner */ };
 
 dfp_model* dfp_model_load(const char* path, char* err, size_t err_size);
 /* The same checks on a model file in memory (copied; name names it in errors). */
 dfp_model* dfp_model_load_bytes(const void* data, size_t size, const char* name, char* err, size_t err_size);
 void dfp_model_free(dfp_model* model);
-/* DFP_ARCH_DFP or DFP_ARCH_DP; -1 for a NULL model (as every query below). */
+/* DFP_ARCH_DFP, DFP_ARCH_DP or DFP_ARCH_FP; -1 for a NULL model (as every query below). */
 int dfp_model_arch(const dfp_model* model);
 /* Trajectory points per plan (8 s at 10 Hz: 80). */
 int dfp_model_future_len(const dfp_model* model);

@@ -174,7 +174,12 @@ void dfp_model_free(dfp_model* model) { delete model; }
 int dfp_model_arch(const dfp_model* m) {
   return guard(nullptr, 0, -1, [&] {
     need(m, "dfp_model_arch", "model");
-    return m->m->config().arch == dfp::Arch::dfp ? DFP_ARCH_DFP : DFP_ARCH_DP;
+    switch (m->m->config().arch) {
+      case dfp::Arch::dfp: return DFP_ARCH_DFP;
+      case dfp::Arch::dp: return DFP_ARCH_DP;
+      case dfp::Arch::fp: return DFP_ARCH_FP;
+    }
+    return -1;
   });
 }
 

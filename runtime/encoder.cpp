@@ -92,7 +92,7 @@ void Session::run_encoder() {
 void Session::agents(float* tokens, float* pos) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int T = c.time_len, Ch = kMixerChannels;
+  const int D = c.encoder_width(), T = c.time_len, Ch = agent_sizes_.channels;
   int n = 0;
   for (int a = 0; a < c.agent_num; ++a) {
     const float* ag = b.agents.data() + std::size_t(a) * T * kAgentFeatures;
@@ -117,16 +117,16 @@ void Session::agents(float* tokens, float* pos) {
   if (n == 0) return;
   set_->agents({&w_.agents, &agent_sizes_, n, b.feat.data(), b.pooled.data(), b.mix_ptrs.data(), &team_});
   linear(n, b.side.data(), 3, w_.agents.type_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
-  embed_items(w_.agents, n, tokens);
+  embed_items(w_.agents, Ch, n, tokens);
 }
 
-// The pooled items [n][128] of a mixer encoder -> norm -> emb_project ->
+// The pooled items [n][channels] of a mixer encoder -> norm -> emb_project ->
 // their token rows (b.index[i] from `tokens`).
-void Session::embed_items(const rt::MixerEncoder& w, int n, float* tokens) {
+void Session::embed_items(const rt::MixerEncoder& w, int channels, int n, float* tokens) {
   Buffers& b = *b_;
-  const int D = c_.hidden_dim;
+  const int D = c_.encoder_width();
   const kernels::RowNorm norm{w.norm.w, w.norm.b};
-  mlp(n, b.pooled.data(), kMixerChannels, w.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
+  mlp(n, b.pooled.data(), channels, w.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
   for (int i = 0; i < n; ++i)
     std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
                 sizeof(float) * D);
@@ -136,7 +136,7 @@ void Session::embed_items(const rt::MixerEncoder& w, int n, float* tokens) {
 void Session::statics(float* tokens, float* pos) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, s0 = c.agent_num;
+  const int D = c.encoder_width(), s0 = c.agent_num;
   int n = 0;
   for (int i = 0; i < c.static_objects_num; ++i) {
     const float* o = b.statics.data() + std::size_t(i) * kStaticFeatures;
@@ -161,7 +161,7 @@ void Session::statics(float* tokens, float* pos) {
 void Session::lanes(float* tokens, float* pos) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, LL = c.lane_len, Ch = kMixerChannels, l0 = c.agent_num + c.static_objects_num;
+  const int D = c.encoder_width(), LL = c.lane_len, Ch = lane_sizes_.channels, l0 = c.agent_num + c.static_objects_num;
   int n = 0;
   for (int l = 0; l < c.lane_num; ++l) {
     const float* ln = b.lanes.data() + std::size_t(l) * LL * kLaneFeatures;
@@ -195,7 +195,7 @@ void Session::lanes(float* tokens, float* pos) {
     }
   }
   linear(n, b.side.data(), 4, w_.lanes.traffic_emb, accumulate(), b.pooled.data(), Ch, 0, Ch);
-  embed_items(w_.lanes, n, tokens + std::size_t(l0) * D);
+  embed_items(w_.lanes, Ch, n, tokens + std::size_t(l0) * D);
 }
 
 // Fusion: + pos_emb on valid tokens, the self-attention blocks, the norm.
@@ -224,7 +224,7 @@ void Session::fusion() {
 void Session::route() {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, RP = c.route_num * c.route_len, Ch = kRouteChannels;
+  const int D = c.hidden_dim, RP = c.route_num * c.route_len, Ch = route_sizes_.channels;
   bool any = false;
   for (int i = 0; i < RP; ++i) {
     const float* src = b.route.data() + std::size_t(i) * kLaneFeatures;

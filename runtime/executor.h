@@ -8,6 +8,8 @@
 //   runtime/encoder.cpp   normalisation, the encoder, the route encoder
 //   runtime/denoiser.cpp  time embeddings, modulation tables, the denoisers
 //   runtime/sampler.cpp   the sampling loop, noise, stitching, the output
+//   runtime/fp_*.cpp      Flow Planner (FLOW_PLANNER.md): its encoder, its
+//                         decoder and per-plan tables, its ODE sampler
 #pragma once
 
 #include <cstdint>
@@ -41,6 +43,7 @@ class Session {
 
  private:
   struct Buffers;
+  struct FpBuffers;  // runtime/fp_buffers.h
   // session.cpp: the ops outside the blocks, split over the team.
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
               int n0, int n1, const kernels::RowNorm* norm = nullptr);
@@ -53,7 +56,7 @@ class Session {
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);
   void lanes(float* tokens, float* pos);
-  void embed_items(const rt::MixerEncoder& w, int n, float* tokens);
+  void embed_items(const rt::MixerEncoder& w, int channels, int n, float* tokens);
   void fusion();
   void route();
   // denoiser.cpp
@@ -69,6 +72,13 @@ class Session {
   bool by_branch(int branches) const;
   void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
   void denoise_dp(const float* x, int tidx, float* out);
+  // Flow Planner: fp_encoder.cpp, fp_denoiser.cpp, fp_sampler.cpp.
+  void fp_normalise(const Scene& scene);
+  void fp_context(int branch);
+  void fp_encode(const Scene& scene, const PlanOptions& options);
+  void fp_tables(int e0, int n);
+  void fp_eval(int branch, int e, const float* x, Team& team, int member);
+  void fp_denoise(const PlanOptions& options, Plan& out);
 
   std::shared_ptr<const Model> model_;
   const Config& c_;
@@ -79,6 +89,7 @@ class Session {
   std::vector<std::unique_ptr<Team>> solo_;
   Arena arena_;
   std::unique_ptr<Buffers> b_;
+  std::unique_ptr<FpBuffers> fp_;  // Flow Planner only
   const blocks::KernelSet* set_ = nullptr;
   blocks::Dims dims_;
   blocks::MixerSizes agent_sizes_, lane_sizes_, route_sizes_;

@@ -66,7 +66,8 @@ std::uint32_t supported_schema_version();
 
 // Replaces the planner's own generator (MODEL.md section 5, "Noise tape").
 // DFP: x_T [N_F, 4L] (unscaled), eps_u and eps_g [steps+1, N_H, 4L].
-// DP: eps [P, F, 4] (unscaled).
+// DP: eps [P, F, 4] (unscaled). Flow Planner: x_T is its x_init [K, L, 4]
+// (unscaled, FLOW_PLANNER.md 5).
 struct NoiseTape {
   std::vector<float> x_T, eps_u, eps_g, eps;
 };
@@ -80,6 +81,14 @@ struct Trace {
   std::vector<double> eval_t;           // [steps+1]
   // Per model call k (DFP: both branches when run; DP: the one branch).
   std::vector<std::vector<float>> u_X, u_t, u_out, g_X, g_t, g_out, state, x0_fused;
+  // Flow Planner: C is the conditional scene's tokens [Nc, E], C_uncond the
+  // unconditional's; the token distances of both [N, N]; per evaluation k
+  // state[k] = x_t, g_* the conditional branch (flag 1), u_* the
+  // unconditional (flag 0): t, x1 prediction (g_out, u_out), velocity;
+  // x0_fused[k] the guided velocity; chunks the state at t = 1 [K, L, 4].
+  std::vector<float> C_uncond, dist, dist_uncond, chunks;
+  std::vector<std::uint8_t> token_invalid_uncond;
+  std::vector<std::vector<float>> g_v, u_v;
 };
 
 // Wall time of each phase of one plan, in milliseconds (PlanOptions::profile):

@@ -29,6 +29,7 @@ double ms_since(Clock::time_point& t) {
 }  // namespace
 
 void Session::encode(const Scene& scene, const PlanOptions& opt) {
+  if (c_.arch == Arch::fp) return fp_encode(scene, opt);
   const Config& c = c_;
   Buffers& b = *b_;
   encoded_ = false;
@@ -59,6 +60,7 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
 }
 
 void Session::denoise(const PlanOptions& opt, Plan& out) {
+  if (c_.arch == Arch::fp) return fp_denoise(opt, out);
   const Config& c = c_;
   Buffers& b = *b_;
   if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");

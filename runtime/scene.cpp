@@ -156,9 +156,10 @@ void Scene::validate(const Config& c) const {
   }
   // Values no real scene holds: positions absurdly far away, headings that
   // are not unit vectors, a speed-limit flag that is not a flag.
-  const bool dfp = c.arch == Arch::dfp;
   for (const RowRule& r : kRowRules) {
-    if (!dfp && std::string_view(r.key) == "ego_agent_past") continue;
+    bool read = false;  // only the keys the architecture reads
+    for (const auto& k : observation_keys(c.arch)) read = read || std::string_view(r.key) == k.key;
+    if (!read) continue;
     const SceneArray& a = *find(r.key);
     const std::size_t nf = std::size_t(a.shape.back());
     const std::size_t kin = r.kinematic ? std::size_t(r.kinematic) : nf;
@@ -211,7 +212,8 @@ Scene Scene::from_npz(const std::string& path, const Config& c) {
   for (const auto& [key, t] : m) keys.push_back(key);
   keys.insert(keys.end(), skipped.begin(), skipped.end());
   for (const std::string& key : keys)
-    if (!reads(key) && !is_ignored_scene_key(key))
+    // Flow Planner reads no ego key: DP's ego_current_state is skipped.
+    if (!reads(key) && !is_ignored_scene_key(key) && !(c.arch == Arch::fp && key == "ego_current_state"))
       throw Error(path + ": unknown scene key '" + key + "' (a " + arch_name(c.arch) + " model reads " + known() +
                   "; DP's map_name, token, futures and route speed limits are skipped)");
   Scene s(c);
@@ -244,15 +246,17 @@ Scene Scene::worst_case(const Config& c, std::uint64_t seed) {
   };
   Scene s(c);
   const int T = c.time_len;
-  std::vector<float> ego(kEgoFeatures, 0.0f);
-  ego[2] = 1.0f, ego[4] = 8.0f;
-  s.set("ego_current_state", ego, {kEgoFeatures});
-  std::vector<float> past(std::size_t(T) * 4, 0.0f);
-  for (int t = 0; t < T; ++t) {
-    past[std::size_t(t) * 4 + 0] = float(-0.8 * (T - 1 - t));
-    past[std::size_t(t) * 4 + 2] = 1.0f;
+  if (c.arch != Arch::fp) {  // Flow Planner reads no ego key
+    std::vector<float> ego(kEgoFeatures, 0.0f);
+    ego[2] = 1.0f, ego[4] = 8.0f;
+    s.set("ego_current_state", ego, {kEgoFeatures});
+    std::vector<float> past(std::size_t(T) * 4, 0.0f);
+    for (int t = 0; t < T; ++t) {
+      past[std::size_t(t) * 4 + 0] = float(-0.8 * (T - 1 - t));
+      past[std::size_t(t) * 4 + 2] = 1.0f;
+    }
+    s.set("ego_agent_past", past, {T, 4});
   }
-  s.set("ego_agent_past", past, {T, 4});
   std::vector<float> ag(std::size_t(c.agent_num) * T * kAgentFeatures);
   for (int a = 0; a < c.agent_num; ++a) {
     const double x0 = -30 + 60 * uni(), y0 = -12 + 24 * uni(), v = 2 + 10 * uni(), h = 0.3 * (uni() - 0.5);

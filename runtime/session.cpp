@@ -12,6 +12,7 @@
 #include "runtime/generated.h"
 #include "runtime/log.h"
 #include "runtime/model_access.h"
+#include "runtime/fp_buffers.h"
 #include "runtime/session_buffers.h"
 
 namespace dfp {
@@ -63,17 +64,22 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
                 std::to_string(PhaseTimes::kMaxCalls - 1));
   const Config& c = c_;
   dims_ = blocks::dims_of(c);
-  agent_sizes_ = mixer_sizes(c.time_len, 9, kMixerTokens, kMixerChannels);
-  lane_sizes_ = mixer_sizes(c.lane_len, 8, kMixerTokens, kMixerChannels);
-  route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, kRouteTokens, kRouteChannels);
+  agent_sizes_ = mixer_sizes(c.time_len, 9, c.agent_mixer().tokens, c.agent_mixer().channels);
+  lane_sizes_ = mixer_sizes(c.lane_len, 8, c.lane_mixer().tokens, c.lane_mixer().channels);
+  route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, c.route_mixer().tokens, c.route_mixer().channels);
   // Every time of a plan's schedule (DFP: 1, 0, and t_k, t_k^beta per call).
   const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
   table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
   for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
   b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
               {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()});
+  if (c.arch == Arch::fp) {
+    fp_ = std::make_unique<FpBuffers>();
+    fp_->reserve(arena_, c, team_.size(), max_steps_);
+  }
   arena_.commit("planner");
   b_->point();
+  if (fp_) fp_->point();
   sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
 }
 

@@ -55,18 +55,21 @@ struct Session::Buffers {
     add(has_speed, Ln, "lanes_has_speed_limit");
     add(route, RP * kLaneFeatures, "route_lanes");
     const std::size_t items = std::max({A, Ln, S, std::size_t(1)});
+    // The encoder's token width (Flow Planner's E, else D) and the mixers' channels.
+    const std::size_t W = std::max(D, std::size_t(c.encoder_width()));
+    const std::size_t Ch = std::size_t(std::max({c.agent_mixer().channels, c.lane_mixer().channels, c.route_mixer().channels}));
     add(feat, std::max({A * T * 9, Ln * LL * 8, S * kStaticFeatures, RP * 4}), "encoder features");
     mix.resize(std::size_t(members));
     const int per_member = *std::max_element(mixer_scratch.begin(), mixer_scratch.end());
     for (Buf& m : mix) add(m, std::size_t(per_member), "mixer item scratch");
-    add(pooled, items * kMixerChannels, "pooled items");
+    add(pooled, items * Ch, "pooled items");
     add(side, items * 4, "item side features");
-    add(emb, items * D, "item embeddings");
-    add(ehid, items * std::max<std::size_t>(D, kRouteChannels), "emb_project hidden");
+    add(emb, items * W, "item embeddings");
+    add(ehid, items * std::max(W, Ch), "emb_project hidden");
     index.assign(items, 0);
-    add(tokens, Nc * D, "encoder tokens");
+    add(tokens, Nc * W, "encoder tokens");
     add(pos, Nc * 7, "token positions");
-    add(pe, Nc * D, "position embeddings");
+    add(pe, Nc * W, "position embeddings");
     add(qkv, Nc * 3 * D, "fusion qkv");
     add(attn_o, Nc * D, "fusion attention output");
     add(hidden, Nc * 4 * D, "fusion mlp hidden");
@@ -74,9 +77,10 @@ struct Session::Buffers {
     invalid.assign(Nc, 0);
     mask.assign(Nc, 0);
     const std::size_t ldkt = std::size_t(kernels::packed_ld(int(Nc)));
-    kv.resize(std::size_t(c.decoder_depth));
-    kt.resize(std::size_t(c.decoder_depth));
-    for (int i = 0; i < c.decoder_depth; ++i) {
+    const std::size_t cross = c.arch == Arch::fp ? 0 : std::size_t(c.decoder_depth);  // Flow Planner has none
+    kv.resize(cross);
+    kt.resize(cross);
+    for (std::size_t i = 0; i < cross; ++i) {
       add(kv[std::size_t(i)], Nc * 3 * D, "cross-attention K/V");
       add(kt[std::size_t(i)], D * ldkt, "cross-attention K^T");  // zeroed: the padding columns stay 0
     }

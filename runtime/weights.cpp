@@ -24,13 +24,14 @@ struct Binder {
     const auto& info = f.tensor_info(p + "weight");
     return {info.data, t(p + "bias"), int(info.shape[0])};
   }
+  // bias nullptr: a Linear without one (Flow Planner's joint-attention projections).
   rt::Lin lin(const std::string& p, const char* weight = "weight", const char* bias = "bias") {
     const auto& info = f.tensor_info(p + weight);
     const int n = int(info.shape[0]), k = int(info.shape[1]);
     AlignedFloats buf(kernels::packed_size(n, k), "packed weights");
     kernels::pack_linear(info.data, n, k, buf.data());
     rt::Lin l;
-    l.p = kernels::panels(buf.data(), t(p + bias), k, n);
+    l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
     w.packed.push_back(std::move(buf));
     return l;
   }
@@ -42,6 +43,24 @@ struct Binder {
             int(w2.shape[0])};
   }
   rt::Mha mha(const std::string& p) { return {lin(p, "in_proj_weight", "in_proj_bias"), lin(p + "out_proj.")}; }
+  rt::FusionBlock self_attention(const std::string& p, Act act) {
+    return {norm(p + "norm1."), norm(p + "norm2."), mha(p + "attn."), mlp(p + "mlp.", act)};
+  }
+  rt::MmditBlock mmdit(const std::string& p) {
+    rt::MmditBlock m;
+    for (int i = 0; i < 3; ++i) {
+      const std::string s = std::to_string(i);
+      m.gate[i] = lin(p + "modalities_gate_proj." + s + ".1.");
+      m.attn_cond[i] = lin(p + "attn_layernorms." + s + ".to_cond.1.");
+      m.ff_cond[i] = lin(p + "ff_layernorms." + s + ".to_cond.1.");
+      m.in_proj[i] = lin(p + "joint_attn.in_proj." + s + ".", "weight", nullptr);
+      m.out_proj[i] = lin(p + "joint_attn.out_proj." + s + ".", "weight", nullptr);
+      const std::string f = p + "feedforwards." + s + ".ffn.";
+      m.ffn[i] = {lin(f + "0."), lin(f + "3."), Act::gelu_erf};
+    }
+    m.gen_taus = lin(p + "joint_attn.gen_taus.");
+    return m;
+  }
   rt::Mixer mixer(const BlockDesc& b) {
     return {norm(b.prefix + "norm1."), norm(b.prefix + "norm2."), token_mlp(b.prefix + "tokens_mlp."),
             mlp(b.prefix + "channels_mlp.", Act::gelu_erf), b.tokens, b.width};
@@ -108,10 +127,19 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
         break;
       case Role::projection: w->statics = b.mlp(p, act_of(blk.activation)); break;
       case Role::pos_emb: w->pos_emb = b.lin(p); break;
-      case Role::fusion_block:
-        w->fusion.push_back(
-            {b.norm(p + "norm1."), b.norm(p + "norm2."), b.mha(p + "attn."), b.mlp(p + "mlp.", act_of(blk.activation))});
+      case Role::fusion_block: w->fusion.push_back(b.self_attention(p, act_of(blk.activation))); break;
+      // Flow Planner's decoder.
+      case Role::mmdit_block: w->fp.blocks.push_back(b.mmdit(p)); break;
+      case Role::rms_norm: w->fp.rms[blk.index] = b.t(p + "g"); break;
+      case Role::modality_in_proj:
+        w->fp.in_proj[blk.index] = b.lin(p);
+        w->fp.has_in_proj = true;
         break;
+      case Role::post_fusion: w->fp.post = b.self_attention(p, act_of(blk.activation)); break;
+      case Role::pooled_norm: w->fp.pooled_norm = b.norm(p); break;
+      case Role::pooled_mlp: w->fp.pooled_mlp = b.mlp(p, act_of(blk.activation)); break;
+      case Role::cfg_embedding: w->fp.cfg_embedding = b.t(p + "weight"); break;
+      case Role::action_embedding: w->fp.action_pe = b.t(p + "action_pe"); break;
       case Role::fusion_norm: w->fusion_norm = b.norm(p); break;
       case Role::t_embedder:
         w->t_mlp0 = b.lin(p + "mlp.0.");

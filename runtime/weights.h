@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "runtime/arena.h"
+#include "runtime/blocks/fp_weights.h"
 #include "runtime/blocks/weights.h"
 
 namespace dfp {
@@ -24,6 +25,7 @@ struct BoundWeights {
   const float* token_embedding = nullptr;  // DFP pos_embedding [N, D]; DP agent_embedding [2, D]
   std::vector<rt::DitBlock> dit;
   rt::FinalLayer final_layer;
+  rt::FpDecoder fp;  // Flow Planner's decoder around its final layer
 
   std::vector<AlignedFloats> packed;  // storage of every packed W^T
 

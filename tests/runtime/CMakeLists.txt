@@ -14,3 +14,5 @@ if(CMAKE_CROSSCOMPILING)
   set_tests_properties(test_golden_cases PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +4 \\| +4 passed \\| +0 failed")
   set_tests_properties(test_golden_threads PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +1 \\| +1 passed \\| +0 failed")
 endif()
+# Flow Planner against its golden case (tests/data/fp_small).
+dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)

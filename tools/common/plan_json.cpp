@@ -56,6 +56,10 @@ nlohmann::json plan_document(const Config& c, const Planner& planner, const Plan
                             {"init_noise_std", json_number(opt.init_noise_std.value_or(c.sampler.init_noise_std))},
                             {"seed", opt.seed},
                             {"noise", noise}};
+  if (c.arch == Arch::fp) {
+    sampler["cfg_weight"] = json_number(opt.cfg_weight.value_or(c.sampler.cfg_weight));
+    sampler["method"] = c.sampler.ode_method == OdeMethod::midpoint ? "midpoint" : "euler";
+  }
   if (dfp) {
     sampler["cfg_weight"] = json_number(opt.cfg_weight.value_or(c.sampler.cfg_weight));
     sampler["history_anneal_beta"] = json_number(opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta));
@@ -64,7 +68,7 @@ nlohmann::json plan_document(const Config& c, const Planner& planner, const Plan
   j["timing_ms"] = timing_json(t);
   j["planner"] = {{"threads", planner.threads()}, {"isa", planner.isa()}, {"kernels", planner.kernel_path()}};
   j["trajectory"] = points_json(plan.ego);
-  if (!dfp) {
+  if (c.arch == Arch::dp) {
     // Predicted neighbour i is the agent in slot i of neighbor_agents_past.
     j["neighbors"] = nlohmann::json::array();
     for (std::size_t n = 0; n < plan.neighbors.size(); ++n)

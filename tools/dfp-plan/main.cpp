@@ -309,6 +309,8 @@ int main(int argc, char** argv) {
                    "dfp-plan: warning: --threads %d is more than the %zu CPUs this process may use: threads will "
                    "share CPUs and the latency suffers\n",
                    po.threads, cpus);
+    if (c.arch == dfp::Arch::fp && a.has("beta"))
+      std::fprintf(stderr, "dfp-plan: warning: --beta does not apply to a Flow Planner model (no history annealing): ignored\n");
     if (c.arch == dfp::Arch::dp)
       for (const char* flag : {"w", "beta"})
         if (a.has(flag))
@@ -328,7 +330,9 @@ int main(int argc, char** argv) {
     if (a.has("noise")) {
       const std::string f = a.get("noise");
       auto m = dfp::io::read_npz(f);
-      if (c.arch == dfp::Arch::dfp) {
+      if (c.arch == dfp::Arch::fp) {
+        tape.x_T = take(m, f, "x_init");  // Flow Planner's tape: x_init [K, L, 4], unscaled
+      } else if (c.arch == dfp::Arch::dfp) {
         tape.x_T = take(m, f, "x_T");
         tape.eps_u = take(m, f, "eps_u");
         tape.eps_g = take(m, f, "eps_g");
@@ -430,7 +434,7 @@ int main(int argc, char** argv) {
     if (a.has("dump")) {
       dfp::io::TensorMap m;
       const int D = c.hidden_dim, Nc = c.context_tokens(), N = c.denoiser_tokens(), tok = c.token_dim();
-      m["C"] = raw(trace.C, {Nc, D});
+      m["C"] = raw(trace.C, {Nc, c.encoder_width()});
       m["r"] = raw(trace.r, {D});
       std::vector<float> inv(trace.token_invalid.begin(), trace.token_invalid.end());
       m["token_invalid"] = raw(inv, {Nc});

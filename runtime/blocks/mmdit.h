@@ -1,0 +1,317 @@
+// Flow Planner's decoder blocks (FLOW_PLANNER.md 4.3-4.5): the MMDiT block
+// over the three modalities (0 agents + static, width E; 1 lanes, E;
+// 2 trajectory chunks, D), and the tail after the last block (RMSNorm, the
+// E -> D in-projections, PostFusion, the pooled MLP). Each is a sequence of
+// team steps split by output columns or by heads, never inside a
+// reduction, so 1 and 2 threads give the same bits.
+//
+// MMDiT block, five team steps:
+//  1. per modality: LN_noaffine(H_m) * gamma + beta on the A side
+//     (RowNorm::table_affine, no "1 +") -> in_proj.m (no bias) -> the Q, K, V
+//     columns of this member's slice, for all N tokens in the order
+//     [H0; H1; H2]; the same member lays its Q columns out head-major
+//     (qhm [heads][N][dh]) and its K columns transposed (K^T [I][ldN]);
+//  2. the distance-bias taus T = qhm read as N rows of I values (the raw
+//     reshape of upstream: row i mixes the heads, as checkpoints were
+//     trained) -> gen_taus, by columns;
+//  3. per head: S = Q_h K_h^T / sqrt(dh), padding keys set to -FLT_MAX, then
+//     S -= tau_h(i, j) * dist(i, j), tau_h(i, j) = T[i][j * heads + h];
+//     softmax over the keys; O_h = P V_h;
+//  4. per modality: H_m += (O[rows of m] out_proj.m^T) (.) ag_m;
+//  5. per modality: LN_noaffine(H_m) * gamma' + beta' -> ffn.0 + GELU (erf);
+//     ffn.3, H_m += (.) (.) fg_m.
+// A modality's modulation rows are [ag | fg | gamma | beta | gamma' | beta']
+// (6 w_m floats): modalities 0 and 1 one row for every token (ld 0), the
+// trajectory one row per chunk.
+//
+// The policy P has D, heads, dh and scale (and what fusion_block needs);
+// the linear layers run the dispatched run-time-sized kernels
+// (kernels::linear): generated fixed-shape kernels for these shapes are not
+// written yet.
+#pragma once
+
+#include <cfloat>
+#include <cmath>
+#include <cstddef>
+
+#include "runtime/blocks/blocks.h"
+#include "runtime/blocks/fp_weights.h"
+#include "runtime/blocks/fusion.h"
+#include "runtime/team.h"
+
+namespace dfp::blocks {
+
+// One MMDiT block on the tokens of the three modalities. Pointers into the
+// session's arena; rows and widths per modality.
+struct MmditCall {
+  const rt::MmditBlock* w;
+  const Dims* dims;
+  int rows[3];                 // A_n + S_n, L_n, K
+  int width[3];                // E, E, D
+  float* h[3];                 // H_m [rows_m][width_m], updated in place
+  const float* mod[3];         // modulation rows [ag | fg | gamma | beta | gamma' | beta'], 6 width_m each
+  int mod_ld[3];               // floats between the rows of consecutive tokens (0: one row for all)
+  const int* rowt[3];          // the modulation row of each token row (from row 0 of mod[m])
+  const float* dist;           // [N][N]
+  const std::uint8_t* key_mask;  // [N], 1 = padding
+  float *qkv, *qhm, *taus, *kt, *o, *hidden;  // [N][3I], [N][I], [N][N heads], [I][packed_ld(N)], [N][I], ffn hidden
+  float* const* attn_scratch;  // per team member, N * packed_ld(N) floats
+  Team* team;
+};
+
+// RMSNorm, the in-projections, PostFusion and the pooled MLP after the last block.
+struct FpTailCall {
+  const rt::FpDecoder* w;
+  const Dims* dims;
+  int rows[3], width[3];
+  float* h[3];
+  float* t;                        // [N][D]
+  const std::uint8_t* post_mask;   // [N], 1 = a key PostFusion ignores (a valid context token)
+  float *qkv, *o, *hidden;         // [N][3D], [N][D], [N][4D]
+  float *pooled, *pool_hidden, *pool_out;
+  float* const* attn_scratch;      // per team member, >= N floats
+  Team* team;
+};
+
+namespace mmdit_detail {
+
+static inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
+                                       const rt::Lin& l, float* y, int ldy) {
+  kernels::LinearArgs a;
+  a.m = rows;
+  a.x = x;
+  a.ldx = ldx;
+  a.norm = norm;
+  a.w = l.p;
+  a.y = y;
+  a.ldy = ldy;
+  return a;
+}
+
+// The row offset of modality m in the joint token order [H0; H1; H2].
+template <class C>
+int offset_of(const C& c, int m) {
+  return m == 0 ? 0 : m == 1 ? c.rows[0] : c.rows[0] + c.rows[1];
+}
+
+// Columns [n0, n1) of `a` (slices of whole 16-column panels), on the
+// dispatched run-time-sized kernels: no generated set has these shapes yet.
+template <class P>
+void columns(const P&, kernels::LinearArgs a, int n0, int n1) {
+  a.n0 = n0;
+  a.n1 = n1;
+  if (a.m > 0 && n1 > n0) kernels::linear(a);
+}
+
+// A member's share [b, e) of `n` columns in whole units of `unit`, from its
+// share [s0, s1) of `total` units.
+static inline void share(int n, int unit, int s0, int s1, int total, int* b, int* e) {
+  const int units = (n + unit - 1) / unit;
+  *b = int(long(units) * s0 / total) * unit;
+  *e = std::min(n, int(long(units) * s1 / total) * unit);
+}
+
+}  // namespace mmdit_detail
+
+template <class P>
+void mmdit_block(const P& p, const MmditCall& c) {
+  using namespace mmdit_detail;
+  using kernels::Act;
+  const rt::MmditBlock& w = *c.w;
+  Team& team = *c.team;
+  const int heads = p.heads, dh = p.dh, I = heads * dh, N = c.rows[0] + c.rows[1] + c.rows[2];
+  const int ldkt = kernels::packed_ld(N);
+  constexpr int kSlices = 64;  // column slices of the three modalities' GEMMs, shared out in proportion
+  kernels::RowNorm attn_norm[3], ff_norm[3];
+  for (int m = 0; m < 3; ++m) {
+    const int wm = c.width[m];
+    attn_norm[m] = kernels::RowNorm{nullptr, nullptr, c.mod[m], 6 * wm, 2 * wm, c.rowt[m], true};
+    ff_norm[m] = kernels::RowNorm{nullptr, nullptr, c.mod[m], 6 * wm, 4 * wm, c.rowt[m], true};
+  }
+  long work = 0;
+  for (int m = 0; m < 3; ++m) work += long(c.rows[m]) * c.width[m] * 3 * I;
+
+  // 1. adaLN'd A sides -> Q, K, V of this member's columns; Q head-major, K^T.
+  team.split(kSlices, 1, work, [&](int s0, int s1, int) {
+    int b = 0, e = 0;
+    share(3 * I, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
+    if (b >= e) return;
+    for (int m = 0; m < 3; ++m) {
+      const int r0 = offset_of(c, m);
+      kernels::LinearArgs a = args(c.rows[m], c.h[m], c.width[m], &attn_norm[m], w.in_proj[m],
+                                   c.qkv + std::size_t(r0) * 3 * I, 3 * I);
+      if (m < 2) {
+        columns(p, a, b, e);
+      } else {
+        columns(p, a, b, e);
+      }
+    }
+    for (int col = b; col < e && col < I; ++col) {
+      const int h = col / dh, d = col % dh;
+      float* dst = c.qhm + std::size_t(h) * N * dh + d;
+      for (int n = 0; n < N; ++n) dst[std::size_t(n) * dh] = c.qkv[std::size_t(n) * 3 * I + col];
+    }
+    for (int col = std::max(b, I); col < e && col < 2 * I; ++col) {
+      float* dst = c.kt + std::size_t(col - I) * ldkt;
+      for (int n = 0; n < N; ++n) dst[n] = c.qkv[std::size_t(n) * 3 * I + col];
+    }
+  });
+
+  // 2. taus = gen_taus(qhm read as [N][I]), by columns.
+  {
+    const int nt = w.gen_taus.p.n;
+    kernels::LinearArgs a = args(N, c.qhm, I, nullptr, w.gen_taus, c.taus, nt);
+    team.split(nt, kernels::kPackAlign, long(N) * I * nt, [&](int n0, int n1, int) {
+      columns(p, a, n0, n1);
+    });
+  }
+
+  // 3. the distance-biased, masked joint attention of this member's heads.
+  team.split(heads, 1, 4L * N * N * dh, [&](int h0, int h1, int member) {
+    float* s = c.attn_scratch[member];
+    const int nt = w.gen_taus.p.n;
+    for (int h = h0; h < h1; ++h) {
+      const kernels::PackedLinear keys{c.kt + std::size_t(h) * dh * ldkt, nullptr, dh, N, ldkt};
+      kernels::gemm(N, c.qkv + std::size_t(h) * dh, 3 * I, keys, kernels::Epilogue{}, s, ldkt, 0, N);
+      for (int i = 0; i < N; ++i) {
+        float* si = s + std::size_t(i) * ldkt;
+        const float* ti = c.taus + std::size_t(i) * nt + h;
+        const float* di = c.dist + std::size_t(i) * N;
+        for (int j = 0; j < N; ++j) {
+          const float v = c.key_mask[j] ? -FLT_MAX : si[j] * p.scale;
+          si[j] = v - ti[std::size_t(j) * heads] * di[j];
+        }
+        kernels::softmax(N, si);
+      }
+      const kernels::PackedLinear values{c.qkv + 2 * I + std::size_t(h) * dh, nullptr, N, dh, 3 * I};
+      kernels::gemm(N, s, ldkt, values, kernels::Epilogue{}, c.o + std::size_t(h) * dh, I, 0, dh);
+    }
+  });
+
+  // 4. out_proj.m, H_m += (.) (.) ag_m.
+  long out_work = 0;
+  for (int m = 0; m < 3; ++m) out_work += long(c.rows[m]) * I * c.width[m];
+  team.split(kSlices, 1, out_work, [&](int s0, int s1, int) {
+    for (int m = 0; m < 3; ++m) {
+      const int wm = c.width[m];
+      int b = 0, e = 0;
+      share(wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0, s1,
+            kSlices, &b, &e);
+      kernels::LinearArgs a = args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
+      a.e.gate = c.mod[m];
+      a.e.ldg = c.mod_ld[m];
+      a.e.accumulate = true;
+      if (m < 2) {
+        columns(p, a, b, e);
+      } else {
+        columns(p, a, b, e);
+      }
+    }
+  });
+
+  // 5. LN_noaffine(H_m) * gamma' + beta' -> ffn.0 + GELU (erf); ffn.3, H_m += (.) (.) fg_m.
+  long ff_work = 0;
+  for (int m = 0; m < 3; ++m) ff_work += 4L * c.rows[m] * c.width[m] * c.width[m];
+  float* hid[3];
+  hid[0] = c.hidden;
+  hid[1] = hid[0] + std::size_t(c.rows[0]) * 4 * c.width[0];
+  hid[2] = hid[1] + std::size_t(c.rows[1]) * 4 * c.width[1];
+  team.split(kSlices, 1, ff_work, [&](int s0, int s1, int) {
+    for (int m = 0; m < 3; ++m) {
+      const int wm = c.width[m];
+      int b = 0, e = 0;
+      share(4 * wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0,
+            s1, kSlices, &b, &e);
+      kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[m], w.ffn[m].fc1, hid[m], 4 * wm);
+      a.e.act = Act::gelu_erf;
+      if (m < 2) {
+        columns(p, a, b, e);
+      } else {
+        columns(p, a, b, e);
+      }
+    }
+  });
+  team.split(kSlices, 1, ff_work, [&](int s0, int s1, int) {
+    for (int m = 0; m < 3; ++m) {
+      const int wm = c.width[m];
+      int b = 0, e = 0;
+      share(wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0, s1,
+            kSlices, &b, &e);
+      kernels::LinearArgs a = args(c.rows[m], hid[m], 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
+      a.e.gate = c.mod[m] + wm;
+      a.e.ldg = c.mod_ld[m];
+      a.e.accumulate = true;
+      if (m < 2) {
+        columns(p, a, b, e);
+      } else {
+        columns(p, a, b, e);
+      }
+    }
+  });
+}
+
+// After the last block (FLOW_PLANNER.md 4.4-4.5): per token RMSNorm
+// H_m / max(||H_m||, 1e-12) * sqrt(w_m) * g_m; T = [agents_in_proj(H0);
+// lane_in_proj(H1); H2]; DP's SelfAttentionBlock on T with the PostFusion
+// key mask; pooled = the mean of T over all N tokens (padding included);
+// H2 += pooled MLP(LayerNorm(pooled)), one row added to every chunk.
+template <class P>
+void fp_tail(const P& p, const FpTailCall& c) {
+  using namespace mmdit_detail;
+  const rt::FpDecoder& w = *c.w;
+  Team& team = *c.team;
+  const int D = p.D, N = c.rows[0] + c.rows[1] + c.rows[2];
+  // RMSNorm, by rows (one sum per row, in column order).
+  team.split(N, 1, 3L * N * D, [&](int r0, int r1, int) {
+    for (int r = r0; r < r1; ++r) {
+      const int m = r < c.rows[0] ? 0 : r < c.rows[0] + c.rows[1] ? 1 : 2;
+      const int wm = c.width[m];
+      float* x = c.h[m] + std::size_t(r - offset_of(c, m)) * wm;
+      double ss = 0;
+      for (int k = 0; k < wm; ++k) ss += double(x[k]) * double(x[k]);
+      const float norm = std::max(float(std::sqrt(ss)), 1e-12f);
+      const float scale = float(std::sqrt(double(wm)));
+      const float* g = w.rms[m];
+      for (int k = 0; k < wm; ++k) x[k] = x[k] / norm * scale * g[k];
+    }
+  });
+  // T: the context tokens projected to D (or as they are when E = D), then the chunks.
+  team.split(D, kernels::kPackAlign, long(c.rows[0] + c.rows[1]) * c.width[0] * D,
+             [&](int n0, int n1, int) {
+               for (int m = 0; m < 2; ++m) {
+                 float* t = c.t + std::size_t(offset_of(c, m)) * D;
+                 if (w.has_in_proj) {
+                   columns(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
+                                             n1);
+                 } else {
+                   for (int r = 0; r < c.rows[m]; ++r)
+                     for (int k = n0; k < n1; ++k) t[std::size_t(r) * D + k] = c.h[m][std::size_t(r) * D + k];
+                 }
+               }
+               float* t2 = c.t + std::size_t(offset_of(c, 2)) * D;
+               for (int r = 0; r < c.rows[2]; ++r)
+                 for (int k = n0; k < n1; ++k) t2[std::size_t(r) * D + k] = c.h[2][std::size_t(r) * D + k];
+             });
+  fusion_block(p, FusionCall{&w.post, c.dims, N, c.t, c.post_mask, c.qkv, c.o, c.hidden, c.attn_scratch, &team});
+  // pooled = mean over the N tokens, by columns (each a sum in row order).
+  team.split(D, 1, long(N) * D, [&](int n0, int n1, int) {
+    for (int k = n0; k < n1; ++k) {
+      float s = 0.0f;
+      for (int r = 0; r < N; ++r) s += c.t[std::size_t(r) * D + k];
+      c.pooled[k] = s / float(N);
+    }
+  });
+  const kernels::RowNorm pn{w.pooled_norm.w, w.pooled_norm.b};
+  const int ph = w.pooled_mlp.fc1.p.n;
+  kernels::LinearArgs up = args(1, c.pooled, D, &pn, w.pooled_mlp.fc1, c.pool_hidden, ph);
+  up.e.act = kernels::Act::gelu_erf;
+  team.split(ph, kernels::kPackAlign, long(D) * ph,
+             [&](int n0, int n1, int) { columns(p, up, n0, n1); });
+  team.split(D, kernels::kPackAlign, long(D) * ph, [&](int n0, int n1, int) {
+    columns(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
+    for (int r = 0; r < c.rows[2]; ++r)
+      for (int k = n0; k < n1; ++k) c.h[2][std::size_t(r) * D + k] += c.pool_out[k];
+  });
+}
+
+}  // namespace dfp::blocks

@@ -1,0 +1,137 @@
+// Flow Planner's decoder x1 = f(X, t, scene, flag) (FLOW_PLANNER.md 4) and
+// its per-plan caches: the time embeddings of every evaluation time of the
+// grid, the conditions y_ctx = temb + r and y_x = temb + r + action_pe[j] +
+// cfg_embedding[flag], and from them every block's modulation rows and the
+// final layer's (shift, scale). The scene tokens change in every block, so
+// the decoder runs whole per evaluation.
+#include <cmath>
+#include <cstring>
+
+#include "runtime/blocks/dit.h"
+#include "runtime/blocks/generic.h"
+#include "runtime/blocks/mmdit.h"
+#include "runtime/executor.h"
+#include "runtime/fp_buffers.h"
+#include "runtime/session_buffers.h"
+
+namespace dfp {
+
+// Conditions and modulation tables of evaluation slots [e0, e0 + n) at
+// times f.times[e0 ..]: one batched GEMM per table over all of them.
+void Session::fp_tables(int e0, int n) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  FpBuffers& f = *fp_;
+  const int D = f.D, K = f.K, half = kTimeFeatures / 2;
+  const rt::FpDecoder& w = w_.fp;
+  const std::size_t SD = std::size_t(D);
+  float* tfeat = f.tfeat.data() + std::size_t(e0) * kTimeFeatures;
+  for (int i = 0; i < n; ++i) {
+    float* ft = tfeat + std::size_t(i) * kTimeFeatures;
+    const double t = double(f.times[std::size_t(e0 + i)]);
+    for (int k = 0; k < half; ++k) {
+      const double arg = t * std::exp(-std::log(kFpTimePeriod) * k / half);
+      ft[k] = float(std::cos(arg));
+      ft[half + k] = float(std::sin(arg));
+    }
+  }
+  kernels::Epilogue silu;
+  silu.act = kernels::Act::silu;
+  float* temb = f.temb.data() + std::size_t(e0) * SD;
+  linear(n, tfeat, kTimeFeatures, w_.t_mlp0, silu, f.thid.data() + std::size_t(e0) * SD, D, 0, D);
+  linear(n, f.thid.data() + std::size_t(e0) * SD, D, w_.t_mlp2, kernels::Epilogue{}, temb, D, 0, D);
+  for (int i = 0; i < n; ++i) {
+    const int e = e0 + i;
+    const float* te = temb + std::size_t(i) * SD;
+    float* yc = f.y_ctx.data() + std::size_t(e) * SD;
+    float* sc = f.sy_ctx.data() + std::size_t(e) * SD;
+    for (int d = 0; d < D; ++d) sc[d] = yc[d] = te[d] + b.r.data()[d];
+    for (int flag = 0; flag < 2; ++flag)
+      for (int j = 0; j < K; ++j) {
+        const std::size_t row = (f.x_row(e, flag) + std::size_t(j)) * SD;
+        float* yx = f.y_x.data() + row;
+        float* sx = f.sy_x.data() + row;
+        const float* pe = w.action_pe + std::size_t(j) * SD;
+        const float* ce = w.cfg_embedding + std::size_t(flag) * SD;
+        for (int d = 0; d < D; ++d) sx[d] = yx[d] = yc[d] + pe[d] + ce[d];
+      }
+  }
+  kernels::activate(kernels::Act::silu, n * D, f.sy_ctx.data() + std::size_t(e0) * SD);
+  kernels::activate(kernels::Act::silu, n * 2 * K * D, f.sy_x.data() + f.x_row(e0, 0) * SD);
+  const kernels::Epilogue none{};
+  const int dims[3] = {f.E, f.E, D};
+  for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
+    const rt::MmditBlock& m = w.blocks[blk];
+    for (int mo = 0; mo < 3; ++mo) {
+      const int wm = dims[mo], ld = 6 * wm;
+      const bool x = mo == 2;
+      const int rows = x ? n * 2 * K : n;
+      const float* sy = x ? f.sy_x.data() + f.x_row(e0, 0) * SD : f.sy_ctx.data() + std::size_t(e0) * SD;
+      float* tab = x ? f.mod_x[blk].data() + f.x_row(e0, 0) * std::size_t(ld)
+                     : f.mod_ctx[mo][blk].data() + std::size_t(e0) * std::size_t(ld);
+      linear(rows, sy, D, m.gate[mo], none, tab, ld, 0, 2 * wm);
+      linear(rows, sy, D, m.attn_cond[mo], none, tab + 2 * wm, ld, 0, 2 * wm);
+      linear(rows, sy, D, m.ff_cond[mo], none, tab + 4 * wm, ld, 0, 2 * wm);
+    }
+  }
+  linear(n * 2 * K, f.sy_x.data() + f.x_row(e0, 0) * SD, D, w_.final_layer.ada, none,
+         f.ftab.data() + f.x_row(e0, 0) * 2 * SD, 2 * D, 0, 2 * D);
+  (void)c;
+}
+
+// x1 of branch `branch` (0 conditional, flag 1; 1 unconditional, flag 0) at
+// evaluation slot e from the chunks x [K][4L], into br.x1, on `team` with
+// member `member`'s scratch first.
+void Session::fp_eval(int branch, int e, const float* x, Team& team, int member) {
+  FpBuffers& f = *fp_;
+  FpBuffers::Branch& br = f.br[branch];
+  const rt::FpDecoder& w = w_.fp;
+  const int flag = branch == 0 ? 1 : 0;
+  const int D = f.D, E = f.E, K = f.K, tok = f.tok;
+  const blocks::GenericModel p(dims_);
+  std::memcpy(br.x.data(), x, sizeof(float) * std::size_t(K) * tok);
+  blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, br.x.data(), br.pre_hidden.data(), br.h2.data(), &team});
+  std::memcpy(br.h0.data(), br.ctx.data(), sizeof(float) * std::size_t(f.n0) * E);
+  std::memcpy(br.h1.data(), br.ctx.data() + std::size_t(f.n0) * E, sizeof(float) * std::size_t(f.n1) * E);
+  for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
+    blocks::MmditCall call{};
+    call.w = &w.blocks[blk];
+    call.dims = &dims_;
+    call.rows[0] = f.n0, call.rows[1] = f.n1, call.rows[2] = K;
+    call.width[0] = E, call.width[1] = E, call.width[2] = D;
+    call.h[0] = br.h0.data(), call.h[1] = br.h1.data(), call.h[2] = br.h2.data();
+    for (int m = 0; m < 2; ++m) {
+      call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
+      call.mod_ld[m] = 0;
+      call.rowt[m] = f.zeros.data();
+    }
+    call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
+    call.mod_ld[2] = 6 * D;
+    call.rowt[2] = f.chunk_rows.data();
+    call.dist = br.dist.data();
+    call.key_mask = br.mask.data();
+    call.qkv = br.qkv.data(), call.qhm = br.qhm.data(), call.taus = br.taus.data(), call.kt = br.kt.data();
+    call.o = br.o.data(), call.hidden = br.hidden.data();
+    call.attn_scratch = br.scratch_ptrs.data() + member;
+    call.team = &team;
+    blocks::mmdit_block(p, call);
+  }
+  blocks::FpTailCall tail{};
+  tail.w = &w;
+  tail.dims = &dims_;
+  tail.rows[0] = f.n0, tail.rows[1] = f.n1, tail.rows[2] = K;
+  tail.width[0] = E, tail.width[1] = E, tail.width[2] = D;
+  tail.h[0] = br.h0.data(), tail.h[1] = br.h1.data(), tail.h[2] = br.h2.data();
+  tail.t = br.t.data();
+  tail.post_mask = br.post.data();
+  tail.qkv = br.pqkv.data(), tail.o = br.po.data(), tail.hidden = br.phidden.data();
+  tail.pooled = br.pooled.data(), tail.pool_hidden = br.pool_hidden.data(), tail.pool_out = br.pool_out.data();
+  tail.attn_scratch = br.scratch_ptrs.data() + member;
+  tail.team = &team;
+  blocks::fp_tail(p, tail);
+  blocks::final_layer<blocks::GenericModel, 0>(
+      p, blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(), f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D),
+                           f.chunk_rows.data(), br.fa.data(), br.fhidden.data(), br.x1.data(), &team});
+}
+
+}  // namespace dfp

@@ -1,0 +1,153 @@
+// Flow Planner's encoder (FLOW_PLANNER.md 3): the observations normalised
+// (or raw, for checkpoints before upstream 5e8a46e), DP's sub-encoders at
+// width E with pos_emb on valid tokens and no fusion, the route condition r,
+// the token distances; once per plan for each CFG branch (the unconditional
+// scene drops the nearest neighbours, or every lane, before normalisation).
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "runtime/executor.h"
+#include "runtime/fp_buffers.h"
+#include "runtime/session_buffers.h"
+
+namespace dfp {
+
+namespace {
+
+bool any_nonzero(const float* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (x[i] != 0.0f) return true;
+  return false;
+}
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point& t) {
+  const auto now = Clock::now();
+  const double d = std::chrono::duration<double, std::milli>(now - t).count();
+  t = now;
+  return d;
+}
+
+}  // namespace
+
+// The scene's keys into the encoder's buffers, normalised as MODEL.md 2
+// says (padding rows stay zero) unless the checkpoint saw raw observations.
+void Session::fp_normalise(const Scene& scene) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  auto obs = [&](const char* key, float* out, int features) {
+    const SceneArray* a = scene.find(key);
+    const std::size_t n = a->data.size();
+    std::memcpy(out, a->data.data(), n * sizeof(float));
+    auto it = c.observation_normalizer.find(key);
+    if (!c.sampler.obs_normalized || it == c.observation_normalizer.end()) return;
+    const Normalizer& s = it->second;
+    for (std::size_t r = 0; r < n / std::size_t(features); ++r) {
+      float* row = out + r * features;
+      if (!any_nonzero(row, features)) continue;
+      for (int f = 0; f < features; ++f) row[f] = (row[f] - s.mean[std::size_t(f)]) / s.std[std::size_t(f)];
+    }
+  };
+  obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
+  obs("static_objects", b.statics.data(), kStaticFeatures);
+  obs("lanes", b.lanes.data(), kLaneFeatures);
+  obs("lanes_speed_limit", b.speed.data(), 1);
+  obs("lanes_has_speed_limit", b.has_speed.data(), 1);
+  obs("route_lanes", b.route.data(), kLaneFeatures);
+}
+
+// The context tokens of one branch from the normalised buffers: the
+// sub-encoders, pos_emb on the valid tokens, the key masks and the token
+// distances (locations in the encoder's units; padding at (0, 0), every
+// chunk token at (-0.5, 0)).
+void Session::fp_context(int branch) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  FpBuffers& f = *fp_;
+  FpBuffers::Branch& br = f.br[branch];
+  const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
+  float* tokens = b.tokens.data();
+  float* pos = b.pos.data();
+  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * E);
+  std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
+  std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
+  agents(tokens, pos);
+  statics(tokens, pos + std::size_t(c.agent_num) * 7);
+  lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+  linear(Nc, pos, 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), E, 0, E);
+  for (int i = 0; i < Nc; ++i) {
+    if (b.invalid[std::size_t(i)]) continue;
+    float* t = tokens + std::size_t(i) * E;
+    const float* e = b.pe.data() + std::size_t(i) * E;
+    for (int d = 0; d < E; ++d) t[d] += e[d];
+  }
+  std::memcpy(br.ctx.data(), tokens, sizeof(float) * std::size_t(Nc) * E);
+  for (int i = 0; i < N; ++i) {
+    const bool context = i < Nc;
+    br.mask[std::size_t(i)] = context && b.invalid[std::size_t(i)];
+    br.post[std::size_t(i)] = context && !b.invalid[std::size_t(i)];  // PostFusion ignores the valid context
+  }
+  // Token locations.
+  std::vector<float>& loc = f.loc;
+  for (int i = 0; i < c.agent_num; ++i) {
+    const float* last = b.agents.data() + (std::size_t(i) * T + std::size_t(T - 1)) * kAgentFeatures;
+    loc[std::size_t(i) * 2] = last[0], loc[std::size_t(i) * 2 + 1] = last[1];
+  }
+  for (int i = 0; i < c.static_objects_num; ++i) {
+    const float* o = b.statics.data() + std::size_t(i) * kStaticFeatures;
+    const std::size_t at = std::size_t(c.agent_num + i) * 2;
+    loc[at] = o[0], loc[at + 1] = o[1];
+  }
+  for (int l = 0; l < c.lane_num; ++l) {
+    const float* mid = b.lanes.data() + (std::size_t(l) * LL + std::size_t(LL / 2)) * kLaneFeatures;
+    const std::size_t at = std::size_t(c.agent_num + c.static_objects_num + l) * 2;
+    loc[at] = mid[0], loc[at + 1] = mid[1];
+  }
+  for (int j = Nc; j < N; ++j) loc[std::size_t(j) * 2] = -0.5f, loc[std::size_t(j) * 2 + 1] = 0.0f;
+  float* dist = br.dist.data();
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) {
+      const double dx = double(loc[std::size_t(i) * 2]) - double(loc[std::size_t(j) * 2]);
+      const double dy = double(loc[std::size_t(i) * 2 + 1]) - double(loc[std::size_t(j) * 2 + 1]);
+      dist[std::size_t(i) * N + j] = float(std::sqrt(dx * dx + dy * dy));
+    }
+}
+
+void Session::fp_encode(const Scene& scene, const PlanOptions& opt) {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  encoded_ = false;
+  scene.validate(c);
+  PhaseTimes* prof = opt.profile;
+  auto t = Clock::now();
+  fp_normalise(scene);
+  if (prof) prof->normalise = ms_since(t);
+  route();
+  fp_context(0);
+  // The unconditional scene: the nearest neighbours' rows (or every lane)
+  // zeroed before normalisation, which leaves them zero: padding.
+  if (c.sampler.cfg_drop == CfgDrop::neighbors) {
+    const int drop = std::min(c.sampler.cfg_neighbor_num, c.agent_num);
+    std::memset(b.agents.data(), 0, sizeof(float) * std::size_t(drop) * c.time_len * kAgentFeatures);
+  } else {
+    std::memset(b.lanes.data(), 0, sizeof(float) * std::size_t(c.lane_num) * c.lane_len * kLaneFeatures);
+  }
+  fp_context(1);
+  if (prof) prof->encoder = ms_since(t);
+  if (Trace* trace = opt.trace) {
+    const std::size_t ctx = std::size_t(c.context_tokens()) * c.encoder_dim;
+    const std::size_t NN = std::size_t(c.fp_tokens()) * c.fp_tokens();
+    trace->C.assign(fp_->br[0].ctx.data(), fp_->br[0].ctx.data() + ctx);
+    trace->C_uncond.assign(fp_->br[1].ctx.data(), fp_->br[1].ctx.data() + ctx);
+    trace->dist.assign(fp_->br[0].dist.data(), fp_->br[0].dist.data() + NN);
+    trace->dist_uncond.assign(fp_->br[1].dist.data(), fp_->br[1].dist.data() + NN);
+    trace->token_invalid.assign(fp_->br[0].mask.begin(), fp_->br[0].mask.begin() + c.context_tokens());
+    trace->token_invalid_uncond.assign(fp_->br[1].mask.begin(), fp_->br[1].mask.begin() + c.context_tokens());
+    trace->r.assign(b.r.data(), b.r.data() + c.hidden_dim);
+  }
+  if (prof) prof->caches = ms_since(t);
+  encoded_ = true;
+}
+
+}  // namespace dfp

@@ -1,0 +1,196 @@
+// Flow Planner's sampling (FLOW_PLANNER.md 5): the flow-matching ODE from
+// t = 0 (noise) to t = 1 (data) on torchdiffeq's float32 grid, midpoint
+// (default) or Euler; the network's x1 prediction turned into the velocity
+// v = (x1 - x_t) / (1 - t); classifier-free guidance v = (1 - w) v_u + w v_c
+// over the two encoded scenes; the chunks averaged (or feathered) into the
+// future and de-normalised. Both CFG branches of an evaluation run at once
+// on a two-member team, one branch per member.
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "model/io/error.h"
+#include "runtime/executor.h"
+#include "runtime/fp_buffers.h"
+#include "runtime/session_buffers.h"
+
+namespace dfp {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point& t) {
+  const auto now = Clock::now();
+  const double d = std::chrono::duration<double, std::milli>(now - t).count();
+  t = now;
+  return d;
+}
+
+}  // namespace
+
+void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
+  const Config& c = c_;
+  FpBuffers& f = *fp_;
+  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
+  const int n = opt.steps.value_or(c.sampler.steps);
+  if (n < 1 || n > max_steps_)
+    throw Error("plan: steps = " + std::to_string(n) + ": expected 1 .. " + std::to_string(max_steps_) +
+                " (PlannerOptions::max_steps)");
+  const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
+  const float temperature = opt.init_noise_std.value_or(c.sampler.init_noise_std);
+  if (!std::isfinite(w) || !std::isfinite(temperature))
+    throw Error("plan: cfg_weight and init_noise_std (the sample temperature) must be finite");
+  const bool midpoint = c.sampler.ode_method == OdeMethod::midpoint;
+  Trace* trace = opt.trace;
+  PhaseTimes* prof = opt.profile;
+  auto clock = Clock::now();
+  if (prof) prof->calls = 0, prof->solver = 0;
+  const int K = f.K, tok = f.tok;
+  const std::size_t size = std::size_t(K) * tok;
+  if (opt.noise && opt.noise->x_T.size() != size)
+    throw Error("noise tape: 'x_T' (Flow Planner's x_init) has " + std::to_string(opt.noise->x_T.size()) +
+                " values, expected " + std::to_string(size) + " (chunks x action_len x 4)");
+
+  // The grid, float32 as torchdiffeq makes it: t_k = k * (1/n) for k < n,
+  // t_n = 1; the evaluation times (midpoint: t_k and t_k + dt/2).
+  float grid[PhaseTimes::kMaxCalls];
+  const float step = float(1.0 / n);
+  for (int k = 0; k < n; ++k) grid[k] = float(k) * step;
+  grid[n] = 1.0f;
+  int evals = 0;
+  for (int k = 0; k < n; ++k) {
+    const float dt = grid[k + 1] - grid[k];
+    f.times[std::size_t(evals++)] = grid[k];
+    if (midpoint) f.times[std::size_t(evals++)] = grid[k] + dt * 0.5f;
+  }
+  if (trace) trace->eval_t.assign(f.times.begin(), f.times.begin() + evals);
+  if (!recompute_) fp_tables(0, evals);
+  if (prof) prof->caches += ms_since(clock);
+
+  // The branches: conditional (flag 1) unless w = 0, unconditional (flag 0) unless w = 1.
+  const bool run_c = w != 0.0f, run_u = w != 1.0f;
+  float* x = f.state.data();
+  if (opt.noise)
+    std::memcpy(x, opt.noise->x_T.data(), sizeof(float) * size);
+  else
+    gaussian(opt.seed, 0, size, x);
+  for (std::size_t i = 0; i < size; ++i) x[i] *= temperature;
+
+  // v(x, t) at evaluation slot e into f.v.
+  auto velocity = [&](const float* xt, int e) {
+    const float t = f.times[std::size_t(e)];
+    int slot = e;
+    if (recompute_) {
+      // Every cache from scratch for this one time: the reference the
+      // cached tables must equal bit for bit.
+      const float t0 = f.times[0];
+      f.times[0] = t;
+      fp_tables(0, 1);
+      f.times[0] = t0;
+      slot = 0;
+    }
+    if (prof) prof->solver += ms_since(clock);
+    const int branches = int(run_c) + int(run_u);
+    if (branches == 2 && team_.size() == 2) {
+      team_.split(2, 1, 1L << 40, [&](int b0, int b1, int member) {
+        for (int br = b0; br < b1; ++br) fp_eval(br, slot, xt, *solo_[std::size_t(member)], 0);
+      });
+    } else {
+      if (run_c) fp_eval(0, slot, xt, team_, 0);
+      if (run_u) fp_eval(1, slot, xt, team_, 0);
+    }
+    if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
+    const float one_minus_t = 1.0f - t;
+    for (int br = 0; br < 2; ++br) {
+      if ((br == 0 && !run_c) || (br == 1 && !run_u)) continue;
+      const float* x1 = f.br[br].x1.data();
+      float* vb = f.vb[br].data();
+      for (std::size_t i = 0; i < size; ++i) vb[i] = (x1[i] - xt[i]) / one_minus_t;
+    }
+    float* v = f.v.data();
+    const float* vc = f.vb[0].data();
+    const float* vu = f.vb[1].data();
+    if (run_c && run_u) {
+      for (std::size_t i = 0; i < size; ++i) v[i] = (1.0f - w) * vu[i] + w * vc[i];
+    } else {
+      std::memcpy(v, run_c ? vc : vu, sizeof(float) * size);
+    }
+    if (trace) {
+      trace->state.emplace_back(xt, xt + size);
+      if (run_c) {
+        trace->g_t.push_back({t});
+        trace->g_out.emplace_back(f.br[0].x1.data(), f.br[0].x1.data() + size);
+        trace->g_v.emplace_back(vc, vc + size);
+      }
+      if (run_u) {
+        trace->u_t.push_back({t});
+        trace->u_out.emplace_back(f.br[1].x1.data(), f.br[1].x1.data() + size);
+        trace->u_v.emplace_back(vu, vu + size);
+      }
+      trace->x0_fused.emplace_back(v, v + size);
+    }
+  };
+
+  int e = 0;
+  float* mid = f.mid.data();
+  const float* v = f.v.data();
+  for (int k = 0; k < n; ++k) {
+    const float dt = grid[k + 1] - grid[k];
+    velocity(x, e++);
+    if (midpoint) {
+      const float half = dt * 0.5f;
+      for (std::size_t i = 0; i < size; ++i) mid[i] = x[i] + v[i] * half;
+      velocity(mid, e++);
+    }
+    for (std::size_t i = 0; i < size; ++i) x[i] = x[i] + dt * v[i];
+  }
+  if (prof) prof->solver += ms_since(clock);
+
+  // Assembly of the chunks into the future, then de-normalisation.
+  const int F = c.future_len, L = c.action_len, O = c.action_overlap, S = L - O;
+  float* traj = f.traj.data();
+  std::memset(traj, 0, sizeof(float) * std::size_t(F) * 4);
+  if (c.sampler.assembly == Assembly::average) {
+    for (int p = 0; p < F; ++p) {
+      int count = 0;
+      for (int j = 0; j < K; ++j) {
+        const int q = p - j * S;
+        if (q < 0 || q >= L) continue;
+        ++count;
+        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += x[(std::size_t(j) * L + q) * 4 + d];
+      }
+      for (int d = 0; d < 4; ++d) traj[p * 4 + d] /= float(count);
+    }
+  } else {
+    // torch.linspace(0, 1, O) on a chunk's first O points (all but the
+    // first chunk), linspace(1, 0, O) on its last O (all but the last); a
+    // weighted sum.
+    for (int j = 0; j < K; ++j)
+      for (int q = 0; q < L; ++q) {
+        float wt = 1.0f;
+        const float ramp = O > 1 ? float(q) / float(O - 1) : 0.0f;
+        if (j > 0 && q < O) wt = ramp;
+        if (j < K - 1 && q >= L - O) wt = O > 1 ? float(L - 1 - q) / float(O - 1) : 1.0f;
+        const int p = j * S + q;
+        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += wt * x[(std::size_t(j) * L + q) * 4 + d];
+      }
+  }
+  const Normalizer& s = c.state_normalizer[0];
+  out.ego.resize(std::size_t(F));
+  out.ego_norm.assign(traj, traj + std::size_t(F) * 4);
+  out.neighbors.clear();
+  for (int i = 0; i < F; ++i) {
+    const float* p = traj + std::size_t(i) * 4;
+    TrajectoryPoint& q = out.ego[std::size_t(i)];
+    q.t = 0.1f * float(i + 1);
+    q.x = p[0] * s.std[0] + s.mean[0];
+    q.y = p[1] * s.std[1] + s.mean[1];
+    q.cos_h = p[2] * s.std[2] + s.mean[2];
+    q.sin_h = p[3] * s.std[3] + s.mean[3];
+    q.heading = std::atan2(q.sin_h, q.cos_h);
+  }
+  if (trace) trace->chunks.assign(x, x + size);
+  if (prof) prof->stitch = ms_since(clock);
+}
+
+}  // namespace dfp

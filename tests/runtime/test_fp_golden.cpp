@@ -1,0 +1,228 @@
+// The Flow Planner planner against the golden case fp_small (an independent
+// float64 implementation of FLOW_PLANNER.md, itself checked against the
+// official code on the same weights; ../shared/golden/fp_small, copied to
+// tests/data). Tolerance (FLOW_PLANNER.md 6): every output within 1e-4 in
+// normalised units (2e-3 m); the reference's own fp32 run is within 7e-6.
+// Intermediates (encoder tokens, distances, every ODE evaluation's x1 and
+// velocities) are held to the same 1e-4.
+#include <doctest/doctest.h>
+
+#include <cstring>
+
+#include "kernels/kernels.h"
+#include "model/fp_config.h"
+#include "tests/common/cases.h"
+
+using namespace dfp;
+
+namespace {
+
+constexpr double kTolNorm = 1e-4;
+constexpr double kTolMetres = 2e-3;
+
+Config fp_config(OdeMethod method = OdeMethod::midpoint, bool obs_normalized = true) {
+  FpConfigOptions o;
+  o.obs_normalized = obs_normalized;
+  Config c = read_fp_config(test::data("fp_small/config.yaml"), o);
+  c.sampler.ode_method = method;
+  return c;
+}
+
+std::shared_ptr<const Model> fp_model(const Config& c) {
+  const auto sd = read_checkpoint(test::data("fp_small/model.pth"));
+  const Weights w = weights_from_state_dict(c, sd, "model.pth", nullptr);
+  const auto bytes = build_model_file(c, w, "test_fp_golden");
+  return Model::from_bytes(bytes.data(), bytes.size(), "fp_small");
+}
+
+NoiseTape fp_tape() {
+  NoiseTape t;
+  t.x_T = io::read_npz(test::data("fp_small/noise.npz")).at("x_init").to_f32();
+  return t;
+}
+
+Scene fp_scene(const Config& c, int i) { return Scene::from_npz(test::data("fp_small/scene_" + std::to_string(i) + ".npz"), c); }
+
+std::vector<float> denormalised(const Plan& p) {
+  std::vector<float> v;
+  for (const auto& q : p.ego) v.insert(v.end(), {q.x, q.y, q.cos_h, q.sin_h});
+  return v;
+}
+
+std::vector<float> flat(const std::vector<std::vector<float>>& v) {
+  std::vector<float> out;
+  for (const auto& r : v) out.insert(out.end(), r.begin(), r.end());
+  return out;
+}
+
+template <class T>
+std::vector<double> invalid_of(const T& valid) {
+  std::vector<double> out;
+  for (double v : valid) out.push_back(v != 0 ? 0.0 : 1.0);
+  return out;
+}
+
+void check_plan(const Plan& plan, const test::Golden& g, const std::string& s, const std::string& traj) {
+  const double dn = test::max_abs_diff(plan.ego_norm, g.get(s + traj + "_norm"));
+  const double dm = test::max_abs_diff(denormalised(plan), g.get(s + traj));
+  MESSAGE(s << traj << " max |diff| normalised " << dn << ", " << dm << " m");
+  CHECK(dn < kTolNorm);
+  CHECK(dm < kTolMetres);
+}
+
+}  // namespace
+
+TEST_CASE("fp_small: every scene matches the golden encoder, distances, ODE evaluations and trajectories") {
+  const Config c = fp_config();
+  auto model = fp_model(c);
+  Planner planner(model);
+  test::Golden g("fp_small");
+  const NoiseTape tape = fp_tape();
+  for (int i = 0; i < 4; ++i) {
+    const std::string s = "scene_" + std::to_string(i) + "/";
+    CAPTURE(s);
+    Scene scene = fp_scene(c, i);
+    Trace tr;
+    PlanOptions o;
+    o.noise = &tape;
+    o.trace = &tr;
+    Plan plan = planner.plan(scene, o);
+    // Encoder: H0 = [agents; static], H1 = lanes; r; the distances of both branches.
+    std::vector<double> ctx = g.get(s + "tok_A"), lanes = g.get(s + "tok_B");
+    ctx.insert(ctx.end(), lanes.begin(), lanes.end());
+    CHECK(test::max_abs_diff(tr.C, ctx) < kTolNorm);
+    std::vector<double> valid = g.get(s + "valid_A"), vb = g.get(s + "valid_B");
+    valid.insert(valid.end(), vb.begin(), vb.end());
+    CHECK(test::max_abs_diff(tr.token_invalid, invalid_of(valid)) == 0);
+    CHECK(test::max_abs_diff(tr.r, g.get(s + "r")) < kTolNorm);
+    CHECK(test::max_abs_diff(tr.dist, g.get(s + "dist")) < kTolNorm);
+    CHECK(test::max_abs_diff(tr.dist_uncond, g.get(s + "dist_u")) < kTolNorm);
+    std::vector<double> ctx_u = g.get(s + "tok_A_u");
+    ctx_u.insert(ctx_u.end(), lanes.begin(), lanes.end());
+    CHECK(test::max_abs_diff(tr.C_uncond, ctx_u) < kTolNorm);
+    std::vector<double> valid_u = g.get(s + "valid_A_u");
+    valid_u.insert(valid_u.end(), vb.begin(), vb.end());
+    CHECK(test::max_abs_diff(tr.token_invalid_uncond, invalid_of(valid_u)) == 0);
+    // The ODE: its float32 grid, every evaluation's state, x1 and velocities.
+    CHECK(test::max_abs_diff(tr.eval_t, g.get(s + "evals_t")) == 0);
+    REQUIRE(tr.state.size() == 8);
+    REQUIRE(tr.g_out.size() == 8);
+    REQUIRE(tr.u_out.size() == 8);
+    CHECK(test::max_abs_diff(flat(tr.state), g.get(s + "evals_x")) < kTolNorm);
+    CHECK(test::max_abs_diff(flat(tr.g_out), g.get(s + "evals_c_x1")) < kTolNorm);
+    CHECK(test::max_abs_diff(flat(tr.u_out), g.get(s + "evals_u_x1")) < kTolNorm);
+    CHECK(test::max_abs_diff(flat(tr.g_v), g.get(s + "evals_c_v")) < kTolNorm);
+    CHECK(test::max_abs_diff(flat(tr.u_v), g.get(s + "evals_u_v")) < kTolNorm);
+    CHECK(test::max_abs_diff(flat(tr.x0_fused), g.get(s + "evals_v")) < kTolNorm);
+    CHECK(test::max_abs_diff(tr.chunks, g.get(s + "chunks_norm")) < kTolNorm);
+    check_plan(plan, g, s, "traj");
+    std::vector<float> heading;
+    for (const auto& q : plan.ego) heading.push_back(q.heading);
+    CHECK(test::max_abs_diff(heading, g.get(s + "heading")) < 1e-3);
+    // Without CFG (w = 1): only the conditional branch runs.
+    PlanOptions nc;
+    nc.noise = &tape;
+    nc.cfg_weight = 1.0f;
+    Trace tn;
+    nc.trace = &tn;
+    Plan pn = planner.plan(scene, nc);
+    CHECK(tn.u_out.empty());
+    CHECK(tn.g_out.size() == 8);
+    check_plan(pn, g, s, "traj_nocfg");
+  }
+}
+
+TEST_CASE("fp_small: Euler on the same steps matches the golden trajectories") {
+  const Config c = fp_config(OdeMethod::euler);
+  Planner planner(fp_model(c));
+  test::Golden g("fp_small");
+  const NoiseTape tape = fp_tape();
+  for (int i = 0; i < 4; ++i) {
+    const std::string s = "scene_" + std::to_string(i) + "/";
+    CAPTURE(s);
+    PlanOptions o;
+    o.noise = &tape;
+    Trace tr;
+    o.trace = &tr;
+    check_plan(planner.plan(fp_scene(c, i), o), g, s, "traj_euler");
+    CHECK(tr.state.size() == 4);
+  }
+}
+
+TEST_CASE("fp_small: every ISA path this CPU has plans within tolerance") {
+  const Config c = fp_config();
+  auto model = fp_model(c);
+  Planner planner(model);
+  test::Golden g("fp_small");
+  const NoiseTape tape = fp_tape();
+  Scene scene = fp_scene(c, 1);
+  const kernels::Isa before = kernels::active_isa();
+  for (int i = 0; i < kernels::kIsaCount; ++i) {
+    const auto isa = kernels::Isa(i);
+    if (!kernels::isa_supported(isa)) continue;
+    CAPTURE(std::string(kernels::isa_name(isa)));
+    kernels::force_isa(isa);
+    const auto calls = kernels::isa_calls(isa);
+    PlanOptions o;
+    o.noise = &tape;
+    check_plan(planner.plan(scene, o), g, "scene_1/", "traj");
+    CHECK(kernels::isa_calls(isa) > calls);  // the path under test really ran
+  }
+  kernels::force_isa(before);
+}
+
+TEST_CASE("fp_small: the raw-observation switch runs the encoder on the values as given") {
+  // A raw-mode model (a checkpoint before upstream 5e8a46e) fed the golden
+  // case's normalised observations plans what the normal model plans from
+  // the raw scene.
+  const Config raw = fp_config(OdeMethod::midpoint, false);
+  Planner planner(fp_model(raw));
+  test::Golden g("fp_small");
+  const NoiseTape tape = fp_tape();
+  const std::string s = "scene_2/";
+  Scene scene = fp_scene(raw, 2);
+  for (const char* key : {"neighbor_agents_past", "static_objects", "lanes", "lanes_speed_limit", "route_lanes"}) {
+    const std::vector<double> v = g.get(s + "norm_" + key);
+    std::vector<float> f(v.begin(), v.end());
+    scene.set(key, f, g.shape(s + "norm_" + key));
+  }
+  PlanOptions o;
+  o.noise = &tape;
+  check_plan(planner.plan(scene, o), g, s, "traj");
+  // And the raw scene through the raw model is another plan.
+  Plan other = planner.plan(fp_scene(raw, 2), o);
+  CHECK(test::max_abs_diff(other.ego_norm, g.get(s + "traj_norm")) > 1e-2);
+}
+
+TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second thread ran), cached as recomputed") {
+  const Config c = fp_config();
+  auto model = fp_model(c);
+  Scene scene = fp_scene(c, 0);
+  PlanOptions o;
+  o.seed = 1234;
+  PlannerOptions p1;
+  p1.threads = 1;
+  p1.pin = false;
+  PlannerOptions p2 = p1;
+  p2.threads = 2;
+  PlannerOptions pr = p2;
+  pr.recompute = true;
+  Planner one(model, p1), two(model, p2), re(model, pr);
+  const Plan a = one.plan(scene, o);
+  // A loaded machine's caller may claim every slice of a plan: plan until
+  // the second member has run some.
+  const std::uint64_t before = two.slices_run(1);
+  Plan b = two.plan(scene, o);
+  for (int tries = 0; tries < 20 && two.slices_run(1) == before; ++tries) b = two.plan(scene, o);
+  CHECK(two.slices_run(1) > before);
+  const Plan r = re.plan(scene, o);
+  REQUIRE(a.ego_norm.size() == 320);
+  CHECK(std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+  CHECK(std::memcmp(a.ego_norm.data(), r.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+  // Another seed, another plan; the same seed twice, the same plan.
+  PlanOptions o2 = o;
+  o2.seed = 99;
+  CHECK(test::max_abs_diff(one.plan(scene, o2).ego_norm, std::vector<double>(a.ego_norm.begin(), a.ego_norm.end())) > 1e-3);
+  const Plan again = one.plan(scene, o);
+  CHECK(std::memcmp(a.ego_norm.data(), again.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+}
