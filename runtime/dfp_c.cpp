@@ -175,9 +175,9 @@ int dfp_model_arch(const dfp_model* m) {
   return guard(nullptr, 0, -1, [&] {
     need(m, "dfp_model_arch", "model");
     switch (m->m->config().arch) {
-      case dfp::Arch::dfp: return DFP_ARCH_DFP;
-      case dfp::Arch::dp: return DFP_ARCH_DP;
-      case dfp::Arch::fp: return DFP_ARCH_FP;
+      case dfp::Arch::dfp: return int(DFP_ARCH_DFP);
+      case dfp::Arch::dp: return int(DFP_ARCH_DP);
+      case dfp::Arch::fp: return int(DFP_ARCH_FP);
     }
     return -1;
   });

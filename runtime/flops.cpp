@@ -30,9 +30,42 @@ double item(double steps, double features, double T, double C, int depth) {
   return steps * (features * C + C * C) + T * steps * C + T * T * C + depth * mixer(T, C);
 }
 
+// Flow Planner (FLOW_PLANNER.md) with every slot of the scene counted as
+// valid: the encodes, the per-plan condition and modulation tables, and one
+// evaluation of the velocity field per branch as a "denoiser call".
+PhaseFlops fp_flops(const Config& c, const PlanOptions& o) {
+  const double D = c.hidden_dim, E = c.encoder_dim, I = D, K = c.fp_chunks(), N = c.fp_tokens(), H = c.num_heads;
+  const double n0 = c.agent_num + c.static_objects_num, n1 = c.lane_num, Nc = c.context_tokens(), tok = c.token_dim();
+  const int steps = o.steps.value_or(c.sampler.steps);
+  const float w = o.cfg_weight.value_or(c.sampler.cfg_weight);
+  PhaseFlops f;
+  f.branches = w != 0.0f && w != 1.0f ? 2 : 1;
+  f.calls = steps * (c.sampler.ode_method == OdeMethod::midpoint ? 2 : 1);
+  auto enc_item = [&](const Config::MixerDims& m, double len, double feat) {
+    return item(len, feat, m.tokens, m.channels, m.depth) + m.channels * E + E * E;
+  };
+  const auto rt = c.route_mixer();
+  const double RP = double(c.route_num) * c.route_len;
+  const double encode = c.agent_num * enc_item(c.agent_mixer(), c.time_len, 9) +
+                        c.lane_num * enc_item(c.lane_mixer(), c.lane_len, 8) +
+                        c.static_objects_num * (10 * E + E * E) + Nc * 7 * E;
+  const double route = item(RP, 4, rt.tokens, rt.channels, 1) + rt.channels * D + D * D;
+  f.encoder = 2 * (f.branches * encode + route);
+  const double rows_w = n0 * E + n1 * E + K * D, rows_w2 = n0 * E * E + n1 * E * E + K * D * D;
+  const double block = rows_w * 3 * I + N * I * N * H + 2 * N * N * I + rows_w * I + 8 * rows_w2;
+  const double tail = (n0 + n1) * E * D + N * 12 * D * D + 2 * N * N * D + 2 * D * kFpPoolHidden;
+  const double eval = K * (tok * kFpPreprojHidden + kFpPreprojHidden * D) + c.decoder_depth * block + tail +
+                      K * (4 * D * D + 4 * D * tok);
+  f.caches = 2 * f.calls *
+             (kTimeFeatures * D + D * D + c.decoder_depth * (2 * 6 * E * D + 2 * K * 6 * D * D) + 2 * K * 2 * D * D);
+  f.denoiser = 2 * f.branches * eval;
+  return f;
+}
+
 }  // namespace
 
 PhaseFlops plan_flops(const Config& c, const Scene& s, const PlanOptions& o) {
+  if (c.arch == Arch::fp) return fp_flops(c, o);
   const double D = c.hidden_dim, Nc = c.context_tokens(), T = kMixerTokens, C = kMixerChannels;
   const bool dfp = c.arch == Arch::dfp;
   const int steps = o.steps.value_or(c.sampler.steps);

@@ -9,6 +9,11 @@
 // kernels against the generic path. Counters: GFLOP/s, the fraction of the
 // in-run 2-thread FMA peak ("peak_frac"), and for plans the median encoder,
 // caches and denoiser-call time of the iterations (the per-phase profile).
+// A Flow Planner model (--model=fp.dfp, or --arch=fp: its published sizes
+// with random weights) gets its own rows: the full plan with CFG (2 encodes,
+// 2 steps x 4 midpoint evaluations x 2 branches) and without, 1 and 2
+// threads, cached and recomputed, on the worst-case scene (its FLOP count
+// assumes every slot valid).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -122,13 +127,20 @@ int main(int argc, char** argv) {
   std::string model = std::getenv("DFP_BENCH_MODEL") ? std::getenv("DFP_BENCH_MODEL") : "";
   std::string typical = std::string(DFP_SOURCE_DIR) + "/tests/data/dfp_small/scene_0.npz";
   std::vector<char*> rest;
+  bool fp = false;
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];
-    if (a.rfind("--model=", 0) == 0) model = a.substr(8);
+    if (a == "--arch=fp") fp = true;
+    else if (a.rfind("--model=", 0) == 0) model = a.substr(8);
     else if (a.rfind("--scene=", 0) == 0) typical = a.substr(8);
     else rest.push_back(argv[i]);
   }
-  if (model.empty()) {
+  if (model.empty() && fp) {
+    Config c = default_config(Arch::fp);
+    set_default_normalizers(c);
+    auto bytes = build_model_file(c, random_weights(c, 1), "bench_plan");
+    g_model = Model::from_bytes(bytes.data(), bytes.size(), "default fp");
+  } else if (model.empty()) {
     // The default DFP size with random weights (timing does not depend on them).
     Config c;
     set_default_normalizers(c);
@@ -167,7 +179,16 @@ int main(int argc, char** argv) {
     if (g_peaks[isa][0] > 0)
       for (int threads : {1, 2})
         benchmark::RegisterBenchmark("fma_peak", BM_peak)->Args({isa, threads})->Iterations(1);
+  if (c.arch == Arch::fp) {
+    // Flow Planner: w = 1.8 (both branches) and w = 1 (the conditional one).
+    for (int threads : {1, 2}) {
+      for (int rec : {0, 1})
+        benchmark::RegisterBenchmark("fp_plan_cfg", BM_plan)->Args({0, threads, rec, 18, 0})->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark("fp_plan_nocfg", BM_plan)->Args({0, threads, 0, 10, 0})->Unit(benchmark::kMillisecond);
+    }
+  }
   for (int threads : {1, 2}) {
+    if (c.arch == Arch::fp) break;
     for (int sc : {0, 1}) benchmark::RegisterBenchmark("encoder", BM_encoder)->Args({sc, threads})->Unit(benchmark::kMillisecond);
     for (int rec : {0, 1})
       benchmark::RegisterBenchmark("denoiser_call_both_branches", BM_denoiser_call)

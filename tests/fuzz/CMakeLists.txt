@@ -14,9 +14,9 @@ endif()
 
 add_library(dfp_fuzz_entry STATIC entry_points.cpp entry_c_scene.cpp)
 target_include_directories(dfp_fuzz_entry PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(dfp_fuzz_entry PUBLIC dfp)
+target_link_libraries(dfp_fuzz_entry PUBLIC dfp dfp_fp_config)
 
-set(DFP_FUZZ_TARGETS model_file pth safetensors args_json npz_scene c_scene)
+set(DFP_FUZZ_TARGETS model_file pth safetensors args_json npz_scene c_scene fp_config)
 foreach(t ${DFP_FUZZ_TARGETS})
   add_executable(fuzz_${t} fuzz_${t}.cpp)
   target_link_libraries(fuzz_${t} PRIVATE dfp_fuzz_entry)

@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "model/fp_config.h"
 #include "model/io/error.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
@@ -77,6 +78,13 @@ bool safetensors(const std::uint8_t* data, std::size_t size) {
 bool args_json(const std::uint8_t* data, std::size_t size) {
   return accepted([&] {
     const Config c = parse_args_json(std::string(reinterpret_cast<const char*>(data), size), "args.json");
+    (void)c.signature();
+  });
+}
+
+bool fp_config(const std::uint8_t* data, std::size_t size) {
+  return accepted([&] {
+    const Config c = parse_fp_config(std::string(reinterpret_cast<const char*>(data), size), "config.yaml");
     (void)c.signature();
   });
 }

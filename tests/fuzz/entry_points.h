@@ -25,6 +25,8 @@ bool pth(const std::uint8_t* data, std::size_t size);
 bool safetensors(const std::uint8_t* data, std::size_t size);
 // model/config.h: parse_args_json.
 bool args_json(const std::uint8_t* data, std::size_t size);
+// model/fp_config.h: parse_fp_config (Flow Planner's .hydra/config.yaml on libyaml-cpp).
+bool fp_config(const std::uint8_t* data, std::size_t size);
 // model/io/readers.h: io::read_npz (buffer overload) within
 // scene_read_limits(scene_config(dfp)), then a Scene built from it as
 // Scene::from_npz does, validated against scene_config(dfp) and (dp).
@@ -61,6 +63,7 @@ inline constexpr Target kTargets[] = {
     {"args_json", args_json, 32 * 1024},
     {"npz_scene", npz_scene, 64 * 1024},
     {"c_scene", c_scene, 4 * 1024},
+    {"fp_config", fp_config, 32 * 1024},
 };
 
 }  // namespace dfp::fuzz

@@ -330,14 +330,14 @@ TEST_CASE("linear: an A side LayerNorm'd with a table row's gamma and beta (tabl
     std::size_t diff = 0;
     for (Shape s : {Shape{1, 48, 144}, {9, 80, 240}, {21, 48, 32}, {13, 17, 20}, {40, 192, 48}}) {
       const int m = s.m, K = s.k, N = s.n, ld = 2 * K + 5;
-      std::vector<float> x(std::size_t(m) * K), w(std::size_t(N) * K), bias(std::size_t(N)), table(std::size_t(3) * ld);
+      std::vector<float> x(std::size_t(m) * K), w(std::size_t(N) * K), bias(static_cast<std::size_t>(N)), table(std::size_t(3) * ld);
       rng.fill(x, x.size(), -2, 2);
       rng.fill(w, w.size(), -0.3f, 0.3f);
       rng.fill(bias, bias.size(), -1, 1);
       rng.fill(table, table.size(), -1.5f, 1.5f);
       std::vector<float> wt(packed_size(N, K));
       pack_linear(w.data(), N, K, wt.data());
-      std::vector<int> rowt(std::size_t(m));
+      std::vector<int> rowt(static_cast<std::size_t>(m));
       for (int r = 0; r < m; ++r) rowt[std::size_t(r)] = (r / 3) % 3;  // runs of rows sharing a table row
       RowNorm norm;
       norm.table = table.data(), norm.table_ld = ld, norm.shift = 3, norm.rowt = rowt.data(), norm.table_affine = true;

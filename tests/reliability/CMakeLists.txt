@@ -3,7 +3,7 @@
 dfp_add_test(test_reliability
   SOURCES test_scene_validation.cpp test_fuzz_regressions.cpp test_model_values.cpp test_class_inputs.cpp test_plan_inputs.cpp test_sampling.cpp
           "${PROJECT_SOURCE_DIR}/tests/fuzz/entry_points.cpp" "${PROJECT_SOURCE_DIR}/tests/fuzz/entry_c_scene.cpp"
-  LIBS dfp)
+  LIBS dfp dfp_fp_config)
 target_compile_definitions(test_reliability PRIVATE DFP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/tests/fuzz")
 # Its own executable: it forks, and the child of a process without threads may allocate.
 dfp_add_test(test_realtime SOURCES test_realtime.cpp LIBS dfp)

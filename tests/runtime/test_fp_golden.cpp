@@ -172,26 +172,24 @@ TEST_CASE("fp_small: every ISA path this CPU has plans within tolerance") {
 }
 
 TEST_CASE("fp_small: the raw-observation switch runs the encoder on the values as given") {
-  // A raw-mode model (a checkpoint before upstream 5e8a46e) fed the golden
-  // case's normalised observations plans what the normal model plans from
-  // the raw scene.
+  // A raw-mode model (a checkpoint before upstream 5e8a46e) plans what a
+  // normalising model with identity statistics plans, bit for bit, and not
+  // what the normalising model with the real statistics plans.
   const Config raw = fp_config(OdeMethod::midpoint, false);
-  Planner planner(fp_model(raw));
-  test::Golden g("fp_small");
-  const NoiseTape tape = fp_tape();
-  const std::string s = "scene_2/";
-  Scene scene = fp_scene(raw, 2);
-  for (const char* key : {"neighbor_agents_past", "static_objects", "lanes", "lanes_speed_limit", "route_lanes"}) {
-    const std::vector<double> v = g.get(s + "norm_" + key);
-    std::vector<float> f(v.begin(), v.end());
-    scene.set(key, f, g.shape(s + "norm_" + key));
+  Config identity = fp_config();
+  for (auto& [key, n] : identity.observation_normalizer) {
+    std::fill(n.mean.begin(), n.mean.end(), 0.0f);
+    std::fill(n.std.begin(), n.std.end(), 1.0f);
   }
+  Planner p_raw(fp_model(raw)), p_id(fp_model(identity)), p_norm(fp_model(fp_config()));
+  const NoiseTape tape = fp_tape();
+  const Scene scene = fp_scene(raw, 2);
   PlanOptions o;
   o.noise = &tape;
-  check_plan(planner.plan(scene, o), g, s, "traj");
-  // And the raw scene through the raw model is another plan.
-  Plan other = planner.plan(fp_scene(raw, 2), o);
-  CHECK(test::max_abs_diff(other.ego_norm, g.get(s + "traj_norm")) > 1e-2);
+  const Plan a = p_raw.plan(scene, o), b = p_id.plan(scene, o), n = p_norm.plan(scene, o);
+  REQUIRE(a.ego_norm.size() == b.ego_norm.size());
+  CHECK(std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+  CHECK(test::max_abs_diff(a.ego_norm, std::vector<double>(n.ego_norm.begin(), n.ego_norm.end())) > 1e-2);
 }
 
 TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second thread ran), cached as recomputed") {

@@ -17,7 +17,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs=${DFP_FUZZ_SECONDS:-50}
-read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene c_scene}"
+read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene c_scene fp_config}"
 jobs=${DFP_JOBS:-2}
 rss_mb=${DFP_FUZZ_RSS_MB:-1024}      # the process, ASan's shadow and quarantine included
 malloc_mb=${DFP_FUZZ_MALLOC_MB:-128}  # one allocation

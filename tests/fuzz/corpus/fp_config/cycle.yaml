@@ -1,0 +1,3 @@
+model:
+  a: ${.b}
+  b: ${..model.a}
