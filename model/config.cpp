@@ -9,6 +9,7 @@
 
 #include "model/flow_planner.h"
 #include "model/io/error.h"
+#include "model/spec_list.h"
 #include "model/io/json.h"
 #include "model/values.h"
 
@@ -325,37 +326,7 @@ Config read_args_json(const std::string& path) {
   return parse_args_json(ss.str(), path);
 }
 
-namespace {
-
-struct SpecList {
-  std::vector<TensorSpec> v;
-  void add(const std::string& n, std::vector<std::int64_t> s) { v.push_back({n, std::move(s)}); }
-  void linear(const std::string& p, int in, int out) {
-    add(p + "weight", {out, in});
-    add(p + "bias", {out});
-  }
-  void norm(const std::string& p, int n) {
-    add(p + "weight", {n});
-    add(p + "bias", {n});
-  }
-  void mlp(const std::string& p, int in, int hidden, int out) {
-    linear(p + "fc1.", in, hidden);
-    linear(p + "fc2.", hidden, out);
-  }
-  void mha(const std::string& p, int d) {
-    add(p + "in_proj_weight", {3 * d, d});
-    add(p + "in_proj_bias", {3 * d});
-    linear(p + "out_proj.", d, d);
-  }
-  void mixer(const std::string& p, int tokens, int channels) {
-    norm(p + "norm1.", channels);
-    mlp(p + "tokens_mlp.", tokens, tokens, tokens);
-    norm(p + "norm2.", channels);
-    mlp(p + "channels_mlp.", channels, channels, channels);
-  }
-};
-
-}  // namespace
+using detail::SpecList;
 
 std::uint64_t weight_bytes(const Config& c) {
   std::uint64_t bytes = 0;

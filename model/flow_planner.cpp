@@ -1,35 +1,10 @@
 #include "model/flow_planner.h"
 
+#include "model/spec_list.h"
 
 namespace dfp {
 
-namespace {
-
-struct Specs {
-  std::vector<TensorSpec> v;
-  void add(const std::string& n, std::vector<std::int64_t> s) { v.push_back({n, std::move(s)}); }
-  void linear(const std::string& p, int in, int out, bool bias = true) {
-    add(p + "weight", {out, in});
-    if (bias) add(p + "bias", {out});
-  }
-  void norm(const std::string& p, int n) {
-    add(p + "weight", {n});
-    add(p + "bias", {n});
-  }
-  void mlp(const std::string& p, int in, int hidden, int out) {
-    linear(p + "fc1.", in, hidden);
-    linear(p + "fc2.", hidden, out);
-  }
-  // Flow Planner's MixerBlock registers norm1, channels_mlp, norm2, tokens_mlp.
-  void mixer(const std::string& p, int tokens, int channels) {
-    norm(p + "norm1.", channels);
-    mlp(p + "channels_mlp.", channels, channels, channels);
-    norm(p + "norm2.", channels);
-    mlp(p + "tokens_mlp.", tokens, tokens, tokens);
-  }
-};
-
-}  // namespace
+using Specs = detail::SpecList;
 
 std::vector<TensorSpec> fp_expected_tensors(const Config& c) {
   Specs s;
@@ -41,7 +16,7 @@ std::vector<TensorSpec> fp_expected_tensors(const Config& c) {
   s.linear(a + "type_emb.", 3, ag.channels);
   s.mlp(a + "channel_pre_project.", 9, ag.channels, ag.channels);
   s.mlp(a + "token_pre_project.", c.time_len, ag.tokens, ag.tokens);
-  for (int i = 0; i < ag.depth; ++i) s.mixer(a + "blocks." + std::to_string(i) + ".", ag.tokens, ag.channels);
+  for (int i = 0; i < ag.depth; ++i) s.mixer(a + "blocks." + std::to_string(i) + ".", ag.tokens, ag.channels, true);
   s.norm(a + "norm.", ag.channels);
   s.mlp(a + "emb_project.", ag.channels, E, E);
   s.mlp(M + "static_encoder.projection.", kStaticFeatures, E, E);
@@ -51,13 +26,13 @@ std::vector<TensorSpec> fp_expected_tensors(const Config& c) {
   s.linear(l + "traffic_emb.", 4, ln.channels);
   s.mlp(l + "channel_pre_project.", 8, ln.channels, ln.channels);
   s.mlp(l + "token_pre_project.", c.lane_len, ln.tokens, ln.tokens);
-  for (int i = 0; i < ln.depth; ++i) s.mixer(l + "blocks." + std::to_string(i) + ".", ln.tokens, ln.channels);
+  for (int i = 0; i < ln.depth; ++i) s.mixer(l + "blocks." + std::to_string(i) + ".", ln.tokens, ln.channels, true);
   s.norm(l + "norm.", ln.channels);
   s.mlp(l + "emb_project.", ln.channels, E, E);
   const std::string r = M + "route_encoder.";
   s.mlp(r + "channel_pre_project.", 4, rt.channels, rt.channels);
   s.mlp(r + "token_pre_project.", c.route_num * c.route_len, rt.tokens, rt.tokens);
-  s.mixer(r + "Mixer.", rt.tokens, rt.channels);
+  s.mixer(r + "Mixer.", rt.tokens, rt.channels, true);
   s.norm(r + "norm.", rt.channels);
   s.mlp(r + "emb_project.", rt.channels, D, D);
   s.linear(M + "pos_emb.", 7, E);

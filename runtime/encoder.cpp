@@ -5,16 +5,14 @@
 
 #include "runtime/executor.h"
 #include "runtime/session_buffers.h"
+#include "runtime/session_util.h"
 
 namespace dfp {
 
+using session_util::any_nonzero;
+
 namespace {
 
-bool any_nonzero(const float* x, int n) {
-  for (int i = 0; i < n; ++i)
-    if (x[i] != 0.0f) return true;
-  return false;
-}
 
 kernels::Epilogue accumulate() {
   kernels::Epilogue e;
@@ -92,7 +90,7 @@ void Session::run_encoder() {
 void Session::agents(float* tokens, float* pos) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.encoder_width(), T = c.time_len, Ch = agent_sizes_.channels;
+  const int T = c.time_len, Ch = agent_sizes_.channels;
   int n = 0;
   for (int a = 0; a < c.agent_num; ++a) {
     const float* ag = b.agents.data() + std::size_t(a) * T * kAgentFeatures;

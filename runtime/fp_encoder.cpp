@@ -10,26 +10,13 @@
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
 #include "runtime/session_buffers.h"
+#include "runtime/session_util.h"
 
 namespace dfp {
 
-namespace {
-
-bool any_nonzero(const float* x, int n) {
-  for (int i = 0; i < n; ++i)
-    if (x[i] != 0.0f) return true;
-  return false;
-}
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point& t) {
-  const auto now = Clock::now();
-  const double d = std::chrono::duration<double, std::milli>(now - t).count();
-  t = now;
-  return d;
-}
-
-}  // namespace
+using session_util::any_nonzero;
+using session_util::ms_since;
+using session_util::Clock;
 
 // The scene's keys into the encoder's buffers, normalised as MODEL.md 2
 // says (padding rows stay zero) unless the checkpoint saw raw observations.

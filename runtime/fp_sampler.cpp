@@ -13,20 +13,12 @@
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
 #include "runtime/session_buffers.h"
+#include "runtime/session_util.h"
 
 namespace dfp {
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point& t) {
-  const auto now = Clock::now();
-  const double d = std::chrono::duration<double, std::milli>(now - t).count();
-  t = now;
-  return d;
-}
-
-}  // namespace
+using session_util::ms_since;
+using session_util::Clock;
 
 void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;

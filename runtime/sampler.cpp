@@ -9,8 +9,12 @@
 #include "runtime/executor.h"
 #include "runtime/input_checks.h"
 #include "runtime/session_buffers.h"
+#include "runtime/session_util.h"
 
 namespace dfp {
+
+using session_util::ms_since;
+using session_util::Clock;
 
 namespace {
 template <class V>
@@ -18,13 +22,6 @@ void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
   dst.emplace_back(src, src + n);
 }
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point& t) {
-  const auto now = Clock::now();
-  const double d = std::chrono::duration<double, std::milli>(now - t).count();
-  t = now;
-  return d;
-}
 
 }  // namespace
 

@@ -126,7 +126,7 @@ TEST_CASE("fp: the official-layout checkpoint (.pth: ema_state_dict, 'module.' k
   std::vector<std::vector<std::uint8_t>> files;
   for (const char* w : {"model.pth", "model.safetensors"}) {
     CAPTURE(w);
-    const io::TensorMap sd = read_checkpoint(data(std::string("fp_small/") + w));
+    const io::TensorMap sd = read_checkpoint(data(std::string("fp_small/") + w), c);
     std::vector<std::string> ignored;
     const Weights weights = weights_from_state_dict(c, sd, w, &ignored);
     CHECK(ignored.empty());
@@ -149,7 +149,7 @@ TEST_CASE("fp: the official-layout checkpoint (.pth: ema_state_dict, 'module.' k
 
 TEST_CASE("fp: a checkpoint whose gen_taus rows do not count the tokens is named with the numbers") {
   const Config c = read_fp_config(data("fp_small/config.yaml"));
-  io::TensorMap sd = read_checkpoint(data("fp_small/model.safetensors"));
+  io::TensorMap sd = read_checkpoint(data("fp_small/model.safetensors"), c);
   auto& t = sd.at("model_decoder.dit.blocks.0.joint_attn.gen_taus.weight");
   t.shape[0] = 276;
   t.bytes.resize(std::size_t(276) * 80 * 4);

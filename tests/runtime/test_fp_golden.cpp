@@ -29,7 +29,7 @@ Config fp_config(OdeMethod method = OdeMethod::midpoint, bool obs_normalized = t
 }
 
 std::shared_ptr<const Model> fp_model(const Config& c) {
-  const auto sd = read_checkpoint(test::data("fp_small/model.pth"));
+  const auto sd = read_checkpoint(test::data("fp_small/model.pth"), c);
   const Weights w = weights_from_state_dict(c, sd, "model.pth", nullptr);
   const auto bytes = build_model_file(c, w, "test_fp_golden");
   return Model::from_bytes(bytes.data(), bytes.size(), "fp_small");

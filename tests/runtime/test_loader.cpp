@@ -78,7 +78,7 @@ TEST_CASE("newer schema version") {
 TEST_CASE("unknown architecture") {
   auto b = good();
   REQUIRE(fb::GetMutableModel(b.data())->mutate_architecture(fb::Architecture(7)));
-  CHECK(load_error(b) == "m.dfp: unknown architecture 7 (expected 0 = DFP or 1 = DP)");
+  CHECK(load_error(b) == "m.dfp: unknown architecture 7 (expected 0 = DFP, 1 = DP or 2 = FP)");
 }
 
 TEST_CASE("sizes that do not divide into chunks") {

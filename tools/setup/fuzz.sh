@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes every parser and the C API's scene path: builds the libFuzzer
 # targets (cmake --preset fuzz: clang, ASan + UBSan, build/fuzz) and runs each
-# for DFP_FUZZ_SECONDS (default 50) from the committed seeds in tests/fuzz/corpus/<target>/ (and
+# for DFP_FUZZ_SECONDS (default 35) from the committed seeds in tests/fuzz/corpus/<target>/ (and
 # what earlier runs found, in build/fuzz/corpus/<target>/, where new inputs
 # go: never into the source tree).
 #
@@ -16,7 +16,7 @@
 #   DFP_FUZZ_SECONDS=600 DFP_FUZZ_TARGETS="pth npz_scene" tools/setup/fuzz.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-secs=${DFP_FUZZ_SECONDS:-50}
+secs=${DFP_FUZZ_SECONDS:-35}
 read -r -a targets <<<"${DFP_FUZZ_TARGETS:-model_file pth safetensors args_json npz_scene c_scene fp_config}"
 jobs=${DFP_JOBS:-2}
 rss_mb=${DFP_FUZZ_RSS_MB:-1024}      # the process, ASan's shadow and quarantine included

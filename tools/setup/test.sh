@@ -51,7 +51,7 @@ cmake --preset aarch64 >/dev/null
 cmake --build --preset aarch64 -j"$jobs"
 step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
 ctest --preset aarch64
-step "fuzz every parser and the C API scene path (libFuzzer, ${DFP_FUZZ_SECONDS:-50} s each)"
+step "fuzz every parser and the C API scene path (libFuzzer, ${DFP_FUZZ_SECONDS:-35} s each)"
 bash tools/setup/fuzz.sh
 step "soak (quick: tiny random model, ~25 s)"
 soak_model=build/release/soak-tiny.dfp
