@@ -5,6 +5,10 @@
 # libraries the build links (libxsimd-dev is header-only but its CMake package
 # is per architecture). Run after tools/setup/deps.sh, which brings the
 # architecture-independent ones (doctest, nlohmann-json) and the host's flatc.
+# libyaml-cpp-dev:arm64 cannot be installed beside the native one (it is
+# not Multi-Arch: same): apt replaces it, so the native builds that need it
+# (the fuzz preset, a reconfigure of build/release) run before this script,
+# and deps.sh reinstalls the native one the next time it runs.
 # Idempotent; runs dpkg and apt-get only when something is missing.
 set -euo pipefail
 pkgs=(g++-aarch64-linux-gnu qemu-user

@@ -4,8 +4,11 @@
 set -euo pipefail
 pkgs=(cmake ninja-build g++ pkg-config git
       libxsimd-dev libflatbuffers-dev flatbuffers-compiler doctest-dev libbenchmark-dev
-      libzip-dev nlohmann-json3-dev libxxhash-dev libyaml-cpp-dev
+      libzip-dev nlohmann-json3-dev libxxhash-dev "libyaml-cpp-dev:$(dpkg --print-architecture)"
       clang libclang-rt-14-dev)
+# libyaml-cpp-dev is not Multi-Arch: same, so deps-aarch64.sh's :arm64 one
+# replaces this machine's; naming the native architecture makes this script
+# see that and put it back.
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -44,13 +44,6 @@ cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j"$jobs"
 step "thread team, golden/determinism, generated-block and dfp-batch tests under TSan"
 ctest --preset tsan
-# --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. ---
-step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
-bash tools/setup/deps-aarch64.sh
-cmake --preset aarch64 >/dev/null
-cmake --build --preset aarch64 -j"$jobs"
-step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
-ctest --preset aarch64
 step "fuzz every parser and the C API scene path (libFuzzer, ${DFP_FUZZ_SECONDS:-35} s each)"
 bash tools/setup/fuzz.sh
 step "soak (quick: tiny random model, ~25 s)"
@@ -58,3 +51,11 @@ soak_model=build/release/soak-tiny.dfp
 build/release/tools/dfp-export --random --hidden_dim 16 --num_heads 2 --encoder_depth 1 --decoder_depth 1 \
   --agent_num 2 --lane_num 2 --route_num 1 --static_objects_num 1 -o "$soak_model"
 build/release/bench/soak/dfp-soak --model "$soak_model" --quick
+# --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. Last:
+# its libyaml-cpp-dev:arm64 replaces the native one (deps-aarch64.sh). ---
+step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
+bash tools/setup/deps-aarch64.sh
+cmake --preset aarch64 >/dev/null
+cmake --build --preset aarch64 -j"$jobs"
+step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
+ctest --preset aarch64
