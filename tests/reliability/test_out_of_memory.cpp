@@ -6,7 +6,6 @@
 #include <doctest/doctest.h>
 
 #include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstring>
@@ -15,27 +14,15 @@
 
 #include "model/io/readers.h"
 #include "tests/io/io_test_util.h"
+#include "tests/reliability/child.h"
 
-#if defined(__SANITIZE_ADDRESS__)
-#define DFP_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define DFP_ASAN 1
-#endif
-#endif
-
-#ifndef DFP_ASAN
+#ifndef DFP_TEST_ASAN
 namespace {
 
 // f() in a child limited to `headroom` bytes of address space beyond what it
 // maps at the fork: its dfp::Error message, "no error", or "bad_alloc".
 std::string in_child(std::size_t headroom, const std::function<void()>& f) {
-  int fds[2];
-  REQUIRE(pipe(fds) == 0);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    close(fds[0]);
+  return dfp::test::in_child([&] {
     std::string msg = "no error";
     long pages = 0;
     if (FILE* s = std::fopen("/proc/self/statm", "r")) {
@@ -55,18 +42,8 @@ std::string in_child(std::size_t headroom, const std::function<void()>& f) {
         msg = "bad_alloc";
       }
     }
-    if (write(fds[1], msg.data(), msg.size()) < 0) _exit(2);
-    _exit(0);
-  }
-  close(fds[1]);
-  std::string msg;
-  char buf[512];
-  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, std::size_t(n));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  CHECK(WIFEXITED(status));
-  return msg;
+    return msg;
+  });
 }
 
 }  // namespace

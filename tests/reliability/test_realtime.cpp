@@ -7,7 +7,6 @@
 
 #include <sys/mman.h>
 #include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -17,16 +16,9 @@
 
 #include "model/io/error.h"
 #include "runtime/realtime.h"
+#include "tests/reliability/child.h"
 
-#if defined(__SANITIZE_ADDRESS__)
-#define DFP_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define DFP_ASAN 1
-#endif
-#endif
-
-#ifndef DFP_ASAN
+#ifndef DFP_TEST_ASAN
 namespace {
 
 // Runs lock_memory() in a child whose RLIMIT_MEMLOCK is `limit` bytes (if
@@ -34,12 +26,7 @@ namespace {
 // CAP_IPC_LOCK). Returns the error message, "locked" on success, or
 // "child: ..." when the child could not set itself up.
 std::string lock_in_child(std::optional<rlim_t> limit, bool drop_privileges) {
-  int fds[2];
-  REQUIRE(pipe(fds) == 0);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    close(fds[0]);
+  return dfp::test::in_child([&] {
     std::string msg;
     struct rlimit rl = {limit.value_or(0), limit.value_or(0)};
     if (limit && setrlimit(RLIMIT_MEMLOCK, &rl) != 0) {
@@ -55,18 +42,8 @@ std::string lock_in_child(std::optional<rlim_t> limit, bool drop_privileges) {
         msg = e.what();
       }
     }
-    if (write(fds[1], msg.data(), msg.size()) < 0) _exit(2);
-    _exit(0);
-  }
-  close(fds[1]);
-  std::string msg;
-  char buf[512];
-  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, std::size_t(n));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  CHECK(WIFEXITED(status));
-  return msg;
+    return msg;
+  });
 }
 
 }  // namespace
