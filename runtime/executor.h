@@ -74,7 +74,7 @@ class Session {
   void denoise_dp(const float* x, int tidx, float* out);
   // Flow Planner: fp_encoder.cpp, fp_denoiser.cpp, fp_sampler.cpp.
   void fp_normalise(const Scene& scene);
-  void fp_context(int branch);
+  void fp_context(int branch, int drop0, int drops);
   void fp_encode(const Scene& scene, const PlanOptions& options);
   void fp_tables(int e0, int n);
   void fp_eval(int branch, int e, const float* x, Team& team, int member);

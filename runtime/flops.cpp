@@ -50,7 +50,9 @@ PhaseFlops fp_flops(const Config& c, const PlanOptions& o) {
                         c.lane_num * enc_item(c.lane_mixer(), c.lane_len, 8) +
                         c.static_objects_num * (10 * E + E * E) + Nc * 7 * E;
   const double route = item(RP, 4, rt.tokens, rt.channels, 1) + rt.channels * D + D * D;
-  f.encoder = 2 * (f.branches * encode + route);
+  // The scene is encoded once: the unconditional context is the conditional
+  // one with the dropped tokens made padding (runtime/fp_encoder.cpp).
+  f.encoder = 2 * (encode + route);
   const double rows_w = n0 * E + n1 * E + K * D, rows_w2 = n0 * E * E + n1 * E * E + K * D * D;
   const double block = rows_w * 3 * I + N * I * N * H + 2 * N * N * I + rows_w * I + 8 * rows_w2;
   const double tail = (n0 + n1) * E * D + N * 12 * D * D + 2 * N * N * D + 2 * D * kFpPoolHidden;

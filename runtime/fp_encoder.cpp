@@ -44,32 +44,44 @@ void Session::fp_normalise(const Scene& scene) {
   obs("route_lanes", b.route.data(), kLaneFeatures);
 }
 
-// The context tokens of one branch from the normalised buffers: the
-// sub-encoders, pos_emb on the valid tokens, the key masks and the token
-// distances (locations in the encoder's units; padding at (0, 0), every
-// chunk token at (-0.5, 0)).
-void Session::fp_context(int branch) {
+// The context tokens of one branch from the normalised buffers, the key
+// masks and the token distances (locations in the encoder's units; padding
+// at (0, 0), every chunk token at (-0.5, 0)). Branch 0 runs the
+// sub-encoders and adds pos_emb on the valid tokens. Branch 1 (the
+// unconditional scene) differs from it only in the tokens
+// [drop0, drop0 + drops), whose rows the caller zeroed in the normalised
+// buffers: every sub-encoder encodes each item on its own (and a GEMM row's
+// bits do not depend on the other rows), so its context is branch 0's with
+// those tokens made padding (zero rows, invalid), which is what encoding
+// the zeroed items gives — without encoding the scene a second time.
+void Session::fp_context(int branch, int drop0, int drops) {
   const Config& c = c_;
   Buffers& b = *b_;
   FpBuffers& f = *fp_;
   FpBuffers::Branch& br = f.br[branch];
   const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
-  float* tokens = b.tokens.data();
-  float* pos = b.pos.data();
-  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * E);
-  std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
-  std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
-  agents(tokens, pos);
-  statics(tokens, pos + std::size_t(c.agent_num) * 7);
-  lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
-  linear(Nc, pos, 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), E, 0, E);
-  for (int i = 0; i < Nc; ++i) {
-    if (b.invalid[std::size_t(i)]) continue;
-    float* t = tokens + std::size_t(i) * E;
-    const float* e = b.pe.data() + std::size_t(i) * E;
-    for (int d = 0; d < E; ++d) t[d] += e[d];
+  if (branch == 0) {
+    float* tokens = b.tokens.data();
+    float* pos = b.pos.data();
+    std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * E);
+    std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
+    std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
+    agents(tokens, pos);
+    statics(tokens, pos + std::size_t(c.agent_num) * 7);
+    lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+    linear(Nc, pos, 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), E, 0, E);
+    for (int i = 0; i < Nc; ++i) {
+      if (b.invalid[std::size_t(i)]) continue;
+      float* t = tokens + std::size_t(i) * E;
+      const float* e = b.pe.data() + std::size_t(i) * E;
+      for (int d = 0; d < E; ++d) t[d] += e[d];
+    }
+    std::memcpy(br.ctx.data(), tokens, sizeof(float) * std::size_t(Nc) * E);
+  } else {
+    std::memcpy(br.ctx.data(), f.br[0].ctx.data(), sizeof(float) * std::size_t(Nc) * E);
+    std::memset(br.ctx.data() + std::size_t(drop0) * E, 0, sizeof(float) * std::size_t(drops) * E);
+    std::fill_n(b.invalid.begin() + drop0, drops, std::uint8_t(1));
   }
-  std::memcpy(br.ctx.data(), tokens, sizeof(float) * std::size_t(Nc) * E);
   for (int i = 0; i < N; ++i) {
     const bool context = i < Nc;
     br.mask[std::size_t(i)] = context && b.invalid[std::size_t(i)];
@@ -111,16 +123,17 @@ void Session::fp_encode(const Scene& scene, const PlanOptions& opt) {
   fp_normalise(scene);
   if (prof) prof->normalise = ms_since(t);
   route();
-  fp_context(0);
+  fp_context(0, 0, 0);
   // The unconditional scene: the nearest neighbours' rows (or every lane)
   // zeroed before normalisation, which leaves them zero: padding.
   if (c.sampler.cfg_drop == CfgDrop::neighbors) {
     const int drop = std::min(c.sampler.cfg_neighbor_num, c.agent_num);
     std::memset(b.agents.data(), 0, sizeof(float) * std::size_t(drop) * c.time_len * kAgentFeatures);
+    fp_context(1, 0, drop);
   } else {
     std::memset(b.lanes.data(), 0, sizeof(float) * std::size_t(c.lane_num) * c.lane_len * kLaneFeatures);
+    fp_context(1, c.agent_num + c.static_objects_num, c.lane_num);
   }
-  fp_context(1);
   if (prof) prof->encoder = ms_since(t);
   if (Trace* trace = opt.trace) {
     const std::size_t ctx = std::size_t(c.context_tokens()) * c.encoder_dim;

@@ -54,15 +54,23 @@ double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<std::thread> ts;
     for (int i = 0; i < threads; ++i) {
-      ts.emplace_back([&, i] { sink[std::size_t(i)] = probe.run(iters); });
       const int cpu = std::size_t(i) < cpus.size() ? cpus[std::size_t(i)] : -1;
-      if (cpu >= 0) {
-        cpu_set_t set;
-        CPU_ZERO(&set);
-        CPU_SET(cpu, &set);
-        // Best effort: a refused pin leaves the inherited affinity.
-        (void)pthread_setaffinity_np(ts.back().native_handle(), sizeof(set), &set);
-      }
+      ts.emplace_back([&, i, cpu] {
+        // Each probe thread pins itself. Pinning it from here through its
+        // handle would race with its end: a thread that finished before
+        // this thread got the CPU back has a zero kernel thread id in its
+        // handle, and sched_setaffinity(0, ...) pins the CALLER — which
+        // left dfp-bench's planning thread on the worker's CPU for a whole
+        // run (both members on one CPU: 2-thread plans as slow as 1-thread).
+        if (cpu >= 0) {
+          cpu_set_t set;
+          CPU_ZERO(&set);
+          CPU_SET(cpu, &set);
+          // Best effort: a refused pin leaves the inherited affinity.
+          (void)pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
+        }
+        sink[std::size_t(i)] = probe.run(iters);
+      });
     }
     for (auto& t : ts) t.join();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

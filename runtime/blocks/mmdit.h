@@ -140,11 +140,7 @@ void mmdit_block(const P& p, const MmditCall& c) {
       const int r0 = offset_of(c, m);
       kernels::LinearArgs a = args(c.rows[m], c.h[m], c.width[m], &attn_norm[m], w.in_proj[m],
                                    c.qkv + std::size_t(r0) * 3 * I, 3 * I);
-      if (m < 2) {
-        columns(p, a, b, e);
-      } else {
-        columns(p, a, b, e);
-      }
+      columns(p, a, b, e);
     }
     for (int col = b; col < e && col < I; ++col) {
       const int h = col / dh, d = col % dh;
@@ -195,17 +191,12 @@ void mmdit_block(const P& p, const MmditCall& c) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c.width[m];
       int b = 0, e = 0;
-      share(wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0, s1,
-            kSlices, &b, &e);
+      share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
       kernels::LinearArgs a = args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
       a.e.gate = c.mod[m];
       a.e.ldg = c.mod_ld[m];
       a.e.accumulate = true;
-      if (m < 2) {
-        columns(p, a, b, e);
-      } else {
-        columns(p, a, b, e);
-      }
+      columns(p, a, b, e);
     }
   });
 
@@ -220,32 +211,22 @@ void mmdit_block(const P& p, const MmditCall& c) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c.width[m];
       int b = 0, e = 0;
-      share(4 * wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0,
-            s1, kSlices, &b, &e);
+      share(4 * wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
       kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[m], w.ffn[m].fc1, hid[m], 4 * wm);
       a.e.act = Act::gelu_erf;
-      if (m < 2) {
-        columns(p, a, b, e);
-      } else {
-        columns(p, a, b, e);
-      }
+      columns(p, a, b, e);
     }
   });
   team.split(kSlices, 1, ff_work, [&](int s0, int s1, int) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c.width[m];
       int b = 0, e = 0;
-      share(wm, m < 2 ? kernels::kPackAlign : kernels::kPackAlign, s0, s1,
-            kSlices, &b, &e);
+      share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
       kernels::LinearArgs a = args(c.rows[m], hid[m], 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
       a.e.gate = c.mod[m] + wm;
       a.e.ldg = c.mod_ld[m];
       a.e.accumulate = true;
-      if (m < 2) {
-        columns(p, a, b, e);
-      } else {
-        columns(p, a, b, e);
-      }
+      columns(p, a, b, e);
     }
   });
 }

@@ -1,7 +1,7 @@
 // dfp-bench's library: the one percentile, the phases list, the report
 // formats, and the regression gate (its statistics, the block resampling,
-// the parsing of thresholds and --gate), all on synthetic samples: no
-// planner runs here and nothing is timed.
+// the parsing of thresholds and --gate), all on synthetic samples, and the
+// FMA-peak probe's pinning: no planner runs here and nothing is timed.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -13,8 +13,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/wait.h>
 
+#include <thread>
+#include <vector>
+
+#include "bench/kernels/fma-peak-probes.h"
 #include "model/io/error.h"
 #include "tools/common/plan_json.h"
 #include "tools/common/stats.h"
@@ -782,4 +788,42 @@ TEST_CASE("gate: dfp-bench --compare exits 1 on the planted p99 regression and n
   const int rc0 = std::system(same.c_str());
   REQUIRE(WIFEXITED(rc0));
   CHECK(WEXITSTATUS(rc0) == 0);
+}
+
+// The probe pins its own threads: pinned from the caller through a handle,
+// a probe thread that had already finished (its kernel thread id zeroed in
+// the handle) made sched_setaffinity pin the CALLER instead. A caller pinned
+// to one CPU (as a planner pins its calling thread) is where that happened:
+// probe thread 0 on the caller's CPU, thread 1 created there too (before it
+// is moved to its own), ran to its end before the caller got the CPU back,
+// and dfp-bench's planning thread was left on the worker's CPU for the
+// whole run.
+TEST_CASE("the FMA-peak probe leaves the calling thread's CPU affinity as it was") {
+  const dfp::kernels::Isa isa = dfp::kernels::active_isa();
+  const auto affinity = [] {
+    cpu_set_t s;
+    CPU_ZERO(&s);
+    sched_getaffinity(0, sizeof s, &s);
+    return s;
+  };
+  const cpu_set_t all = affinity();
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &all)) cpus.push_back(c);
+  REQUIRE(!cpus.empty());
+  int pinned = -1, changed = 0;
+  std::thread caller([&] {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpus.front(), &one);
+    pinned = pthread_setaffinity_np(pthread_self(), sizeof one, &one);
+    for (int round = 0; round < 5; ++round) {
+      dfp::kernels::bench::fma_peak_gflops(isa, 2, {cpus.front(), cpus.back()}, 0, 2);
+      const cpu_set_t after = affinity();
+      if (!CPU_EQUAL(&one, &after)) ++changed;
+    }
+  });
+  caller.join();
+  REQUIRE(pinned == 0);
+  CHECK(changed == 0);
 }
