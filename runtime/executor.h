@@ -77,7 +77,7 @@ class Session {
   void fp_context(int branch, int drop0, int drops);
   void fp_encode(const Scene& scene, const PlanOptions& options);
   void fp_tables(int e0, int n);
-  void fp_eval(int branch, int e, const float* x, Team& team, int member);
+  void fp_eval(const int* branches, int nb, int e, const float* x);
   void fp_denoise(const PlanOptions& options, Plan& out);
 
   std::shared_ptr<const Model> model_;

@@ -79,59 +79,76 @@ void Session::fp_tables(int e0, int n) {
   (void)c;
 }
 
-// x1 of branch `branch` (0 conditional, flag 1; 1 unconditional, flag 0) at
-// evaluation slot e from the chunks x [K][4L], into br.x1, on `team` with
-// member `member`'s scratch first.
-void Session::fp_eval(int branch, int e, const float* x, Team& team, int member) {
+// x1 of the branches br[0 .. nb) (0 conditional, flag 1; 1 unconditional,
+// flag 0) at evaluation slot e from the chunks x [K][4L], into each
+// branch's x1, on the whole team: every step does both branches' share
+// (runtime/blocks/mmdit.h).
+void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
   FpBuffers& f = *fp_;
-  FpBuffers::Branch& br = f.br[branch];
   const rt::FpDecoder& w = w_.fp;
-  const int flag = branch == 0 ? 1 : 0;
   const int D = f.D, E = f.E, K = f.K, tok = f.tok;
   const blocks::GenericModel p(dims_);
-  std::memcpy(br.x.data(), x, sizeof(float) * std::size_t(K) * tok);
-  blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, br.x.data(), br.pre_hidden.data(), br.h2.data(), &team});
-  std::memcpy(br.h0.data(), br.ctx.data(), sizeof(float) * std::size_t(f.n0) * E);
-  std::memcpy(br.h1.data(), br.ctx.data() + std::size_t(f.n0) * E, sizeof(float) * std::size_t(f.n1) * E);
-  for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
-    blocks::MmditCall call{};
-    call.w = &w.blocks[blk];
-    call.dims = &dims_;
-    call.rows[0] = f.n0, call.rows[1] = f.n1, call.rows[2] = K;
-    call.width[0] = E, call.width[1] = E, call.width[2] = D;
-    call.h[0] = br.h0.data(), call.h[1] = br.h1.data(), call.h[2] = br.h2.data();
-    for (int m = 0; m < 2; ++m) {
-      call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
-      call.mod_ld[m] = 0;
-      call.rowt[m] = f.zeros.data();
-    }
-    call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
-    call.mod_ld[2] = 6 * D;
-    call.rowt[2] = f.chunk_rows.data();
-    call.dist = br.dist.data();
-    call.key_mask = br.mask.data();
-    call.qkv = br.qkv.data(), call.qhm = br.qhm.data(), call.taus = br.taus.data(), call.kt = br.kt.data();
-    call.o = br.o.data(), call.hidden = br.hidden.data();
-    call.attn_scratch = br.scratch_ptrs.data() + member;
-    call.team = &team;
-    blocks::mmdit_block(p, call);
+  blocks::MmditCall calls[blocks::kMaxBranches];
+  blocks::FpTailCall tails[blocks::kMaxBranches];
+  for (int i = 0; i < nb; ++i) {
+    FpBuffers::Branch& br = f.br[brs[i]];
+    std::memcpy(br.x.data(), x, sizeof(float) * std::size_t(K) * tok);
+    blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, br.x.data(), br.pre_hidden.data(), br.h2.data(), &team_});
+    std::memcpy(br.h0.data(), br.ctx.data(), sizeof(float) * std::size_t(f.n0) * E);
+    std::memcpy(br.h1.data(), br.ctx.data() + std::size_t(f.n0) * E, sizeof(float) * std::size_t(f.n1) * E);
   }
-  blocks::FpTailCall tail{};
-  tail.w = &w;
-  tail.dims = &dims_;
-  tail.rows[0] = f.n0, tail.rows[1] = f.n1, tail.rows[2] = K;
-  tail.width[0] = E, tail.width[1] = E, tail.width[2] = D;
-  tail.h[0] = br.h0.data(), tail.h[1] = br.h1.data(), tail.h[2] = br.h2.data();
-  tail.t = br.t.data();
-  tail.post_mask = br.post.data();
-  tail.qkv = br.pqkv.data(), tail.o = br.po.data(), tail.hidden = br.phidden.data();
-  tail.pooled = br.pooled.data(), tail.pool_hidden = br.pool_hidden.data(), tail.pool_out = br.pool_out.data();
-  tail.attn_scratch = br.scratch_ptrs.data() + member;
-  tail.team = &team;
-  blocks::fp_tail(p, tail);
-  blocks::final_layer<blocks::GenericModel, 0>(
-      p, blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(), f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D),
-                           f.chunk_rows.data(), br.fa.data(), br.fhidden.data(), br.x1.data(), &team});
+  for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
+    for (int i = 0; i < nb; ++i) {
+      const int flag = brs[i] == 0 ? 1 : 0;
+      FpBuffers::Branch& br = f.br[brs[i]];
+      blocks::MmditCall& call = calls[i];
+      call = blocks::MmditCall{};
+      call.w = &w.blocks[blk];
+      call.dims = &dims_;
+      call.rows[0] = f.n0, call.rows[1] = f.n1, call.rows[2] = K;
+      call.width[0] = E, call.width[1] = E, call.width[2] = D;
+      call.h[0] = br.h0.data(), call.h[1] = br.h1.data(), call.h[2] = br.h2.data();
+      for (int m = 0; m < 2; ++m) {
+        call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
+        call.mod_ld[m] = 0;
+        call.rowt[m] = f.zeros.data();
+      }
+      call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
+      call.mod_ld[2] = 6 * D;
+      call.rowt[2] = f.chunk_rows.data();
+      call.dist = br.dist.data();
+      call.key_mask = br.mask.data();
+      call.qkv = br.qkv.data(), call.qhm = br.qhm.data(), call.taus = br.taus.data(), call.kt = br.kt.data();
+      call.o = br.o.data(), call.hidden = br.hidden.data();
+      call.attn_scratch = br.scratch_ptrs.data();
+      call.team = &team_;
+    }
+    blocks::mmdit_block(p, calls, nb);
+  }
+  for (int i = 0; i < nb; ++i) {
+    FpBuffers::Branch& br = f.br[brs[i]];
+    blocks::FpTailCall& tail = tails[i];
+    tail = blocks::FpTailCall{};
+    tail.w = &w;
+    tail.dims = &dims_;
+    tail.rows[0] = f.n0, tail.rows[1] = f.n1, tail.rows[2] = K;
+    tail.width[0] = E, tail.width[1] = E, tail.width[2] = D;
+    tail.h[0] = br.h0.data(), tail.h[1] = br.h1.data(), tail.h[2] = br.h2.data();
+    tail.t = br.t.data();
+    tail.post_mask = br.post.data();
+    tail.qkv = br.pqkv.data(), tail.o = br.po.data(), tail.hidden = br.phidden.data();
+    tail.pooled = br.pooled.data(), tail.pool_hidden = br.pool_hidden.data(), tail.pool_out = br.pool_out.data();
+    tail.attn_scratch = br.scratch_ptrs.data();
+    tail.team = &team_;
+  }
+  blocks::fp_tail(p, tails, nb);
+  for (int i = 0; i < nb; ++i) {
+    const int flag = brs[i] == 0 ? 1 : 0;
+    FpBuffers::Branch& br = f.br[brs[i]];
+    blocks::final_layer<blocks::GenericModel, 0>(
+        p, blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(), f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D),
+                             f.chunk_rows.data(), br.fa.data(), br.fhidden.data(), br.x1.data(), &team_});
+  }
 }
 
 }  // namespace dfp

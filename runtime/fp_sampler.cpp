@@ -3,8 +3,8 @@
 // (default) or Euler; the network's x1 prediction turned into the velocity
 // v = (x1 - x_t) / (1 - t); classifier-free guidance v = (1 - w) v_u + w v_c
 // over the two encoded scenes; the chunks averaged (or feathered) into the
-// future and de-normalised. Both CFG branches of an evaluation run at once
-// on a two-member team, one branch per member.
+// future and de-normalised. Both CFG branches of an evaluation run
+// together on the whole team, each step doing its share of both.
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -82,15 +82,10 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
       slot = 0;
     }
     if (prof) prof->solver += ms_since(clock);
-    const int branches = int(run_c) + int(run_u);
-    if (branches == 2 && team_.size() == 2) {
-      team_.split(2, 1, 1L << 40, [&](int b0, int b1, int member) {
-        for (int br = b0; br < b1; ++br) fp_eval(br, slot, xt, *solo_[std::size_t(member)], 0);
-      });
-    } else {
-      if (run_c) fp_eval(0, slot, xt, team_, 0);
-      if (run_u) fp_eval(1, slot, xt, team_, 0);
-    }
+    int brs[2], nb = 0;
+    if (run_c) brs[nb++] = 0;
+    if (run_u) brs[nb++] = 1;
+    fp_eval(brs, nb, slot, xt);
     if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
     const float one_minus_t = 1.0f - t;
     for (int br = 0; br < 2; ++br) {

@@ -189,6 +189,11 @@ int main(int argc, char** argv) {
   const Shape gemms[] = {
       {12, 192, 768, "decoder_mlp_up"}, {12, 192, 2304, "decoder_qkv_x4"}, {12, 192, 1728, "decoder_adaln_x9"},
       {12, 768, 192, "decoder_mlp_down"}, {1, 192, 768, "m1"}, {2048, 128, 128, "encoder"},
+      // Flow Planner at its published sizes: the context modalities' QKV
+      // and FFN down projection (37 + 70 rows of width 192), the taus, one
+      // head's scores and values (dh 32) of the joint attention.
+      {107, 192, 768, "fp_ctx_qkv"}, {107, 768, 192, "fp_ctx_ffn_down"}, {114, 256, 912, "fp_taus"},
+      {114, 32, 114, "fp_attn_qk"}, {114, 114, 32, "fp_attn_pv"},
   };
   for (int i = 0; i < kIsaCount; ++i) {
     const Isa isa = Isa(i);
@@ -197,7 +202,7 @@ int main(int argc, char** argv) {
       const std::string shape = std::string(s.what) + "/M:" + std::to_string(s.m) + "/K:" + std::to_string(s.k) +
                                 "/N:" + std::to_string(s.n);
       benchmark::RegisterBenchmark(row("gemm", isa, shape).c_str(), gemm_bench, isa, s.m, s.k, s.n, Act::none, false, 1);
-      if (s.m <= 12 && s.m > 1) {
+      if ((s.m <= 12 && s.m > 1) || s.k * s.n >= 192 * 768) {
         benchmark::RegisterBenchmark(row("gemm", isa, shape + "/streamed").c_str(), gemm_bench, isa, s.m, s.k, s.n,
                                      Act::none, true, 1);
       }

@@ -41,8 +41,10 @@
 
 namespace dfp::blocks {
 
-// One MMDiT block on the tokens of the three modalities. Pointers into the
-// session's arena; rows and widths per modality.
+// One MMDiT block on the tokens of the three modalities of one CFG branch.
+// Pointers into the session's arena; rows and widths per modality.
+// mmdit_block(p, calls, nb) runs nb of them (the branches of one
+// evaluation), which share w, dims, rows, widths and team.
 struct MmditCall {
   const rt::MmditBlock* w;
   const Dims* dims;
@@ -59,7 +61,8 @@ struct MmditCall {
   Team* team;
 };
 
-// RMSNorm, the in-projections, PostFusion and the pooled MLP after the last block.
+// RMSNorm, the in-projections, PostFusion and the pooled MLP after the last
+// block, of one CFG branch (fp_tail runs nb of them, as mmdit_block does).
 struct FpTailCall {
   const rt::FpDecoder* w;
   const Dims* dims;
@@ -72,6 +75,13 @@ struct FpTailCall {
   float* const* attn_scratch;      // per team member, >= N floats
   Team* team;
 };
+
+// The decoder runs the CFG branches of an evaluation together: each team
+// step does its share of the columns (or heads, rows) for every branch, so
+// a member reads its share of a block's weights once per evaluation, not
+// once per branch (the weights of the four blocks, ~30 MB at the published
+// sizes, do not stay in cache from one evaluation to the next).
+inline constexpr int kMaxBranches = 2;
 
 namespace mmdit_detail {
 
@@ -114,59 +124,62 @@ static inline void share(int n, int unit, int s0, int s1, int total, int* b, int
 }  // namespace mmdit_detail
 
 template <class P>
-void mmdit_block(const P& p, const MmditCall& c) {
+void mmdit_block(const P& p, const MmditCall* cs, int nb) {
   using namespace mmdit_detail;
   using kernels::Act;
-  const rt::MmditBlock& w = *c.w;
-  Team& team = *c.team;
-  const int heads = p.heads, dh = p.dh, I = heads * dh, N = c.rows[0] + c.rows[1] + c.rows[2];
+  const MmditCall& c0 = cs[0];
+  const rt::MmditBlock& w = *c0.w;
+  Team& team = *c0.team;
+  const int heads = p.heads, dh = p.dh, I = heads * dh, N = c0.rows[0] + c0.rows[1] + c0.rows[2];
   const int ldkt = kernels::packed_ld(N);
   constexpr int kSlices = 64;  // column slices of the three modalities' GEMMs, shared out in proportion
-  kernels::RowNorm attn_norm[3], ff_norm[3];
-  for (int m = 0; m < 3; ++m) {
-    const int wm = c.width[m];
-    attn_norm[m] = kernels::RowNorm{nullptr, nullptr, c.mod[m], 6 * wm, 2 * wm, c.rowt[m], true};
-    ff_norm[m] = kernels::RowNorm{nullptr, nullptr, c.mod[m], 6 * wm, 4 * wm, c.rowt[m], true};
-  }
+  kernels::RowNorm attn_norm[kMaxBranches][3], ff_norm[kMaxBranches][3];
+  for (int b = 0; b < nb; ++b)
+    for (int m = 0; m < 3; ++m) {
+      const int wm = c0.width[m];
+      attn_norm[b][m] = kernels::RowNorm{nullptr, nullptr, cs[b].mod[m], 6 * wm, 2 * wm, cs[b].rowt[m], true};
+      ff_norm[b][m] = kernels::RowNorm{nullptr, nullptr, cs[b].mod[m], 6 * wm, 4 * wm, cs[b].rowt[m], true};
+    }
   long work = 0;
-  for (int m = 0; m < 3; ++m) work += long(c.rows[m]) * c.width[m] * 3 * I;
+  for (int m = 0; m < 3; ++m) work += long(nb) * c0.rows[m] * c0.width[m] * 3 * I;
 
   // 1. adaLN'd A sides -> Q, K, V of this member's columns; Q head-major, K^T.
   team.split(kSlices, 1, work, [&](int s0, int s1, int) {
     int b = 0, e = 0;
     share(3 * I, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
     if (b >= e) return;
-    for (int m = 0; m < 3; ++m) {
-      const int r0 = offset_of(c, m);
-      kernels::LinearArgs a = args(c.rows[m], c.h[m], c.width[m], &attn_norm[m], w.in_proj[m],
-                                   c.qkv + std::size_t(r0) * 3 * I, 3 * I);
-      columns(p, a, b, e);
-    }
-    for (int col = b; col < e && col < I; ++col) {
-      const int h = col / dh, d = col % dh;
-      float* dst = c.qhm + std::size_t(h) * N * dh + d;
-      for (int n = 0; n < N; ++n) dst[std::size_t(n) * dh] = c.qkv[std::size_t(n) * 3 * I + col];
-    }
-    for (int col = std::max(b, I); col < e && col < 2 * I; ++col) {
-      float* dst = c.kt + std::size_t(col - I) * ldkt;
-      for (int n = 0; n < N; ++n) dst[n] = c.qkv[std::size_t(n) * 3 * I + col];
+    for (int br = 0; br < nb; ++br) {
+      const MmditCall& c = cs[br];
+      for (int m = 0; m < 3; ++m) {
+        const int r0 = offset_of(c, m);
+        columns(p, args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m],
+                        c.qkv + std::size_t(r0) * 3 * I, 3 * I),
+                b, e);
+      }
+      for (int col = b; col < e && col < I; ++col) {
+        const int h = col / dh, d = col % dh;
+        float* dst = c.qhm + std::size_t(h) * N * dh + d;
+        for (int n = 0; n < N; ++n) dst[std::size_t(n) * dh] = c.qkv[std::size_t(n) * 3 * I + col];
+      }
+      for (int col = std::max(b, I); col < e && col < 2 * I; ++col) {
+        float* dst = c.kt + std::size_t(col - I) * ldkt;
+        for (int n = 0; n < N; ++n) dst[n] = c.qkv[std::size_t(n) * 3 * I + col];
+      }
     }
   });
 
   // 2. taus = gen_taus(qhm read as [N][I]), by columns.
-  {
-    const int nt = w.gen_taus.p.n;
-    kernels::LinearArgs a = args(N, c.qhm, I, nullptr, w.gen_taus, c.taus, nt);
-    team.split(nt, kernels::kPackAlign, long(N) * I * nt, [&](int n0, int n1, int) {
-      columns(p, a, n0, n1);
-    });
-  }
+  const int nt = w.gen_taus.p.n;
+  team.split(nt, kernels::kPackAlign, long(nb) * N * I * nt, [&](int n0, int n1, int) {
+    for (int br = 0; br < nb; ++br) columns(p, args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
+  });
 
-  // 3. the distance-biased, masked joint attention of this member's heads.
-  team.split(heads, 1, 4L * N * N * dh, [&](int h0, int h1, int member) {
-    float* s = c.attn_scratch[member];
-    const int nt = w.gen_taus.p.n;
-    for (int h = h0; h < h1; ++h) {
+  // 3. the distance-biased, masked joint attention of this member's (branch, head) items.
+  team.split(nb * heads, 1, 4L * nb * N * N * dh, [&](int i0, int i1, int member) {
+    for (int item = i0; item < i1; ++item) {
+      const MmditCall& c = cs[item / heads];
+      const int h = item % heads;
+      float* s = c.attn_scratch[member];
       const kernels::PackedLinear keys{c.kt + std::size_t(h) * dh * ldkt, nullptr, dh, N, ldkt};
       kernels::gemm(N, c.qkv + std::size_t(h) * dh, 3 * I, keys, kernels::Epilogue{}, s, ldkt, 0, N);
       for (int i = 0; i < N; ++i) {
@@ -186,47 +199,58 @@ void mmdit_block(const P& p, const MmditCall& c) {
 
   // 4. out_proj.m, H_m += (.) (.) ag_m.
   long out_work = 0;
-  for (int m = 0; m < 3; ++m) out_work += long(c.rows[m]) * I * c.width[m];
+  for (int m = 0; m < 3; ++m) out_work += long(nb) * c0.rows[m] * I * c0.width[m];
   team.split(kSlices, 1, out_work, [&](int s0, int s1, int) {
     for (int m = 0; m < 3; ++m) {
-      const int wm = c.width[m];
+      const int wm = c0.width[m];
       int b = 0, e = 0;
       share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
-      kernels::LinearArgs a = args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
-      a.e.gate = c.mod[m];
-      a.e.ldg = c.mod_ld[m];
-      a.e.accumulate = true;
-      columns(p, a, b, e);
+      for (int br = 0; br < nb; ++br) {
+        const MmditCall& c = cs[br];
+        kernels::LinearArgs a =
+            args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
+        a.e.gate = c.mod[m];
+        a.e.ldg = c.mod_ld[m];
+        a.e.accumulate = true;
+        columns(p, a, b, e);
+      }
     }
   });
 
   // 5. LN_noaffine(H_m) * gamma' + beta' -> ffn.0 + GELU (erf); ffn.3, H_m += (.) (.) fg_m.
   long ff_work = 0;
-  for (int m = 0; m < 3; ++m) ff_work += 4L * c.rows[m] * c.width[m] * c.width[m];
-  float* hid[3];
-  hid[0] = c.hidden;
-  hid[1] = hid[0] + std::size_t(c.rows[0]) * 4 * c.width[0];
-  hid[2] = hid[1] + std::size_t(c.rows[1]) * 4 * c.width[1];
+  for (int m = 0; m < 3; ++m) ff_work += 4L * nb * c0.rows[m] * c0.width[m] * c0.width[m];
+  auto hidden_of = [&](const MmditCall& c, int m) {
+    float* hid = c.hidden;
+    for (int k = 0; k < m; ++k) hid += std::size_t(c.rows[k]) * 4 * c.width[k];
+    return hid;
+  };
   team.split(kSlices, 1, ff_work, [&](int s0, int s1, int) {
     for (int m = 0; m < 3; ++m) {
-      const int wm = c.width[m];
+      const int wm = c0.width[m];
       int b = 0, e = 0;
       share(4 * wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
-      kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[m], w.ffn[m].fc1, hid[m], 4 * wm);
-      a.e.act = Act::gelu_erf;
-      columns(p, a, b, e);
+      for (int br = 0; br < nb; ++br) {
+        const MmditCall& c = cs[br];
+        kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[br][m], w.ffn[m].fc1, hidden_of(c, m), 4 * wm);
+        a.e.act = Act::gelu_erf;
+        columns(p, a, b, e);
+      }
     }
   });
   team.split(kSlices, 1, ff_work, [&](int s0, int s1, int) {
     for (int m = 0; m < 3; ++m) {
-      const int wm = c.width[m];
+      const int wm = c0.width[m];
       int b = 0, e = 0;
       share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
-      kernels::LinearArgs a = args(c.rows[m], hid[m], 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
-      a.e.gate = c.mod[m] + wm;
-      a.e.ldg = c.mod_ld[m];
-      a.e.accumulate = true;
-      columns(p, a, b, e);
+      for (int br = 0; br < nb; ++br) {
+        const MmditCall& c = cs[br];
+        kernels::LinearArgs a = args(c.rows[m], hidden_of(c, m), 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
+        a.e.gate = c.mod[m] + wm;
+        a.e.ldg = c.mod_ld[m];
+        a.e.accumulate = true;
+        columns(p, a, b, e);
+      }
     }
   });
 }
@@ -237,14 +261,17 @@ void mmdit_block(const P& p, const MmditCall& c) {
 // key mask; pooled = the mean of T over all N tokens (padding included);
 // H2 += pooled MLP(LayerNorm(pooled)), one row added to every chunk.
 template <class P>
-void fp_tail(const P& p, const FpTailCall& c) {
+void fp_tail(const P& p, const FpTailCall* cs, int nb) {
   using namespace mmdit_detail;
-  const rt::FpDecoder& w = *c.w;
-  Team& team = *c.team;
-  const int D = p.D, N = c.rows[0] + c.rows[1] + c.rows[2];
+  const FpTailCall& c0 = cs[0];
+  const rt::FpDecoder& w = *c0.w;
+  Team& team = *c0.team;
+  const int D = p.D, N = c0.rows[0] + c0.rows[1] + c0.rows[2];
   // RMSNorm, by rows (one sum per row, in column order).
-  team.split(N, 1, 3L * N * D, [&](int r0, int r1, int) {
-    for (int r = r0; r < r1; ++r) {
+  team.split(nb * N, 1, 3L * nb * N * D, [&](int r0, int r1, int) {
+    for (int rr = r0; rr < r1; ++rr) {
+      const FpTailCall& c = cs[rr / N];
+      const int r = rr % N;
       const int m = r < c.rows[0] ? 0 : r < c.rows[0] + c.rows[1] ? 1 : 2;
       const int wm = c.width[m];
       float* x = c.h[m] + std::size_t(r - offset_of(c, m)) * wm;
@@ -257,41 +284,53 @@ void fp_tail(const P& p, const FpTailCall& c) {
     }
   });
   // T: the context tokens projected to D (or as they are when E = D), then the chunks.
-  team.split(D, kernels::kPackAlign, long(c.rows[0] + c.rows[1]) * c.width[0] * D,
+  team.split(D, kernels::kPackAlign, long(nb) * (c0.rows[0] + c0.rows[1]) * c0.width[0] * D,
              [&](int n0, int n1, int) {
-               for (int m = 0; m < 2; ++m) {
-                 float* t = c.t + std::size_t(offset_of(c, m)) * D;
-                 if (w.has_in_proj) {
-                   columns(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
-                                             n1);
-                 } else {
-                   for (int r = 0; r < c.rows[m]; ++r)
-                     for (int k = n0; k < n1; ++k) t[std::size_t(r) * D + k] = c.h[m][std::size_t(r) * D + k];
+               for (int br = 0; br < nb; ++br) {
+                 const FpTailCall& c = cs[br];
+                 for (int m = 0; m < 2; ++m) {
+                   float* t = c.t + std::size_t(offset_of(c, m)) * D;
+                   if (w.has_in_proj) {
+                     columns(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0, n1);
+                   } else {
+                     for (int r = 0; r < c.rows[m]; ++r)
+                       for (int k = n0; k < n1; ++k) t[std::size_t(r) * D + k] = c.h[m][std::size_t(r) * D + k];
+                   }
                  }
+                 float* t2 = c.t + std::size_t(offset_of(c, 2)) * D;
+                 for (int r = 0; r < c.rows[2]; ++r)
+                   for (int k = n0; k < n1; ++k) t2[std::size_t(r) * D + k] = c.h[2][std::size_t(r) * D + k];
                }
-               float* t2 = c.t + std::size_t(offset_of(c, 2)) * D;
-               for (int r = 0; r < c.rows[2]; ++r)
-                 for (int k = n0; k < n1; ++k) t2[std::size_t(r) * D + k] = c.h[2][std::size_t(r) * D + k];
              });
-  fusion_block(p, FusionCall{&w.post, c.dims, N, c.t, c.post_mask, c.qkv, c.o, c.hidden, c.attn_scratch, &team});
+  for (int br = 0; br < nb; ++br) {
+    const FpTailCall& c = cs[br];
+    fusion_block(p, FusionCall{&w.post, c.dims, N, c.t, c.post_mask, c.qkv, c.o, c.hidden, c.attn_scratch, &team});
+  }
   // pooled = mean over the N tokens, by columns (each a sum in row order).
-  team.split(D, 1, long(N) * D, [&](int n0, int n1, int) {
-    for (int k = n0; k < n1; ++k) {
-      float s = 0.0f;
-      for (int r = 0; r < N; ++r) s += c.t[std::size_t(r) * D + k];
-      c.pooled[k] = s / float(N);
-    }
+  team.split(D, 1, long(nb) * N * D, [&](int n0, int n1, int) {
+    for (int br = 0; br < nb; ++br)
+      for (int k = n0; k < n1; ++k) {
+        float s = 0.0f;
+        for (int r = 0; r < N; ++r) s += cs[br].t[std::size_t(r) * D + k];
+        cs[br].pooled[k] = s / float(N);
+      }
   });
   const kernels::RowNorm pn{w.pooled_norm.w, w.pooled_norm.b};
   const int ph = w.pooled_mlp.fc1.p.n;
-  kernels::LinearArgs up = args(1, c.pooled, D, &pn, w.pooled_mlp.fc1, c.pool_hidden, ph);
-  up.e.act = kernels::Act::gelu_erf;
-  team.split(ph, kernels::kPackAlign, long(D) * ph,
-             [&](int n0, int n1, int) { columns(p, up, n0, n1); });
-  team.split(D, kernels::kPackAlign, long(D) * ph, [&](int n0, int n1, int) {
-    columns(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
-    for (int r = 0; r < c.rows[2]; ++r)
-      for (int k = n0; k < n1; ++k) c.h[2][std::size_t(r) * D + k] += c.pool_out[k];
+  team.split(ph, kernels::kPackAlign, long(nb) * D * ph, [&](int n0, int n1, int) {
+    for (int br = 0; br < nb; ++br) {
+      kernels::LinearArgs up = args(1, cs[br].pooled, D, &pn, w.pooled_mlp.fc1, cs[br].pool_hidden, ph);
+      up.e.act = kernels::Act::gelu_erf;
+      columns(p, up, n0, n1);
+    }
+  });
+  team.split(D, kernels::kPackAlign, long(nb) * D * ph, [&](int n0, int n1, int) {
+    for (int br = 0; br < nb; ++br) {
+      const FpTailCall& c = cs[br];
+      columns(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
+      for (int r = 0; r < c.rows[2]; ++r)
+        for (int k = n0; k < n1; ++k) c.h[2][std::size_t(r) * D + k] += c.pool_out[k];
+    }
   });
 }
 
