@@ -79,7 +79,7 @@ struct FpTailCall {
 // The decoder runs the CFG branches of an evaluation together: each team
 // step does its share of the columns (or heads, rows) for every branch, so
 // a member reads its share of a block's weights once per evaluation, not
-// once per branch (the weights of the four blocks, ~30 MB at the published
+// once per branch (the decoder's weights, ~45 MB at the published
 // sizes, do not stay in cache from one evaluation to the next).
 inline constexpr int kMaxBranches = 2;
 
