@@ -8,20 +8,24 @@
 #
 # BIN_DIR holds dfp-export and dfp-bench (copies, so a rebuild cannot change
 # them mid-run); FP_UPSTREAM (default /tmp/fp_upstream) the upstream checkouts.
+# DFP_BENCH_ARGS adds dfp-bench options (e.g. --no-pin); the environment
+# (e.g. OMP_WAIT_POLICY=PASSIVE) reaches run.py's torch unchanged.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 bin="$1"; out="$2"; rounds="${3:-3}"; plans="${4:-10}"
 up="${FP_UPSTREAM:-/tmp/fp_upstream}"
 mkdir -p "$out"
 [ -f "$out/fp.dfp" ] || "$bin/dfp-export" --random --arch fp --seed 1 -o "$out/fp.dfp"
-{ lscpu; /usr/bin/python3 -c 'import torch; print("torch", torch.__version__)'; } > "$out/machine.txt"
+{ lscpu; /usr/bin/python3 -c 'import torch; print("torch", torch.__version__)'
+  echo "OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-} DFP_BENCH_ARGS=${DFP_BENCH_ARGS:-}"; } > "$out/machine.txt"
 for r in $(seq 1 "$rounds"); do
   echo "round $r: $(uptime)" | tee -a "$out/uptime.txt"
   for t in 1 2; do
     /usr/bin/python3 "$here/run.py" --upstream "$up" --threads "$t" --plans "$plans" --warmup 3 \
       --json "$out/torch-r$r-t$t.json" > /dev/null
     echo "  after torch ${t}T: $(uptime)" | tee -a "$out/uptime.txt"
-    "$bin/dfp-bench" --model "$out/fp.dfp" --runs 20 --warmup 3 --threads "$t" --json "$out/cpp-r$r-t$t.json" --quiet
+    "$bin/dfp-bench" --model "$out/fp.dfp" --runs 20 --warmup 3 --threads "$t" --json "$out/cpp-r$r-t$t.json" --quiet \
+      ${DFP_BENCH_ARGS:-}
     echo "  after C++ ${t}T: $(uptime)" | tee -a "$out/uptime.txt"
   done
 done
