@@ -33,6 +33,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 
 #include "runtime/blocks/blocks.h"
 #include "runtime/blocks/fp_weights.h"
@@ -156,10 +157,15 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
                         c.qkv + std::size_t(r0) * 3 * I, 3 * I),
                 b, e);
       }
-      for (int col = b; col < e && col < I; ++col) {
-        const int h = col / dh, d = col % dh;
-        float* dst = c.qhm + std::size_t(h) * N * dh + d;
-        for (int n = 0; n < N; ++n) dst[std::size_t(n) * dh] = c.qkv[std::size_t(n) * 3 * I + col];
+      // Q head-major: per token, each head's run of this member's columns is contiguous in both.
+      const int qe = std::min(e, I);
+      for (int n = 0; n < N && b < qe; ++n) {
+        const float* src = c.qkv + std::size_t(n) * 3 * I;
+        for (int col = b; col < qe;) {
+          const int h = col / dh, run = std::min(qe, (h + 1) * dh) - col;
+          std::memcpy(c.qhm + (std::size_t(h) * N + n) * dh + col % dh, src + col, sizeof(float) * std::size_t(run));
+          col += run;
+        }
       }
       for (int col = std::max(b, I); col < e && col < 2 * I; ++col) {
         float* dst = c.kt + std::size_t(col - I) * ldkt;
