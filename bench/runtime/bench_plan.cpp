@@ -7,11 +7,12 @@
 // a typical one (golden scene_0), for 1 and 2 threads, with the cached
 // planner against the recompute-everything baseline and the generated
 // kernels against the generic path. Counters: GFLOP/s, the fraction of the
-// in-run 2-thread FMA peak ("peak_frac"), and for plans the median encoder,
+// in-run FMA peak of the row's thread count ("peak_frac"; the 1-thread peak
+// for 1-thread rows), and for plans the median encoder,
 // caches and denoiser-call time of the iterations (the per-phase profile).
 // A Flow Planner model (--model=fp.dfp, or --arch=fp: its published sizes
-// with random weights) gets its own rows: the full plan with CFG (2 encodes,
-// 2 steps x 4 midpoint evaluations x 2 branches) and without, 1 and 2
+// with random weights) gets its own rows: the full plan with CFG (one
+// encode, 4 midpoint steps = 8 evaluations x 2 branches) and without, 1 and 2
 // threads, cached and recomputed, on the worst-case scene (its FLOP count
 // assumes every slot valid).
 #include <benchmark/benchmark.h>
@@ -42,9 +43,14 @@ Scene g_worst, g_typical;
 double g_peaks[kernels::kIsaCount][2] = {};
 double g_peak1 = 0, g_peak2 = 0;
 
-void counters(benchmark::State& st, double flops) {
+// The rate and its fraction of the in-run peak of the row's thread count
+// (a 1-thread row against the 1-thread peak).
+void counters(benchmark::State& st, double flops, int threads) {
+  const double peak = threads == 1 ? g_peak1 : g_peak2;
   st.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
-  st.counters["peak_GFLOP/s"] = g_peak2;
+  st.counters["peak_GFLOP/s"] = peak;
+  if (peak > 0)
+    st.counters["peak_frac"] = benchmark::Counter(flops / 1e9 / peak, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // args: ISA path, threads
@@ -67,8 +73,7 @@ void BM_encoder(benchmark::State& st) {
   const Scene& s = scene_of(int(st.range(0)));
   for (auto _ : st) p.encode(s);
   const double f = plan_flops(g_model->config(), s).encoder;
-  counters(st, f);
-  st.counters["peak_frac"] = benchmark::Counter(f / 1e9 / g_peak2, benchmark::Counter::kIsIterationInvariantRate);
+  counters(st, f, po.threads);
   st.SetLabel(scene_name(int(st.range(0))));
 }
 
@@ -80,7 +85,7 @@ void BM_denoiser_call(benchmark::State& st) {
   po.recompute = st.range(2) != 0;
   Planner p(g_model, po);
   dfp::bench::time_denoiser_calls(st, p, scene_of(int(st.range(0))));
-  counters(st, plan_flops(g_model->config(), scene_of(int(st.range(0)))).denoiser);
+  counters(st, plan_flops(g_model->config(), scene_of(int(st.range(0)))).denoiser, po.threads);
   st.SetLabel(po.recompute ? "recompute" : "cached");
 }
 
@@ -116,7 +121,7 @@ void BM_plan(benchmark::State& st) {
   st.counters["caches_ms"] = median(caches);
   st.counters["denoiser_ms"] = median(den);
   const int branches = st.range(3) == 0 || st.range(3) == 10 ? 1 : 2;
-  counters(st, plan_flops(g_model->config(), s, o).plan());
+  counters(st, plan_flops(g_model->config(), s, o).plan(), po.threads);
   st.SetLabel(std::string(scene_name(int(st.range(0)))) + (po.recompute ? " recompute" : " cached") +
               (branches == 1 ? " unguided" : " cfg") + " " + p.kernel_path());
 }
