@@ -12,6 +12,7 @@
 #include "model/io/error.h"
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
+#include "runtime/input_checks.h"
 #include "runtime/session_buffers.h"
 #include "runtime/session_util.h"
 
@@ -30,8 +31,9 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
                 " (PlannerOptions::max_steps)");
   const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
   const float temperature = opt.init_noise_std.value_or(c.sampler.init_noise_std);
-  if (!std::isfinite(w) || !std::isfinite(temperature))
-    throw Error("plan: cfg_weight and init_noise_std (the sample temperature) must be finite");
+  // No history annealing: PlanOptions' beta is ignored, the model's (checked
+  // on load) stands in.
+  check_plan_inputs(c, n, w, c.sampler.history_anneal_beta, temperature, opt.noise);
   const bool midpoint = c.sampler.ode_method == OdeMethod::midpoint;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
@@ -39,9 +41,6 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   if (prof) prof->calls = 0, prof->solver = 0;
   const int K = f.K, tok = f.tok;
   const std::size_t size = std::size_t(K) * tok;
-  if (opt.noise && opt.noise->x_T.size() != size)
-    throw Error("noise tape: 'x_T' (Flow Planner's x_init) has " + std::to_string(opt.noise->x_T.size()) +
-                " values, expected " + std::to_string(size) + " (chunks x action_len x 4)");
 
   // The grid, float32 as torchdiffeq makes it: t_k = k * (1/n) for k < n,
   // t_n = 1; the evaluation times (midpoint: t_k and t_k + dt/2).

@@ -11,15 +11,16 @@ namespace dfp {
 
 namespace {
 
-void check_entry(const std::vector<float>& v, std::size_t n, const char* name) {
+// `note` follows the entry's name (Flow Planner's: the upstream name of x_T).
+void check_entry(const std::vector<float>& v, std::size_t n, const char* name, const char* note = "") {
   if (v.size() != n)
-    throw Error(std::string("noise tape: '") + name + "' has " + std::to_string(v.size()) + " values, expected " +
-                std::to_string(n));
+    throw Error(std::string("noise tape: '") + name + "'" + note + " has " + std::to_string(v.size()) +
+                " values, expected " + std::to_string(n));
   // The message names the entry; the prefix is built only on failure.
   try {
     check_values(v.data(), v.size(), kMaxAbsNoise, "");
   } catch (const Error& e) {
-    throw Error(std::string("noise tape: '") + name + "'" + e.what());
+    throw Error(std::string("noise tape: '") + name + "'" + note + e.what());
   }
 }
 
@@ -44,6 +45,9 @@ void check_noise_tape(const Config& c, int steps, const NoiseTape& tape) {
     check_entry(tape.x_T, NF * tok, "x_T");
     check_entry(tape.eps_u, std::size_t(steps + 1) * NH * tok, "eps_u");
     check_entry(tape.eps_g, std::size_t(steps + 1) * NH * tok, "eps_g");
+  } else if (c.arch == Arch::fp) {
+    // x_init [K, L, 4], unscaled; the ODE draws no other noise (FLOW_PLANNER.md 5).
+    check_entry(tape.x_T, std::size_t(c.fp_chunks()) * tok, "x_T", " (Flow Planner's x_init)");
   } else {
     check_entry(tape.eps, std::size_t(c.dp_agents()) * std::size_t(c.future_len) * 4, "eps");
   }

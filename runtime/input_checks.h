@@ -1,8 +1,8 @@
 // What a planner is given besides the model, checked: the limits of reading
 // a scene file, the sampler parameters (from PlanOptions or the model's
 // defaults) and a noise tape. Session::denoise checks the plan's values
-// before it plans; dfp-plan checks a tape as soon as it has read it, to name
-// the file.
+// before it plans, for every architecture; dfp-plan checks a tape as soon as
+// it has read it, to name the file.
 #pragma once
 
 #include "model/config.h"
@@ -16,9 +16,12 @@ namespace dfp {
 // and a 10000-byte .npy header each.
 io::ReadLimits scene_read_limits(const Config& c);
 
-// Each tape entry of the size MODEL.md section 5 gives for `steps` and every
-// value finite within kMaxAbsNoise: "noise tape: 'eps_u' has 879 values,
-// expected 880"; "noise tape: 'x_T' value nan at flat index 3 is not finite".
+// Each tape entry of the size MODEL.md section 5 gives for `steps` (Flow
+// Planner: x_T alone, its x_init [K, L, 4] of FLOW_PLANNER.md 5, whatever
+// the steps) and every value finite within kMaxAbsNoise: "noise tape: 'eps_u'
+// has 879 values, expected 880"; "noise tape: 'x_T' value nan at flat index 3
+// is not finite"; "noise tape: 'x_T' (Flow Planner's x_init) value nan at
+// flat index 3 is not finite".
 void check_noise_tape(const Config& c, int steps, const NoiseTape& tape);
 
 // The sampler parameters in their ranges (model/values.h: "plan:

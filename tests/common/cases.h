@@ -54,10 +54,14 @@ class Golden {
   io::TensorMap m_;
 };
 
+// A case's noise.npz: DFP's x_T, eps_u, eps_g; DP's eps; Flow Planner's
+// x_init (into x_T).
 inline NoiseTape noise_tape(const std::string& name) {
   auto m = io::read_npz(data(name + "/noise.npz"));
   NoiseTape t;
-  if (m.count("x_T")) {
+  if (m.count("x_init")) {
+    t.x_T = m.at("x_init").to_f32();
+  } else if (m.count("x_T")) {
     t.x_T = m.at("x_T").to_f32();
     t.eps_u = m.at("eps_u").to_f32();
     t.eps_g = m.at("eps_g").to_f32();

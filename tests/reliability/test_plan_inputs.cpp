@@ -1,14 +1,16 @@
 // The values a plan is given besides the scene: sampler parameters out of
 // their ranges and noise tapes with NaN, Inf or absurd values are errors
 // naming the value, its index and the range; the planner stays usable.
+// Flow Planner's plans get the same checks as DFP's and DP's.
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 
 #include "runtime/input_checks.h"
-#include "tests/common/cases.h"
+#include "tests/common/fp_case.h"
 
 using namespace dfp;
 
@@ -34,6 +36,19 @@ bool same_bits(const Plan& a, const Plan& b) {
   return a.ego_norm.size() == b.ego_norm.size() &&
          std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0;
 }
+
+PlannerOptions one_thread() {
+  PlannerOptions po;
+  po.threads = 1;
+  return po;
+}
+
+// Flow Planner's golden case: a one-thread planner and scene 0.
+struct FpCase {
+  Config c = test::fp_config();
+  Planner planner{test::fp_model(c), one_thread()};
+  Scene scene = Scene::from_npz(test::data("fp_small/scene_0.npz"), c);
+};
 
 }  // namespace
 
@@ -112,4 +127,71 @@ TEST_CASE("check_noise_tape checks a tape without a planner (dfp-plan names the 
   NoiseTape t = test::noise_tape("dfp_small");
   CHECK_NOTHROW(check_noise_tape(c, 10, t));
   CHECK_THROWS_WITH_AS(check_noise_tape(c, 9, t), "noise tape: 'eps_u' has 880 values, expected 800", Error);
+}
+
+TEST_CASE("Flow Planner: a noise tape with NaN, Inf, absurd values or of the wrong size is refused, naming x_T") {
+  FpCase k;
+  const Config& c = k.c;
+  Planner& p = k.planner;
+  const Scene& s = k.scene;
+  const NoiseTape good = test::noise_tape("fp_small");
+  REQUIRE(good.x_T.size() == std::size_t(c.fp_chunks()) * c.action_len * 4);  // x_init [9, 16, 4]
+  PlanOptions o;
+  o.noise = &good;
+  const Plan before = p.plan(s, o);
+  auto with = [&](std::size_t i, float v) {
+    NoiseTape t = good;
+    t.x_T[i] = v;
+    PlanOptions ot = o;
+    ot.noise = &t;
+    return plan_error(p, s, ot);
+  };
+  CHECK(with(3, NAN) == "noise tape: 'x_T' (Flow Planner's x_init) value nan at flat index 3 is not finite");
+  CHECK(with(575, -INFINITY) == "noise tape: 'x_T' (Flow Planner's x_init) value -inf at flat index 575 is not finite");
+  CHECK(with(0, 2e3f) == "noise tape: 'x_T' (Flow Planner's x_init) value 2000 at flat index 0: expected |value| <= 1000");
+  CHECK(with(0, 9.5f) == "no error");
+  NoiseTape shorter = good;
+  shorter.x_T.pop_back();
+  PlanOptions os = o;
+  os.noise = &shorter;
+  CHECK(plan_error(p, s, os) == "noise tape: 'x_T' (Flow Planner's x_init) has 575 values, expected 576");
+  CHECK(same_bits(p.plan(s, o), before));
+  // dfp-plan's check of the tape it read: x_T alone, whatever the steps.
+  CHECK_NOTHROW(check_noise_tape(c, c.sampler.steps, good));
+  CHECK_NOTHROW(check_noise_tape(c, 1, good));
+  CHECK_THROWS_WITH_AS(check_noise_tape(c, 4, shorter),
+                       "noise tape: 'x_T' (Flow Planner's x_init) has 575 values, expected 576", Error);
+}
+
+TEST_CASE("Flow Planner: steps, cfg_weight and the temperature outside their ranges are refused like DFP's") {
+  FpCase k;
+  Planner& p = k.planner;
+  const Scene& s = k.scene;
+  PlanOptions good;
+  good.seed = 5;
+  const Plan before = p.plan(s, good);
+  const std::string max = std::to_string(p.max_steps());
+  struct Case {
+    std::optional<int> steps;
+    std::optional<float> w, temperature;
+    std::string error;
+  } cases[] = {
+      {0, {}, {}, "plan: steps = 0: expected 1 .. " + max + " (PlannerOptions::max_steps)"},
+      {p.max_steps() + 1, {}, {}, "plan: steps = " + std::to_string(p.max_steps() + 1) + ": expected 1 .. " + max +
+                                      " (PlannerOptions::max_steps)"},
+      {{}, NAN, {}, "plan: cfg_weight = nan: expected -10 .. 10"},
+      {{}, 1e30f, {}, "plan: cfg_weight = " + g9(1e30f) + ": expected -10 .. 10"},
+      {{}, {}, INFINITY, "plan: init_noise_std = inf: expected 0 .. 10"},
+      {{}, {}, -1.0f, "plan: init_noise_std = -1: expected 0 .. 10"},
+  };
+  for (const Case& e : cases) {
+    PlanOptions o = good;
+    o.steps = e.steps, o.cfg_weight = e.w, o.init_noise_std = e.temperature;
+    CHECK(plan_error(p, s, o) == e.error);
+  }
+  // Flow Planner has no history annealing: beta is not its parameter, and ignored.
+  PlanOptions o = good;
+  o.history_anneal_beta = -1e30f;
+  CHECK(plan_error(p, s, o) == "no error");
+  CHECK(same_bits(p.plan(s, good), before));
 }

@@ -10,8 +10,7 @@
 #include <cstring>
 
 #include "kernels/kernels.h"
-#include "model/fp_config.h"
-#include "tests/common/cases.h"
+#include "tests/common/fp_case.h"
 
 using namespace dfp;
 
@@ -20,26 +19,10 @@ namespace {
 constexpr double kTolNorm = 1e-4;
 constexpr double kTolMetres = 2e-3;
 
-Config fp_config(OdeMethod method = OdeMethod::midpoint, bool obs_normalized = true) {
-  FpConfigOptions o;
-  o.obs_normalized = obs_normalized;
-  Config c = read_fp_config(test::data("fp_small/config.yaml"), o);
-  c.sampler.ode_method = method;
-  return c;
-}
+using test::fp_config;
+using test::fp_model;
 
-std::shared_ptr<const Model> fp_model(const Config& c) {
-  const auto sd = read_checkpoint(test::data("fp_small/model.pth"), c);
-  const Weights w = weights_from_state_dict(c, sd, "model.pth", nullptr);
-  const auto bytes = build_model_file(c, w, "test_fp_golden");
-  return Model::from_bytes(bytes.data(), bytes.size(), "fp_small");
-}
-
-NoiseTape fp_tape() {
-  NoiseTape t;
-  t.x_T = io::read_npz(test::data("fp_small/noise.npz")).at("x_init").to_f32();
-  return t;
-}
+NoiseTape fp_tape() { return test::noise_tape("fp_small"); }
 
 Scene fp_scene(const Config& c, int i) { return Scene::from_npz(test::data("fp_small/scene_" + std::to_string(i) + ".npz"), c); }
 

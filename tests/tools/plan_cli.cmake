@@ -99,3 +99,18 @@ execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_small.dfp" --scene 
 if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/readme-plan.svg")
   message(FATAL_ERROR "README example: dfp-plan failed (${rc})\n${o}\n${e}")
 endif()
+
+# Flow Planner: dfp-plan --noise reads its x_init tape and checks it as a plan does
+# (check_noise_tape took every non-DFP tape for DP's eps before).
+run(0 "${EXPORT}" --config "${DATA}/fp_small/config.yaml" --weights "${DATA}/fp_small/model.pth"
+    -o "${WORK}/fp_small.dfp")
+run(0 "${PLAN}" --model "${WORK}/fp_small.dfp" --scene "${DATA}/fp_small/scene_0.npz" --threads 1 --quiet
+    --noise "${DATA}/fp_small/noise.npz" --json -)
+string(JSON fp_noise GET "${out}" sampler noise)
+string(JSON fp_n LENGTH "${out}" trajectory)
+if(NOT fp_noise STREQUAL "tape ${DATA}/fp_small/noise.npz" OR NOT fp_n EQUAL 80)
+  message(FATAL_ERROR "Flow Planner --noise: noise '${fp_noise}', ${fp_n} points\n${out}")
+endif()
+run(1 "${PLAN}" --model "${WORK}/fp_small.dfp" --scene "${DATA}/fp_small/scene_0.npz" --threads 1 --quiet
+    --noise "${DATA}/dfp_small/noise.npz")
+expect_in("${err}" "${DATA}/dfp_small/noise.npz: missing noise key 'x_init'")

@@ -31,7 +31,7 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --csv out.csv       write rows t,x,y,heading (DP: agent_slot,t,x,y,heading; -1 = the ego)
   --seed S            seed of the noise generator (default 0)
   --w W --beta B --steps K --sigma-init S   override the model's sampler defaults
-  --noise tape.npz    use a noise tape (DFP: x_T, eps_u, eps_g; DP: eps) instead of the generator
+  --noise tape.npz    use a noise tape (DFP: x_T, eps_u, eps_g; DP: eps; Flow Planner: x_init) instead of the generator
   --dump out.npz      write C, r and every denoiser call's inputs and outputs
   --threads T         planner threads (default 2)
   --repeat N          plan N times and print latency percentiles
