@@ -69,18 +69,24 @@ void Session::normalise(const Scene& scene) {
   }
 }
 
-void Session::run_encoder() {
+// The sub-encoders' context tokens (width c.encoder_width()), their
+// positions and invalid flags, from cleared buffers: agents, statics, lanes.
+void Session::scene_tokens() {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, Nc = c.context_tokens();
+  const int W = c.encoder_width(), Nc = c.context_tokens();
   float* tokens = b.tokens.data();
   float* pos = b.pos.data();
-  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * D);
+  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * W);
   std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
   std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
   agents(tokens, pos);
   statics(tokens, pos + std::size_t(c.agent_num) * 7);
   lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+}
+
+void Session::run_encoder() {
+  scene_tokens();
   fusion();
   route();
 }

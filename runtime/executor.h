@@ -12,6 +12,7 @@
 //                         decoder and per-plan tables, its ODE sampler
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -52,6 +53,7 @@ class Session {
   void layernorm(int m, const float* x, int ldx, const rt::Norm& w, float* y, int ldy);
   // encoder.cpp
   void normalise(const Scene& scene);
+  void scene_tokens();
   void run_encoder();
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);
@@ -59,6 +61,11 @@ class Session {
   void embed_items(const rt::MixerEncoder& w, int channels, int n, float* tokens);
   void fusion();
   void route();
+  // sampler.cpp: the start of encode (either architecture): the scene
+  // validated and normalised (fp_normalise for Flow Planner), the normalise
+  // phase timed; returns the clock from then. Clears encoded_ (the caller
+  // sets it when the encoding is done).
+  std::chrono::steady_clock::time_point begin_encode(const Scene& scene, PhaseTimes* profile);
   // denoiser.cpp
   void cross_kv(std::size_t block);
   void condition(int rows, const double* t);

@@ -16,7 +16,6 @@ namespace dfp {
 
 using session_util::any_nonzero;
 using session_util::ms_since;
-using session_util::Clock;
 
 // The scene's keys into the encoder's buffers, normalised as MODEL.md 2
 // says (padding rows stay zero) unless the checkpoint saw raw observations.
@@ -54,14 +53,9 @@ void Session::fp_context(int branch) {
   FpBuffers& f = *fp_;
   FpBuffers::Branch& br = f.br[branch];
   const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
+  scene_tokens();
   float* tokens = b.tokens.data();
   float* pos = b.pos.data();
-  std::memset(tokens, 0, sizeof(float) * std::size_t(Nc) * E);
-  std::memset(pos, 0, sizeof(float) * std::size_t(Nc) * 7);
-  std::fill(b.invalid.begin(), b.invalid.end(), std::uint8_t(1));
-  agents(tokens, pos);
-  statics(tokens, pos + std::size_t(c.agent_num) * 7);
-  lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
   linear(Nc, pos, 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), E, 0, E);
   for (int i = 0; i < Nc; ++i) {
     if (b.invalid[std::size_t(i)]) continue;
@@ -104,12 +98,8 @@ void Session::fp_context(int branch) {
 void Session::fp_encode(const Scene& scene, const PlanOptions& opt) {
   const Config& c = c_;
   Buffers& b = *b_;
-  encoded_ = false;
-  scene.validate(c);
   PhaseTimes* prof = opt.profile;
-  auto t = Clock::now();
-  fp_normalise(scene);
-  if (prof) prof->normalise = ms_since(t);
+  auto t = begin_encode(scene, prof);
   route();
   fp_context(0);
   // The unconditional scene: the nearest neighbours' rows (or every lane)

@@ -25,16 +25,24 @@ void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
 
 }  // namespace
 
+Clock::time_point Session::begin_encode(const Scene& scene, PhaseTimes* prof) {
+  encoded_ = false;
+  scene.validate(c_);
+  auto t = Clock::now();
+  if (c_.arch == Arch::fp)
+    fp_normalise(scene);
+  else
+    normalise(scene);
+  if (prof) prof->normalise = ms_since(t);
+  return t;
+}
+
 void Session::encode(const Scene& scene, const PlanOptions& opt) {
   if (c_.arch == Arch::fp) return fp_encode(scene, opt);
   const Config& c = c_;
   Buffers& b = *b_;
-  encoded_ = false;
-  scene.validate(c);
   PhaseTimes* prof = opt.profile;
-  auto t = Clock::now();
-  normalise(scene);
-  if (prof) prof->normalise = ms_since(t);
+  auto t = begin_encode(scene, prof);
   run_encoder();
   if (prof) prof->encoder = ms_since(t);
   // Cross-attention keys and values of every decoder block: once per plan,
