@@ -66,6 +66,15 @@ class Session {
   // phase timed; returns the clock from then. Clears encoded_ (the caller
   // sets it when the encoding is done).
   std::chrono::steady_clock::time_point begin_encode(const Scene& scene, PhaseTimes* profile);
+  // sampler.cpp: the start of denoise (either architecture): an encoded
+  // scene, the plan's steps within max_steps and its sampler parameters
+  // (PlanOptions, else the model's), checked with its noise tape
+  // (runtime/input_checks.h: the same named errors for every architecture).
+  struct SamplerInputs {
+    int steps = 0;
+    float cfg_weight = 0, history_anneal_beta = 0, init_noise_std = 0;
+  };
+  SamplerInputs begin_denoise(const PlanOptions& options) const;
   // denoiser.cpp
   void cross_kv(std::size_t block);
   void condition(int rows, const double* t);

@@ -12,7 +12,6 @@
 #include "model/io/error.h"
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
-#include "runtime/input_checks.h"
 #include "runtime/session_buffers.h"
 #include "runtime/session_util.h"
 
@@ -24,16 +23,9 @@ using session_util::Clock;
 void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
   FpBuffers& f = *fp_;
-  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
-  const int n = opt.steps.value_or(c.sampler.steps);
-  if (n < 1 || n > max_steps_)
-    throw Error("plan: steps = " + std::to_string(n) + ": expected 1 .. " + std::to_string(max_steps_) +
-                " (PlannerOptions::max_steps)");
-  const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
-  const float temperature = opt.init_noise_std.value_or(c.sampler.init_noise_std);
-  // No history annealing: PlanOptions' beta is ignored, the model's (checked
-  // on load) stands in.
-  check_plan_inputs(c, n, w, c.sampler.history_anneal_beta, temperature, opt.noise);
+  const SamplerInputs in = begin_denoise(opt);  // the tape's values and size checked too
+  const int n = in.steps;
+  const float w = in.cfg_weight, temperature = in.init_noise_std;
   const bool midpoint = c.sampler.ode_method == OdeMethod::midpoint;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;

@@ -64,19 +64,31 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
   encoded_ = true;
 }
 
+Session::SamplerInputs Session::begin_denoise(const PlanOptions& opt) const {
+  const Config& c = c_;
+  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
+  SamplerInputs in;
+  in.steps = opt.steps.value_or(c.sampler.steps);
+  if (in.steps < 1 || in.steps > max_steps_)
+    throw Error("plan: steps = " + std::to_string(in.steps) + ": expected 1 .. " + std::to_string(max_steps_) +
+                " (PlannerOptions::max_steps)");
+  in.cfg_weight = opt.cfg_weight.value_or(c.sampler.cfg_weight);
+  // Flow Planner anneals no history: PlanOptions' beta is ignored, the
+  // model's (checked on load) stands in.
+  in.history_anneal_beta =
+      c.arch == Arch::fp ? c.sampler.history_anneal_beta : opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta);
+  in.init_noise_std = opt.init_noise_std.value_or(c.sampler.init_noise_std);
+  check_plan_inputs(c, in.steps, in.cfg_weight, in.history_anneal_beta, in.init_noise_std, opt.noise);
+  return in;
+}
+
 void Session::denoise(const PlanOptions& opt, Plan& out) {
   if (c_.arch == Arch::fp) return fp_denoise(opt, out);
   const Config& c = c_;
   Buffers& b = *b_;
-  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
-  const int steps = opt.steps.value_or(c.sampler.steps);
-  if (steps < 1 || steps > max_steps_)
-    throw Error("plan: steps = " + std::to_string(steps) + ": expected 1 .. " + std::to_string(max_steps_) +
-                " (PlannerOptions::max_steps)");
-  const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
-  const float beta = opt.history_anneal_beta.value_or(c.sampler.history_anneal_beta);
-  const float sigma = opt.init_noise_std.value_or(c.sampler.init_noise_std);
-  check_plan_inputs(c, steps, w, beta, sigma, opt.noise);
+  const SamplerInputs in = begin_denoise(opt);
+  const int steps = in.steps;
+  const float w = in.cfg_weight, beta = in.history_anneal_beta, sigma = in.init_noise_std;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
   auto clock = Clock::now();
