@@ -23,15 +23,9 @@ using session_util::Clock;
 void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
   FpBuffers& f = *fp_;
-  if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
-  const int n = opt.steps.value_or(c.sampler.steps);
-  if (n < 1 || n > max_steps_)
-    throw Error("plan: steps = " + std::to_string(n) + ": expected 1 .. " + std::to_string(max_steps_) +
-                " (PlannerOptions::max_steps)");
-  const float w = opt.cfg_weight.value_or(c.sampler.cfg_weight);
-  const float temperature = opt.init_noise_std.value_or(c.sampler.init_noise_std);
-  if (!std::isfinite(w) || !std::isfinite(temperature))
-    throw Error("plan: cfg_weight and init_noise_std (the sample temperature) must be finite");
+  const SamplerInputs in = begin_denoise(opt);  // the tape's values and size checked too
+  const int n = in.steps;
+  const float w = in.cfg_weight, temperature = in.init_noise_std;
   const bool midpoint = c.sampler.ode_method == OdeMethod::midpoint;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
@@ -39,9 +33,6 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   if (prof) prof->calls = 0, prof->solver = 0;
   const int K = f.K, tok = f.tok;
   const std::size_t size = std::size_t(K) * tok;
-  if (opt.noise && opt.noise->x_T.size() != size)
-    throw Error("noise tape: 'x_T' (Flow Planner's x_init) has " + std::to_string(opt.noise->x_T.size()) +
-                " values, expected " + std::to_string(size) + " (chunks x action_len x 4)");
 
   // The grid, float32 as torchdiffeq makes it: t_k = k * (1/n) for k < n,
   // t_n = 1; the evaluation times (midpoint: t_k and t_k + dt/2).
