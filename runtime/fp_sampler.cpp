@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "model/io/error.h"
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
 #include "runtime/session_buffers.h"
