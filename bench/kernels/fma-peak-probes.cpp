@@ -5,6 +5,7 @@
 #include <sched.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <thread>
 #include <vector>
@@ -51,17 +52,19 @@ double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::
   double best = 0;
   std::vector<float> sink(static_cast<std::size_t>(threads));
   for (int rep = 0; rep < reps; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
+    // Each probe thread pins itself, then waits until every one has; the
+    // clock starts when all are in place. Pinned from here through its
+    // handle instead, a thread that had already finished (its kernel thread
+    // id zeroed in the handle) made sched_setaffinity pin THIS thread, which
+    // left dfp-bench's planning thread on the worker's CPU for a whole run;
+    // and a thread created on a busy CPU (the caller's) and moved later
+    // starts late, which read the peak low.
+    std::atomic<int> ready{0};
+    std::atomic<bool> go{false};
     std::vector<std::thread> ts;
     for (int i = 0; i < threads; ++i) {
       const int cpu = std::size_t(i) < cpus.size() ? cpus[std::size_t(i)] : -1;
       ts.emplace_back([&, i, cpu] {
-        // Each probe thread pins itself. Pinning it from here through its
-        // handle would race with its end: a thread that finished before
-        // this thread got the CPU back has a zero kernel thread id in its
-        // handle, and sched_setaffinity(0, ...) pins the CALLER — which
-        // left dfp-bench's planning thread on the worker's CPU for a whole
-        // run (both members on one CPU: 2-thread plans as slow as 1-thread).
         if (cpu >= 0) {
           cpu_set_t set;
           CPU_ZERO(&set);
@@ -69,9 +72,14 @@ double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::
           // Best effort: a refused pin leaves the inherited affinity.
           (void)pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
         }
+        ready.fetch_add(1, std::memory_order_acq_rel);
+        while (!go.load(std::memory_order_acquire)) std::this_thread::yield();
         sink[std::size_t(i)] = probe.run(iters);
       });
     }
+    while (ready.load(std::memory_order_acquire) < threads) std::this_thread::yield();
+    const auto t0 = std::chrono::steady_clock::now();
+    go.store(true, std::memory_order_release);
     for (auto& t : ts) t.join();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     best = std::max(best, 2.0 * double(iters) * probe.lanes * threads / s / 1e9);
