@@ -7,9 +7,7 @@
 #include <sstream>
 #include <string_view>
 
-#include "model/flow_planner.h"
 #include "model/io/error.h"
-#include "model/spec_list.h"
 #include "model/io/json.h"
 #include "model/values.h"
 
@@ -326,8 +324,6 @@ Config read_args_json(const std::string& path) {
   return parse_args_json(ss.str(), path);
 }
 
-using detail::SpecList;
-
 std::uint64_t weight_bytes(const Config& c) {
   std::uint64_t bytes = 0;
   for (const TensorSpec& t : expected_tensors(c)) {
@@ -349,85 +345,6 @@ Config default_config(Arch a) {
     c.sampler.init_noise_std = 1.0f;
   }
   return c;
-}
-
-std::vector<TensorSpec> expected_tensors(const Config& c) {
-  if (c.arch == Arch::fp) return fp_expected_tensors(c);
-  SpecList s;
-  const int D = c.hidden_dim;
-  const std::string E = "encoder.encoder.";
-  // Agents.
-  s.mlp(E + "neighbor_encoder.channel_pre_project.", 9, kMixerChannels, kMixerChannels);
-  s.mlp(E + "neighbor_encoder.token_pre_project.", c.time_len, kMixerTokens, kMixerTokens);
-  for (int i = 0; i < c.encoder_depth; ++i)
-    s.mixer(E + "neighbor_encoder.blocks." + std::to_string(i) + ".", kMixerTokens, kMixerChannels);
-  s.linear(E + "neighbor_encoder.type_emb.", 3, kMixerChannels);
-  s.norm(E + "neighbor_encoder.norm.", kMixerChannels);
-  s.mlp(E + "neighbor_encoder.emb_project.", kMixerChannels, D, D);
-  // Static objects.
-  s.mlp(E + "static_encoder.projection.", kStaticFeatures, D, D);
-  // Lanes.
-  s.mlp(E + "lane_encoder.channel_pre_project.", 8, kMixerChannels, kMixerChannels);
-  s.mlp(E + "lane_encoder.token_pre_project.", c.lane_len, kMixerTokens, kMixerTokens);
-  for (int i = 0; i < c.encoder_depth; ++i)
-    s.mixer(E + "lane_encoder.blocks." + std::to_string(i) + ".", kMixerTokens, kMixerChannels);
-  s.linear(E + "lane_encoder.speed_limit_emb.", 1, kMixerChannels);
-  s.add(E + "lane_encoder.unknown_speed_emb.weight", {1, kMixerChannels});
-  s.linear(E + "lane_encoder.traffic_emb.", 4, kMixerChannels);
-  s.norm(E + "lane_encoder.norm.", kMixerChannels);
-  s.mlp(E + "lane_encoder.emb_project.", kMixerChannels, D, D);
-  // Fusion.
-  s.linear(E + "pos_emb.", 7, D);
-  for (int i = 0; i < c.encoder_depth; ++i) {
-    const std::string b = E + "fusion.blocks." + std::to_string(i) + ".";
-    s.norm(b + "norm1.", D);
-    s.mha(b + "attn.", D);
-    s.norm(b + "norm2.", D);
-    s.mlp(b + "mlp.", D, 4 * D, D);
-  }
-  s.norm(E + "fusion.norm.", D);
-
-  const std::string T = "decoder.decoder.dit.";
-  // Route encoder.
-  s.mlp(T + "route_encoder.channel_pre_project.", 4, kRouteChannels, kRouteChannels);
-  s.mlp(T + "route_encoder.token_pre_project.", c.route_num * c.route_len, kRouteTokens, kRouteTokens);
-  s.mixer(T + "route_encoder.Mixer.", kRouteTokens, kRouteChannels);
-  s.norm(T + "route_encoder.norm.", kRouteChannels);
-  s.mlp(T + "route_encoder.emb_project.", kRouteChannels, D, D);
-  // Denoiser.
-  const int tok = c.token_dim();
-  s.mlp(T + "preproj.", tok, kPreprojHidden, D);
-  if (c.arch == Arch::dfp)
-    s.add(T + "pos_embedding.weight", {c.dfp_tokens(), D});
-  else
-    s.add(T + "agent_embedding.weight", {2, D});
-  s.linear(T + "t_embedder.mlp.0.", kTimeFeatures, D);
-  s.linear(T + "t_embedder.mlp.2.", D, D);
-  for (int i = 0; i < c.decoder_depth; ++i) {
-    const std::string b = T + "blocks." + std::to_string(i) + ".";
-    s.norm(b + "norm1.", D);
-    s.mha(b + "attn.", D);
-    s.norm(b + "norm2.", D);
-    s.mha(b + "cross_attn.", D);
-    s.norm(b + "norm3.", D);
-    if (c.arch == Arch::dfp) {
-      s.mlp(b + "mlp.", D, 4 * D, D);
-      s.linear(b + "adaLN_modulation.1.", D, 9 * D);
-    } else {
-      s.norm(b + "norm4.", D);
-      s.mlp(b + "mlp1.", D, 4 * D, D);
-      s.mlp(b + "mlp2.", D, 4 * D, D);
-      s.linear(b + "adaLN_modulation.1.", D, 6 * D);
-    }
-  }
-  const std::string F = T + "final_layer.";
-  s.linear(F + "adaLN_modulation.1.", D, 2 * D);
-  s.norm(F + "norm_final.", D);
-  s.norm(F + "proj.0.", D);
-  s.linear(F + "proj.1.", D, 4 * D);
-  s.norm(F + "proj.3.", 4 * D);
-  s.linear(F + "proj.4.", 4 * D, tok);
-  return s.v;
 }
 
 }  // namespace dfp

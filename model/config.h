@@ -181,7 +181,10 @@ struct TensorSpec {
   std::string name;
   std::vector<std::int64_t> shape;
 };
-// Every tensor the architecture needs, in a fixed order.
+inline bool operator==(const TensorSpec& a, const TensorSpec& b) { return a.name == b.name && a.shape == b.shape; }
+// Every tensor of a network of these sizes, in PyTorch's state_dict() order
+// (the model file's order, and its weights checksum's): a walk over the
+// tensors the ops of build_graph(c) read (model/graph.h).
 std::vector<TensorSpec> expected_tensors(const Config& c);
 // Their fp32 bytes together (sizes within their limits: no overflow).
 std::uint64_t weight_bytes(const Config& c);

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/flow_planner.h"
 #include "model/io/error.h"
 
 namespace dfp {

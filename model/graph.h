@@ -1,7 +1,19 @@
-// The graph of a DFP, DP or Flow Planner network: the ordered blocks (and the ops inside each)
-// that the generic executor runs and the generator specialises. It is built
-// here from the sizes, written into the model file, and checked at load
-// against what this code builds — a file never tells the runtime what to run.
+// The graph of a DFP, DP or Flow Planner network: the ordered blocks (and the
+// ops inside each, in the order they compute) that the weights are bound by
+// and the generator specialises. It is built here from the sizes, written into
+// the model file, and checked at load against what this code builds — a file
+// never tells the runtime what to run.
+//
+// It is the one description of the network's tensors too: each op names the
+// weights it reads, with their PyTorch shapes, and expected_tensors()
+// (model/config.h) is a walk over the graph that lists every op's tensors in
+// state_dict() order — the order of the model file's tensors and of its
+// weights checksum. That order is PyTorch's module tree (a module's children
+// in the order its __init__ registers them), which is not always the order
+// the ops compute in (a DiT block computes adaLN_modulation first, registers
+// it last); the builder names those modules and their registration order
+// (ModuleOrder), the walk sorts by it, and every other module's children come
+// in the order the graph's ops first read them.
 #pragma once
 
 #include <string>
@@ -48,6 +60,10 @@ struct OpDesc {
   OpKind kind;
   std::string param;      // relative to the block prefix
   std::vector<int> dims;
+  // The weights the op reads: names relative to the block prefix, PyTorch
+  // shapes (a Linear's weight [out, in]). Derived from the sizes like the rest
+  // of the graph and not stored in the model file.
+  std::vector<TensorSpec> tensors = {};
   bool operator==(const OpDesc&) const = default;
 };
 
@@ -64,6 +80,17 @@ struct BlockDesc {
   bool operator==(const BlockDesc&) const = default;
 };
 
-std::vector<BlockDesc> build_graph(const Config& c);
+// A PyTorch module whose children register in another order than the one in
+// which the graph's ops first read them: its path (a block prefix's form,
+// "model_decoder.", or "" for the root) and its children's names in
+// registration order.
+struct ModuleOrder {
+  std::string module;
+  std::vector<std::string> children;
+};
+
+// The graph of these sizes; with `registration`, also the modules whose
+// registration order the tensor walk needs (expected_tensors() uses both).
+std::vector<BlockDesc> build_graph(const Config& c, std::vector<ModuleOrder>* registration = nullptr);
 
 }  // namespace dfp

@@ -266,6 +266,9 @@ void ModelFile::load(const std::string& name) {
       for (const auto* op : *b->ops())
         d.ops.push_back({OpKind(int(op->kind())), op->param() ? op->param()->str() : "",
                          op->dims() ? std::vector<int>(op->dims()->begin(), op->dims()->end()) : std::vector<int>{}});
+    // Nor are the tensors each op reads: they follow from the sizes.
+    if (d.ops.size() == want[i].ops.size())
+      for (std::size_t j = 0; j < d.ops.size(); ++j) d.ops[j].tensors = want[i].ops[j].tensors;
     if (!(d == want[i]))
       throw Error(f + ": graph block " + std::to_string(i) + " is '" + d.name + "', expected '" + want[i].name +
                   "' (" + block_kind_name(want[i].kind) + " at " + want[i].prefix + ")");

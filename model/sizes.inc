@@ -14,7 +14,7 @@
 //               chunk_stride defaults to chunk_len). args.json and
 //               dfp-export give a DFP model 0 for a dp size. A Flow Planner
 //               model's sizes come from its .hydra/config.yaml
-//               (model/flow_planner.h); the sizes it does not use keep
+//               (model/fp_config.h); the sizes it does not use keep
 //               their defaults.
 //     sig       what precedes the value in Config::signature(), which prints
 //               the sizes of the model's architecture, value + sig_add
