@@ -59,6 +59,12 @@ add_test(NAME tools_plan_cli
                  -P "${CMAKE_CURRENT_SOURCE_DIR}/plan_cli.cmake")
 set_tests_properties(tools_plan_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 120)
 
+# dfp-inspect's graph: each op with the tensors it reads.
+add_test(NAME tools_inspect_cli
+         COMMAND "${CMAKE_COMMAND}" -DINSPECT=$<TARGET_FILE:dfp-inspect> -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp
+                 -P "${CMAKE_CURRENT_SOURCE_DIR}/inspect_cli.cmake")
+set_tests_properties(tools_inspect_cli PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 60)
+
 # dfp-batch end to end: a failing scene in the middle, shards over a list.
 add_test(NAME tools_batch_cli
          COMMAND "${CMAKE_COMMAND}" -DBATCH=$<TARGET_FILE:dfp-batch> -DEXPORT=$<TARGET_FILE:dfp-export>

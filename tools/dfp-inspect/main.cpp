@@ -94,6 +94,14 @@ int main(int argc, char** argv) {
         if (!op.param.empty()) std::printf("(%s)", op.param.c_str());
       }
       std::printf("\n");
+      // The tensors each op reads (under the block's prefix), from which the
+      // tensor list above is walked.
+      for (const auto& op : b.ops) {
+        if (op.tensors.empty()) continue;
+        std::printf("      %s reads", dfp::op_kind_name(op.kind));
+        for (const auto& t : op.tensors) std::printf(" %s %s", t.name.c_str(), dfp::io::shape_str(t.shape).c_str());
+        std::printf("\n");
+      }
     }
     return 0;
   } catch (const std::exception& e) {
