@@ -202,19 +202,29 @@ void Session::lanes(float* tokens, float* pos) {
   embed_items(w_.lanes, Ch, n, tokens + std::size_t(l0) * D);
 }
 
+// The scene tokens + pos_emb(position) on the valid ones (every architecture,
+// at c.encoder_width()).
+void Session::add_pos_emb() {
+  const Config& c = c_;
+  Buffers& b = *b_;
+  const int W = c.encoder_width(), Nc = c.context_tokens();
+  float* tokens = b.tokens.data();
+  linear(Nc, b.pos.data(), 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), W, 0, W);
+  for (int i = 0; i < Nc; ++i) {
+    if (b.invalid[std::size_t(i)]) continue;
+    float* t = tokens + std::size_t(i) * W;
+    const float* e = b.pe.data() + std::size_t(i) * W;
+    for (int d = 0; d < W; ++d) t[d] += e[d];
+  }
+}
+
 // Fusion: + pos_emb on valid tokens, the self-attention blocks, the norm.
 void Session::fusion() {
   const Config& c = c_;
   Buffers& b = *b_;
   const int D = c.hidden_dim, Nc = c.context_tokens();
   float* tokens = b.tokens.data();
-  linear(Nc, b.pos.data(), 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), D, 0, D);
-  for (int i = 0; i < Nc; ++i) {
-    if (b.invalid[std::size_t(i)]) continue;
-    float* t = tokens + std::size_t(i) * D;
-    const float* e = b.pe.data() + std::size_t(i) * D;
-    for (int d = 0; d < D; ++d) t[d] += e[d];
-  }
+  add_pos_emb();
   b.mask = b.invalid;
   b.mask[0] = 0;
   for (const auto& blk : w_.fusion)

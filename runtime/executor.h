@@ -54,6 +54,7 @@ class Session {
   // encoder.cpp
   void normalise(const Scene& scene);
   void scene_tokens();
+  void add_pos_emb();
   void run_encoder();
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);

@@ -61,15 +61,8 @@ void Session::fp_context(int branch, int drop0, int drops) {
   const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
   if (branch == 0) {
     scene_tokens();
-    float* tokens = b.tokens.data();
-    linear(Nc, b.pos.data(), 7, w_.pos_emb, kernels::Epilogue{}, b.pe.data(), E, 0, E);
-    for (int i = 0; i < Nc; ++i) {
-      if (b.invalid[std::size_t(i)]) continue;
-      float* t = tokens + std::size_t(i) * E;
-      const float* e = b.pe.data() + std::size_t(i) * E;
-      for (int d = 0; d < E; ++d) t[d] += e[d];
-    }
-    std::memcpy(br.ctx.data(), tokens, sizeof(float) * std::size_t(Nc) * E);
+    add_pos_emb();
+    std::memcpy(br.ctx.data(), b.tokens.data(), sizeof(float) * std::size_t(Nc) * E);
   } else {
     std::memcpy(br.ctx.data(), f.br[0].ctx.data(), sizeof(float) * std::size_t(Nc) * E);
     std::memset(br.ctx.data() + std::size_t(drop0) * E, 0, sizeof(float) * std::size_t(drops) * E);
