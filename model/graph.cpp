@@ -379,13 +379,14 @@ std::vector<TensorSpec> expected_tensors(const Config& c) {
   for (ModuleOrder& m : registration) children[m.module] = std::move(m.children);
   struct Entry {
     std::vector<std::size_t> key;
+    std::size_t order;  // position in the walk: equal keys keep it
     TensorSpec spec;
   };
   std::vector<Entry> v;
   for (const BlockDesc& b : g)
     for (const OpDesc& op : b.ops)
       for (const TensorSpec& t : op.tensors) {
-        Entry e{{}, {b.prefix + t.name, t.shape}};
+        Entry e{{}, v.size(), {b.prefix + t.name, t.shape}};
         const std::string& n = e.spec.name;
         for (std::size_t begin = 0; begin <= n.size();) {
           const std::size_t dot = std::min(n.find('.', begin), n.size());
@@ -398,7 +399,12 @@ std::vector<TensorSpec> expected_tensors(const Config& c) {
         }
         v.push_back(std::move(e));
       }
-  std::stable_sort(v.begin(), v.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+  // std::sort on (key, order) = a stable sort without std::stable_sort's
+  // temporary buffer: ASan (gcc 12) reported that buffer's nothrow new and
+  // sized delete as an alloc-dealloc mismatch in a C++17 program loading a
+  // model through the installed library (tools_install_embed).
+  std::sort(v.begin(), v.end(),
+            [](const Entry& a, const Entry& b) { return a.key != b.key ? a.key < b.key : a.order < b.order; });
   std::vector<TensorSpec> out;
   out.reserve(v.size());
   for (Entry& e : v) {
