@@ -56,11 +56,12 @@ PhaseFlops fp_flops(const Config& c, const PlanOptions& o) {
   const double rows_w = n0 * E + n1 * E + K * D, rows_w2 = n0 * E * E + n1 * E * E + K * D * D;
   const double block = rows_w * 3 * I + N * I * N * H + 2 * N * N * I + rows_w * I + 8 * rows_w2;
   const double tail = (n0 + n1) * E * D + N * 12 * D * D + 2 * N * N * D + 2 * D * kFpPoolHidden;
-  const double eval = K * (tok * kFpPreprojHidden + kFpPreprojHidden * D) + c.decoder_depth * block + tail +
-                      K * (4 * D * D + 4 * D * tok);
+  // preproj of the chunks once per evaluation (both branches read the same x).
+  const double preproj = K * (tok * kFpPreprojHidden + kFpPreprojHidden * D);
+  const double eval = c.decoder_depth * block + tail + K * (4 * D * D + 4 * D * tok);
   f.caches = 2 * f.calls *
              (kTimeFeatures * D + D * D + c.decoder_depth * (2 * 6 * E * D + 2 * K * 6 * D * D) + 2 * K * 2 * D * D);
-  f.denoiser = 2 * f.branches * eval;
+  f.denoiser = 2 * (preproj + f.branches * eval);
   return f;
 }
 

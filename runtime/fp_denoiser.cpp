@@ -90,38 +90,43 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
   const blocks::GenericModel p(dims_);
   blocks::MmditCall calls[blocks::kMaxBranches];
   blocks::FpTailCall tails[blocks::kMaxBranches];
+  // The chunk tokens H2 = preproj(x): the same x for every branch, so one
+  // preproj, copied.
+  FpBuffers::Branch& first = f.br[brs[0]];
+  std::memcpy(first.x.data(), x, sizeof(float) * std::size_t(K) * tok);
+  blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, first.x.data(), first.pre_hidden.data(), first.h2.data(), &team_});
   for (int i = 0; i < nb; ++i) {
     FpBuffers::Branch& br = f.br[brs[i]];
-    std::memcpy(br.x.data(), x, sizeof(float) * std::size_t(K) * tok);
-    blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, br.x.data(), br.pre_hidden.data(), br.h2.data(), &team_});
+    if (i > 0) std::memcpy(br.h2.data(), first.h2.data(), sizeof(float) * std::size_t(K) * D);
     std::memcpy(br.h0.data(), br.ctx.data(), sizeof(float) * std::size_t(f.n0) * E);
     std::memcpy(br.h1.data(), br.ctx.data() + std::size_t(f.n0) * E, sizeof(float) * std::size_t(f.n1) * E);
+    blocks::MmditCall& call = calls[i];
+    call = blocks::MmditCall{};
+    call.dims = &dims_;
+    call.rows[0] = f.n0, call.rows[1] = f.n1, call.rows[2] = K;
+    call.width[0] = E, call.width[1] = E, call.width[2] = D;
+    call.h[0] = br.h0.data(), call.h[1] = br.h1.data(), call.h[2] = br.h2.data();
+    for (int m = 0; m < 2; ++m) {
+      call.mod_ld[m] = 0;
+      call.rowt[m] = f.zeros.data();
+    }
+    call.mod_ld[2] = 6 * D;
+    call.rowt[2] = f.chunk_rows.data();
+    call.dist = br.dist.data();
+    call.key_mask = br.mask.data();
+    call.qkv = br.qkv.data(), call.qhm = br.qhm.data(), call.taus = br.taus.data(), call.kt = br.kt.data();
+    call.o = br.o.data(), call.hidden = br.hidden.data();
+    call.attn_scratch = br.scratch_ptrs.data();
+    call.team = &team_;
   }
+  // Per block only the weights and the modulation rows change.
   for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
     for (int i = 0; i < nb; ++i) {
       const int flag = brs[i] == 0 ? 1 : 0;
-      FpBuffers::Branch& br = f.br[brs[i]];
       blocks::MmditCall& call = calls[i];
-      call = blocks::MmditCall{};
       call.w = &w.blocks[blk];
-      call.dims = &dims_;
-      call.rows[0] = f.n0, call.rows[1] = f.n1, call.rows[2] = K;
-      call.width[0] = E, call.width[1] = E, call.width[2] = D;
-      call.h[0] = br.h0.data(), call.h[1] = br.h1.data(), call.h[2] = br.h2.data();
-      for (int m = 0; m < 2; ++m) {
-        call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
-        call.mod_ld[m] = 0;
-        call.rowt[m] = f.zeros.data();
-      }
+      for (int m = 0; m < 2; ++m) call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
       call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
-      call.mod_ld[2] = 6 * D;
-      call.rowt[2] = f.chunk_rows.data();
-      call.dist = br.dist.data();
-      call.key_mask = br.mask.data();
-      call.qkv = br.qkv.data(), call.qhm = br.qhm.data(), call.taus = br.taus.data(), call.kt = br.kt.data();
-      call.o = br.o.data(), call.hidden = br.hidden.data();
-      call.attn_scratch = br.scratch_ptrs.data();
-      call.team = &team_;
     }
     blocks::mmdit_block(p, calls, nb);
   }
