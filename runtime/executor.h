@@ -76,6 +76,9 @@ class Session {
     float cfg_weight = 0, history_anneal_beta = 0, init_noise_std = 0;
   };
   SamplerInputs begin_denoise(const PlanOptions& options) const;
+  // sampler.cpp: DFP's and DP's DPM-Solver++ loop; denoise() runs it (or
+  // fp_denoise) and then checks the plan (check_plan_output).
+  void diffusion_denoise(const PlanOptions& options, Plan& out);
   // denoiser.cpp
   void cross_kv(std::size_t block);
   void condition(int rows, const double* t);

@@ -1,5 +1,7 @@
 #include "runtime/input_checks.h"
 
+#include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -57,6 +59,26 @@ void check_plan_inputs(const Config& c, int steps, float cfg_weight, float histo
                        const NoiseTape* tape) {
   check_sampler(cfg_weight, history_anneal_beta, init_noise_std, "plan");
   if (tape) check_noise_tape(c, steps, *tape);
+}
+
+void check_plan_output(const Plan& plan) {
+  // agent 0: the ego; p > 0: plan.neighbors[p - 1].
+  for (std::size_t agent = 0; agent <= plan.neighbors.size(); ++agent) {
+    const std::vector<TrajectoryPoint>& pts = agent == 0 ? plan.ego : plan.neighbors[agent - 1];
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const TrajectoryPoint& q = pts[i];
+      if (std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.cos_h) && std::isfinite(q.sin_h)) continue;
+      char b[200];
+      if (agent == 0)
+        std::snprintf(b, sizeof b, "ego point %zu", i);
+      else
+        std::snprintf(b, sizeof b, "neighbour %zu point %zu", agent, i);
+      char v[200];
+      std::snprintf(v, sizeof v, ": x = %g, y = %g, cos = %g, sin = %g", double(q.x), double(q.y), double(q.cos_h),
+                    double(q.sin_h));
+      throw Error(std::string("plan: the network's output is not finite (") + b + v + "): no plan");
+    }
+  }
 }
 
 }  // namespace dfp

@@ -1,8 +1,9 @@
 // What a planner is given besides the model, checked: the limits of reading
 // a scene file, the sampler parameters (from PlanOptions or the model's
-// defaults) and a noise tape. Session::denoise checks the plan's values
-// before it plans, for every architecture; dfp-plan checks a tape as soon as
-// it has read it, to name the file.
+// defaults) and a noise tape; and what it returns. Session::denoise checks
+// the plan's values before it plans and the trajectory after, for every
+// architecture; dfp-plan checks a tape as soon as it has read it, to name the
+// file.
 #pragma once
 
 #include "model/config.h"
@@ -29,5 +30,14 @@ void check_noise_tape(const Config& c, int steps, const NoiseTape& tape);
 // Allocates nothing unless it throws (plan() allocates nothing).
 void check_plan_inputs(const Config& c, int steps, float cfg_weight, float history_anneal_beta, float init_noise_std,
                        const NoiseTape* tape);
+
+// The last check of every plan (Session::denoise, all architectures): every
+// point the planner returns is finite, else "plan: the network's output is
+// not finite (ego point 3: x = nan, y = 1.5, cos = 1, sin = 0): no plan"
+// (a DP neighbour: "neighbour 1 point 3"). The checked inputs and weights
+// keep a network far from fp32's range; this stands between a case they miss
+// and a NaN trajectory.
+// Allocates nothing unless it throws.
+void check_plan_output(const Plan& plan);
 
 }  // namespace dfp

@@ -83,7 +83,14 @@ Session::SamplerInputs Session::begin_denoise(const PlanOptions& opt) const {
 }
 
 void Session::denoise(const PlanOptions& opt, Plan& out) {
-  if (c_.arch == Arch::fp) return fp_denoise(opt, out);
+  if (c_.arch == Arch::fp)
+    fp_denoise(opt, out);
+  else
+    diffusion_denoise(opt, out);
+  check_plan_output(out);
+}
+
+void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
   Buffers& b = *b_;
   const SamplerInputs in = begin_denoise(opt);

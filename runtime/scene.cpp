@@ -17,6 +17,11 @@ namespace {
 // error (cm, lat/lon) or a corrupted message, never traffic.
 constexpr double kMaxPosition = 1000.0;      // metres from the ego, |x| and |y|
 constexpr double kHeadingTolerance = 0.1;    // allowed | |(cos, sin)| - 1 |
+// Any feature: a position (within kMaxPosition, checked first), an offset
+// between two, a speed, a size, a flag, a speed limit. Past this a value is a
+// corrupted message: fuzz_c_scene found a lane feature of -3e38 that passed
+// every check, and the encoder overflowed to a NaN plan.
+constexpr double kMaxFeature = 10000.0;
 
 std::string num(double v) {
   char b[32];
@@ -176,6 +181,17 @@ void Scene::validate(const Config& c) const {
         throw Error("scene: " + row_name(r.key, a.shape, row) + ": heading (cos, sin) = (" + num(f[2]) + ", " +
                     num(f[3]) + ") has length " + num(norm) + ", expected 1 +- " + num(kHeadingTolerance));
     }
+  }
+  // Then every feature of every key, after the position rules so that a far
+  // position keeps its own message.
+  for (const auto& k : observation_keys(c.arch)) {
+    const SceneArray& a = *find(k.key);
+    const std::size_t nf = a.shape.empty() ? 1 : std::size_t(a.shape.back());
+    for (std::size_t i = 0; i < a.data.size(); ++i)
+      if (std::fabs(a.data[i]) > kMaxFeature)
+        throw Error("scene: " + row_name(k.key, a.shape, i / nf) + "[" + std::to_string(i % nf) + "] = " +
+                    num(a.data[i]) + ": expected |value| <= " + num(kMaxFeature) +
+                    " (no position, offset, speed, size or flag is larger)");
   }
   const SceneArray& has = *find("lanes_has_speed_limit");
   for (std::size_t i = 0; i < has.data.size(); ++i)

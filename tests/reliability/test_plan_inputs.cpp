@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <optional>
 
+#include "model/values.h"
 #include "runtime/input_checks.h"
 #include "tests/common/fp_case.h"
 
@@ -194,4 +196,50 @@ TEST_CASE("Flow Planner: steps, cfg_weight and the temperature outside their ran
   o.history_anneal_beta = -1e30f;
   CHECK(plan_error(p, s, o) == "no error");
   CHECK(same_bits(p.plan(s, good), before));
+}
+
+namespace {
+
+// A golden case's sizes and statistics with every weight at the loader's
+// limit (kMaxAbsWeight): every check of the model file and of the scene
+// passes, and the network's activations leave fp32's range.
+std::shared_ptr<const Model> saturated_model(const Config& c) {
+  Weights w = random_weights(c, 3);
+  for (auto& [name, t] : w) std::fill(t.data.begin(), t.data.end(), kMaxAbsWeight);
+  const auto bytes = build_model_file(c, w, "test");
+  return Model::from_bytes(bytes.data(), bytes.size(), "saturated.dfp");
+}
+
+}  // namespace
+
+TEST_CASE("a plan whose network output is not finite is refused, naming the point") {
+  for (const char* name : {"dfp_small", "dp_small", "fp_small"}) {
+    CAPTURE(name);
+    const bool fp = std::string(name) == "fp_small";
+    const Config c = fp ? test::fp_config() : read_args_json(test::data(std::string(name) + "/args.json"));
+    Planner p(saturated_model(c), one_thread());
+    const Scene s = Scene::from_npz(test::data(std::string(name) + "/scene_0.npz"), c);
+    PlanOptions o;
+    o.seed = 5;
+    const std::string e = plan_error(p, s, o);
+    CHECK(e.rfind("plan: the network's output is not finite (ego point 0: x = ", 0) == 0);
+    CHECK(e.find("): no plan") == e.size() - 10);
+    // Refused again the same way: the failed plan left nothing behind.
+    CHECK(plan_error(p, s, o) == e);
+  }
+}
+
+TEST_CASE("check_plan_output names the agent, the point and the values") {
+  Plan plan;
+  plan.ego.assign(4, TrajectoryPoint{0.1f, 1.0f, 2.0f, 1.0f, 0.0f, 0.0f});
+  CHECK_NOTHROW(check_plan_output(plan));
+  plan.neighbors.assign(2, plan.ego);
+  CHECK_NOTHROW(check_plan_output(plan));
+  plan.neighbors[1][3].sin_h = INFINITY;
+  CHECK_THROWS_WITH(check_plan_output(plan),
+                    "plan: the network's output is not finite (neighbour 2 point 3: x = 1, y = 2, cos = 1, sin = inf): "
+                    "no plan");
+  plan.ego[2].x = std::nanf("");
+  CHECK_THROWS_WITH(check_plan_output(plan),
+                    "plan: the network's output is not finite (ego point 2: x = nan, y = 2, cos = 1, sin = 0): no plan");
 }

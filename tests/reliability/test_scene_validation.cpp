@@ -148,6 +148,29 @@ TEST_CASE("positions absurdly far away name the key, the row/step and the value"
   CHECK(error_of(with(good, "lanes", at3(c, "lanes", 2, 5, 0), 1000.0f), c) == "no error");
 }
 
+TEST_CASE("any feature past 10000 names the key, the row/step and the feature; positions keep their message") {
+  const Config c = config_of("dfp_small");
+  const Scene good = Scene::worst_case(c);
+  // fuzz_c_scene's finding (tests/fuzz/regressions/c_scene/plan_not_finite.bin):
+  // a lane feature of -3e38 passed validation and the plan was NaN.
+  CHECK(error_of(with(good, "lanes", 5, -3.07587e38f), c) ==
+        "scene: lanes[0][0][5] = -3.07587e+38: expected |value| <= 10000 (no position, offset, speed, size or flag is "
+        "larger)");
+  CHECK(error_of(with(good, "neighbor_agents_past", at3(c, "neighbor_agents_past", 2, 4, 4), 2e4f), c) ==
+        "scene: neighbor_agents_past[2][4][4] = 20000: expected |value| <= 10000 (no position, offset, speed, size or "
+        "flag is larger)");
+  CHECK(error_of(with(good, "ego_current_state", 6, -1e5f), c) ==
+        "scene: ego_current_state[6] = -100000: expected |value| <= 10000 (no position, offset, speed, size or flag is "
+        "larger)");
+  CHECK(error_of(with(good, "lanes_speed_limit", 3, 1e30f), c) ==
+        "scene: lanes_speed_limit[3][0] = 1e+30: expected |value| <= 10000 (no position, offset, speed, size or flag "
+        "is larger)");
+  // A far position is the position check's, whatever its size; 10000 itself passes.
+  CHECK(error_of(with(good, "lanes", at3(c, "lanes", 2, 5, 0), 3e38f), c).rfind("scene: lanes[2][5]: position (x, y) = (3e+38, ", 0) ==
+        0);
+  CHECK(error_of(with(good, "lanes", at3(c, "lanes", 2, 5, 6), 10000.0f), c) == "no error");
+}
+
 TEST_CASE("lanes_has_speed_limit must be 0 or 1") {
   const Config c = config_of("dfp_small");
   const Scene good = Scene::worst_case(c);
@@ -186,6 +209,7 @@ TEST_CASE("a planner that refused a bad scene plans the next good one as a fresh
     bad.push_back(with(good, "lanes", at3(c, "lanes", 0, 0, 1), 5000.0f));                   // position
     bad.push_back(with(good, "lanes_has_speed_limit", 3, 0.25f));                            // flag
     bad.push_back(with(good, "neighbor_agents_past", 17, std::nanf("")));                   // NaN
+    bad.push_back(with(good, "lanes", 5, -3e38f));                                           // huge feature
     Scene misshaped = good;
     misshaped.set("lanes_speed_limit", std::vector<float>(3, 0.0f), {3, 1});
     bad.push_back(misshaped);
