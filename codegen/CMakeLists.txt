@@ -1,10 +1,11 @@
 # dfp-codegen, the host program that writes size-specialised kernels, and the
 # build of its output (docs/codegen.md).
 #
-# DFP_KERNEL_MODELS   unset: the default DFP and DP sizes, the two golden
-#                     sizes (tests/data/*_small) and the tests' odd size;
-#                     a list: kernels for those models as well (model.dfp
-#                     paths, or entries "args=<args.json>" / "sizes=<key=value,...>");
+# DFP_KERNEL_MODELS   unset: the default DFP, DP and Flow Planner sizes, the
+#                     three golden sizes (tests/data/*_small) and the tests'
+#                     odd size; a list: kernels for those models as well
+#                     (model.dfp paths, or entries "args=<args.json>",
+#                     "config=<config.yaml>" / "sizes=<key=value,...>");
 #                     set to "": no generated kernels (runtime/generated_none.cpp).
 #
 # It links dfp_model (sizes, graph, the model file's reader), not the dfp
@@ -20,20 +21,23 @@ if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)
 endif()
 
 # Named models come in addition to the defaults, which the tests need.
-# DFP_KERNEL_DEFAULT_SIZES OFF leaves out the default DFP and DP sizes (the
-# sanitizer presets: the same templates at larger constants, two of the five
-# sets to compile per ISA path); the golden and odd sizes stay, for the tests.
-option(DFP_KERNEL_DEFAULT_SIZES "Generate kernels for the default DFP and DP sizes" ON)
+# DFP_KERNEL_DEFAULT_SIZES OFF leaves out the default DFP, DP and Flow Planner
+# sizes (the sanitizer presets: the same templates at larger constants, three
+# of the seven sets to compile per ISA path); the golden and odd sizes stay,
+# for the tests.
+option(DFP_KERNEL_DEFAULT_SIZES "Generate kernels for the default DFP, DP and Flow Planner sizes" ON)
 set(golden "${PROJECT_SOURCE_DIR}/tests/data")
 set(models)
 if(DFP_KERNEL_DEFAULT_SIZES)
   list(APPEND models
        "sizes=arch=dfp"                               # the default DFP size
-       "sizes=arch=dp")                               # the default DP size
+       "sizes=arch=dp"                                # the default DP size
+       "sizes=arch=fp")                               # Flow Planner's published size
 endif()
 list(APPEND models
     "args=${golden}/dfp_small/args.json"              # the golden cases
     "args=${golden}/dp_small/args.json"
+    "config=${golden}/fp_small/config.yaml"
     # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
     "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
 set(default_models ON)
@@ -65,9 +69,9 @@ set(i 0)
 foreach(m IN LISTS models)
   if(m MATCHES "^sizes=")
     list(APPEND args "${m}")
-  elseif(m MATCHES "^args=(.*)$")
-    get_filename_component(f "${CMAKE_MATCH_1}" ABSOLUTE)
-    list(APPEND args "args=${f}")
+  elseif(m MATCHES "^(args|config)=(.*)$")
+    get_filename_component(f "${CMAKE_MATCH_2}" ABSOLUTE)
+    list(APPEND args "${CMAKE_MATCH_1}=${f}")
     list(APPEND inputs "${f}")
   else()
     get_filename_component(f "${m}" ABSOLUTE)

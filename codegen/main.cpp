@@ -1,10 +1,10 @@
 // dfp-codegen: writes kernel sets specialised to model sizes.
 //
 //   dfp-codegen -o DIR [-t TEMPLATES] [--isa LIST] MODEL...
-//       MODEL = path.dfp | args=path/args.json | sizes=key=value,...
+//       MODEL = path.dfp | args=path/args.json | config=path/config.yaml | sizes=key=value,...
 //
 // It reads each model's graph (the model file's own, verified against the
-// code when the file is opened; for args= and sizes= the graph this code
+// code when the file is opened; for args=, config= and sizes= the graph this code
 // builds for those sizes), finds every linear site the blocks of
 // runtime/blocks/ run (runtime/blocks/sites.inc) with its K, N and row
 // count, chooses a register tile per site and ISA path with a cost model,
@@ -32,6 +32,7 @@
 #include "model/config.h"
 #include "model/graph.h"
 #include "model/format.h"
+#include "model/fp_config.h"
 #include "model/io/error.h"
 #include "runtime/blocks/sites.h"
 #include "model/model_file.h"
@@ -54,9 +55,10 @@ const char* kUsage = R"(usage:
   dfp-codegen -o DIR [-t TEMPLATES] [--isa avx512,avx2] MODEL...
     MODEL is one of
       path/to/model.dfp          the graph of a model file
-      args=path/to/args.json     the graph of a checkpoint's args.json sizes
-      sizes=key=value,...        Config defaults changed by the given sizes
-                                 (arch=dfp|dp and the sizes of model/sizes.inc: hidden_dim,
+      args=path/to/args.json     the graph of a DFP or DP checkpoint's args.json sizes
+      config=path/config.yaml    the graph of a Flow Planner checkpoint's .hydra/config.yaml sizes
+      sizes=key=value,...        an architecture's defaults (arch=dfp|dp|fp, first; default dp)
+                                 changed by the given sizes of model/sizes.inc (hidden_dim,
                                  num_heads, encoder_depth, decoder_depth, agent_num, ...)
   Writes DIR/gen_set_<i>_<isa>.cpp per model and ISA path, DIR/kernel_sets.inc,
   DIR/gen_linears.inc and DIR/registry.cpp from the templates in TEMPLATES
@@ -81,8 +83,8 @@ constexpr Isa kIsas[] = {
 };
 
 dfp::Config parse_sizes(const std::string& spec) {
-  dfp::Config c;
-  bool stride = false;
+  dfp::Config c = dfp::default_config(dfp::Arch::dp);
+  bool stride = false, first = true;
   std::stringstream ss(spec);
   std::string item;
   while (std::getline(ss, item, ',')) {
@@ -91,18 +93,21 @@ dfp::Config parse_sizes(const std::string& spec) {
     if (eq == std::string::npos) throw dfp::Error("sizes: '" + item + "' is not key=value");
     const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
     if (k == "arch") {
-      if (v == "dfp") c.arch = dfp::Arch::dfp;
-      else if (v == "dp") c.arch = dfp::Arch::dp;
-      else throw dfp::Error("sizes: arch '" + v + "', expected dfp or dp");
+      // The architecture's defaults (dfp-export --random --arch's), so it comes first.
+      if (!first) throw dfp::Error("sizes: arch must come before the sizes");
+      if (v == "dfp") c = dfp::default_config(dfp::Arch::dfp);
+      else if (v == "dp") c = dfp::default_config(dfp::Arch::dp);
+      else if (v == "fp") c = dfp::default_config(dfp::Arch::fp);
+      else throw dfp::Error("sizes: arch '" + v + "', expected dfp, dp or fp");
     } else if (const dfp::SizeField* f = dfp::find_size(k)) {
       c.*f->member = int(dfp::cli::parse_integer(v, "sizes: " + k, f->min, f->max));
       stride |= k == "chunk_stride";
     } else {
       throw dfp::Error("sizes: unknown size '" + k + "'");
     }
+    first = false;
   }
   if (!stride) c.chunk_stride = c.chunk_len;
-  if (c.arch == dfp::Arch::dfp) c.predicted_neighbor_num = 0;  // as dfp-export --random
   dfp::set_default_normalizers(c);  // only sizes matter here; validate() wants them
   c.validate();
   return c;
@@ -120,6 +125,11 @@ Model model_of(const std::string& arg) {
   }
   if (arg.rfind("args=", 0) == 0) {
     dfp::Config c = dfp::read_args_json(arg.substr(5));
+    c.validate();
+    return {c, dfp::build_graph(c)};
+  }
+  if (arg.rfind("config=", 0) == 0) {
+    dfp::Config c = dfp::read_fp_config(arg.substr(7));
     c.validate();
     return {c, dfp::build_graph(c)};
   }
@@ -181,8 +191,11 @@ Shapes shapes_of(const Model& md) {
   const dfp::Config& c = md.config;
   Shapes out;
   const bool dfp_arch = c.arch == dfp::Arch::dfp;
-  // DFP: one branch (w = 0 or 1, or one per member) or both; DP: P rows.
-  out.decoder_rows = dfp_arch ? std::vector<int>{c.dfp_tokens(), 2 * c.dfp_tokens()} : std::vector<int>{c.dp_agents()};
+  // DFP: one branch (w = 0 or 1, or one per member) or both; DP: P rows;
+  // Flow Planner: the final layer's K chunks (one branch per call).
+  out.decoder_rows = dfp_arch                  ? std::vector<int>{c.dfp_tokens(), 2 * c.dfp_tokens()}
+                     : c.arch == dfp::Arch::fp ? std::vector<int>{c.fp_chunks()}
+                                               : std::vector<int>{c.dp_agents()};
   std::set<std::string> seen;
   auto add = [&](const dfp::BlockDesc& b, blk::Site s, int rows, int m, int k, int n, int ldb, int unit) {
     const std::string scope = scope_of(b.stage);
@@ -210,6 +223,7 @@ Shapes shapes_of(const Model& md) {
         add(b, Site::mix_ch_fc2, 0, b.tokens, b.hidden, b.width, 0, 1);
         break;
       case Role::fusion_block:
+      case Role::post_fusion:  // Flow Planner's PostFusion: the same block on its N tokens
         add(b, Site::fus_q, 0, 0, D, 3 * D, 0, dh);
         add(b, Site::fus_kv, 0, 0, D, 3 * D, 0, dh);
         add(b, Site::fus_out, 0, 0, D, D, 0, 1);
@@ -241,6 +255,26 @@ Shapes shapes_of(const Model& md) {
       case Role::preproj:
         add(b, Site::pre_fc1, 0, 0, b.width, b.hidden, 0, 1);
         add(b, Site::pre_fc2, 0, 0, b.hidden, b.out, 0, 1);
+        break;
+      case Role::mmdit_block: {  // context modalities width E, the trajectory D; Q, K, V width I = D
+        const int E = c.encoder_width(), I = b.width;
+        add(b, Site::mm_ctx_qkv, 0, 0, E, 3 * I, 0, 1);
+        add(b, Site::mm_traj_qkv, 0, 0, D, 3 * I, 0, 1);
+        add(b, Site::mm_taus, 0, 0, I, b.tokens * b.heads, 0, 1);
+        add(b, Site::mm_ctx_out, 0, 0, I, E, 0, 1);
+        add(b, Site::mm_traj_out, 0, 0, I, D, 0, 1);
+        add(b, Site::mm_ctx_fc1, 0, 0, E, 4 * E, 0, 1);
+        add(b, Site::mm_traj_fc1, 0, 0, D, 4 * D, 0, 1);
+        add(b, Site::mm_ctx_fc2, 0, 0, 4 * E, E, 0, 1);
+        add(b, Site::mm_traj_fc2, 0, 0, 4 * D, D, 0, 1);
+        break;
+      }
+      case Role::modality_in_proj:
+        add(b, Site::fp_in_proj, 0, 0, b.width, b.out, 0, 1);
+        break;
+      case Role::pooled_mlp:
+        add(b, Site::fp_pool_fc1, 0, 0, b.width, b.hidden, 0, 1);
+        add(b, Site::fp_pool_fc2, 0, 0, b.hidden, b.out, 0, 1);
         break;
       default: break;  // the ops outside the blocks run the run-time-sized kernels
     }
@@ -331,6 +365,7 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
   v.values["NC"] = S(c.context_tokens());
   v.values["SCALE"] = hexfloat(float(1.0 / std::sqrt(double(c.hidden_dim / c.num_heads))));
   v.values["BLOCK"] = c.arch == dfp::Arch::dfp ? "dfp_dit_block" : "dp_dit_block";
+  v.values["FP"] = c.arch == dfp::Arch::fp ? "1" : "";
   for (int r : sh.decoder_rows) v.lists["ROWS"].push_back({{"rows", S(r)}});
   struct ScopeDesc {
     const char* name;
@@ -339,7 +374,9 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
   const ScopeDesc scopes[] = {{"Agents", "The agents' mixer encoder"},
                               {"Lanes", "The lanes' mixer encoder"},
                               {"Route", "The route encoder"},
-                              {"Model", "The fusion blocks, the DiT blocks, the final layer and preproj"}};
+                              {"Model", c.arch == dfp::Arch::fp
+                                            ? "The MMDiT blocks, the decoder tail (PostFusion), the final layer and preproj"
+                                            : "The fusion blocks, the DiT blocks, the final layer and preproj"}};
   Emitted e;
   for (const ScopeDesc& sc : scopes) {
     const std::string list = std::string("SHAPES_") + sc.name;
@@ -379,9 +416,9 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
                                  {"tokens", S(tokens)},
                                  {"channels", S(channels)}});
   };
-  mixer("Agents", "agents", "The agents", c.time_len, 9, dfp::kMixerTokens, dfp::kMixerChannels);
-  mixer("Lanes", "lanes", "The lanes", c.lane_len, 8, dfp::kMixerTokens, dfp::kMixerChannels);
-  mixer("Route", "route", "The route", c.route_num * c.route_len, 4, dfp::kRouteTokens, dfp::kRouteChannels);
+  mixer("Agents", "agents", "The agents", c.time_len, 9, c.agent_mixer().tokens, c.agent_mixer().channels);
+  mixer("Lanes", "lanes", "The lanes", c.lane_len, 8, c.lane_mixer().tokens, c.lane_mixer().channels);
+  mixer("Route", "route", "The route", c.route_num * c.route_len, 4, c.route_mixer().tokens, c.route_mixer().channels);
   e.file = dfp::codegen::expand(templ, v, "codegen/templates/kernel-set.cc.in");
   return e;
 }

@@ -7,8 +7,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/blocks/dit.h"
-#include "runtime/blocks/generic.h"
 #include "runtime/blocks/mmdit.h"
 #include "runtime/executor.h"
 #include "runtime/fp_buffers.h"
@@ -82,19 +80,20 @@ void Session::fp_tables(int e0, int n) {
 // x1 of the branches br[0 .. nb) (0 conditional, flag 1; 1 unconditional,
 // flag 0) at evaluation slot e from the chunks x [K][4L], into each
 // branch's x1, on the whole team: every step does both branches' share
-// (runtime/blocks/mmdit.h).
+// (runtime/blocks/mmdit.h). The blocks run from the session's kernel set
+// (generated for the model's sizes when the build has them).
 void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
   FpBuffers& f = *fp_;
   const rt::FpDecoder& w = w_.fp;
   const int D = f.D, E = f.E, K = f.K, tok = f.tok;
-  const blocks::GenericModel p(dims_);
+  const blocks::KernelSet& set = *set_;
   blocks::MmditCall calls[blocks::kMaxBranches];
   blocks::FpTailCall tails[blocks::kMaxBranches];
   // The chunk tokens H2 = preproj(x): the same x for every branch, so one
   // preproj, copied.
   FpBuffers::Branch& first = f.br[brs[0]];
   std::memcpy(first.x.data(), x, sizeof(float) * std::size_t(K) * tok);
-  blocks::preproj(p, blocks::PreprojCall{&w_.preproj, K, first.x.data(), first.pre_hidden.data(), first.h2.data(), &team_});
+  set.preproj(blocks::PreprojCall{&w_.preproj, K, first.x.data(), first.pre_hidden.data(), first.h2.data(), &team_});
   for (int i = 0; i < nb; ++i) {
     FpBuffers::Branch& br = f.br[brs[i]];
     if (i > 0) std::memcpy(br.h2.data(), first.h2.data(), sizeof(float) * std::size_t(K) * D);
@@ -128,7 +127,7 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
       for (int m = 0; m < 2; ++m) call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
       call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
     }
-    blocks::mmdit_block(p, calls, nb);
+    set.mmdit_block(calls, nb);
   }
   for (int i = 0; i < nb; ++i) {
     FpBuffers::Branch& br = f.br[brs[i]];
@@ -146,13 +145,13 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
     tail.attn_scratch = br.scratch_ptrs.data();
     tail.team = &team_;
   }
-  blocks::fp_tail(p, tails, nb);
+  set.fp_tail(tails, nb);
   for (int i = 0; i < nb; ++i) {
     const int flag = brs[i] == 0 ? 1 : 0;
     FpBuffers::Branch& br = f.br[brs[i]];
-    blocks::final_layer<blocks::GenericModel, 0>(
-        p, blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(), f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D),
-                             f.chunk_rows.data(), br.fa.data(), br.fhidden.data(), br.x1.data(), &team_});
+    set.final_layer(blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(),
+                                      f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D), f.chunk_rows.data(),
+                                      br.fa.data(), br.fhidden.data(), br.x1.data(), &team_});
   }
 }
 

@@ -153,6 +153,9 @@ struct PreprojCall {
   Team* team;
 };
 
+struct MmditCall;   // runtime/blocks/mmdit.h (Flow Planner)
+struct FpTailCall;
+
 struct KernelSet {
   const char* signature;  // Config::signature() of the sizes it was made for; "" for the generic set
   const char* generator;  // "dfp-codegen <version>", or "generic"
@@ -164,6 +167,11 @@ struct KernelSet {
   void (*dit_block)(const DitCall&);
   void (*final_layer)(const FinalCall&);
   void (*preproj)(const PreprojCall&);
+  // Flow Planner's decoder: nb CFG branches' MMDiT block, and the tail after
+  // the last (runtime/blocks/mmdit.h). A generated set has these only for a
+  // Flow Planner model and dit_block only for DFP and DP (null otherwise).
+  void (*mmdit_block)(const MmditCall* calls, int nb);
+  void (*fp_tail)(const FpTailCall* calls, int nb);
 };
 
 // The generic set: run-time sizes, the dispatched kernels (runtime/blocks/generic.cpp).

@@ -9,6 +9,7 @@
 #include "runtime/blocks/dit.h"
 #include "runtime/blocks/fusion.h"
 #include "runtime/blocks/mixer.h"
+#include "runtime/blocks/mmdit.h"
 
 namespace dfp::blocks {
 
@@ -42,11 +43,13 @@ void dit(const DitCall& c) {
 }
 void final(const FinalCall& c) { final_layer<GenericModel, 0>(GenericModel(*c.dims), c); }
 void pre(const PreprojCall& c) { preproj(GenericKernels{}, c); }
+void mmdit(const MmditCall* c, int nb) { mmdit_block(GenericModel(*c[0].dims), c, nb); }
+void tail(const FpTailCall* c, int nb) { fp_tail(GenericModel(*c[0].dims), c, nb); }
 
 }  // namespace
 
 const KernelSet& generic_set() {
-  static const KernelSet s{"", "generic", "", mixer, mixer, mixer, fusion, dit, final, pre};
+  static const KernelSet s{"", "generic", "", mixer, mixer, mixer, fusion, dit, final, pre, mmdit, tail};
   return s;
 }
 

@@ -25,19 +25,23 @@
 // trajectory one row per chunk.
 //
 // The policy P has D, heads, dh and scale (and what fusion_block needs);
-// the linear layers run the dispatched run-time-sized kernels
-// (kernels::linear): generated fixed-shape kernels for these shapes are not
-// written yet.
+// each linear layer is a site of runtime/blocks/sites.inc (mm_*, fp_*; the
+// context modalities 0 and 1 share their sites' kernels), run by
+// p.linear<Site>(): the dispatched run-time-sized kernel (the generic set)
+// or the site's fixed-shape kernel (a generated set), rows at run time.
+// Team slices of a site's columns are whole units of p.col_align<Site>().
 #pragma once
 
 #include <cfloat>
 #include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <numeric>
 
 #include "runtime/blocks/blocks.h"
 #include "runtime/blocks/fp_weights.h"
 #include "runtime/blocks/fusion.h"
+#include "runtime/blocks/sites.h"
 #include "runtime/team.h"
 
 namespace dfp::blocks {
@@ -105,13 +109,26 @@ int offset_of(const C& c, int m) {
   return m == 0 ? 0 : m == 1 ? c.rows[0] : c.rows[0] + c.rows[1];
 }
 
-// Columns [n0, n1) of `a` (slices of whole 16-column panels), on the
-// dispatched run-time-sized kernels: no generated set has these shapes yet.
-template <class P>
-void columns(const P&, kernels::LinearArgs a, int n0, int n1) {
+// Columns [n0, n1) of `a` (whole units of the site's col_align, or up to
+// its last column) on site S's kernel.
+template <Site S, class P>
+void columns(const P& p, kernels::LinearArgs a, int n0, int n1) {
   a.n0 = n0;
   a.n1 = n1;
-  if (a.m > 0 && n1 > n0) kernels::linear(a);
+  if (a.m > 0 && n1 > n0) p.template linear<S>(a);
+}
+
+// Modality m's site: the context modalities (0, 1) share one, the trajectory (2) has its own.
+template <Site Ctx, Site Traj, class P>
+void columns_of(int m, const P& p, const kernels::LinearArgs& a, int n0, int n1) {
+  if (m == 2)
+    columns<Traj>(p, a, n0, n1);
+  else
+    columns<Ctx>(p, a, n0, n1);
+}
+template <Site Ctx, Site Traj, class P>
+constexpr int col_align_of(int m, const P&) {
+  return m == 2 ? P::template col_align<Traj>() : P::template col_align<Ctx>();
 }
 
 // A member's share [b, e) of `n` columns in whole units of `unit`, from its
@@ -145,17 +162,20 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
   for (int m = 0; m < 3; ++m) work += long(nb) * c0.rows[m] * c0.width[m] * 3 * I;
 
   // 1. adaLN'd A sides -> Q, K, V of this member's columns; Q head-major, K^T.
+  // One column range for the three modalities: whole units of both sites' tiles.
+  constexpr int qkv_unit = std::lcm(P::template col_align<Site::mm_ctx_qkv>(), P::template col_align<Site::mm_traj_qkv>());
   team.split(kSlices, 1, work, [&](int s0, int s1, int) {
     int b = 0, e = 0;
-    share(3 * I, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
+    share(3 * I, qkv_unit, s0, s1, kSlices, &b, &e);
     if (b >= e) return;
     for (int br = 0; br < nb; ++br) {
       const MmditCall& c = cs[br];
       for (int m = 0; m < 3; ++m) {
         const int r0 = offset_of(c, m);
-        columns(p, args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m],
-                        c.qkv + std::size_t(r0) * 3 * I, 3 * I),
-                b, e);
+        columns_of<Site::mm_ctx_qkv, Site::mm_traj_qkv>(
+            m, p,
+            args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m], c.qkv + std::size_t(r0) * 3 * I, 3 * I),
+            b, e);
       }
       // Q head-major: per token, each head's run of this member's columns is contiguous in both.
       const int qe = std::min(e, I);
@@ -176,8 +196,9 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
 
   // 2. taus = gen_taus(qhm read as [N][I]), by columns.
   const int nt = w.gen_taus.p.n;
-  team.split(nt, kernels::kPackAlign, long(nb) * N * I * nt, [&](int n0, int n1, int) {
-    for (int br = 0; br < nb; ++br) columns(p, args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
+  team.split(nt, P::template col_align<Site::mm_taus>(), long(nb) * N * I * nt, [&](int n0, int n1, int) {
+    for (int br = 0; br < nb; ++br)
+      columns<Site::mm_taus>(p, args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
   });
 
   // 3. the distance-biased, masked joint attention of this member's (branch, head) items.
@@ -210,7 +231,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
+      share(wm, col_align_of<Site::mm_ctx_out, Site::mm_traj_out>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a =
@@ -218,7 +239,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
         a.e.gate = c.mod[m];
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
-        columns(p, a, b, e);
+        columns_of<Site::mm_ctx_out, Site::mm_traj_out>(m, p, a, b, e);
       }
     }
   });
@@ -235,12 +256,12 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(4 * wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
+      share(4 * wm, col_align_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[br][m], w.ffn[m].fc1, hidden_of(c, m), 4 * wm);
         a.e.act = Act::gelu_erf;
-        columns(p, a, b, e);
+        columns_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p, a, b, e);
       }
     }
   });
@@ -248,14 +269,14 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(wm, kernels::kPackAlign, s0, s1, kSlices, &b, &e);
+      share(wm, col_align_of<Site::mm_ctx_fc2, Site::mm_traj_fc2>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a = args(c.rows[m], hidden_of(c, m), 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
         a.e.gate = c.mod[m] + wm;
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
-        columns(p, a, b, e);
+        columns_of<Site::mm_ctx_fc2, Site::mm_traj_fc2>(m, p, a, b, e);
       }
     }
   });
@@ -290,14 +311,15 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
     }
   });
   // T: the context tokens projected to D (or as they are when E = D), then the chunks.
-  team.split(D, kernels::kPackAlign, long(nb) * (c0.rows[0] + c0.rows[1]) * c0.width[0] * D,
+  team.split(D, P::template col_align<Site::fp_in_proj>(), long(nb) * (c0.rows[0] + c0.rows[1]) * c0.width[0] * D,
              [&](int n0, int n1, int) {
                for (int br = 0; br < nb; ++br) {
                  const FpTailCall& c = cs[br];
                  for (int m = 0; m < 2; ++m) {
                    float* t = c.t + std::size_t(offset_of(c, m)) * D;
                    if (w.has_in_proj) {
-                     columns(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0, n1);
+                     columns<Site::fp_in_proj>(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
+                                               n1);
                    } else {
                      for (int r = 0; r < c.rows[m]; ++r)
                        for (int k = n0; k < n1; ++k) t[std::size_t(r) * D + k] = c.h[m][std::size_t(r) * D + k];
@@ -323,17 +345,17 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
   });
   const kernels::RowNorm pn{w.pooled_norm.w, w.pooled_norm.b};
   const int ph = w.pooled_mlp.fc1.p.n;
-  team.split(ph, kernels::kPackAlign, long(nb) * D * ph, [&](int n0, int n1, int) {
+  team.split(ph, P::template col_align<Site::fp_pool_fc1>(), long(nb) * D * ph, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br) {
       kernels::LinearArgs up = args(1, cs[br].pooled, D, &pn, w.pooled_mlp.fc1, cs[br].pool_hidden, ph);
       up.e.act = kernels::Act::gelu_erf;
-      columns(p, up, n0, n1);
+      columns<Site::fp_pool_fc1>(p, up, n0, n1);
     }
   });
-  team.split(D, kernels::kPackAlign, long(nb) * D * ph, [&](int n0, int n1, int) {
+  team.split(D, P::template col_align<Site::fp_pool_fc2>(), long(nb) * D * ph, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br) {
       const FpTailCall& c = cs[br];
-      columns(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
+      columns<Site::fp_pool_fc2>(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
       for (int r = 0; r < c.rows[2]; ++r)
         for (int k = n0; k < n1; ++k) c.h[2][std::size_t(r) * D + k] += c.pool_out[k];
     }

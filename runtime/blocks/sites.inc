@@ -42,3 +42,20 @@ DFP_SITE(fin_proj4,       layernorm, none,      store,      panels)  // proj.3 -
 // Denoiser input:
 DFP_SITE(pre_fc1,         rows,      gelu_erf,  store,      panels)  // preproj.fc1
 DFP_SITE(pre_fc2,         rows,      none,      store,      panels)  // preproj.fc2
+// Flow Planner's MMDiT blocks (runtime/blocks/mmdit.h), per modality: ctx =
+// agents + static objects and lanes (width E, one kernel for both), traj =
+// the trajectory chunks (width D). The adaLN'd A sides are
+// RowNorm::table_affine (LN(x) * gamma + beta), rows known at run time.
+DFP_SITE(mm_ctx_qkv,      layernorm, none,      store,      panels)  // joint_attn.in_proj.0/1
+DFP_SITE(mm_traj_qkv,     layernorm, none,      store,      panels)  // joint_attn.in_proj.2
+DFP_SITE(mm_taus,         rows,      none,      store,      panels)  // joint_attn.gen_taus
+DFP_SITE(mm_ctx_out,      rows,      none,      gated,      panels)  // joint_attn.out_proj.0/1, H_m += ag (.)
+DFP_SITE(mm_traj_out,     rows,      none,      gated,      panels)  // joint_attn.out_proj.2
+DFP_SITE(mm_ctx_fc1,      layernorm, gelu_erf,  store,      panels)  // feedforwards.0/1.ffn.0
+DFP_SITE(mm_traj_fc1,     layernorm, gelu_erf,  store,      panels)  // feedforwards.2.ffn.0
+DFP_SITE(mm_ctx_fc2,      rows,      none,      gated,      panels)  // feedforwards.0/1.ffn.3, H_m += fg (.)
+DFP_SITE(mm_traj_fc2,     rows,      none,      gated,      panels)  // feedforwards.2.ffn.3
+// Flow Planner's decoder tail (fp_tail; PostFusion's attention block runs the fus_ sites):
+DFP_SITE(fp_in_proj,      rows,      none,      store,      panels)  // agents_in_proj / lane_in_proj (E != D)
+DFP_SITE(fp_pool_fc1,     layernorm, gelu_erf,  store,      panels)  // post_fusion.norm -> mlp.fc1 (one row)
+DFP_SITE(fp_pool_fc2,     rows,      none,      store,      panels)  // post_fusion.mlp.fc2

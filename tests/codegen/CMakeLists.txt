@@ -5,7 +5,7 @@
 get_property(gen_dir GLOBAL PROPERTY DFP_GENERATED_DIR)
 get_property(gen_default GLOBAL PROPERTY DFP_GENERATED_DEFAULT_MODELS)
 if(gen_dir)
-  dfp_add_test(test_codegen SOURCES test_codegen.cpp LIBS dfp)
+  dfp_add_test(test_codegen SOURCES test_codegen.cpp LIBS dfp dfp_fp_config)
   add_dependencies(test_codegen dfp_generated_kernels)
   target_include_directories(test_codegen PRIVATE "${gen_dir}")
   # The default model list includes the golden and the odd sizes: their

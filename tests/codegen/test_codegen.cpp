@@ -18,6 +18,7 @@
 #include "kernels/isa.h"
 #include "kernels/reference.h"
 #include "tests/common/cases.h"
+#include "tests/common/fp_case.h"
 #include "tests/kernels/kernel_test_util.h"
 
 // The sets this build generated, from the generator's own X-macro list.
@@ -123,11 +124,59 @@ TEST_CASE("codegen: the X-macro list and the registry agree") {
     CHECK(bool(k->agents));
     CHECK(bool(k->lanes));
     CHECK(bool(k->route));
-    CHECK(bool(k->dit_block));
     CHECK(bool(k->final_layer));
     CHECK(bool(k->fusion_block));
     CHECK(bool(k->preproj));
+    // A Flow Planner set has the MMDiT blocks and the tail, a DFP or DP set the DiT block.
+    const bool fp = std::string(l.signature).rfind("fp-", 0) == 0;
+    CHECK(bool(k->dit_block) == !fp);
+    CHECK(bool(k->mmdit_block) == fp);
+    CHECK(bool(k->fp_tail) == fp);
   }
+  const blocks::KernelSet& g = blocks::generic_set();
+  CHECK((g.dit_block && g.mmdit_block && g.fp_tail));
+}
+
+// Flow Planner's golden case on every generated path this machine has
+// (forced) and on the generic set: within FLOW_PLANNER.md's 1e-4 of the
+// golden trajectory, the two sets bit for bit, and 1 and 2 threads too.
+TEST_CASE("codegen: Flow Planner's golden case on the generated and the generic path, 1 and 2 threads") {
+  const Config c = test::fp_config();
+  auto model = test::fp_model(c);
+  test::Golden g("fp_small");
+  const NoiseTape tape = test::noise_tape("fp_small");
+  for (kernels::Isa isa : generated_paths()) {
+    CAPTURE(std::string(kernels::isa_name(isa)));
+    kernels::force_isa(isa);
+    const blocks::KernelSet* set = gen::find(c.signature(), kernels::isa_name(isa));
+#if DFP_GEN_DEFAULT_MODELS
+    REQUIRE_MESSAGE(set, "no generated kernels for " << c.signature());
+#else
+    if (!set) {
+      MESSAGE("skipped: no generated kernels for " << c.signature() << " in this build");
+      continue;
+    }
+#endif
+    Planner gen(model, opts(KernelPath::generated)), one(model, opts(KernelPath::generated, 1));
+    Planner generic(model, opts(KernelPath::generic));
+    CHECK(std::string(gen.kernel_path()) == set->generator);
+    for (int i = 0; i < 4; ++i) {
+      const std::string s = "scene_" + std::to_string(i) + "/";
+      CAPTURE(s);
+      Scene scene = Scene::from_npz(test::data("fp_small/" + s.substr(0, s.size() - 1) + ".npz"), c);
+      PlanOptions o;
+      o.noise = &tape;
+      const Plan pg = gen.plan(scene, o), p1 = one.plan(scene, o), pc = generic.plan(scene, o);
+      const double dg = test::max_abs_diff(pg.ego_norm, g.get(s + "traj_norm"));
+      MESSAGE("fp_small " << s << " " << kernels::isa_name(isa) << " generated " << dg);
+      CHECK(dg < kTolGolden);
+      REQUIRE(pg.ego_norm.size() == pc.ego_norm.size());
+      CHECK(std::memcmp(pg.ego_norm.data(), pc.ego_norm.data(), pg.ego_norm.size() * sizeof(float)) == 0);
+      REQUIRE(p1.ego_norm.size() == pg.ego_norm.size());
+      CHECK(std::memcmp(p1.ego_norm.data(), pg.ego_norm.data(), pg.ego_norm.size() * sizeof(float)) == 0);
+    }
+  }
+  kernels::force_isa(kernels::best_isa());
 }
 
 // The planner on every generated path this machine has (forced), against

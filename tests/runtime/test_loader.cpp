@@ -157,18 +157,26 @@ TEST_CASE("misaligned data") {
 
 TEST_CASE("corrupted bytes anywhere never crash the loader") {
   // Flip bytes at many positions; every outcome is a load or a dfp::Error.
-  // Flips land in weight data too, which loads fine: the errors must still
-  // all be the loader's own, naming the file.
-  auto base = good();
+  // Flips land in weight data too (the checksum's error): the errors must
+  // all be the loader's own, naming the file. A tiny model (D 16, 0.9 MB):
+  // more of the flips land in the metadata than in dfp_small's 7.5 MB, and
+  // each load's copy of the file costs nothing (997 copies of dfp_small took
+  // 40-60 s of page faults on a shared VM).
+  Config c = read_args_json(test::data("dfp_small/args.json"));
+  c.hidden_dim = 16, c.num_heads = 2, c.encoder_depth = 1, c.decoder_depth = 1;
+  c.agent_num = 2, c.lane_num = 2, c.route_num = 1, c.static_objects_num = 1;
+  std::vector<std::uint8_t> b = build_model_file(c, random_weights(c, 3), "test");
+  CHECK(load_error(b) == "no error");
   int errors = 0;
-  for (std::size_t pos = 0; pos < base.size(); pos += base.size() / 997 + 1) {
-    auto b = base;
+  for (std::size_t pos = 0; pos < b.size(); pos += b.size() / 997 + 1) {
     b[pos] ^= 0xA5;
     const std::string e = load_error(b);
+    b[pos] ^= 0xA5;
     if (e == "no error") continue;
     ++errors;
     CHECK_MESSAGE(e.rfind("m.dfp: ", 0) == 0, e);
   }
   // The header and the metadata tail are covered by the sampled positions.
   CHECK(errors > 0);
+  MESSAGE(errors << " of the flips of a " << b.size() << "-byte file are errors");
 }
