@@ -12,6 +12,15 @@ if(gen_dir)
   # generated sets must be there, never a silent generic fallback.
   target_compile_definitions(test_codegen PRIVATE DFP_GEN_DEFAULT_MODELS=$<BOOL:${gen_default}>)
 
+  # test_linears: every fixed-shape kernel of gen_linears.inc against the
+  # reference, with sentinels past each output row. Its per-ISA units are the
+  # build's largest compiles; the asan-ubsan preset leaves it out (the
+  # generated blocks still run under ASan in test_codegen), the release and
+  # aarch64 builds run it.
+  option(DFP_TEST_LINEARS "Build test_linears (every generated fixed-shape kernel against the reference)" ON)
+  if(NOT DFP_TEST_LINEARS)
+    return()
+  endif()
   # Each ISA path's kernels are instantiated in a unit built with its flags.
   set(units)
   get_property(isas GLOBAL PROPERTY DFP_KERNEL_GEN_ISAS)  # the paths the generator emits for

@@ -55,7 +55,10 @@ build/release/bench/soak/dfp-soak --model "$soak_model" --quick
 # its libyaml-cpp-dev:arm64 replaces the native one (deps-aarch64.sh). ---
 step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
 bash tools/setup/deps-aarch64.sh
-cmake --preset aarch64 >/dev/null
+# The golden and odd sizes' generated sets only (what the emulated tests run):
+# the default sizes' NEON sets, for the board benchmarks, are the preset's
+# default and outside the CI budget.
+cmake --preset aarch64 -DDFP_KERNEL_DEFAULT_SIZES=OFF >/dev/null
 cmake --build --preset aarch64 -j"$jobs"
 step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
 ctest --preset aarch64
