@@ -156,6 +156,21 @@ struct PreprojCall {
 struct MmditCall;   // runtime/blocks/mmdit.h (Flow Planner)
 struct FpTailCall;
 
+// One fixed-shape kernel of a generated set, as the set's blocks call it
+// (tests/codegen/test_linears.cpp runs each against the reference): the
+// scope and site (runtime/blocks/sites.inc), the template's row key, M (0:
+// rows at run time), K, N, the register tile, the A side, activation,
+// store, LDB (0: panels).
+struct FixedLinear {
+  const char *scope, *site;
+  int rows, m, k, n, mr, nv;
+  kernels::ASide a;
+  kernels::Act act;
+  kernels::Store store;
+  int ldb;
+  void (*run)(const kernels::LinearArgs&);
+};
+
 struct KernelSet {
   const char* signature;  // Config::signature() of the sizes it was made for; "" for the generic set
   const char* generator;  // "dfp-codegen <version>", or "generic"
@@ -172,6 +187,9 @@ struct KernelSet {
   // Flow Planner model and dit_block only for DFP and DP (null otherwise).
   void (*mmdit_block)(const MmditCall* calls, int nb);
   void (*fp_tail)(const FpTailCall* calls, int nb);
+  // A generated set's fixed-shape kernels (none in the generic set).
+  const FixedLinear* linears;
+  int linear_count;
 };
 
 // The generic set: run-time sizes, the dispatched kernels (runtime/blocks/generic.cpp).

@@ -49,7 +49,7 @@ void tail(const FpTailCall* c, int nb) { fp_tail(GenericModel(*c[0].dims), c, nb
 }  // namespace
 
 const KernelSet& generic_set() {
-  static const KernelSet s{"", "generic", "", mixer, mixer, mixer, fusion, dit, final, pre, mmdit, tail};
+  static const KernelSet s{"", "generic", "", mixer, mixer, mixer, fusion, dit, final, pre, mmdit, tail, nullptr, 0};
   return s;
 }
 

@@ -1,5 +1,6 @@
-// Every fixed-shape kernel the generator emitted (gen_linears.inc, the list
-// it wrote beside the sets), on every ISA path this machine has: against
+// Every fixed-shape kernel of the generated sets, as each set's blocks call
+// it (KernelSet::linears: the kernels compiled into the set's own unit, with
+// its ISA path's flags), on every ISA path this machine has: against
 // the fp64 reference (kernels/reference.h) within the GEMM's tolerance, and
 // bit for bit against the run-time-sized kernels::linear on the same path
 // (the same fma chain over k from 0 and the same epilogue, so the generated
@@ -15,9 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "kernels/isa.h"
 #include "kernels/kernels.h"
 #include "kernels/reference.h"
-#include "tests/codegen/linears.h"
+#include "runtime/blocks/blocks.h"
+#include "runtime/generated.h"
 #include "tests/kernels/kernel_test_util.h"
 
 using namespace dfp;
@@ -31,7 +34,7 @@ struct Case {
   bool affine = false;  // the table rows are gamma, beta (RowNorm::table_affine)
 };
 
-std::vector<Case> cases_of(const test::GenLinear& g, int lanes) {
+std::vector<Case> cases_of(const blocks::FixedLinear& g, int lanes) {
   std::vector<int> ms;
   if (g.m) ms = {g.m};
   else ms = {1, std::max(1, g.mr - 1), g.mr, 2 * g.mr + 3};
@@ -49,8 +52,8 @@ std::vector<Case> cases_of(const test::GenLinear& g, int lanes) {
 
 constexpr float kSentinel = 4242.0f;
 
-void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng, kernels::test::Mismatches& ref_mm,
-               kernels::test::Mismatches& bits) {
+void check_one(const blocks::FixedLinear& g, const std::string& set, const Case& cs, kernels::test::Rng& rng,
+               kernels::test::Mismatches& ref_mm, kernels::test::Mismatches& bits) {
   const int m = cs.m, K = g.k, N = g.n;
   const bool tokens = g.ldb > 0;
   // A side: x [m][ldx]; weights W [N][K] (tokens: B [K][ldb] row-major, W^T of it).
@@ -130,7 +133,7 @@ void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng
     kernels::ref::linear(m, an.data(), K, wr.data(), c1 - c0, K, tokens ? nullptr : bias.data() + c0, er,
                          want.data() + c0, ldy);
   }
-  const std::string where = std::string(g.set) + "/" + g.isa + "/" + g.scope + "/" + g.site + " m=" + std::to_string(m) +
+  const std::string where = set + "/" + g.scope + "/" + g.site + " m=" + std::to_string(m) +
                             " K=" + std::to_string(K) + " N=" + std::to_string(N) + " cols [" + std::to_string(cs.n0) +
                             "," + std::to_string(cs.n1) + ") x" + std::to_string(cs.ranges);
   std::size_t diff = 0;
@@ -157,35 +160,57 @@ void check_one(const test::GenLinear& g, const Case& cs, kernels::test::Rng& rng
 
 }  // namespace
 
-TEST_CASE("generated kernels: every fixed-shape kernel of gen_linears.inc vs the fp64 reference and kernels::linear") {
+// gen_linears.inc, the generator's list of the same kernels: one row per
+// kernel of each set and ISA path (the benchmarks and this count read it).
+constexpr struct {
+  const char* isa;
+  int set;
+} kListed[] = {
+#define DFP_GEN_LINEAR(set, isa, scope, site, rows, M, K, N, MR, NV, a, act, store, ldb) {#isa, set},
+#include "gen_linears.inc"
+#undef DFP_GEN_LINEAR
+    {nullptr, -1}};
+
+TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs the fp64 reference and kernels::linear") {
   struct Path {
     kernels::Isa isa;
-    test::GenLinears list;
+    const char* id;
     int lanes;
   };
   const Path paths[] = {
 #define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
-  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated({kernels::Isa::id, test::gen_linears_##id(), lanes}, ))
+  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated({kernels::Isa::id, #id, lanes}, ))
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
-      {kernels::Isa::scalar, {nullptr, 0}, 1}};  // the end
+      {kernels::Isa::scalar, nullptr, 1}};  // the end
+  const gen::Registry reg = gen::registry();
   int tested_paths = 0;
   for (const Path& p : paths) {
-    if (!p.list.list) continue;  // the end of the list
+    if (!p.id) continue;  // the end of the list
+    const std::string isa = kernels::isa_name(p.isa);
+    // The generator's list and the sets' tables hold the same number of kernels.
+    int listed = 0, tabled = 0;
+    for (const auto& l : kListed) listed += l.isa && std::string(l.isa) == p.id;
+    for (int i = 0; i < reg.count; ++i)
+      if (isa == reg.sets[i]->isa) tabled += reg.sets[i]->linear_count;
+    CHECK_MESSAGE(listed == tabled, isa << ": gen_linears.inc lists " << listed << " kernels, the sets hold " << tabled);
     if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
-    CAPTURE(std::string(kernels::isa_name(p.isa)));
-    REQUIRE(p.list.count > 0);
+    CAPTURE(isa);
+    REQUIRE(tabled > 0);
     kernels::force_isa(p.isa);  // kernels::linear, the bits to match, on the same path
     kernels::test::Rng rng(17);
     kernels::test::Mismatches ref_mm, bits;
     int n = 0;
-    for (int i = 0; i < p.list.count; ++i)
-      for (const Case& cs : cases_of(p.list.list[i], p.lanes)) {
-        check_one(p.list.list[i], cs, rng, ref_mm, bits);
-        ++n;
-      }
-    MESSAGE(std::string(kernels::isa_name(p.isa)) << ": " << p.list.count << " kernels, " << n << " cases, worst |err| / tol "
-                                     << ref_mm.worst);
+    for (int i = 0; i < reg.count; ++i) {
+      const blocks::KernelSet& set = *reg.sets[i];
+      if (isa != set.isa) continue;
+      for (int j = 0; j < set.linear_count; ++j)
+        for (const Case& cs : cases_of(set.linears[j], p.lanes)) {
+          check_one(set.linears[j], std::string(set.signature) + "/" + isa, cs, rng, ref_mm, bits);
+          ++n;
+        }
+    }
+    MESSAGE(isa << ": " << tabled << " kernels, " << n << " cases, worst |err| / tol " << ref_mm.worst);
     DFP_CHECK_MISMATCHES(ref_mm);
     DFP_CHECK_MISMATCHES(bits);
     ++tested_paths;
