@@ -34,6 +34,11 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
 else()
   set(DFP_ISA_FAMILY none)  # the portable path only
 endif()
+# DFP_KERNEL_GEN_PATHS: the ISA paths (isa.inc ids) dfp-codegen writes sets
+# for, of those marked gen that this target builds; empty: all of them. The
+# sanitizer presets take avx2 only (their -O1 instrumented AVX-512 sets were
+# the largest compiles of CI); a path without sets runs the generic set.
+set(DFP_KERNEL_GEN_PATHS "" CACHE STRING "ISA paths to generate kernel sets for (empty: every gen path of kernels/isa.inc)")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS isa.inc)
 file(STRINGS isa.inc isa_lines REGEX "^DFP_ISA_PATH\\(")
 set(simd_isas)
@@ -53,7 +58,7 @@ foreach(line IN LISTS isa_lines)
     set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
     list(APPEND simd_isas ${isa})
     # The paths dfp-codegen writes kernel sets for (codegen/CMakeLists.txt).
-    if(generated STREQUAL "gen")
+    if(generated STREQUAL "gen" AND (NOT DFP_KERNEL_GEN_PATHS OR isa IN_LIST DFP_KERNEL_GEN_PATHS))
       set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_GEN_ISAS ${isa})
     endif()
   else()

@@ -37,9 +37,17 @@ using namespace dfp;
 
 namespace {
 
+// Whether this build generated sets for the path (DFP_KERNEL_GEN_PATHS may
+// leave some out: the sanitizer presets generate AVX2 only).
+bool built_for(kernels::Isa isa) {
+  for (const Listed& l : kListed)
+    if (std::string(l.isa) == kernels::isa_name(isa)) return true;
+  return false;
+}
+
 // The ISA paths the generator emits for (kernels/isa.inc's gen column) that
-// this target builds and this machine runs. DFP_ISA caps them, as in
-// tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out of a valgrind run).
+// this build generated sets for and this machine runs. DFP_ISA caps them, as
+// in tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out of a valgrind run).
 std::vector<kernels::Isa> generated_paths() {
   const kernels::Isa listed[] = {
 #define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
@@ -49,8 +57,12 @@ std::vector<kernels::Isa> generated_paths() {
       kernels::Isa::scalar};  // the end
   std::vector<kernels::Isa> out;
   for (kernels::Isa isa : listed)
-    if (isa != kernels::Isa::scalar && kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap())
-      out.push_back(isa);
+    if (isa != kernels::Isa::scalar && kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap()) {
+      if (built_for(isa))
+        out.push_back(isa);
+      else
+        MESSAGE("skipped: this build generated no sets for the " << std::string(kernels::isa_name(isa)) << " path (DFP_KERNEL_GEN_PATHS)");
+    }
   return out;
 }
 

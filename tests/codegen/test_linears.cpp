@@ -195,6 +195,10 @@ TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs
       if (isa == reg.sets[i]->isa) tabled += reg.sets[i]->linear_count;
     CHECK_MESSAGE(listed == tabled, isa << ": gen_linears.inc lists " << listed << " kernels, the sets hold " << tabled);
     if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
+    if (listed == 0) {  // DFP_KERNEL_GEN_PATHS left the path out (the sanitizer presets: AVX2 only)
+      MESSAGE("skipped: this build generated no sets for the " << isa << " path");
+      continue;
+    }
     CAPTURE(isa);
     REQUIRE(tabled > 0);
     kernels::force_isa(p.isa);  // kernels::linear, the bits to match, on the same path

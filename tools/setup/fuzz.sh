@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes every parser and the C API's scene path: builds the libFuzzer
 # targets (cmake --preset fuzz: clang, ASan + UBSan, build/fuzz) and runs each
-# for DFP_FUZZ_SECONDS (default 35) from the committed seeds in tests/fuzz/corpus/<target>/ (and
+# for DFP_FUZZ_SECONDS (default 35), DFP_JOBS (default 2) at a time, from the committed seeds in tests/fuzz/corpus/<target>/ (and
 # what earlier runs found, in build/fuzz/corpus/<target>/, where new inputs
 # go: never into the source tree).
 #
@@ -34,9 +34,9 @@ cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz -j"$jobs"
 B=build/fuzz/tests/fuzz
 
-failed=()
-printf '%-12s %8s %10s %6s %6s  %s\n' target seconds executions cov corpus result
-for t in "${targets[@]}"; do
+# One target: fuzz it, write its row of the table to build/fuzz/result_<t>.
+fuzz_one() {
+  local t=$1 max_len work findings log start rc execs cov corp result
   max_len=$("$B/dfp-fuzz-seeds" --max-len "$t")
   work=build/fuzz/corpus/$t
   findings=build/fuzz/findings/$t
@@ -45,7 +45,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$findings"
   # The regressions are not fuzzed from (some are deliberately slow bombs):
   # the replay test runs them in the gcc and asan-ubsan builds.
-  dirs=("$work" "tests/fuzz/corpus/$t")
+  local dirs=("$work" "tests/fuzz/corpus/$t")
   start=$SECONDS
   rc=0
   "$B/fuzz_$t" -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb="$rss_mb" -malloc_limit_mb="$malloc_mb" \
@@ -57,16 +57,43 @@ for t in "${targets[@]}"; do
     result=ok
   else
     result="FAILED (exit $rc): $(ls "$findings" | sed -n 1,3p | tr '\n' ' ')"
+  fi
+  printf '%-12s %8s %10s %6s %6s  %s\n' "$t" $((SECONDS - start)) "${execs:-?}" "${cov:-?}" "$corp" "$result" \
+    >"build/fuzz/result_$t"
+}
+
+# libFuzzer runs one thread: DFP_JOBS targets at a time, each on a core for
+# its whole DFP_FUZZ_SECONDS (the same executions as one after the other on
+# an otherwise idle machine, in less wall time).
+running=0
+for t in "${targets[@]}"; do
+  rm -f "build/fuzz/result_$t"
+  if ((running >= jobs)); then
+    wait -n || true
+    running=$((running - 1))
+  fi
+  fuzz_one "$t" &
+  running=$((running + 1))
+done
+wait || true
+
+failed=()
+printf '%-12s %8s %10s %6s %6s  %s\n' target seconds executions cov corpus result
+for t in "${targets[@]}"; do
+  if [ -f "build/fuzz/result_$t" ]; then
+    cat "build/fuzz/result_$t"
+    grep -q ' ok$' "build/fuzz/result_$t" || failed+=("$t")
+  else
+    printf '%-12s %s\n' "$t" "FAILED: no result (the script itself failed)"
     failed+=("$t")
   fi
-  printf '%-12s %8s %10s %6s %6s  %s\n' "$t" $((SECONDS - start)) "${execs:-?}" "${cov:-?}" "$corp" "$result"
 done
 
 if ((${#failed[@]})); then
   for t in "${failed[@]}"; do
     echo "---- fuzz_$t (build/fuzz/fuzz_$t.log, inputs in build/fuzz/findings/$t/)"
     grep -E -A25 '^==[0-9]+==ERROR|runtime error|deadly signal|Timeout|out-of-memory|terminate called' \
-      "build/fuzz/fuzz_$t.log" | sed -n 1,60p  # sed, not head: no SIGPIPE under pipefail
+      "build/fuzz/fuzz_$t.log" 2>&1 | sed -n 1,60p || true  # sed, not head: no SIGPIPE under pipefail
   done
   echo "fuzz: ${#failed[@]} target(s) failed: ${failed[*]}"
   exit 1
