@@ -6,6 +6,8 @@
 #include <cstring>
 #include <string>
 
+#include "kernels/isa.h"
+#include "runtime/generated.h"
 #include "tests/common/cases.h"
 
 using namespace dfp;
@@ -53,7 +55,11 @@ TEST_CASE("seeded plans are bit-reproducible across runs and thread counts") {
     CHECK(same_bits(g2, b2));
     // The 2-thread planner really ran on 2 threads: member 1 took slices.
     CHECK(p2.slices_run(1) > 0);
-    if (std::string(name) == "dfp_small") CHECK(std::string(p2.kernel_path()) != "generic");
+    // dfp_small's generated set ran where this build has one for the active
+    // path (the sanitizer presets generate AVX2 sets only: DFP_KERNEL_GEN_PATHS).
+    if (std::string(name) == "dfp_small" &&
+        gen::find(model->config().signature(), kernels::isa_name(kernels::active_isa())))
+      CHECK(std::string(p2.kernel_path()) != "generic");
   }
 }
 
