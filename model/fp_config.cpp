@@ -314,6 +314,10 @@ Config parse_fp_config(const std::string& text, const std::string& name, const F
   c.action_len = size_of(h, m + "action_len");
   c.action_overlap = size_of(h, m + "action_overlap");
   expect_equal(h, m + "state_dim", h.integer_or(m + "state_dim", 4), 4, "x, y, cos, sin");
+  // Before the divisibility test (fuzz_fp_config: heads = 0 divided by zero);
+  // Config::validate bounds every size later.
+  if (c.num_heads < 1)
+    fail(name + ": model.model_decoder.heads = " + std::to_string(c.num_heads) + ": expected at least 1");
   if (c.hidden_dim % c.num_heads != 0)
     fail(name + ": model.model_decoder.hidden_dim = " + std::to_string(c.hidden_dim) +
          " is not divisible by model.model_decoder.heads = " + std::to_string(c.num_heads));

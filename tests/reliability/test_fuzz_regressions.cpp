@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "model/fp_config.h"
 #include "model/io/error.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
@@ -83,6 +84,9 @@ void read_npz(const std::vector<std::uint8_t>& b) { dfp::io::read_npz(b.data(), 
 void read_safetensors(const std::vector<std::uint8_t>& b) {
   dfp::io::read_safetensors(b.data(), b.size(), "deep.safetensors");
 }
+void parse_fp(const std::vector<std::uint8_t>& b) {
+  dfp::parse_fp_config(std::string(b.begin(), b.end()), "config.yaml");
+}
 void parse_args(const std::vector<std::uint8_t>& b) {
   dfp::parse_args_json(std::string(b.begin(), b.end()), "args.json");
 }
@@ -126,4 +130,8 @@ TEST_CASE("each regression input gets its own clear error") {
         "deep.safetensors: header nests deeper than 64 levels");
   CHECK(error_of(parse_args, regression("args_json/hidden_dim_nested_10000_deep.json")) ==
         "args.json: JSON nests deeper than 64 levels");
+  // Found by fuzz_fp_config (UBSan; SIGFPE in a release build): heads = 0
+  // reached hidden_dim % heads before any size check.
+  CHECK(error_of(parse_fp, regression("fp_config/heads_zero.yaml")) ==
+        "config.yaml: model.model_decoder.heads = 0: expected at least 1");
 }
