@@ -161,7 +161,7 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
 }  // namespace
 
 // gen_linears.inc, the generator's list of the same kernels: one row per
-// kernel of each set and ISA path (the benchmarks and this count read it).
+// kernel of each set and ISA path (read here only, for this count).
 constexpr struct {
   const char* isa;
   int set;
