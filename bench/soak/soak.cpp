@@ -6,6 +6,16 @@
 // valid) with a perturbed copy (positions and speeds moved, headings kept
 // unit), reusing one Plan. Resident memory is read from /proc/self/statm
 // (without allocating) after the warm-up, at every tenth and at the end.
+//
+// A leak is growth that goes on; a one-time step is not one. The warm-up
+// runs the measured loop's own code (the clock, the sampling) so that its
+// code pages are mapped before the baseline: the first call of a library
+// function maps its text page and, with the kernel's fault-around, up to 15
+// cached neighbours at once (a 9-page step right after the warm-up was
+// that, on one host kind and not another). The memory check then compares
+// the end and every later sample with the first tenth's sample; what the
+// first tenth added is reported as the step and fails only past its own,
+// looser bound.
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -18,6 +28,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "bench/soak/memory_check.h"
 #include "kernels/kernels.h"
 #include "model/io/error.h"
 #include "runtime/planner.h"
@@ -32,7 +43,10 @@ const char* kUsage = R"(usage: dfp-soak --model model.dfp [options]
   --warmup W         plans before the first memory sample (default 1000; --quick 500)
   --max-seconds S    stop after S seconds of measured plans (default none; --quick 25)
   --p99-bound R      fail if p99(last tenth) > R * p99(first tenth) (default 1.05; --quick 2)
-  --rss-tolerance P  fail if resident memory grew by more than P pages (default 8)
+  --rss-tolerance P  fail if resident memory grew by more than P pages after the first
+                     tenth (growth that goes on: a leak; default 8)
+  --step-tolerance P fail if the first tenth added more than P pages (a one-time step,
+                     reported; default 256 = 1 MiB with 4 KiB pages)
   --threads T        planner threads (default 2)
   --mlock            lock all memory first (dfp::lock_memory; needs RLIMIT_MEMLOCK or CAP_IPC_LOCK)
   --quick            the CI run on a tiny model: ~25 s, a looser latency bound (shared CI
@@ -42,8 +56,9 @@ DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the lis
 )";
 
 // Resident pages (the second field of /proc/self/statm), read into a stack
-// buffer so that sampling allocates nothing.
-long resident_pages() {
+// buffer so that sampling allocates nothing. One copy (noinline): the
+// warm-up runs the same code the measured samples do.
+[[gnu::noinline]] long resident_pages() {
   const int fd = ::open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
   if (fd < 0) return -1;
   char buf[128];
@@ -95,8 +110,8 @@ int main(int argc, char** argv) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
     }
-    a.only({"help", "model", "plans", "warmup", "max-seconds", "p99-bound", "rss-tolerance", "threads", "mlock",
-            "quick", "json"});
+    a.only({"help", "model", "plans", "warmup", "max-seconds", "p99-bound", "rss-tolerance", "step-tolerance",
+            "threads", "mlock", "quick", "json"});
     if (!a.has("model")) throw std::invalid_argument("missing --model");
     const bool quick = a.has("quick");
     const long plans = a.integer("plans", 100000, 10, 10000000);  // at least 10: the checks compare tenths
@@ -104,6 +119,7 @@ int main(int argc, char** argv) {
     const double max_seconds = a.number("max-seconds", quick ? 25.0 : 0.0, 0, 1e7);
     const double p99_bound = a.number("p99-bound", quick ? 2.0 : 1.05, 1, 1000);
     const long rss_tolerance = a.integer("rss-tolerance", 8, 0, 1000000);
+    const long step_tolerance = a.integer("step-tolerance", 256, 0, 1000000);
 
     if (a.has("mlock")) {
       dfp::lock_memory();  // before the model and the planner map anything
@@ -127,31 +143,41 @@ int main(int argc, char** argv) {
     long rss[11] = {};
     dfp::Plan out;
     dfp::PlanOptions opt;
-    for (long i = 0; i < warmup; ++i) {
-      opt.seed = std::uint64_t(1000000 + i);
-      planner.plan(scenes[i % 2], opt, out);
+    // The measured loop, run first as the warm-up (seeds from 1000000, its
+    // samples discarded) so that every code path it takes has run before the
+    // baseline is read; returns the plans it made.
+    // noinline: one copy of the loop for both calls, so the measured one runs
+    // no instruction the warm-up did not.
+    auto run = [&](long count, double limit_s, std::uint64_t seed0, double* times, long* rss_at,
+                   int* samples) __attribute__((noinline)) {
+      long n = 0;
+      const auto start = std::chrono::steady_clock::now();
+      for (; n < count; ++n) {
+        opt.seed = seed0 + std::uint64_t(n);
+        const auto t0 = std::chrono::steady_clock::now();
+        planner.plan(scenes[n % 2], opt, out);
+        const auto t1 = std::chrono::steady_clock::now();
+        times[n] = std::chrono::duration<double, std::milli>(t1 - t0).count();
+        // Ten memory samples: at every tenth of the plans, or of the time limit.
+        const double elapsed = std::chrono::duration<double>(t1 - start).count();
+        const bool tenth_done = limit_s > 0 ? elapsed >= limit_s * (*samples + 1) / 10
+                                            : (n + 1) % std::max(1L, count / 10) == 0;
+        if (tenth_done && *samples < 10) rss_at[(*samples)++] = resident_pages();
+        if (limit_s > 0 && elapsed > limit_s) return n + 1;
+      }
+      return n;
+    };
+    {
+      std::vector<double> warm_ms(std::size_t(std::max(1L, warmup)));
+      long warm_rss[11] = {};
+      int warm_samples = 0;
+      run(warmup, 0.0, 1000000, warm_ms.data(), warm_rss, &warm_samples);
     }
     const long page = sysconf(_SC_PAGESIZE);
     const long rss0 = resident_pages();
-    long n = 0;
     int samples = 0;
     const auto start = std::chrono::steady_clock::now();
-    for (; n < plans; ++n) {
-      opt.seed = std::uint64_t(n);
-      const auto t0 = std::chrono::steady_clock::now();
-      planner.plan(scenes[n % 2], opt, out);
-      const auto t1 = std::chrono::steady_clock::now();
-      ms[std::size_t(n)] = std::chrono::duration<double, std::milli>(t1 - t0).count();
-      // Ten memory samples: at every tenth of the plans, or of the time limit.
-      const double elapsed = std::chrono::duration<double>(t1 - start).count();
-      const bool tenth_done = max_seconds > 0 ? elapsed >= max_seconds * (samples + 1) / 10
-                                              : (n + 1) % std::max(1L, plans / 10) == 0;
-      if (tenth_done && samples < 10) rss[samples++] = resident_pages();
-      if (max_seconds > 0 && elapsed > max_seconds) {
-        ++n;
-        break;
-      }
-    }
+    const long n = run(plans, max_seconds, 0, ms.data(), rss, &samples);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const long rss1 = resident_pages();
     if (n < 10) throw dfp::Error("only " + std::to_string(n) + " plans in " + std::to_string(max_seconds) +
@@ -163,25 +189,30 @@ int main(int argc, char** argv) {
     const std::vector<double> last(ms.end() - std::ptrdiff_t(tenth), ms.end());
     const double p99_first = percentile(first, 99), p99_last = percentile(last, 99);
     const double ratio = p99_last / p99_first;
-    const long growth = rss1 - rss0;
-    long peak = rss1;
-    for (int k = 0; k < samples; ++k) peak = std::max(peak, rss[k]);
+    // The first tenth's sample is the baseline of the leak check; what the
+    // first tenth added over the warm-up is the one-time step.
+    const dfp::soak::MemoryVerdict mv = dfp::soak::memory_verdict(rss0, rss, samples, rss1, rss_tolerance, step_tolerance);
+    const long base = mv.base, step = mv.step, growth = mv.growth, peak = mv.base + mv.peak;
 
     std::printf("plans %ld in %.1f s (%.0f per s)\n", n, seconds, double(n) / seconds);
     std::printf("latency [ms]: all p50 %.3f p99 %.3f max %.3f | first tenth p50 %.3f p99 %.3f | last tenth p50 %.3f "
                 "p99 %.3f\n",
                 percentile(ms, 50), percentile(ms, 99), *std::max_element(ms.begin(), ms.end()), percentile(first, 50),
                 p99_first, percentile(last, 50), p99_last);
-    std::printf("resident memory [KiB]: after warm-up %ld, at the end %ld, peak %ld; growth %ld pages (%ld KiB)\n",
-                rss0 * page / 1024, rss1 * page / 1024, peak * page / 1024, growth, growth * page / 1024);
+    std::printf("resident memory [KiB]: after warm-up %ld, after the first tenth %ld, at the end %ld, peak after the "
+                "first tenth %ld; one-time step %ld pages (%ld KiB), growth after the first tenth %ld pages (%ld KiB)\n",
+                rss0 * page / 1024, base * page / 1024, rss1 * page / 1024, peak * page / 1024, step,
+                step * page / 1024, growth, growth * page / 1024);
     std::printf("resident pages at each tenth:");
     for (int k = 0; k < samples; ++k) std::printf(" %ld", rss[k]);
     std::printf("\n");
 
-    const bool rss_ok = rss0 > 0 && growth <= rss_tolerance && peak - rss0 <= rss_tolerance;
+    const bool leak_ok = !mv.grows, step_ok = !mv.step_large, rss_ok = mv.ok();
     const bool latency_ok = ratio <= p99_bound;
-    std::printf("memory: %s (growth %ld pages, peak +%ld, tolerance %ld)\n", rss_ok ? "ok" : "FAIL", growth,
-                peak - rss0, rss_tolerance);
+    std::printf("memory: %s (after the first tenth: growth %ld pages, peak +%ld, tolerance %ld%s; one-time step "
+                "%ld pages, tolerance %ld%s)\n",
+                rss_ok ? "ok" : "FAIL", growth, peak - base, rss_tolerance, leak_ok ? "" : ": GROWS",
+                step, step_tolerance, step_ok ? "" : ": TOO LARGE");
     std::printf("latency: %s (p99 last / first tenth = %.3f, bound %.2f%s)\n", latency_ok ? "ok" : "FAIL", ratio,
                 p99_bound, quick ? ", the loose --quick bound for noisy CI machines" : "");
     if (a.has("json")) {
@@ -197,9 +228,14 @@ int main(int argc, char** argv) {
                           {"p99_ratio", ratio},
                           {"p99_bound", p99_bound},
                           {"rss_after_warmup_pages", rss0},
+                          {"rss_first_tenth_pages", base},
                           {"rss_end_pages", rss1},
                           {"rss_peak_pages", peak},
+                          {"rss_samples_pages", std::vector<long>(rss, rss + samples)},
+                          {"rss_step_pages", step},
+                          {"rss_growth_pages", growth},
                           {"rss_tolerance_pages", rss_tolerance},
+                          {"rss_step_tolerance_pages", step_tolerance},
                           {"pass", rss_ok && latency_ok}};
       std::ofstream f(a.get("json"));
       f << j.dump(1) << "\n";

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bench/kernels/fma-peak-probes.h"
+#include "bench/soak/memory_check.h"
 #include "model/io/error.h"
 #include "tools/common/plan_json.h"
 #include "tools/common/stats.h"
@@ -633,6 +634,61 @@ TEST_CASE("gate: a planted regression that doubles p99 and leaves the median alo
   CHECK_FALSE(check(bench::compare(b2, h2), "plan", "p99").regression);
 }
 
+// The issue's case: 3x on the slowest 5 % of the plans (p99 roughly
+// tripled), on a shared machine's noise. With 200 plans per side the p99's
+// A/A noise is wider than its 10 % threshold: the gate must say
+// "regression" or "inconclusive", never "ok". With 1000 plans it resolves.
+std::pair<bench::Report, bench::Report> planted_tail(std::uint64_t seed, long rounds) {
+  Machine m{seed};
+  m.rounds = rounds;  // 10 plans a block, one block per side per round
+  return interleaved(m, [](double v, Rng& r) { return r.uni() < 0.05 ? 3 * v : v; });
+}
+
+TEST_CASE("gate: a planted 3x on the slowest 5 % of 200 plans is never ok; of 1000 it is a regression") {
+  int regressions = 0, inconclusive = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    auto [base, head] = planted_tail(100 + seed, 20);
+    const auto c = bench::compare(base, head);
+    const auto& k = check(c, "plan", "p99");
+    INFO("seed " << seed << ": " << c.summary());
+    CHECK((k.regression || k.inconclusive));
+    CHECK((c.regression() || c.inconclusive()));
+    regressions += k.regression;
+    inconclusive += k.inconclusive;
+    if (k.inconclusive) {
+      CHECK(k.noise > k.threshold);
+      CHECK(k.change.hi > 1 + k.threshold);
+      CHECK(k.verdict() == "INCONCLUSIVE");
+    }
+  }
+  MESSAGE("200 plans: " << regressions << " regressions, " << inconclusive << " inconclusive of 10");
+  CHECK(inconclusive > 0);  // the case the third verdict is for occurs
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    auto [base, head] = planted_tail(200 + seed, 100);
+    const auto c = bench::compare(base, head);
+    INFO("seed " << seed << ": " << c.summary());
+    CHECK(check(c, "plan", "p99").regression);
+  }
+}
+
+TEST_CASE("gate: an inconclusive check makes the comparison inconclusive, unless one regressed") {
+  auto [base, head] = planted_tail(101, 20);
+  bench::Comparison c = bench::compare(base, head);
+  for (auto& k : c.checks) k.regression = false, k.inconclusive = false;
+  CHECK_FALSE(c.inconclusive());
+  bench::Check& p99 = c.checks.front();
+  p99.inconclusive = true;
+  CHECK(c.inconclusive());
+  CHECK(c.summary().rfind("INCONCLUSIVE", 0) == 0);
+  const auto j = bench::verdict_json(c, base, head);
+  CHECK(j.at("verdict") == "inconclusive");
+  CHECK(j.at("inconclusive") == nlohmann::json({p99.label()}));
+  CHECK(bench::verdict_markdown(c, base, head).find("**INCONCLUSIVE**") != std::string::npos);
+  c.checks.back().regression = true;
+  CHECK_FALSE(c.inconclusive());
+  CHECK(bench::verdict_json(c, base, head).at("verdict") == "fail");
+}
+
 TEST_CASE("gate: deadline misses fail when 10% more plans miss it, and pass A/A") {
   Machine m{16};
   m.spike_p = 0;
@@ -788,6 +844,73 @@ TEST_CASE("gate: dfp-bench --compare exits 1 on the planted p99 regression and n
   const int rc0 = std::system(same.c_str());
   REQUIRE(WIFEXITED(rc0));
   CHECK(WEXITSTATUS(rc0) == 0);
+}
+
+TEST_CASE("gate: dfp-bench --compare exits 3 on an unresolved check and says INCONCLUSIVE") {
+  // The first seed of the 200-plan planted tail whose p99 is inconclusive.
+  std::pair<bench::Report, bench::Report> run;
+  bool found = false;
+  for (std::uint64_t seed = 1; seed <= 10 && !found; ++seed) {
+    run = planted_tail(100 + seed, 20);
+    const auto c = bench::compare(run.first, run.second);
+    found = c.inconclusive();
+  }
+  REQUIRE(found);
+  const std::string dir = DFP_BINARY_DIR "/tests/tools";
+  bench::save_json(run.first, dir + "/tail-base.json");
+  bench::save_json(run.second, dir + "/tail-head.json");
+  const std::string cmd = std::string(DFP_BENCH_EXE) + " --report " + dir + "/tail-head.json --compare " + dir +
+                          "/tail-base.json --verdict-json " + dir + "/tail-verdict.json > " + dir + "/tail.txt 2>&1";
+  const int rc = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 3);
+  std::ifstream f(dir + "/tail.txt");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  INFO(ss.str());
+  CHECK(ss.str().find("INCONCLUSIVE") != std::string::npos);
+  std::ifstream vf(dir + "/tail-verdict.json");
+  CHECK(nlohmann::json::parse(vf).at("verdict") == "inconclusive");
+}
+
+// ---- dfp-soak's memory verdict ------------------------------------------------
+
+TEST_CASE("soak: a one-time step after the warm-up is not a leak; growth that goes on is") {
+  using dfp::soak::memory_verdict;
+  // The failing CI run's numbers: 9 pages once, right after the warm-up,
+  // then the same count at every tenth. The old rule (growth from the
+  // warm-up's sample, tolerance 8) failed it.
+  const long step9[10] = {2468, 2468, 2468, 2468, 2468, 2468, 2468, 2468, 2468, 2468};
+  auto v = memory_verdict(2459, step9, 10, 2468, 8, 256);
+  CHECK(v.ok());
+  CHECK(v.step == 9);
+  CHECK(v.growth == 0);
+  CHECK(v.peak == 0);
+  // A leak of one page every tenth: 9 pages after the first tenth.
+  long leak[10];
+  for (int k = 0; k < 10; ++k) leak[k] = 2459 + k;
+  v = memory_verdict(2459, leak, 10, 2469, 8, 256);
+  CHECK(v.grows);
+  CHECK_FALSE(v.ok());
+  CHECK(v.growth == 10);
+  // Growth only at the end, or a peak in the middle that went away.
+  const long flat[10] = {2459, 2459, 2459, 2459, 2459, 2459, 2459, 2459, 2459, 2459};
+  CHECK(memory_verdict(2459, flat, 10, 2468, 8, 256).grows);
+  CHECK_FALSE(memory_verdict(2459, flat, 10, 2467, 8, 256).grows);
+  long bump[10] = {2459, 2459, 2459, 2459, 2480, 2459, 2459, 2459, 2459, 2459};
+  v = memory_verdict(2459, bump, 10, 2459, 8, 256);
+  CHECK(v.grows);
+  CHECK(v.peak == 21);
+  // A step past its own tolerance fails as a step, not as a leak.
+  const long big[10] = {2800, 2800, 2800, 2800, 2800, 2800, 2800, 2800, 2800, 2800};
+  v = memory_verdict(2459, big, 10, 2800, 8, 256);
+  CHECK(v.step_large);
+  CHECK_FALSE(v.grows);
+  CHECK_FALSE(v.ok());
+  // No sample taken: the warm-up's reading is the baseline; an unreadable
+  // statm (-1) fails.
+  CHECK(memory_verdict(2459, nullptr, 0, 2468, 8, 256).grows);
+  CHECK(memory_verdict(-1, flat, 10, 2459, 8, 256).grows);
 }
 
 // The probe pins its own threads: pinned from the caller through a handle,
