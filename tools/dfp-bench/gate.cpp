@@ -290,6 +290,7 @@ std::string Check::label() const { return scene + " " + phase + " " + stat.name;
 
 std::string Check::verdict() const {
   if (regression) return "REGRESSION";
+  if (inconclusive) return "INCONCLUSIVE";
   if (slower) return "slower (not gated)";
   if (improvement) return "faster";
   return "ok";
@@ -298,6 +299,13 @@ std::string Check::verdict() const {
 bool Comparison::regression() const {
   for (const auto& c : checks)
     if (c.regression) return true;
+  return false;
+}
+
+bool Comparison::inconclusive() const {
+  if (regression()) return false;
+  for (const auto& c : checks)
+    if (c.inconclusive) return true;
   return false;
 }
 
@@ -372,6 +380,14 @@ std::string Comparison::summary() const {
          " > " + threshold_text(c);
   }
   if (!s.empty()) return "REGRESSION: " + s;
+  for (const auto& c : checks) {
+    if (!c.inconclusive) continue;
+    s += (s.empty() ? "" : "; ") + c.label() + " " + change_text(c.stat, c.change.value) + " " + interval_text(c) +
+         " reaches past " + threshold_text(c) + ", A/A noise " + noise_text(c);
+  }
+  if (!s.empty())
+    return "INCONCLUSIVE (cannot tell a change of the threshold from this run's noise; more --runs or a quieter "
+           "machine): " + s;
   return "no regression beyond the thresholds (" + std::to_string(gated) + " gated checks)";
 }
 
@@ -473,8 +489,13 @@ Comparison compare(const Report& base, const Report& head, const CompareOptions&
         }
         k.regression = k.gated && k.slower;
         k.noise = noise_floor(hp.samples_ms, hsz, k, c.deadline_ms, o, seed + 1);
-        if (k.gated && k.noise > k.threshold)
+        if (k.gated && k.noise > k.threshold) {
           unresolved += (unresolved.empty() ? "" : ", ") + k.label() + " (" + threshold_text(k) + " < " + noise_text(k) + ")";
+          // The threshold is inside the noise: unless the interval stays
+          // below it, "ok" would hide "could not resolve".
+          const double limit = k.stat.misses ? k.threshold : 1 + k.threshold;
+          k.inconclusive = !k.regression && k.change.hi > limit;
+        }
         c.checks.push_back(std::move(k));
       }
     }
@@ -546,7 +567,7 @@ json side_json(const Meta& m) {
 }  // namespace
 
 json verdict_json(const Comparison& c, const Report& base, const Report& head) {
-  json checks = json::array(), regressions = json::array();
+  json checks = json::array(), regressions = json::array(), inconclusive = json::array();
   for (const auto& k : c.checks) {
     json j = {{"scene", k.scene},
               {"phase", k.phase},
@@ -560,7 +581,11 @@ json verdict_json(const Comparison& c, const Report& base, const Report& head) {
               {"threshold", k.threshold},
               {"noise", k.noise < 0 ? json(nullptr) : json(k.noise)},
               {"gated", k.gated},
-              {"verdict", k.regression ? "fail" : k.slower ? "slower-not-gated" : k.improvement ? "faster" : "pass"}};
+              {"verdict", k.regression     ? "fail"
+                          : k.inconclusive ? "inconclusive"
+                          : k.slower       ? "slower-not-gated"
+                          : k.improvement  ? "faster"
+                                           : "pass"}};
     if (k.stat.misses) {
       j["base_misses"] = k.base_count;
       j["head_misses"] = k.head_count;
@@ -568,12 +593,14 @@ json verdict_json(const Comparison& c, const Report& base, const Report& head) {
       j["head_plans"] = k.head_plans;
     }
     if (k.regression) regressions.push_back(k.label());
+    if (k.inconclusive) inconclusive.push_back(k.label());
     checks.push_back(std::move(j));
   }
   return {{"schema", "dfp-bench-verdict/1"},
-          {"verdict", c.regression() ? "fail" : "pass"},
+          {"verdict", c.regression() ? "fail" : c.inconclusive() ? "inconclusive" : "pass"},
           {"summary", c.summary()},
           {"regressions", regressions},
+          {"inconclusive", inconclusive},
           {"paired", c.paired},
           {"confidence", c.confidence},
           {"resamples", c.resamples},
@@ -585,8 +612,9 @@ json verdict_json(const Comparison& c, const Report& base, const Report& head) {
 }
 
 std::string verdict_markdown(const Comparison& c, const Report& base, const Report& head) {
-  std::string o = c.regression() ? "### dfp-bench latency gate: **REGRESSION**\n\n"
-                                 : "### dfp-bench latency gate: pass\n\n";
+  std::string o = c.regression()     ? "### dfp-bench latency gate: **REGRESSION**\n\n"
+                  : c.inconclusive() ? "### dfp-bench latency gate: **INCONCLUSIVE**\n\n"
+                                     : "### dfp-bench latency gate: pass\n\n";
   o += c.summary() + "\n\n";
   o += "base `" + base.meta.commit + "`, head `" + head.meta.commit + "`; model `" + head.meta.signature + "`; " +
        head.meta.cpu + ", " + head.meta.isa + ", " + std::to_string(head.meta.threads) + " threads, " +
@@ -594,7 +622,7 @@ std::string verdict_markdown(const Comparison& c, const Report& base, const Repo
   o += "| scene | phase | statistic | base | head | change | interval | threshold | A/A noise | verdict |\n";
   o += "|---|---|---|---:|---:|---:|---|---:|---:|---|\n";
   for (const auto& k : c.checks) {
-    const std::string v = k.regression ? "**REGRESSION**" : k.verdict() + (k.gated ? "" : " (not gated)");
+    const std::string v = k.regression ? "**REGRESSION**" : k.inconclusive ? "**INCONCLUSIVE**" : k.verdict() + (k.gated ? "" : " (not gated)");
     o += "| " + k.scene + " | " + k.phase + " | " + k.stat.name + " | " + value_text(k, false) + " | " +
          value_text(k, true) + " | " + change_text(k.stat, k.change.value) + " | " + interval_text(k) + " | " +
          threshold_text(k) + " | " + noise_text(k) + " | " + v + " |\n";

@@ -151,8 +151,12 @@ struct Check {
   bool slower = false;        // beyond the threshold, gated or not
   bool regression = false;    // gated and slower
   bool improvement = false;   // quantiles: the interval's upper bound below 1 - threshold
+  // Gated, not a regression, the threshold below the head's A/A noise and
+  // the interval reaching past the threshold: this run cannot tell whether
+  // the check got worse by more than its threshold.
+  bool inconclusive = false;
   std::string label() const;  // "worst-case plan p99"
-  std::string verdict() const;  // "ok", "REGRESSION", "slower (not gated)", "faster"
+  std::string verdict() const;  // "ok", "REGRESSION", "INCONCLUSIVE", "slower (not gated)", "faster"
 };
 
 struct Comparison {
@@ -163,7 +167,11 @@ struct Comparison {
   int resamples = 0;
   double confidence = 0;
   bool regression() const;
-  // "REGRESSION: worst-case plan p99 +103.2%, ..." or "no regression beyond the thresholds".
+  // No regression, and at least one gated check this run could not resolve
+  // (Check::inconclusive): dfp-bench exits 3, not 0.
+  bool inconclusive() const;
+  // "REGRESSION: worst-case plan p99 +103.2%, ...", "INCONCLUSIVE: ..." or
+  // "no regression beyond the thresholds".
   std::string summary() const;
 };
 
@@ -172,7 +180,8 @@ struct Comparison {
 Comparison compare(const Report& base, const Report& head, const CompareOptions& o = {});
 // The side-by-side table with a verdict per check.
 std::string compare_table(const Comparison& c, const Report& base, const Report& head);
-// {"schema": "dfp-bench-verdict/1", "verdict": "pass" | "fail", "regressions": [...],
+// {"schema": "dfp-bench-verdict/1", "verdict": "pass" | "fail" | "inconclusive", "regressions": [...],
+//  "inconclusive": [...],
 //  "checks": [{"scene", "phase", "statistic", "base", "head", "unit", "change",
 //  "interval", "threshold", "noise", "gated", "verdict"}], ...} (docs/benchmarking.md).
 nlohmann::json verdict_json(const Comparison& c, const Report& base, const Report& head);

@@ -63,7 +63,9 @@ Regression gate (--compare base.json, or --ab):
   --verdict-json F    the verdict per check, for CI (docs/benchmarking.md)
   --markdown F        the verdict as a Markdown summary a CI job can post
   --report head.json  compare this stored report instead of running
-Exit status: 0 ok, 1 a gated check regressed, 2 usage or other error.
+Exit status: 0 ok, 1 a gated check regressed, 2 usage or other error, 3 inconclusive (no
+regression, but a gated check's threshold is below its A/A noise and its interval reaches
+past the threshold: this run cannot tell; more --runs or a quieter machine).
 A progress bar goes to stderr when it is a terminal.
 DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
@@ -223,7 +225,7 @@ int main(int argc, char** argv) {
       std::cout << (quiet || a.has("report") ? "" : "\n") << bench::compare_table(cmp, base, report);
       if (a.has("verdict-json")) write_text(a.get("verdict-json"), bench::verdict_json(cmp, base, report).dump(1) + "\n");
       if (a.has("markdown")) write_text(a.get("markdown"), bench::verdict_markdown(cmp, base, report));
-      status = cmp.regression() ? 1 : 0;
+      status = cmp.regression() ? 1 : cmp.inconclusive() ? 3 : 0;
     } else {
       if (a.has("verdict-json") || a.has("markdown"))
         throw std::invalid_argument("--verdict-json and --markdown need a comparison (--compare or --ab)");

@@ -21,7 +21,7 @@
 #   DFP_JOBS        build parallelism (default 2)
 # Writes base.json, head.json, verdict.json, verdict.md (a summary to post) and
 # compare.svg into the work directory, and prints the steps as they go.
-# Exit status: dfp-bench's: 0 no regression, 1 regression, 2 error.
+# Exit status: dfp-bench's: 0 no regression, 1 regression, 2 error, 3 inconclusive.
 set -euo pipefail
 if [ $# -lt 1 ] || [ $# -gt 2 ]; then
   sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2
