@@ -113,6 +113,7 @@ class Session {
   const blocks::KernelSet* set_ = nullptr;
   blocks::Dims dims_;
   blocks::MixerSizes agent_sizes_, lane_sizes_, route_sizes_;
+  Plan staged_;  // denoise's output before its checks (Session::denoise)
   bool encoded_ = false;
   bool recompute_ = false;  // PlannerOptions::recompute
   int max_steps_ = 0;

@@ -83,11 +83,17 @@ Session::SamplerInputs Session::begin_denoise(const PlanOptions& opt) const {
 }
 
 void Session::denoise(const PlanOptions& opt, Plan& out) {
+  // Into the session's own plan, copied to the caller's only once it passed
+  // check_plan_output: a plan that throws leaves the caller's Plan as it was.
+  // The copy reuses the caller's storage (no allocation once it is sized).
   if (c_.arch == Arch::fp)
-    fp_denoise(opt, out);
+    fp_denoise(opt, staged_);
   else
-    diffusion_denoise(opt, out);
-  check_plan_output(out);
+    diffusion_denoise(opt, staged_);
+  check_plan_output(staged_);
+  out.ego = staged_.ego;
+  out.neighbors = staged_.neighbors;
+  out.ego_norm = staged_.ego_norm;
 }
 
 void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {

@@ -229,6 +229,34 @@ TEST_CASE("a plan whose network output is not finite is refused, naming the poin
   }
 }
 
+TEST_CASE("an in-place plan that throws leaves the caller's Plan as it was") {
+  for (const char* name : {"dfp_small", "dp_small", "fp_small"}) {
+    CAPTURE(name);
+    const bool fp = std::string(name) == "fp_small";
+    const Config c = fp ? test::fp_config() : read_args_json(test::data(std::string(name) + "/args.json"));
+    const Scene s = Scene::from_npz(test::data(std::string(name) + "/scene_0.npz"), c);
+    const auto bytes = build_model_file(c, random_weights(c, 3), "test");
+    Planner good(Model::from_bytes(bytes.data(), bytes.size(), "random.dfp"), one_thread());
+    Planner bad(saturated_model(c), one_thread());
+    PlanOptions o;
+    o.seed = 5;
+    Plan out;
+    good.plan(s, o, out);
+    const Plan before = out;
+    REQUIRE(std::all_of(before.ego_norm.begin(), before.ego_norm.end(), [](float v) { return std::isfinite(v); }));
+    CHECK(before.neighbors.size() == (c.arch == Arch::dp ? std::size_t(c.predicted_neighbor_num) : 0u));
+    CHECK_THROWS_WITH_AS(bad.plan(s, o, out), doctest::Contains("the network's output is not finite"), Error);
+    // Every point of the caller's plan, ego and neighbours, bit for bit.
+    CHECK(same_bits(out, before));
+    auto same_points = [](const std::vector<TrajectoryPoint>& a, const std::vector<TrajectoryPoint>& b) {
+      return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(TrajectoryPoint)) == 0;
+    };
+    CHECK(same_points(out.ego, before.ego));
+    REQUIRE(out.neighbors.size() == before.neighbors.size());
+    for (std::size_t i = 0; i < out.neighbors.size(); ++i) CHECK(same_points(out.neighbors[i], before.neighbors[i]));
+  }
+}
+
 TEST_CASE("check_plan_output names the agent, the point and the values") {
   Plan plan;
   plan.ego.assign(4, TrajectoryPoint{0.1f, 1.0f, 2.0f, 1.0f, 0.0f, 0.0f});
