@@ -115,6 +115,7 @@ std::atomic<int> g_active{-1};
 constexpr int kSlots = 64;
 struct alignas(64) Slot {
   std::atomic<std::uint64_t> n[kIsaCount];
+  std::atomic<std::uint64_t> macs;  // kernel_macs()
 };
 Slot g_calls[kSlots];
 std::atomic<int> g_slots{0};
@@ -151,6 +152,30 @@ const KernelTable& use() {
     s.n[v].fetch_add(1, std::memory_order_relaxed);
   }
   return *platform().table[v];
+}
+
+// The multiply-adds of a dispatched call (kernel_macs): gemm's and
+// attention's; the other kernels' overloads match the variadic fallback.
+std::uint64_t macs(int m, const float*, int, const PackedLinear& w, const Epilogue&, float*, int, int n0, int n1) {
+  return m > 0 && n1 > n0 ? std::uint64_t(m) * std::uint64_t(w.k) * std::uint64_t(n1 - n0) : 0;
+}
+std::uint64_t macs(int lq, int lk, int, int dh, float, const float*, int, const float*, int, const float*, int,
+                   const std::uint8_t*, float*, int, int h0, int h1, float*) {
+  return lq > 0 && lk > 0 && h1 > h0 ? 2 * std::uint64_t(lq) * std::uint64_t(lk) * std::uint64_t(dh) * std::uint64_t(h1 - h0)
+                                     : 0;
+}
+template <class... A>
+std::uint64_t macs(const A&...) {
+  return 0;
+}
+
+void add_macs(std::uint64_t n) {
+  if (!n) return;
+  Slot& s = my_slot();
+  if (&s != &g_calls[kSlots - 1])
+    s.macs.store(s.macs.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
+  else
+    s.macs.fetch_add(n, std::memory_order_relaxed);
 }
 
 }  // namespace
@@ -225,10 +250,19 @@ std::uint64_t isa_calls(Isa isa) {
   return n;
 }
 
-// The kernels: count the call, run the active path.
+std::uint64_t kernel_macs() {
+  std::uint64_t n = 0;
+  for (const Slot& s : g_calls) n += s.macs.load(std::memory_order_relaxed);
+  return n;
+}
+
+// The kernels: count the call (and its multiply-adds), run the active path.
 
 #define DFP_KERNEL_DISPATCH(a, op, name, unit, params, args) \
-  void name params { use().name args; }
+  void name params {                                        \
+    add_macs(macs args);                                    \
+    use().name args;                                        \
+  }
 DFP_KERNELS(DFP_KERNEL_DISPATCH, _)
 #undef DFP_KERNEL_DISPATCH
 

@@ -49,6 +49,12 @@ void force_isa(Isa isa);
 // How many kernel calls each path has served since start-up: lets a test prove
 // that the path it meant to test really ran.
 std::uint64_t isa_calls(Isa isa);
+// The multiply-adds the dispatched gemm and attention calls were asked for
+// since start-up (gemm: m x k x (n1 - n0); attention: 2 x lq x lk x dh per
+// head), summed over every path and thread: lets a test tie a FLOP count to
+// the work the kernels ran. The generated sets' fused kernels do not pass
+// through dispatch and are not counted (plan on the generic path to count).
+std::uint64_t kernel_macs();
 // The paths isa_supported() accepts, as a set: bit i is Isa i.
 std::uint32_t supported_isa_mask();
 // What active_isa() makes of a DFP_ISA value at first use: best_isa() for

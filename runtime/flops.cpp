@@ -30,29 +30,42 @@ double item(double steps, double features, double T, double C, int depth) {
   return steps * (features * C + C * C) + T * steps * C + T * T * C + depth * mixer(T, C);
 }
 
-// Flow Planner (FLOW_PLANNER.md) with every slot of the scene counted as
-// valid: the encodes, the per-plan condition and modulation tables, and one
-// evaluation of the velocity field per branch as a "denoiser call".
-PhaseFlops fp_flops(const Config& c, const PlanOptions& o) {
+// The sub-encoders of every architecture on the scene's valid items (each
+// sub-encoder skips the invalid ones: Session::agents, lanes, statics), their
+// embeddings at the encoder's width, pos_emb on the context tokens, and the
+// route encoder when any route point is set (Session::route).
+double sub_encoders(const Config& c, const Scene& s) {
+  const double W = c.encoder_width(), D = c.hidden_dim, Nc = c.context_tokens();
+  const auto am = c.agent_mixer(), lm = c.lane_mixer(), rm = c.route_mixer();
+  const int agents = valid_rows(s, "neighbor_agents_past", c.agent_num, c.time_len, 8);
+  const int statics = valid_rows(s, "static_objects", c.static_objects_num, 1, kStaticFeatures);
+  const int lanes = valid_rows(s, "lanes", c.lane_num, c.lane_len, 8);
+  double e = agents * (item(c.time_len, 9, am.tokens, am.channels, am.depth) + 3 * am.channels + am.channels * W + W * W);
+  e += lanes * (item(c.lane_len, 8, lm.tokens, lm.channels, lm.depth) + 4 * lm.channels + lm.channels * W + W * W);
+  e += statics * (kStaticFeatures * W + W * W);
+  e += Nc * 7 * W;
+  if (valid_rows(s, "route_lanes", c.route_num, c.route_len, 4) > 0) {
+    const double RP = double(c.route_num) * c.route_len;
+    e += item(RP, 4, rm.tokens, rm.channels, 1) + rm.channels * D + D * D;
+  }
+  return e;
+}
+
+// Flow Planner (FLOW_PLANNER.md): the encode of the scene's valid items, the
+// per-plan condition and modulation tables, and one evaluation of the
+// velocity field per branch as a "denoiser call" (the decoder runs every
+// token slot, padding masked, so its count does not depend on the scene).
+PhaseFlops fp_flops(const Config& c, const Scene& s, const PlanOptions& o) {
   const double D = c.hidden_dim, E = c.encoder_dim, I = D, K = c.fp_chunks(), N = c.fp_tokens(), H = c.num_heads;
-  const double n0 = c.agent_num + c.static_objects_num, n1 = c.lane_num, Nc = c.context_tokens(), tok = c.token_dim();
+  const double n0 = c.agent_num + c.static_objects_num, n1 = c.lane_num, tok = c.token_dim();
   const int steps = o.steps.value_or(c.sampler.steps);
   const float w = o.cfg_weight.value_or(c.sampler.cfg_weight);
   PhaseFlops f;
   f.branches = w != 0.0f && w != 1.0f ? 2 : 1;
   f.calls = steps * (c.sampler.ode_method == OdeMethod::midpoint ? 2 : 1);
-  auto enc_item = [&](const Config::MixerDims& m, double len, double feat) {
-    return item(len, feat, m.tokens, m.channels, m.depth) + m.channels * E + E * E;
-  };
-  const auto rt = c.route_mixer();
-  const double RP = double(c.route_num) * c.route_len;
-  const double encode = c.agent_num * enc_item(c.agent_mixer(), c.time_len, 9) +
-                        c.lane_num * enc_item(c.lane_mixer(), c.lane_len, 8) +
-                        c.static_objects_num * (10 * E + E * E) + Nc * 7 * E;
-  const double route = item(RP, 4, rt.tokens, rt.channels, 1) + rt.channels * D + D * D;
   // The scene is encoded once: the unconditional context is the conditional
   // one with the dropped tokens made padding (runtime/fp_encoder.cpp).
-  f.encoder = 2 * (encode + route);
+  f.encoder = 2 * sub_encoders(c, s);
   const double rows_w = n0 * E + n1 * E + K * D, rows_w2 = n0 * E * E + n1 * E * E + K * D * D;
   const double block = rows_w * 3 * I + N * I * N * H + 2 * N * N * I + rows_w * I + 8 * rows_w2;
   const double tail = (n0 + n1) * E * D + N * 12 * D * D + 2 * N * N * D + 2 * D * kFpPoolHidden;
@@ -68,8 +81,8 @@ PhaseFlops fp_flops(const Config& c, const PlanOptions& o) {
 }  // namespace
 
 PhaseFlops plan_flops(const Config& c, const Scene& s, const PlanOptions& o) {
-  if (c.arch == Arch::fp) return fp_flops(c, o);
-  const double D = c.hidden_dim, Nc = c.context_tokens(), T = kMixerTokens, C = kMixerChannels;
+  if (c.arch == Arch::fp) return fp_flops(c, s, o);
+  const double D = c.hidden_dim, Nc = c.context_tokens();
   const bool dfp = c.arch == Arch::dfp;
   const int steps = o.steps.value_or(c.sampler.steps);
   const float w = o.cfg_weight.value_or(c.sampler.cfg_weight);
@@ -77,20 +90,8 @@ PhaseFlops plan_flops(const Config& c, const Scene& s, const PlanOptions& o) {
   f.branches = dfp && w != 0.0f && w != 1.0f ? 2 : 1;
   f.calls = steps + 1;
 
-  // Encoder: the valid items of each encoder, the fusion blocks, the route.
-  const int agents = valid_rows(s, "neighbor_agents_past", c.agent_num, c.time_len, 8);
-  const int statics = valid_rows(s, "static_objects", c.static_objects_num, 1, kStaticFeatures);
-  const int lanes = valid_rows(s, "lanes", c.lane_num, c.lane_len, 8);
-  const double emb = C * D + D * D;  // emb_project
-  double e = agents * (item(c.time_len, 9, T, C, c.encoder_depth) + 3 * C + emb);
-  e += lanes * (item(c.lane_len, 8, T, C, c.encoder_depth) + 4 * C + emb);
-  e += statics * (kStaticFeatures * D + D * D);
-  e += Nc * 7 * D + c.encoder_depth * (Nc * 12 * D * D + 2 * Nc * Nc * D);
-  if (valid_rows(s, "route_lanes", c.route_num, c.route_len, 4) > 0) {
-    const double RP = double(c.route_num) * c.route_len;
-    e += item(RP, 4, kRouteTokens, kRouteChannels, 1) + kRouteChannels * D + D * D;
-  }
-  f.encoder = 2 * e;
+  // Encoder: the valid items of each sub-encoder, the route, the fusion blocks.
+  f.encoder = 2 * (sub_encoders(c, s) + c.encoder_depth * (Nc * 12 * D * D + 2 * Nc * Nc * D));
 
   // Caches: cross-attention K/V of C per block, the time embeddings and
   // modulations of every time of the schedule, the current token's preproj.
