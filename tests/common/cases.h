@@ -20,13 +20,19 @@ namespace dfp::test {
 
 inline std::string data(const std::string& rel) { return std::string(DFP_TEST_DATA) + "/" + rel; }
 
+// The model file of a checkpoint folder (args.json and the weights file
+// `weights` beside it), exported in memory.
+inline std::vector<std::uint8_t> export_dir(const std::string& dir, const std::string& weights = "model.safetensors") {
+  Config c = read_args_json(dir + "/args.json");
+  auto sd = read_checkpoint(dir + "/" + weights, c);
+  Weights w = weights_from_state_dict(c, sd, weights, nullptr);
+  return build_model_file(c, w, "test");
+}
+
 // The model file of a golden case, exported in memory from its args.json and
 // weights ("model.safetensors", "model.pth" or "model_full.pth").
 inline std::vector<std::uint8_t> export_case(const std::string& name, const std::string& weights = "model.safetensors") {
-  Config c = read_args_json(data(name + "/args.json"));
-  auto sd = read_checkpoint(data(name + "/" + weights), c);
-  Weights w = weights_from_state_dict(c, sd, weights, nullptr);
-  return build_model_file(c, w, "test");
+  return export_dir(data(name), weights);
 }
 
 inline std::shared_ptr<const Model> load_case(const std::string& name) {
@@ -54,10 +60,10 @@ class Golden {
   io::TensorMap m_;
 };
 
-// A case's noise.npz: DFP's x_T, eps_u, eps_g; DP's eps; Flow Planner's
+// A noise tape (.npz): DFP's x_T, eps_u, eps_g; DP's eps; Flow Planner's
 // x_init (into x_T).
-inline NoiseTape noise_tape(const std::string& name) {
-  auto m = io::read_npz(data(name + "/noise.npz"));
+inline NoiseTape read_noise_tape(const std::string& path) {
+  auto m = io::read_npz(path);
   NoiseTape t;
   if (m.count("x_init")) {
     t.x_T = m.at("x_init").to_f32();
@@ -70,6 +76,9 @@ inline NoiseTape noise_tape(const std::string& name) {
   }
   return t;
 }
+
+// A case's noise.npz.
+inline NoiseTape noise_tape(const std::string& name) { return read_noise_tape(data(name + "/noise.npz")); }
 
 // Largest |a - b|; a NaN anywhere counts as infinitely wrong.
 template <class A>

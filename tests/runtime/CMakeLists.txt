@@ -14,5 +14,9 @@ if(CMAKE_CROSSCOMPILING)
   set_tests_properties(test_golden_cases PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +4 \\| +4 passed \\| +0 failed")
   set_tests_properties(test_golden_threads PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +1 \\| +1 passed \\| +0 failed")
 endif()
+# The demo model (examples/models/dfp_demo) against its reference ADE/FDE
+# (metrics.json), every scene on every path; also emulated on aarch64.
+dfp_add_test(test_demo SOURCES test_demo.cpp LIBS dfp nlohmann_json::nlohmann_json)
+target_compile_definitions(test_demo PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
 # Flow Planner against its golden case (tests/data/fp_small).
 dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)
