@@ -7,7 +7,9 @@
 #include <cstring>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -244,7 +246,8 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
 
   doc.end_group();  // scene
 
-  // Legend, top right inside the plot.
+  // Legend inside the plot, in the corner that hides the fewest plan points,
+  // ego history points and agents (top right unless something is under it).
   struct Item {
     std::string label;
     svg::Style style;
@@ -258,7 +261,28 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   if (statics) items.push_back({"static objects", {"#7f5f3f", "#d9c6a5", 1}, true});
   if (lanes) items.push_back({"lane centres and boundaries", {"#9a9a9a", "none", 1, -1, "6 4"}, false});
   if (route) items.push_back({"route lanes", {"#b5e3b5", "none", 6}, false});
-  const double lw = 220, lh = 18.0 * double(items.size()) + 10, lx = f.left + f.width - lw - 8, ly = f.top + 8;
+  const double lw = 220, lh = 18.0 * double(items.size()) + 10;
+  double lx = f.left + f.width - lw - 8, ly = f.top + 8;
+  std::size_t least = SIZE_MAX;
+  for (const auto& [cx, cy] : {std::pair{f.left + f.width - lw - 8, f.top + 8}, std::pair{f.left + 8, f.top + 8},
+                               std::pair{f.left + f.width - lw - 8, f.top + f.height - lh - 8},
+                               std::pair{f.left + 8, f.top + f.height - lh - 8}}) {
+    std::size_t hidden = 0;
+    auto under = [&](double x, double y) {
+      const double px = f.px(x), py = f.py(y);
+      hidden += px >= cx && px <= cx + lw && py >= cy && py <= cy + lh;
+    };
+    for (const auto& p : plans)
+      for (const auto& q : *p.points) under(q.x, q.y);
+    if (ego_past)
+      for (int t = 0; t < T; ++t) under(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
+    if (agents)
+      for (int i = 0; i < c.agent_num; ++i) {
+        const float* now = agents + (std::size_t(i) * T + (T - 1)) * dfp::kAgentFeatures;
+        if (nonzero(now, dfp::kAgentFeatures)) under(now[0], now[1]);
+      }
+    if (hidden < least) least = hidden, lx = cx, ly = cy;
+  }
   doc.begin_group("legend");
   doc.rect(lx, ly, lw, lh, {"#bbb", "white", 1, 0.92});
   for (std::size_t i = 0; i < items.size(); ++i) {
@@ -426,9 +450,10 @@ int main(int argc, char** argv) {
         curves.push_back({"unguided branch (w = 0)", "#1f77b4", &unguided.ego});
         curves.push_back({"guided branch (w = 1)", "#2ca02c", &guided.ego});
       }
-      const std::string caption = std::string(dfp::arch_name(c.arch)) + " " + c.signature() + ", seed " +
-                                  std::to_string(opt.seed) +
-                                  (a.has("scene") ? ", scene " + a.get("scene") : std::string(", worst-case scene"));
+      const std::string caption = std::string(dfp::arch_name(c.arch)) + " " + c.signature() +
+                                  (a.has("scene") ? ", scene " + a.get("scene") : std::string(", worst-case scene")) +
+                                  (a.has("noise") ? ", noise tape " + std::filesystem::path(a.get("noise")).filename().string()
+                                                  : ", seed " + std::to_string(opt.seed));
       write_plan_svg(a.get("svg"), c, scene, curves, plan.neighbors, caption);
     }
     if (a.has("dump")) {
