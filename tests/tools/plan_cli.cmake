@@ -100,6 +100,27 @@ if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/readme-plan.svg")
   message(FATAL_ERROR "README example: dfp-plan failed (${rc})\n${o}\n${e}")
 endif()
 
+# The main job's demo (tools/setup/main.sh): the demo model on its held-out scene 1 with
+# the reference's tape, as written. The caption names the tape (not a seed); the plan
+# runs through the plot's top right, so the legend moves to the top left.
+execute_process(COMMAND "${B}/dfp-export" --args examples/models/dfp_demo/args.json
+                        --weights examples/models/dfp_demo/model.safetensors -o "${WORK}/dfp_demo.dfp"
+                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE e)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "main job demo: dfp-export failed\n${e}")
+endif()
+execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_demo.dfp" --scene examples/models/dfp_demo/scene_1.npz
+                        --noise examples/models/dfp_demo/noise.npz --svg "${WORK}/demo_plan.svg" --branches
+                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/demo_plan.svg")
+  message(FATAL_ERROR "main job demo: dfp-plan failed (${rc})\n${o}\n${e}")
+endif()
+expect_in("${o}" "dfp plan, 80 points")
+file(READ "${WORK}/demo_plan.svg" svg)
+expect_in("${svg}" "scene examples/models/dfp_demo/scene_1.npz, noise tape noise.npz<")
+expect_not_in("${svg}" ", seed ")
+expect_in("${svg}" "<g id=\"legend\">\n<rect x=\"18\" y=\"58\"")
+
 # Flow Planner: dfp-plan --noise reads its x_init tape and checks it as a plan does
 # (check_noise_tape took every non-DFP tape for DP's eps before).
 run(0 "${EXPORT}" --config "${DATA}/fp_small/config.yaml" --weights "${DATA}/fp_small/model.pth"

@@ -1,19 +1,29 @@
 #!/usr/bin/env bash
-# The main job on a fresh Debian machine: install, build, make the default
-# model (random weights unless DFP_ARGS and DFP_WEIGHTS name a checkpoint),
-# plan the bundled example scene, print the trajectory and a latency
-# summary, then the benchmark of the full plan.
+# The main job on a fresh Debian machine: install, build, plan a held-out
+# scene with the trained demo model (examples/models/dfp_demo: synthetic
+# scenes, a demo, not a driving model), print its trajectory and draw it;
+# then make the default-size model (random weights unless DFP_ARGS and
+# DFP_WEIGHTS name a checkpoint), plan the bundled example scene, print the
+# trajectory and a latency summary, then the benchmark of the full plan.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/setup/deps.sh
 cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build/release -j"${DFP_JOBS:-2}"
 B=build/release/tools
+demo=examples/models/dfp_demo
+echo "== demo model: a small DFP trained on synthetic lane-following scenes (not a driving model; $demo/README.md)"
+$B/dfp-export --args $demo/args.json --weights $demo/model.safetensors -o build/release/dfp_demo.dfp
+echo "== held-out scene $demo/scene_1.npz (left curve, traffic), the reference's noise tape"
+echo "   (it follows the route lane with ~0.5 m jitter; ADE 4.7 m, FDE 10.2 m against the scene's future: metrics.json)"
+$B/dfp-plan --model build/release/dfp_demo.dfp --scene $demo/scene_1.npz --noise $demo/noise.npz \
+  --svg build/release/demo_plan.svg --branches
+echo "wrote build/release/demo_plan.svg (the scene, the plan and both CFG branches; docs/demo_plan.svg is this picture)"
 model=build/release/default.dfp
 if [ -n "${DFP_ARGS:-}" ] && [ -n "${DFP_WEIGHTS:-}" ]; then
   $B/dfp-export --args "$DFP_ARGS" --weights "$DFP_WEIGHTS" -o "$model"
 else
-  echo "(random weights: the plan is nonsense, the timing is real)"
+  echo "== default-size model (random weights: the plan is nonsense, the timing is real)"
   $B/dfp-export --random --arch dfp --seed 1 -o "$model"
 fi
 # sed, not head: head would close the pipe early and, with pipefail, the
