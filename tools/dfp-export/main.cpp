@@ -39,7 +39,8 @@ Sizes (override args.json or the defaults, DP's published configuration):
   }
   std::snprintf(line, sizeof line, "  --%-24s 1 .. %d, default 10\n", "diffusion_steps", dfp::kMaxSteps);
   u += line;
-  u += "Random weights plan nonsense trajectories: they are for timing and testing.\n";
+  u += "Random weights plan nonsense trajectories: they are for timing and testing\n"
+       "(a trained demo checkpoint, synthetic scenes, not a driving model: examples/models/dfp_demo/).\n";
   return u;
 }
 
