@@ -83,37 +83,25 @@ expect_in("${err}" "${WORK}/dump.npz: unknown scene key 'C' (a dfp model reads e
 run(1 "${CMAKE_COMMAND}" -E env DFP_ISA=bogus "${PLAN}" --model "${MODEL}" --worst-case --threads 2 --quiet)
 expect_in("${err}" "dfp-plan: Planner: DFP_ISA=\"bogus\" names no ISA path")
 
-# The README's picture example ("Latency regressions and pictures"), as written, from the source tree.
+# The README's picture example ("Latency regressions and pictures"), which is also the
+# main job's demo (tools/setup/main.sh): the demo model on its held-out scene 1 with the
+# reference's tape, as written, from the source tree (the outputs go to WORK). The
+# caption names the tape (not a seed); the plan runs through the plot's top right, so
+# the legend moves to the top left.
 get_filename_component(source "${DATA}/../.." ABSOLUTE)
 get_filename_component(tools "${PLAN}" DIRECTORY)
 set(B "${tools}")
-execute_process(COMMAND "${B}/dfp-export" --args tests/data/dfp_small/args.json
-                        --weights tests/data/dfp_small/model.safetensors -o "${WORK}/dfp_small.dfp"
-                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE e)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "README example: dfp-export failed\n${e}")
-endif()
-execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_small.dfp" --scene tests/data/dfp_small/scene_1.npz
-                        --svg "${WORK}/readme-plan.svg" --branches
-                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
-if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/readme-plan.svg")
-  message(FATAL_ERROR "README example: dfp-plan failed (${rc})\n${o}\n${e}")
-endif()
-
-# The main job's demo (tools/setup/main.sh): the demo model on its held-out scene 1 with
-# the reference's tape, as written. The caption names the tape (not a seed); the plan
-# runs through the plot's top right, so the legend moves to the top left.
 execute_process(COMMAND "${B}/dfp-export" --args examples/models/dfp_demo/args.json
                         --weights examples/models/dfp_demo/model.safetensors -o "${WORK}/dfp_demo.dfp"
                 WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE e)
 if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "main job demo: dfp-export failed\n${e}")
+  message(FATAL_ERROR "README example: dfp-export failed\n${e}")
 endif()
 execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_demo.dfp" --scene examples/models/dfp_demo/scene_1.npz
                         --noise examples/models/dfp_demo/noise.npz --svg "${WORK}/demo_plan.svg" --branches
                 WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
 if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/demo_plan.svg")
-  message(FATAL_ERROR "main job demo: dfp-plan failed (${rc})\n${o}\n${e}")
+  message(FATAL_ERROR "README example: dfp-plan failed (${rc})\n${o}\n${e}")
 endif()
 expect_in("${o}" "dfp plan, 80 points")
 file(READ "${WORK}/demo_plan.svg" svg)

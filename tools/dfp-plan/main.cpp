@@ -115,21 +115,25 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   const float* route = rows(scene, "route_lanes", std::size_t(c.route_num) * c.route_len * dfp::kLaneFeatures);
   const float* ego_now = rows(scene, "ego_current_state", 4);
 
-  // The view: the plans, the ego history and the agents' current boxes, plus a margin.
+  // What the view must show and the legend should not hide: the plans, the
+  // ego history and the agents' current positions; fn(x, y) for each.
+  auto key_points = [&](auto&& fn) {
+    for (const auto& p : plans)
+      for (const auto& q : *p.points) fn(q.x, q.y);
+    if (ego_past)
+      for (int t = 0; t < T; ++t) fn(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
+    if (agents)
+      for (int a = 0; a < c.agent_num; ++a) {
+        const float* now = agents + (std::size_t(a) * T + (T - 1)) * dfp::kAgentFeatures;
+        if (nonzero(now, dfp::kAgentFeatures)) fn(now[0], now[1]);
+      }
+  };
+  // The view: the key points plus a margin.
   double x0 = -10, x1 = 10, y0 = -10, y1 = 10;
-  auto grow = [&](double x, double y) {
+  key_points([&](double x, double y) {
     if (!std::isfinite(x) || !std::isfinite(y)) return;
     x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
-  };
-  for (const auto& p : plans)
-    for (const auto& q : *p.points) grow(q.x, q.y);
-  if (ego_past)
-    for (int t = 0; t < T; ++t) grow(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
-  if (agents)
-    for (int a = 0; a < c.agent_num; ++a) {
-      const float* f = agents + (std::size_t(a) * T + (T - 1)) * dfp::kAgentFeatures;
-      if (nonzero(f, dfp::kAgentFeatures)) grow(f[0], f[1]);
-    }
+  });
   // Keep it readable when a random model plans far away: at most 300 m across.
   x0 = std::max(x0, -150.0), x1 = std::min(x1, 150.0), y0 = std::max(y0, -150.0), y1 = std::min(y1, 150.0);
   x0 -= 10, x1 += 10, y0 -= 10, y1 += 10;
@@ -246,8 +250,8 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
 
   doc.end_group();  // scene
 
-  // Legend inside the plot, in the corner that hides the fewest plan points,
-  // ego history points and agents (top right unless something is under it).
+  // Legend inside the plot, in the corner that hides the fewest key points
+  // (top right unless something is under it).
   struct Item {
     std::string label;
     svg::Style style;
@@ -268,19 +272,10 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
                                std::pair{f.left + f.width - lw - 8, f.top + f.height - lh - 8},
                                std::pair{f.left + 8, f.top + f.height - lh - 8}}) {
     std::size_t hidden = 0;
-    auto under = [&](double x, double y) {
+    key_points([&](double x, double y) {
       const double px = f.px(x), py = f.py(y);
       hidden += px >= cx && px <= cx + lw && py >= cy && py <= cy + lh;
-    };
-    for (const auto& p : plans)
-      for (const auto& q : *p.points) under(q.x, q.y);
-    if (ego_past)
-      for (int t = 0; t < T; ++t) under(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
-    if (agents)
-      for (int i = 0; i < c.agent_num; ++i) {
-        const float* now = agents + (std::size_t(i) * T + (T - 1)) * dfp::kAgentFeatures;
-        if (nonzero(now, dfp::kAgentFeatures)) under(now[0], now[1]);
-      }
+    });
     if (hidden < least) least = hidden, lx = cx, ly = cy;
   }
   doc.begin_group("legend");
