@@ -241,10 +241,11 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   doc.end_group();
 
   doc.begin_group("plans");
+  // The plan wide and first, the branches thin over it: they often lie almost on it.
   for (const auto& p : plans) {
     Pts pts = {{f.px(ex), f.py(ey)}};
     for (const auto& q : *p.points) pts.push_back({f.px(q.x), f.py(q.y)});
-    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 3.0 : 2.0});
+    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 4.0 : 1.5});
   }
   doc.end_group();
 
