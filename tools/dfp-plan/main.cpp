@@ -7,7 +7,9 @@
 #include <cstring>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -113,21 +115,25 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   const float* route = rows(scene, "route_lanes", std::size_t(c.route_num) * c.route_len * dfp::kLaneFeatures);
   const float* ego_now = rows(scene, "ego_current_state", 4);
 
-  // The view: the plans, the ego history and the agents' current boxes, plus a margin.
+  // What the view must show and the legend should not hide: the plans, the
+  // ego history and the agents' current positions; fn(x, y) for each.
+  auto key_points = [&](auto&& fn) {
+    for (const auto& p : plans)
+      for (const auto& q : *p.points) fn(q.x, q.y);
+    if (ego_past)
+      for (int t = 0; t < T; ++t) fn(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
+    if (agents)
+      for (int a = 0; a < c.agent_num; ++a) {
+        const float* now = agents + (std::size_t(a) * T + (T - 1)) * dfp::kAgentFeatures;
+        if (nonzero(now, dfp::kAgentFeatures)) fn(now[0], now[1]);
+      }
+  };
+  // The view: the key points plus a margin.
   double x0 = -10, x1 = 10, y0 = -10, y1 = 10;
-  auto grow = [&](double x, double y) {
+  key_points([&](double x, double y) {
     if (!std::isfinite(x) || !std::isfinite(y)) return;
     x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
-  };
-  for (const auto& p : plans)
-    for (const auto& q : *p.points) grow(q.x, q.y);
-  if (ego_past)
-    for (int t = 0; t < T; ++t) grow(ego_past[t * ego_w], ego_past[t * ego_w + 1]);
-  if (agents)
-    for (int a = 0; a < c.agent_num; ++a) {
-      const float* f = agents + (std::size_t(a) * T + (T - 1)) * dfp::kAgentFeatures;
-      if (nonzero(f, dfp::kAgentFeatures)) grow(f[0], f[1]);
-    }
+  });
   // Keep it readable when a random model plans far away: at most 300 m across.
   x0 = std::max(x0, -150.0), x1 = std::min(x1, 150.0), y0 = std::max(y0, -150.0), y1 = std::min(y1, 150.0);
   x0 -= 10, x1 += 10, y0 -= 10, y1 += 10;
@@ -235,16 +241,18 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   doc.end_group();
 
   doc.begin_group("plans");
+  // The plan wide and first, the branches thin over it: they often lie almost on it.
   for (const auto& p : plans) {
     Pts pts = {{f.px(ex), f.py(ey)}};
     for (const auto& q : *p.points) pts.push_back({f.px(q.x), f.py(q.y)});
-    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 3.0 : 2.0});
+    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 4.0 : 1.5});
   }
   doc.end_group();
 
   doc.end_group();  // scene
 
-  // Legend, top right inside the plot.
+  // Legend inside the plot, in the corner that hides the fewest key points
+  // (top right unless something is under it).
   struct Item {
     std::string label;
     svg::Style style;
@@ -258,7 +266,19 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   if (statics) items.push_back({"static objects", {"#7f5f3f", "#d9c6a5", 1}, true});
   if (lanes) items.push_back({"lane centres and boundaries", {"#9a9a9a", "none", 1, -1, "6 4"}, false});
   if (route) items.push_back({"route lanes", {"#b5e3b5", "none", 6}, false});
-  const double lw = 220, lh = 18.0 * double(items.size()) + 10, lx = f.left + f.width - lw - 8, ly = f.top + 8;
+  const double lw = 220, lh = 18.0 * double(items.size()) + 10;
+  double lx = f.left + f.width - lw - 8, ly = f.top + 8;
+  std::size_t least = SIZE_MAX;
+  for (const auto& [cx, cy] : {std::pair{f.left + f.width - lw - 8, f.top + 8}, std::pair{f.left + 8, f.top + 8},
+                               std::pair{f.left + f.width - lw - 8, f.top + f.height - lh - 8},
+                               std::pair{f.left + 8, f.top + f.height - lh - 8}}) {
+    std::size_t hidden = 0;
+    key_points([&](double x, double y) {
+      const double px = f.px(x), py = f.py(y);
+      hidden += px >= cx && px <= cx + lw && py >= cy && py <= cy + lh;
+    });
+    if (hidden < least) least = hidden, lx = cx, ly = cy;
+  }
   doc.begin_group("legend");
   doc.rect(lx, ly, lw, lh, {"#bbb", "white", 1, 0.92});
   for (std::size_t i = 0; i < items.size(); ++i) {
@@ -426,9 +446,10 @@ int main(int argc, char** argv) {
         curves.push_back({"unguided branch (w = 0)", "#1f77b4", &unguided.ego});
         curves.push_back({"guided branch (w = 1)", "#2ca02c", &guided.ego});
       }
-      const std::string caption = std::string(dfp::arch_name(c.arch)) + " " + c.signature() + ", seed " +
-                                  std::to_string(opt.seed) +
-                                  (a.has("scene") ? ", scene " + a.get("scene") : std::string(", worst-case scene"));
+      const std::string caption = std::string(dfp::arch_name(c.arch)) + " " + c.signature() +
+                                  (a.has("scene") ? ", scene " + a.get("scene") : std::string(", worst-case scene")) +
+                                  (a.has("noise") ? ", noise tape " + std::filesystem::path(a.get("noise")).filename().string()
+                                                  : ", seed " + std::to_string(opt.seed));
       write_plan_svg(a.get("svg"), c, scene, curves, plan.neighbors, caption);
     }
     if (a.has("dump")) {
