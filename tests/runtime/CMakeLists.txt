@@ -1,18 +1,23 @@
 dfp_add_test(test_loader SOURCES test_loader.cpp LIBS dfp)
 dfp_add_test(test_team SOURCES test_team.cpp LIBS dfp)
 dfp_add_test(test_golden SOURCES test_golden.cpp test_determinism.cpp LIBS dfp)
+dfp_test_gen_paths(test_golden)
 dfp_add_test(test_zero_alloc SOURCES test_zero_alloc.cpp LIBS dfp ${CMAKE_DL_LIBS})
 dfp_add_test(test_planner_isa SOURCES test_planner_isa.cpp LIBS dfp)
 dfp_add_test(test_embed_api SOURCES test_embed_api.cpp LIBS dfp)
 # The emulated runs (ctest --preset aarch64, under qemu-user) take two parts
-# of test_golden: the golden cases, and the 1-vs-2-thread determinism case.
+# of test_golden: the golden cases (every scene on the default path, NEON with
+# its generated sets; scene 0 on each path, forced before its planner is built,
+# so a whole scalar plan too), and the 1-vs-2-thread determinism case.
 # Each must report its own number of cases run and passed, so a renamed case
 # cannot leave the filter matching nothing.
 if(CMAKE_CROSSCOMPILING)
-  add_test(NAME test_golden_cases COMMAND test_golden "--test-case=dfp_small:*,dp_small:*")
+  add_test(NAME test_golden_cases COMMAND test_golden
+           "--test-case=dfp_small: every scene matches*,dp_small: every scene matches*,*: scene 0 on every ISA path*")
   add_test(NAME test_golden_threads COMMAND test_golden "--test-case=seeded plans are bit-reproducible*")
   set_tests_properties(test_golden_cases PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +4 \\| +4 passed \\| +0 failed")
   set_tests_properties(test_golden_threads PROPERTIES PASS_REGULAR_EXPRESSION "test cases: +1 \\| +1 passed \\| +0 failed")
 endif()
 # Flow Planner against its golden case (tests/data/fp_small).
 dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)
+dfp_test_gen_paths(test_fp_golden)

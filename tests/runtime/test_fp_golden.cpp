@@ -11,6 +11,7 @@
 
 #include "kernels/kernels.h"
 #include "tests/common/fp_case.h"
+#include "tests/common/gen_paths.h"
 
 using namespace dfp;
 
@@ -59,6 +60,7 @@ TEST_CASE("fp_small: every scene matches the golden encoder, distances, ODE eval
   const Config c = fp_config();
   auto model = fp_model(c);
   Planner planner(model);
+  CHECK(test::is_kernel_path_of(planner.kernel_path(), kernels::active_isa()));  // the best path's set
   test::Golden g("fp_small");
   const NoiseTape tape = fp_tape();
   for (int i = 0; i < 4; ++i) {
@@ -135,7 +137,6 @@ TEST_CASE("fp_small: Euler on the same steps matches the golden trajectories") {
 TEST_CASE("fp_small: every ISA path this CPU has plans within tolerance") {
   const Config c = fp_config();
   auto model = fp_model(c);
-  Planner planner(model);
   test::Golden g("fp_small");
   const NoiseTape tape = fp_tape();
   Scene scene = fp_scene(c, 1);
@@ -145,11 +146,17 @@ TEST_CASE("fp_small: every ISA path this CPU has plans within tolerance") {
     if (!kernels::isa_supported(isa)) continue;
     CAPTURE(std::string(kernels::isa_name(isa)));
     kernels::force_isa(isa);
+    // Built after the path is forced: a planner takes its kernel set (the
+    // path's generated set, else the generic one) at construction.
+    Planner planner(model);
+    CAPTURE(std::string(planner.kernel_path()));
+    CHECK(std::string(planner.isa()) == kernels::isa_name(isa));
+    CHECK(test::is_kernel_path_of(planner.kernel_path(), isa));
     const auto calls = kernels::isa_calls(isa);
     PlanOptions o;
     o.noise = &tape;
     check_plan(planner.plan(scene, o), g, "scene_1/", "traj");
-    CHECK(kernels::isa_calls(isa) > calls);  // the path under test really ran
+    CHECK(kernels::isa_calls(isa) > calls);  // kernels of the path under test ran
   }
   kernels::force_isa(before);
 }

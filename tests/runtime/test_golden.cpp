@@ -8,6 +8,7 @@
 
 #include "kernels/kernels.h"
 #include "tests/common/cases.h"
+#include "tests/common/gen_paths.h"
 
 using namespace dfp;
 
@@ -103,9 +104,14 @@ void check_dp_scene(Planner& planner, const test::Golden& g, int i) {
   CHECK(dn < kTolNorm);
 }
 
-// Runs f on every ISA path this CPU has, checking that the path ran.
+// Runs f(planner) on every ISA path this CPU has, on a planner built after
+// the path was forced: a planner takes its kernel set at construction (the
+// generated set of its model and the active path, else the generic set), so
+// one built before would run another path's blocks. Checks that the planner
+// runs the forced path with that path's set (tests/common/gen_paths.h) and
+// that kernels of the path ran.
 template <class F>
-void on_every_isa(F&& f) {
+void on_every_isa(const std::shared_ptr<const Model>& model, F&& f) {
   const kernels::Isa before = kernels::active_isa();
   for (int k = 0; k < kernels::kIsaCount; ++k) {
     const auto isa = kernels::Isa(k);
@@ -113,9 +119,14 @@ void on_every_isa(F&& f) {
     const std::string isa_str = kernels::isa_name(isa);
     CAPTURE(isa_str);
     kernels::force_isa(isa);
+    Planner planner(model);
+    const std::string kernel_path = planner.kernel_path();
+    CAPTURE(kernel_path);
+    CHECK(std::string(planner.isa()) == isa_str);
+    CHECK(test::is_kernel_path_of(kernel_path, isa));
     const auto calls = kernels::isa_calls(isa);
-    f();
-    CHECK(kernels::isa_calls(isa) > calls);  // the path under test really ran
+    f(planner);
+    CHECK(kernels::isa_calls(isa) > calls);  // kernels of the path under test ran
   }
   kernels::force_isa(before);
 }
@@ -125,31 +136,46 @@ void on_every_isa(F&& f) {
 TEST_CASE("dfp_small: every scene matches the golden tensors and trajectories") {
   auto model = test::load_case("dfp_small");
   Planner planner(model);
+  CHECK(test::is_kernel_path_of(planner.kernel_path(), kernels::active_isa()));  // the best path's set
   test::Golden g("dfp_small");
   for (int i = 0; i < 4; ++i) check_dfp_scene(planner, g, i, true);
 }
 
-TEST_CASE("dfp_small: every scene on every ISA path this CPU has plans within tolerance") {
+// Scene 0 on every path apart from the others: the emulated aarch64 run
+// (tests/runtime/CMakeLists.txt) takes it alone, a whole scalar plan
+// within the budget of qemu.
+TEST_CASE("dfp_small: scene 0 on every ISA path this CPU has plans within tolerance") {
   auto model = test::load_case("dfp_small");
-  Planner planner(model);
   test::Golden g("dfp_small");
-  on_every_isa([&] {
-    for (int i = 0; i < 4; ++i) check_dfp_scene(planner, g, i, false);
+  on_every_isa(model, [&](Planner& planner) { check_dfp_scene(planner, g, 0, false); });
+}
+
+TEST_CASE("dfp_small: scenes 1-3 on every ISA path this CPU has plan within tolerance") {
+  auto model = test::load_case("dfp_small");
+  test::Golden g("dfp_small");
+  on_every_isa(model, [&](Planner& planner) {
+    for (int i = 1; i < 4; ++i) check_dfp_scene(planner, g, i, false);
   });
 }
 
 TEST_CASE("dp_small: every scene matches the golden tensors and predictions") {
   auto model = test::load_case("dp_small");
   Planner planner(model);
+  CHECK(test::is_kernel_path_of(planner.kernel_path(), kernels::active_isa()));  // the best path's set
   test::Golden g("dp_small");
   for (int i = 0; i < 4; ++i) check_dp_scene(planner, g, i);
 }
 
-TEST_CASE("dp_small: every scene on every ISA path this CPU has plans within tolerance") {
+TEST_CASE("dp_small: scene 0 on every ISA path this CPU has plans within tolerance") {
   auto model = test::load_case("dp_small");
-  Planner planner(model);
   test::Golden g("dp_small");
-  on_every_isa([&] {
-    for (int i = 0; i < 4; ++i) check_dp_scene(planner, g, i);
+  on_every_isa(model, [&](Planner& planner) { check_dp_scene(planner, g, 0); });
+}
+
+TEST_CASE("dp_small: scenes 1-3 on every ISA path this CPU has plan within tolerance") {
+  auto model = test::load_case("dp_small");
+  test::Golden g("dp_small");
+  on_every_isa(model, [&](Planner& planner) {
+    for (int i = 1; i < 4; ++i) check_dp_scene(planner, g, i);
   });
 }
