@@ -57,6 +57,11 @@ foreach(line IN LISTS isa_lines)
   elseif(family STREQUAL DFP_ISA_FAMILY)
     set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
     list(APPEND simd_isas ${isa})
+    # Every path dfp-codegen can emit for on this target, generated here or not
+    # (the tests register one entry per such path: tests/codegen/CMakeLists.txt).
+    if(generated STREQUAL "gen")
+      set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_GEN_CAPABLE_ISAS ${isa})
+    endif()
     # The paths dfp-codegen writes kernel sets for (codegen/CMakeLists.txt).
     if(generated STREQUAL "gen" AND (NOT DFP_KERNEL_GEN_PATHS OR isa IN_LIST DFP_KERNEL_GEN_PATHS))
       set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_GEN_ISAS ${isa})

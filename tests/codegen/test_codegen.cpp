@@ -19,6 +19,7 @@
 #include "kernels/reference.h"
 #include "tests/common/cases.h"
 #include "tests/common/fp_case.h"
+#include "tests/codegen/gen_path.h"
 #include "tests/kernels/kernel_test_util.h"
 
 // The sets this build generated, from the generator's own X-macro list.
@@ -37,34 +38,16 @@ using namespace dfp;
 
 namespace {
 
-// Whether this build generated sets for the path (DFP_KERNEL_GEN_PATHS may
-// leave some out: the sanitizer presets generate AVX2 only).
-bool built_for(kernels::Isa isa) {
-  for (const Listed& l : kListed)
-    if (std::string(l.isa) == kernels::isa_name(isa)) return true;
-  return false;
+// The path of this CTest entry (tests/codegen/gen_path.h: skipped where the
+// CPU or the build has none), forced: the generated sets of that path and
+// the generic set on it.
+kernels::Isa forced_path() {
+  const kernels::Isa isa = test::tested_gen_path();
+  kernels::force_isa(isa);
+  return isa;
 }
-
-// The ISA paths the generator emits for (kernels/isa.inc's gen column) that
-// this build generated sets for and this machine runs. DFP_ISA caps them, as
-// in tests/kernels (DFP_ISA=avx2 keeps AVX-512 code out of a valgrind run).
-std::vector<kernels::Isa> generated_paths() {
-  const kernels::Isa listed[] = {
-#define DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated) \
-  DFP_ISA_SIMD_##family(DFP_ISA_GEN_##generated(kernels::Isa::id, ))
-#include "kernels/isa.inc"
-#undef DFP_ISA_PATH
-      kernels::Isa::scalar};  // the end
-  std::vector<kernels::Isa> out;
-  for (kernels::Isa isa : listed)
-    if (isa != kernels::Isa::scalar && kernels::isa_supported(isa) && int(isa) <= kernels::test::isa_cap()) {
-      if (built_for(isa))
-        out.push_back(isa);
-      else
-        MESSAGE("skipped: this build generated no sets for the " << std::string(kernels::isa_name(isa)) << " path (DFP_KERNEL_GEN_PATHS)");
-    }
-  return out;
-}
+// The loops of the cases below run over it: one path per CTest entry.
+std::vector<kernels::Isa> generated_paths() { return {forced_path()}; }
 
 // The odd size the build generates for this suite (codegen/CMakeLists.txt).
 Config odd_config() {
@@ -81,9 +64,9 @@ std::shared_ptr<const Model> random_model(const Config& c, std::uint64_t seed) {
   return Model::from_bytes(bytes.data(), bytes.size(), "random");
 }
 
-// Every kernel set to test for a model: the generic one and the generated
-// one of each ISA path this machine runs; with the default model list the
-// golden and odd sizes must have theirs (no silent pass on the generic set).
+// Every kernel set to test for a model, on the path of this CTest entry
+// (forced): the generic one and the path's generated one, which the golden
+// and odd sizes must have (no silent pass on the generic set).
 struct NamedSet {
   std::string name;
   const blocks::KernelSet* set;
@@ -92,12 +75,8 @@ std::vector<NamedSet> sets_for(const Config& c) {
   std::vector<NamedSet> out{{"generic", &blocks::generic_set()}};
   for (kernels::Isa isa : generated_paths()) {
     const blocks::KernelSet* k = gen::find(c.signature(), kernels::isa_name(isa));
-#if DFP_GEN_DEFAULT_MODELS
     REQUIRE_MESSAGE(k, "no generated kernels for " << c.signature() << " on " << kernels::isa_name(isa));
-#else
-    if (!k) MESSAGE("skipped: no generated kernels for " << c.signature() << " in this build");
-#endif
-    if (k) out.push_back({std::string(k->generator), k});
+    out.push_back({std::string(k->generator), k});
   }
   return out;
 }
@@ -125,9 +104,18 @@ constexpr double kTolGolden = 1e-4;
 
 }  // namespace
 
-TEST_CASE("codegen: the X-macro list and the registry agree") {
+TEST_CASE("codegen: the X-macro list and the registry agree; this path has the golden and odd sizes' sets") {
+  const std::string isa = kernels::isa_name(forced_path());
   const gen::Registry r = gen::registry();
   CHECK(r.count == int(std::size(kListed)));
+  // The floor: the golden sizes (DFP, DP, Flow Planner) and the odd size on
+  // this path, whatever else the build generated.
+  int on_path = 0;
+  for (const Listed& l : kListed) on_path += isa == l.isa;
+  CHECK(on_path >= test::kMinSetsPerPath);
+  for (const Config& c : {test::load_case("dfp_small")->config(), test::load_case("dp_small")->config(),
+                          test::fp_config(), odd_config()})
+    CHECK_MESSAGE(gen::find(c.signature(), isa), "no generated set for " << c.signature() << " on " << isa);
   for (const Listed& l : kListed) {
     const blocks::KernelSet* k = gen::find(l.signature, l.isa);
     REQUIRE_MESSAGE(k, l.signature << " " << l.isa);
@@ -149,7 +137,7 @@ TEST_CASE("codegen: the X-macro list and the registry agree") {
   CHECK((g.dit_block && g.mmdit_block && g.fp_tail));
 }
 
-// Flow Planner's golden case on every generated path this machine has
+// Flow Planner's golden case on the generated path of this CTest entry
 // (forced) and on the generic set: within FLOW_PLANNER.md's 1e-4 of the
 // golden trajectory, the two sets bit for bit, and 1 and 2 threads too.
 TEST_CASE("codegen: Flow Planner's golden case on the generated and the generic path, 1 and 2 threads") {
@@ -161,14 +149,7 @@ TEST_CASE("codegen: Flow Planner's golden case on the generated and the generic 
     CAPTURE(std::string(kernels::isa_name(isa)));
     kernels::force_isa(isa);
     const blocks::KernelSet* set = gen::find(c.signature(), kernels::isa_name(isa));
-#if DFP_GEN_DEFAULT_MODELS
     REQUIRE_MESSAGE(set, "no generated kernels for " << c.signature());
-#else
-    if (!set) {
-      MESSAGE("skipped: no generated kernels for " << c.signature() << " in this build");
-      continue;
-    }
-#endif
     Planner gen(model, opts(KernelPath::generated)), one(model, opts(KernelPath::generated, 1));
     Planner generic(model, opts(KernelPath::generic));
     CHECK(std::string(gen.kernel_path()) == set->generator);
@@ -191,7 +172,7 @@ TEST_CASE("codegen: Flow Planner's golden case on the generated and the generic 
   kernels::force_isa(kernels::best_isa());
 }
 
-// The planner on every generated path this machine has (forced), against
+// The planner on the generated path of this CTest entry (forced), against
 // the golden cases and the generic set.
 TEST_CASE("codegen: golden cases on the generated and the generic path") {
   for (const std::string name : {"dfp_small", "dp_small"}) {

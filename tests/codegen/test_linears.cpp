@@ -1,6 +1,7 @@
 // Every fixed-shape kernel of the generated sets, as each set's blocks call
 // it (KernelSet::linears: the kernels compiled into the set's own unit, with
-// its ISA path's flags), on every ISA path this machine has: against
+// its ISA path's flags), on one ISA path per CTest entry (test_linears_<path>,
+// tests/codegen/gen_path.h): against
 // the fp64 reference (kernels/reference.h) within the GEMM's tolerance, and
 // bit for bit against the run-time-sized kernels::linear on the same path
 // (the same fma chain over k from 0 and the same epilogue, so the generated
@@ -21,6 +22,7 @@
 #include "kernels/reference.h"
 #include "runtime/blocks/blocks.h"
 #include "runtime/generated.h"
+#include "tests/codegen/gen_path.h"
 #include "tests/kernels/kernel_test_util.h"
 
 using namespace dfp;
@@ -171,7 +173,7 @@ constexpr struct {
 #undef DFP_GEN_LINEAR
     {nullptr, -1}};
 
-TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs the fp64 reference and kernels::linear") {
+TEST_CASE("generated kernels: every fixed-shape kernel of the path's generated sets vs the fp64 reference and kernels::linear") {
   struct Path {
     kernels::Isa isa;
     const char* id;
@@ -183,6 +185,7 @@ TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
       {kernels::Isa::scalar, nullptr, 1}};  // the end
+  const kernels::Isa tested = test::tested_gen_path();  // this CTest entry's path, or a skip
   const gen::Registry reg = gen::registry();
   int tested_paths = 0;
   for (const Path& p : paths) {
@@ -194,13 +197,12 @@ TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs
     for (int i = 0; i < reg.count; ++i)
       if (isa == reg.sets[i]->isa) tabled += reg.sets[i]->linear_count;
     CHECK_MESSAGE(listed == tabled, isa << ": gen_linears.inc lists " << listed << " kernels, the sets hold " << tabled);
-    if (!kernels::isa_supported(p.isa) || int(p.isa) > kernels::test::isa_cap()) continue;
-    if (listed == 0) {  // DFP_KERNEL_GEN_PATHS left the path out (the sanitizer presets: AVX2 only)
-      MESSAGE("skipped: this build generated no sets for the " << isa << " path");
-      continue;
-    }
+    if (p.isa != tested) continue;
     CAPTURE(isa);
     REQUIRE(tabled > 0);
+    int sets = 0;
+    for (int i = 0; i < reg.count; ++i) sets += isa == reg.sets[i]->isa;
+    CHECK(sets >= test::kMinSetsPerPath);  // the golden and odd sizes at least
     kernels::force_isa(p.isa);  // kernels::linear, the bits to match, on the same path
     kernels::test::Rng rng(17);
     kernels::test::Mismatches ref_mm, bits;
@@ -220,7 +222,5 @@ TEST_CASE("generated kernels: every fixed-shape kernel of every generated set vs
     ++tested_paths;
   }
   kernels::force_isa(kernels::best_isa());
-  MESSAGE(tested_paths << " ISA paths with generated kernels tested");
-  const bool fma_path = kernels::isa_supported(kernels::Isa::avx2) || kernels::isa_supported(kernels::Isa::neon);
-  CHECK(tested_paths >= (fma_path ? 1 : 0));
+  CHECK(tested_paths == 1);
 }

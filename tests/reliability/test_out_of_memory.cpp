@@ -14,6 +14,7 @@
 
 #include "model/io/readers.h"
 #include "tests/io/io_test_util.h"
+#include "tests/common/skip.h"
 #include "tests/reliability/child.h"
 
 #ifndef DFP_TEST_ASAN
@@ -63,5 +64,5 @@ TEST_CASE("a tensor the reader cannot allocate within its budget is a named erro
   CHECK(e == "oom.pth: tensor 'w': cannot allocate 1073741824 bytes (out of memory)");
 }
 #else
-TEST_CASE("out of memory under ASan") { MESSAGE("skipped: ASan cannot run under RLIMIT_AS"); }
+TEST_CASE("out of memory under ASan") { dfp::test::skip("ASan cannot run under RLIMIT_AS"); }
 #endif

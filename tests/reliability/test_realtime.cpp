@@ -16,9 +16,9 @@
 
 #include "model/io/error.h"
 #include "runtime/realtime.h"
+#include "tests/common/skip.h"
 #include "tests/reliability/child.h"
 
-#ifndef DFP_TEST_ASAN
 namespace {
 
 // Runs lock_memory() in a child whose RLIMIT_MEMLOCK is `limit` bytes (if
@@ -26,6 +26,9 @@ namespace {
 // CAP_IPC_LOCK). Returns the error message, "locked" on success, or
 // "child: ..." when the child could not set itself up.
 std::string lock_in_child(std::optional<rlim_t> limit, bool drop_privileges) {
+#ifdef DFP_TEST_ASAN
+  dfp::test::skip("ASan makes mlockall a no-op");
+#endif
   return dfp::test::in_child([&] {
     std::string msg;
     struct rlimit rl = {limit.value_or(0), limit.value_or(0)};
@@ -50,10 +53,7 @@ std::string lock_in_child(std::optional<rlim_t> limit, bool drop_privileges) {
 
 TEST_CASE("lock_memory without permission: EPERM naming RLIMIT_MEMLOCK") {
   const std::string e = lock_in_child(0, true);
-  if (e.rfind("child: ", 0) == 0) {
-    MESSAGE("skipped: " << e);
-    return;
-  }
+  if (e.rfind("child: ", 0) == 0) dfp::test::skip(e);  // this case's CTest entry (tests/reliability/CMakeLists.txt)
   CAPTURE(e);
   CHECK(e.rfind("lock_memory: mlockall(MCL_CURRENT | MCL_FUTURE) failed: EPERM (", 0) == 0);
   CHECK(e.find("RLIMIT_MEMLOCK is 0 bytes (hard limit 0 bytes) and the process lacks CAP_IPC_LOCK") != std::string::npos);
@@ -62,10 +62,7 @@ TEST_CASE("lock_memory without permission: EPERM naming RLIMIT_MEMLOCK") {
 
 TEST_CASE("lock_memory over the limit: ENOMEM naming RLIMIT_MEMLOCK") {
   const std::string e = lock_in_child(4096, true);
-  if (e.rfind("child: ", 0) == 0) {
-    MESSAGE("skipped: " << e);
-    return;
-  }
+  if (e.rfind("child: ", 0) == 0) dfp::test::skip(e);  // this case's CTest entry (tests/reliability/CMakeLists.txt)
   CAPTURE(e);
   CHECK(e.rfind("lock_memory: mlockall(MCL_CURRENT | MCL_FUTURE) failed: ENOMEM (", 0) == 0);
   CHECK(e.find("the process maps more memory than RLIMIT_MEMLOCK is 4096 bytes (hard limit 4096 bytes) allows") !=
@@ -74,12 +71,7 @@ TEST_CASE("lock_memory over the limit: ENOMEM naming RLIMIT_MEMLOCK") {
 
 TEST_CASE("lock_memory locks where the limit or CAP_IPC_LOCK allows it") {
   const std::string e = lock_in_child(std::nullopt, false);
-  if (e != "locked") {
-    // This machine's limit is too low for the test process: the error must say so.
-    MESSAGE("not locked here: " << e);
-    CHECK(e.find("RLIMIT_MEMLOCK") != std::string::npos);
-  }
+  // Locked, or this machine's limit is too low for the test process and the error says so.
+  CAPTURE(e);
+  CHECK((e == "locked" || e.find("RLIMIT_MEMLOCK") != std::string::npos));
 }
-#else
-TEST_CASE("lock_memory under ASan") { MESSAGE("skipped: ASan makes mlockall a no-op"); }
-#endif
