@@ -6,17 +6,49 @@
 #include <cstring>
 #include <string>
 
-#include "kernels/isa.h"
-#include "runtime/generated.h"
+#include "kernels/kernels.h"
 #include "tests/common/cases.h"
+#include "tests/common/gen_paths.h"
 
 using namespace dfp;
 
 namespace {
 
+// Every output of a plan: the ego's normalised points, its de-normalised
+// points (t, x, y, cos, sin, heading) and every predicted neighbour's (DP).
+std::vector<float> every_point(const Plan& p) {
+  std::vector<float> v = p.ego_norm;
+  auto add = [&](const std::vector<TrajectoryPoint>& traj) {
+    for (const auto& q : traj) v.insert(v.end(), {q.t, q.x, q.y, q.cos_h, q.sin_h, q.heading});
+  };
+  add(p.ego);
+  for (const auto& n : p.neighbors) add(n);
+  return v;
+}
+
 bool same_bits(const Plan& a, const Plan& b) {
-  return a.ego_norm.size() == b.ego_norm.size() &&
-         std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0;
+  const std::vector<float> x = every_point(a), y = every_point(b);
+  return a.neighbors.size() == b.neighbors.size() && x.size() == y.size() &&
+         std::memcmp(x.data(), y.data(), x.size() * sizeof(float)) == 0;
+}
+
+// A plan of the 2-thread planner `two` for which its second member
+// demonstrably ran: the member's slice count (Team::slices_run, counted by
+// the member itself after each slice it ran) rose during that very plan.
+// Slices go to whichever member claims them first, so on a loaded machine
+// the caller may take every slice of one plan: plan again, up to 20 times,
+// each plan compared with `want` (the 1-thread plan) over every point.
+void check_two_threads(Planner& two, const Scene& scene, const PlanOptions& o, const Plan& want) {
+  REQUIRE(two.threads() == 2);
+  Plan got;
+  bool member_ran = false;
+  for (int tries = 0; tries < 20 && !member_ran; ++tries) {
+    const std::uint64_t before = two.slices_run(1);
+    two.plan(scene, o, got);
+    member_ran = two.slices_run(1) > before;
+    CHECK(same_bits(got, want));
+  }
+  CHECK_MESSAGE(member_ran, "the second thread ran no slice of any of 20 plans");
 }
 
 }  // namespace
@@ -25,41 +57,48 @@ TEST_CASE("seeded plans are bit-reproducible across runs and thread counts") {
   for (const char* name : {"dfp_small", "dp_small"}) {
     CAPTURE(name);
     auto model = test::load_case(name);
-    Scene scene = Scene::from_npz(test::data(std::string(name) + "/scene_1.npz"), model->config());
-    PlannerOptions one, two;
-    one.threads = 1;
-    two.threads = 2;
-    Planner p1(model, one), p2(model, two);
-    PlanOptions o;
-    o.seed = 42;
-    Plan a = p2.plan(scene, o);
-    Plan b = p2.plan(scene, o);
-    Plan c = p1.plan(scene, o);
-    CHECK(same_bits(a, b));
-    CHECK(same_bits(a, c));
-    o.seed = 43;
-    Plan d = p2.plan(scene, o);
-    CHECK_FALSE(same_bits(a, d));
+    const Config& c = model->config();
+    Scene scene = Scene::from_npz(test::data(std::string(name) + "/scene_1.npz"), c);
     // The worst case (every slot valid) too: the largest GEMMs split most.
-    Scene worst = Scene::worst_case(model->config());
-    CHECK(same_bits(p1.plan(worst, o), p2.plan(worst, o)));
-    // With both CFG branches, 2 threads on the generated kernels give each
-    // member a whole branch; the generic path splits every op by columns
-    // or heads instead: all three agree.
-    PlannerOptions generic = two;
-    generic.kernels = KernelPath::generic;
-    Planner pg(model, generic);
-    o.cfg_weight = 0.2f;
-    const Plan g2 = pg.plan(scene, o), b1 = p1.plan(scene, o), b2 = p2.plan(scene, o);
-    CHECK(same_bits(g2, b1));
-    CHECK(same_bits(g2, b2));
-    // The 2-thread planner really ran on 2 threads: member 1 took slices.
-    CHECK(p2.slices_run(1) > 0);
-    // dfp_small's generated set ran where this build has one for the active
-    // path (the sanitizer presets generate AVX2 sets only: DFP_KERNEL_GEN_PATHS).
-    if (std::string(name) == "dfp_small" &&
-        gen::find(model->config().signature(), kernels::isa_name(kernels::active_isa())))
-      CHECK(std::string(p2.kernel_path()) != "generic");
+    Scene worst = Scene::worst_case(c);
+    // With both CFG branches (w = 0.2), 2 threads on DFP's generated kernels
+    // give each member a whole branch; the generic set splits every op by
+    // columns or heads instead. Each set's 2-thread plans against its
+    // 1-thread plans, and the two sets against each other.
+    Plan cfg_on[2];
+    const KernelPath paths[2] = {KernelPath::automatic, KernelPath::generic};
+    for (int k = 0; k < 2; ++k) {
+      PlannerOptions one, two;
+      one.threads = 1;
+      two.threads = 2;
+      one.kernels = two.kernels = paths[k];
+      Planner p1(model, one), p2(model, two);
+      const std::string kernel_path = p2.kernel_path();
+      CAPTURE(kernel_path);
+      CHECK(std::string(p1.kernel_path()) == kernel_path);
+      // automatic: the generated set of the active path where this build has
+      // one (the sanitizer presets generate AVX2 sets only), else the generic.
+      if (paths[k] == KernelPath::automatic) CHECK(test::is_kernel_path_of(kernel_path, kernels::active_isa()));
+      else CHECK(kernel_path == "generic");
+      PlanOptions o;
+      o.seed = 42;
+      const Plan a = p1.plan(scene, o);
+      // DP predicts its neighbours too: they are compared with the ego.
+      CHECK(a.neighbors.size() == std::size_t(c.arch == Arch::dp ? c.predicted_neighbor_num : 0));
+      check_two_threads(p2, scene, o, a);
+      if (k == 0) {  // once: the same seed again, the same bits; another seed, another plan
+        CHECK(same_bits(a, p1.plan(scene, o)));
+        PlanOptions other = o;
+        other.seed = 43;
+        CHECK_FALSE(same_bits(a, p1.plan(scene, other)));
+      }
+      o.seed = 43;
+      check_two_threads(p2, worst, o, p1.plan(worst, o));
+      o.cfg_weight = 0.2f;
+      cfg_on[k] = p1.plan(scene, o);
+      check_two_threads(p2, scene, o, cfg_on[k]);
+    }
+    CHECK(same_bits(cfg_on[0], cfg_on[1]));
   }
 }
 
