@@ -17,10 +17,14 @@ inline Config fp_config(OdeMethod method = OdeMethod::midpoint, bool obs_normali
   return c;
 }
 
-inline std::shared_ptr<const Model> fp_model(const Config& c) {
+inline std::vector<std::uint8_t> fp_model_bytes(const Config& c) {
   const auto sd = read_checkpoint(data("fp_small/model.pth"), c);
   const Weights w = weights_from_state_dict(c, sd, "model.pth", nullptr);
-  const auto bytes = build_model_file(c, w, "test");
+  return build_model_file(c, w, "test");
+}
+
+inline std::shared_ptr<const Model> fp_model(const Config& c) {
+  const auto bytes = fp_model_bytes(c);
   return Model::from_bytes(bytes.data(), bytes.size(), "fp_small");
 }
 

@@ -2,7 +2,7 @@ dfp_add_test(test_loader SOURCES test_loader.cpp LIBS dfp)
 dfp_add_test(test_team SOURCES test_team.cpp LIBS dfp)
 dfp_add_test(test_golden SOURCES test_golden.cpp test_determinism.cpp LIBS dfp)
 dfp_test_gen_paths(test_golden)
-dfp_add_test(test_zero_alloc SOURCES test_zero_alloc.cpp LIBS dfp ${CMAKE_DL_LIBS})
+dfp_add_test(test_zero_alloc SOURCES test_zero_alloc.cpp LIBS dfp dfp_fp_config ${CMAKE_DL_LIBS})
 dfp_add_test(test_planner_isa SOURCES test_planner_isa.cpp LIBS dfp)
 dfp_add_test(test_embed_api SOURCES test_embed_api.cpp LIBS dfp)
 # The emulated runs (ctest --preset aarch64, under qemu-user) take two parts

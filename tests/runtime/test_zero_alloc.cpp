@@ -14,7 +14,9 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/dfp.h"
 #include "tests/common/cases.h"
+#include "tests/common/fp_case.h"
 
 #include "examples/embed/count_allocations.h"  // malloc and friends, counted
 
@@ -48,6 +50,19 @@ Counted count(F&& f) {
   return {count_allocations::calls.load(), threads_created.load()};
 }
 
+// The golden case of each architecture: DFP, DP, Flow Planner.
+constexpr const char* kCases[] = {"dfp_small", "dp_small", "fp_small"};
+
+std::vector<std::uint8_t> model_bytes(const std::string& name) {
+  return name == "fp_small" ? test::fp_model_bytes(test::fp_config()) : test::export_case(name);
+}
+std::shared_ptr<const Model> model_of(const std::string& name) {
+  return name == "fp_small" ? test::fp_model(test::fp_config()) : test::load_case(name);
+}
+Scene typical_scene(const std::string& name, const Config& c) {
+  return Scene::from_npz(test::data(name + "/scene_2.npz"), c);
+}
+
 }  // namespace
 
 TEST_CASE("the interposers really count") {
@@ -63,49 +78,54 @@ TEST_CASE("the interposers really count") {
   CHECK(c.threads == 1);
 }
 
-TEST_CASE("plan() allocates nothing and creates no thread after the first plan") {
-  for (const char* name : {"dfp_small", "dp_small"}) {
+TEST_CASE("plan() allocates nothing and creates no thread after the first plan, every architecture, both kernel sets") {
+  for (const std::string name : kCases) {
     CAPTURE(name);
-    auto model = test::load_case(name);
-    Planner planner(model);  // 2 threads, pinned when the CPUs allow
-    Scene worst = Scene::worst_case(model->config());
-    Scene typical = Scene::from_npz(test::data(std::string(name) + "/scene_2.npz"), model->config());
-    PlanOptions o;
-    PhaseTimes prof;
-    o.profile = &prof;
-    Plan plan;
-    planner.plan(worst, o, plan);  // warm-up: the Plan's vectors get their size
-    auto c = count([&] {
-      for (int i = 0; i < 3; ++i) {
-        o.seed = std::uint64_t(i);
-        planner.plan(i % 2 ? typical : worst, o, plan);
-      }
-      o.cfg_weight = 0.0f;  // unguided only
-      planner.plan(worst, o, plan);
-      o.cfg_weight = 1.0f;  // guided only
-      planner.plan(worst, o, plan);
-      o.cfg_weight.reset();
-      o.steps = 5;  // another schedule, within max_steps
-      planner.plan(worst, o, plan);
-      o.steps.reset();
-      planner.encode(typical, o);
-      planner.denoise(o, plan);
-    });
-    CHECK(c.allocs == 0);
-    CHECK(c.threads == 0);
-    CHECK(plan.ego.size() == 80);
+    auto model = model_of(name);
+    for (KernelPath kernels : {KernelPath::automatic, KernelPath::generic}) {
+      PlannerOptions po;  // 2 threads, pinned when the CPUs allow
+      po.kernels = kernels;
+      Planner planner(model, po);
+      CAPTURE(std::string(planner.kernel_path()));
+      Scene worst = Scene::worst_case(model->config());
+      Scene typical = typical_scene(name, model->config());
+      PlanOptions o;
+      PhaseTimes prof;
+      o.profile = &prof;
+      Plan plan;
+      planner.plan(worst, o, plan);  // warm-up: the Plan's vectors get their size
+      auto c = count([&] {
+        for (int i = 0; i < 3; ++i) {
+          o.seed = std::uint64_t(i);
+          planner.plan(i % 2 ? typical : worst, o, plan);
+        }
+        o.cfg_weight = 0.0f;  // DFP: unguided only
+        planner.plan(worst, o, plan);
+        o.cfg_weight = 1.0f;  // guided (Flow Planner: conditional) only
+        planner.plan(worst, o, plan);
+        o.cfg_weight.reset();
+        o.steps = 5;  // another schedule, within max_steps
+        planner.plan(worst, o, plan);
+        o.steps.reset();
+        planner.encode(typical, o);
+        planner.denoise(o, plan);
+      });
+      CHECK(c.allocs == 0);
+      CHECK(c.threads == 0);
+      CHECK(plan.ego.size() == 80);
+    }
   }
 }
 
-TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate nothing") {
-  for (const char* name : {"dfp_small", "dp_small"}) {
+TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate nothing, every architecture") {
+  for (const std::string name : kCases) {
     CAPTURE(name);
-    auto model = test::load_case(name);
+    auto model = model_of(name);
     const Config& c = model->config();
     // Two sources the loop alternates between, as perception would refresh
     // the arrays: the worst case and a golden scene, perturbed per cycle.
     const Scene worst = Scene::worst_case(c);
-    const Scene typical = Scene::from_npz(test::data(std::string(name) + "/scene_2.npz"), c);
+    const Scene typical = typical_scene(name, c);
     std::vector<std::vector<float>> buffers;
     for (const auto& k : observation_keys(c.arch)) buffers.push_back(worst.find(k.key)->data);
     Scene live(c);  // storage for every key, sized from the model
@@ -118,7 +138,9 @@ TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate not
         const SceneArray& a = *from.find(k.key);
         std::vector<float>& buf = buffers[i++];
         std::copy(a.data.begin(), a.data.end(), buf.begin());
-        if (std::string_view(k.key) == "ego_current_state") buf[0] += 0.01f * float(cycle);  // the ego moves
+        // The ego moves, and so does the first lane point (Flow Planner reads no ego position).
+        if (std::string_view(k.key) == "ego_current_state" || std::string_view(k.key) == "lanes")
+          buf[0] += 0.01f * float(cycle);
         live.set(k.key, buf.data(), buf.size(), a.shape.data(), a.shape.size());
       }
     };
@@ -133,10 +155,84 @@ TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate not
     });
     CHECK(counted.allocs == 0);
     CHECK(counted.threads == 0);
-    // The scene really changed: the last plan (worst case, the ego moved) differs from the first.
+    // The scene really changed: the last plan (worst case, moved) differs from the first.
     CHECK(plan.ego.size() == first.ego.size());
     CHECK(plan.ego_norm != first.ego_norm);
     // A sized scene's key counts as missing until it is set.
-    CHECK_THROWS_WITH_AS(planner.plan(Scene(c)), "scene: missing key 'ego_current_state' (expected shape [10])", Error);
+    const std::string missing = c.arch == Arch::fp ? "scene: missing key 'neighbor_agents_past' (expected shape [16, 21, 11])"
+                                                   : "scene: missing key 'ego_current_state' (expected shape [10])";
+    CHECK_THROWS_WITH_AS(planner.plan(Scene(c)), missing.c_str(), Error);
+  }
+}
+
+// The C API (runtime/dfp.h) as a C embedder runs its cycle: dfp_scene_set
+// for every key from the application's own arrays, dfp_plan into its own
+// points, DP's neighbours, the phase timings, and encode + denoise.
+TEST_CASE("through the C API: dfp_scene_set, dfp_plan and dfp_encode/dfp_denoise allocate nothing, every architecture") {
+  for (const std::string name : kCases) {
+    CAPTURE(name);
+    const std::vector<std::uint8_t> bytes = model_bytes(name);
+    char err[256] = "";
+    dfp_model* m = dfp_model_load_bytes(bytes.data(), bytes.size(), name.c_str(), err, sizeof err);
+    REQUIRE_MESSAGE(m, err);
+    dfp_planner* p = dfp_planner_new(m, dfp_planner_default_params(), err, sizeof err);
+    REQUIRE_MESSAGE(p, err);
+    dfp_scene* live = dfp_scene_new_for_model(m, err, sizeof err);
+    REQUIRE_MESSAGE(live, err);
+    // The application's arrays: the worst case and a golden scene.
+    auto cpp = Model::from_bytes(bytes.data(), bytes.size(), name);
+    const Config& c = cpp->config();
+    const Scene sources[2] = {Scene::worst_case(c), typical_scene(name, c)};
+    const int keys = dfp_scene_key_count(m);
+    REQUIRE(keys == int(observation_keys(c.arch).size()));
+    std::vector<std::vector<float>> data[2];
+    std::vector<std::vector<std::int64_t>> shapes;
+    for (int i = 0; i < keys; ++i) {
+      const SceneArray& a = *sources[0].find(dfp_scene_key(m, i));
+      shapes.emplace_back(a.shape.begin(), a.shape.end());
+      for (int s = 0; s < 2; ++s) data[s].push_back(sources[s].find(dfp_scene_key(m, i))->data);
+    }
+    const int F = dfp_model_future_len(m), neighbors = dfp_model_neighbors(m);
+    CHECK(neighbors == (c.arch == Arch::dp ? c.predicted_neighbor_num : 0));
+    const std::size_t points = std::size_t(F);
+    std::vector<dfp_point> traj(points), first(points), neighbor(points);
+    dfp_plan_params pp = dfp_plan_default_params(m);
+    // Every result of the counted cycles, checked after counting (a check may allocate).
+    constexpr int kCycles = 6;
+    int rc[kCycles][4] = {};
+    auto cycle = [&](int k) {
+      int* r = rc[k];
+      const int s = k % 2;
+      for (int i = 0; i < keys; ++i)
+        r[0] |= dfp_scene_set(live, dfp_scene_key(m, i), data[s][std::size_t(i)].data(), shapes[std::size_t(i)].data(),
+                              int(shapes[std::size_t(i)].size()), err, sizeof err);
+      pp.seed = std::uint64_t(k);
+      r[1] = dfp_plan(p, live, &pp, traj.data(), F, err, sizeof err);
+      for (int i = 0; i < neighbors; ++i)
+        r[2] |= dfp_neighbor_trajectory(p, i, neighbor.data(), F) == F ? 0 : 1;
+      volatile double ms = 0;
+      for (int i = 0; i < dfp_phase_count(); ++i) ms = ms + dfp_planner_phase_ms(p, i);
+      r[3] = dfp_encode(p, live, err, sizeof err) | (dfp_denoise(p, &pp, traj.data(), F, err, sizeof err) == F ? 0 : 1);
+    };
+    cycle(0);  // warm-up
+    REQUIRE_MESSAGE(rc[0][1] == F, err);
+    first = traj;
+    const Counted counted = count([&] {
+      for (int k = 1; k < kCycles; ++k) cycle(k);
+    });
+    CHECK(counted.allocs == 0);
+    CHECK(counted.threads == 0);
+    for (int k = 0; k < kCycles; ++k) {
+      CAPTURE(k);
+      CHECK(rc[k][0] == 0);
+      CHECK(rc[k][1] == F);
+      CHECK(rc[k][2] == 0);
+      CHECK(rc[k][3] == 0);
+    }
+    // The scenes and seeds changed the plan: the last (the golden scene) is not the first (the worst case).
+    CHECK(std::memcmp(first.data(), traj.data(), traj.size() * sizeof(dfp_point)) != 0);
+    dfp_scene_free(live);
+    dfp_planner_free(p);
+    dfp_model_free(m);
   }
 }
