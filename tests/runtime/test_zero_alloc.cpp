@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <string_view>
 #include <thread>
 #include <vector>
@@ -53,11 +54,16 @@ Counted count(F&& f) {
 // The golden case of each architecture: DFP, DP, Flow Planner.
 constexpr const char* kCases[] = {"dfp_small", "dp_small", "fp_small"};
 
-std::vector<std::uint8_t> model_bytes(const std::string& name) {
-  return name == "fp_small" ? test::fp_model_bytes(test::fp_config()) : test::export_case(name);
+// Its model file, exported once.
+const std::vector<std::uint8_t>& model_bytes(const std::string& name) {
+  static std::map<std::string, std::vector<std::uint8_t>> cache;
+  auto& b = cache[name];
+  if (b.empty()) b = name == "fp_small" ? test::fp_model_bytes(test::fp_config()) : test::export_case(name);
+  return b;
 }
 std::shared_ptr<const Model> model_of(const std::string& name) {
-  return name == "fp_small" ? test::fp_model(test::fp_config()) : test::load_case(name);
+  const auto& b = model_bytes(name);
+  return Model::from_bytes(b.data(), b.size(), name);
 }
 Scene typical_scene(const std::string& name, const Config& c) {
   return Scene::from_npz(test::data(name + "/scene_2.npz"), c);
