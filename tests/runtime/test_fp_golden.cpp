@@ -152,11 +152,14 @@ TEST_CASE("fp_small: every ISA path this CPU has plans within tolerance") {
     CAPTURE(std::string(planner.kernel_path()));
     CHECK(std::string(planner.isa()) == kernels::isa_name(isa));
     CHECK(test::is_kernel_path_of(planner.kernel_path(), isa));
-    const auto calls = kernels::isa_calls(isa);
+    std::uint64_t calls[kernels::kIsaCount];
+    for (int j = 0; j < kernels::kIsaCount; ++j) calls[j] = kernels::isa_calls(kernels::Isa(j));
     PlanOptions o;
     o.noise = &tape;
     check_plan(planner.plan(scene, o), g, "scene_1/", "traj");
-    CHECK(kernels::isa_calls(isa) > calls);  // kernels of the path under test ran
+    CHECK(kernels::isa_calls(isa) > calls[i]);  // kernels of the path under test ran, on no other path
+    for (int j = 0; j < kernels::kIsaCount; ++j)
+      if (j != i) CHECK_MESSAGE(kernels::isa_calls(kernels::Isa(j)) == calls[j], "a kernel ran on " << kernels::isa_name(kernels::Isa(j)));
   }
   kernels::force_isa(before);
 }

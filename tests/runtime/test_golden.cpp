@@ -108,8 +108,9 @@ void check_dp_scene(Planner& planner, const test::Golden& g, int i) {
 // the path was forced: a planner takes its kernel set at construction (the
 // generated set of its model and the active path, else the generic set), so
 // one built before would run another path's blocks. Checks that the planner
-// runs the forced path with that path's set (tests/common/gen_paths.h) and
-// that kernels of the path ran.
+// runs the forced path with that path's set (tests/common/gen_paths.h), that
+// kernels of the path ran and that no dispatched kernel ran on another path
+// (on the generic set, scalar included, every kernel of the plan is dispatched).
 template <class F>
 void on_every_isa(const std::shared_ptr<const Model>& model, F&& f) {
   const kernels::Isa before = kernels::active_isa();
@@ -124,9 +125,12 @@ void on_every_isa(const std::shared_ptr<const Model>& model, F&& f) {
     CAPTURE(kernel_path);
     CHECK(std::string(planner.isa()) == isa_str);
     CHECK(test::is_kernel_path_of(kernel_path, isa));
-    const auto calls = kernels::isa_calls(isa);
+    std::uint64_t calls[kernels::kIsaCount];
+    for (int j = 0; j < kernels::kIsaCount; ++j) calls[j] = kernels::isa_calls(kernels::Isa(j));
     f(planner);
-    CHECK(kernels::isa_calls(isa) > calls);  // kernels of the path under test ran
+    CHECK(kernels::isa_calls(isa) > calls[k]);  // kernels of the path under test ran
+    for (int j = 0; j < kernels::kIsaCount; ++j)
+      if (j != k) CHECK_MESSAGE(kernels::isa_calls(kernels::Isa(j)) == calls[j], "a kernel ran on " << kernels::isa_name(kernels::Isa(j)));
   }
   kernels::force_isa(before);
 }
