@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "kernels/kernels.h"
+#include "tests/common/determinism.h"
 #include "tests/common/fp_case.h"
 #include "tests/common/gen_paths.h"
 
@@ -185,7 +186,7 @@ TEST_CASE("fp_small: the raw-observation switch runs the encoder on the values a
   CHECK(test::max_abs_diff(a.ego_norm, std::vector<double>(n.ego_norm.begin(), n.ego_norm.end())) > 1e-2);
 }
 
-TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second thread ran), cached as recomputed") {
+TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second thread ran), both kernel sets, cached as recomputed") {
   const Config c = fp_config();
   auto model = fp_model(c);
   Scene scene = fp_scene(c, 0);
@@ -200,20 +201,21 @@ TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second
   pr.recompute = true;
   Planner one(model, p1), two(model, p2), re(model, pr);
   const Plan a = one.plan(scene, o);
-  // A loaded machine's caller may claim every slice of a plan: plan until
-  // the second member has run some.
-  const std::uint64_t before = two.slices_run(1);
-  Plan b = two.plan(scene, o);
-  for (int tries = 0; tries < 20 && two.slices_run(1) == before; ++tries) b = two.plan(scene, o);
-  CHECK(two.slices_run(1) > before);
-  const Plan r = re.plan(scene, o);
   REQUIRE(a.ego_norm.size() == 320);
-  CHECK(std::memcmp(a.ego_norm.data(), b.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
-  CHECK(std::memcmp(a.ego_norm.data(), r.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+  // Every point of 2-thread plans the second member ran slices of, on the
+  // automatic set (generated where the build has one) and on the generic set.
+  test::check_two_threads(two, scene, o, a);
+  PlannerOptions g1 = p1, g2 = p2;
+  g1.kernels = g2.kernels = KernelPath::generic;
+  Planner one_generic(model, g1), two_generic(model, g2);
+  CHECK(std::string(two_generic.kernel_path()) == "generic");
+  const Plan ag = one_generic.plan(scene, o);
+  CHECK(test::same_bits(a, ag));
+  test::check_two_threads(two_generic, scene, o, ag);
+  CHECK(test::same_bits(a, re.plan(scene, o)));
   // Another seed, another plan; the same seed twice, the same plan.
   PlanOptions o2 = o;
   o2.seed = 99;
   CHECK(test::max_abs_diff(one.plan(scene, o2).ego_norm, std::vector<double>(a.ego_norm.begin(), a.ego_norm.end())) > 1e-3);
-  const Plan again = one.plan(scene, o);
-  CHECK(std::memcmp(a.ego_norm.data(), again.ego_norm.data(), a.ego_norm.size() * sizeof(float)) == 0);
+  CHECK(test::same_bits(a, one.plan(scene, o)));
 }
