@@ -25,3 +25,5 @@ target_compile_definitions(test_demo PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}
 # Flow Planner against its golden case (tests/data/fp_small).
 dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)
 dfp_test_gen_paths(test_fp_golden)
+# plan_flops against the kernels' counted multiply-adds.
+dfp_add_test(test_flops SOURCES test_flops.cpp LIBS dfp dfp_fp_config)
