@@ -34,15 +34,30 @@ if(DFP_KERNEL_DEFAULT_SIZES)
        "sizes=arch=dp"                                # the default DP size
        "sizes=arch=fp")                               # Flow Planner's published size
 endif()
-list(APPEND models
-    "args=${golden}/dfp_small/args.json"              # the golden cases
-    "args=${golden}/dp_small/args.json"
-    "config=${golden}/fp_small/config.yaml"
-    # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
-    "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
+# DFP_KERNEL_TEST_SIZES OFF leaves out the golden and odd sizes too: a build
+# without the tests (the main job, tools/setup/main.sh, which names the models
+# it plans in DFP_KERNEL_MODELS).
+option(DFP_KERNEL_TEST_SIZES "Generate kernels for the golden and odd sizes the tests need" ON)
+if(DFP_BUILD_TESTS AND NOT DFP_KERNEL_TEST_SIZES)
+  message(FATAL_ERROR "DFP_KERNEL_TEST_SIZES=OFF needs DFP_BUILD_TESTS=OFF: the tests run the golden and odd sizes' "
+                      "generated sets")
+endif()
+if(DFP_KERNEL_TEST_SIZES)
+  list(APPEND models
+       "args=${golden}/dfp_small/args.json"           # the golden cases
+       "args=${golden}/dp_small/args.json"
+       "config=${golden}/fp_small/config.yaml"
+       # The tests' odd size (tests/codegen: D 160, 5 heads, depth 2, 48 lanes).
+       "sizes=arch=dfp,hidden_dim=160,num_heads=5,encoder_depth=2,decoder_depth=2,lane_num=48")
+endif()
 set(default_models ON)
 if(DEFINED DFP_KERNEL_MODELS)
   list(APPEND models ${DFP_KERNEL_MODELS})
+endif()
+if(NOT models)  # every list switched off and none named
+  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/generated_none.cpp")
+  set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
+  return()
 endif()
 # The ISA paths the generator emits for: those of kernels/isa.inc marked gen
 # that this target builds (kernels/CMakeLists.txt; the others run the generic set).
