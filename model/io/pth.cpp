@@ -19,6 +19,7 @@
 // numel) to a storage reference; BUILD is accepted only to attach
 // {'_metadata': ...} to an OrderedDict, and ignored.
 #include <cstring>
+#include <memory>
 #include <new>
 #include <unordered_map>
 
@@ -41,9 +42,22 @@ constexpr std::size_t kMaxObjects = 1u << 20;
 // checkpoint). Without it, a few opcodes repeated (BINGET of one long key +
 // SETITEM into fresh dicts, APPEND of one value) grow containers and key
 // copies without creating values.
+// Strings are shared, never copied (a memoised 1 MiB key given to 4096
+// BINPERSIDs took 4 GiB as copies): what the values take is what the input
+// materialises, plus the containers' growth.
 constexpr std::size_t kMemoryPerByte = 128;
 constexpr std::size_t kMemoryFloor = std::size_t(1) << 20;
 constexpr std::size_t kMaxMemory = std::size_t(512) << 20;
+// Work: the bytes opcodes touch beyond a fixed amount each (hashing a dict
+// key, copying an argument tuple), bounded by the pickle's size like its
+// memory (the opcodes themselves are at most its bytes). Without it, SETITEM
+// of one memoised 1 MiB key 100,000 times hashed 100 GB (> 30 s) while
+// allocating nothing. The golden checkpoints touch 0.6 bytes per pickle
+// byte; the most any input may touch is 4 GiB, about a second of memory
+// traffic.
+constexpr std::size_t kWorkPerByte = 64;
+constexpr std::size_t kWorkFloor = std::size_t(16) << 20;
+constexpr std::size_t kMaxWork = std::size_t(4) << 30;
 
 enum class Kind : std::uint8_t { none, boolean, integer, real, str, bytes, list, tuple, dict, global, storage, tensor };
 
@@ -72,6 +86,10 @@ std::string a_kind(Kind k) {
 
 enum class Global : std::uint8_t { ordered_dict, rebuild_tensor_v2, storage_type };
 
+// A string of the pickle, shared by every value that holds it (a storage
+// refers to its persistent id's key): never copied.
+using Str = std::shared_ptr<const std::string>;
+
 // One value of the tree. Containers refer to their elements by index into
 // the machine's arena, so no recursion is ever needed to build, share or
 // destroy values, and cycles (possible through the memo) are harmless.
@@ -81,9 +99,14 @@ struct Value {
   int depth = 1;            // container nesting
   std::int64_t i = 0;       // integer / bool; storage: numel; tensor: offset
   double f = 0;             // real
-  std::string s;            // str / bytes / global name / storage key
+  Str s;                    // str / bytes / global name / storage key
   std::vector<int> items;   // list/tuple elements; dict: k0, v0, k1, v1, ...; tensor: [storage]
   std::vector<std::int64_t> dims;  // tensor: size..., stride...
+
+  const std::string& str() const {
+    static const std::string empty;
+    return s ? *s : empty;
+  }
 };
 
 struct StorageType {
@@ -109,7 +132,9 @@ std::string hex2(unsigned v) {
 class Machine {
  public:
   Machine(const std::uint8_t* p, std::size_t n, std::string where)
-      : p_(p), n_(n), where_(std::move(where)), max_memory_(std::min(kMaxMemory, kMemoryFloor + kMemoryPerByte * n)) {
+      : p_(p), n_(n), where_(std::move(where)),
+        max_memory_(std::min(kMaxMemory, kMemoryFloor + kMemoryPerByte * n)),
+        max_work_(std::min(kMaxWork, kWorkFloor + kWorkPerByte * n)) {
     // Shared constants: None, False, True.
     add(Kind::none);
     add(Kind::boolean).i = 0;
@@ -125,7 +150,7 @@ class Machine {
     const Value& d = at(dict);
     for (std::size_t k = 0; k + 1 < d.items.size(); k += 2) {
       const Value& kv = at(d.items[k]);
-      if (kv.kind == Kind::str && kv.s == key) return d.items[k + 1];
+      if (kv.kind == Kind::str && kv.str() == key) return d.items[k + 1];
     }
     return -1;
   }
@@ -135,18 +160,31 @@ class Machine {
     throw Error(where_ + ": " + msg + " at byte " + std::to_string(op_pos_) + tail);
   }
 
-  // Every allocation that grows with the input is counted here.
-  void spend(std::size_t bytes) {
+  // Every allocation that grows with the input is counted here, before it
+  // is made: `bytes` for `what`.
+  void spend(std::size_t bytes, const char* what) {
     if (bytes > max_memory_ - memory_)
-      fail("the pickle's values need more than " + std::to_string(max_memory_) + " bytes (" +
-           std::to_string(kMemoryPerByte) + " per byte of its " + std::to_string(n_) + ")");
+      fail("the pickle's values need more than " + std::to_string(max_memory_) + " bytes (1 MiB + " +
+           std::to_string(kMemoryPerByte) + " per byte of its " + std::to_string(n_) + ", at most " +
+           std::to_string(kMaxMemory) + "): " + what + " of " + std::to_string(bytes) + " bytes with " +
+           std::to_string(memory_) + " spent");
     memory_ += bytes;
+  }
+  // Every opcode's work beyond a fixed amount is counted here, before it is
+  // done: `bytes` touched by `op` for `what`.
+  void work(std::size_t bytes, const char* op, const char* what) {
+    if (bytes > max_work_ - work_)
+      fail(std::string(op) + ": " + what + " of " + std::to_string(bytes) +
+           " bytes would exceed the pickle's work budget of " + std::to_string(max_work_) +
+           " bytes touched (16 MiB + " + std::to_string(kWorkPerByte) + " per byte of its " + std::to_string(n_) +
+           ", at most " + std::to_string(kMaxWork) + "; " + std::to_string(work_) + " touched by then)");
+    work_ += bytes;
   }
   Value& add(Kind k) {
     if (vals_.size() >= kMaxObjects)
       throw Error(where_ + ": more than " + std::to_string(kMaxObjects) + " objects at byte " +
                   std::to_string(op_pos_));
-    spend(sizeof(Value));
+    spend(sizeof(Value), "a value");
     vals_.emplace_back();
     vals_.back().kind = k;
     return vals_.back();
@@ -224,7 +262,7 @@ class Machine {
     int d = 1;
     for (int it : items) d = std::max(d, at(it).depth + 1);
     check_depth(d);
-    spend(items.size() * sizeof(int));
+    spend(items.size() * sizeof(int), "a tuple's items");
     const int t = new_value(Kind::tuple);
     val(t).items = std::move(items);
     val(t).depth = d;
@@ -236,12 +274,15 @@ class Machine {
     if (d > at(container).depth) val(container).depth = d;
   }
 
-  // Hashable key of a dict key value.
+  // Hashable key of a dict key value. A str or bytes key is copied and
+  // hashed on every SETITEM: its bytes are work.
   std::string key_of(int k, const char* op) {
     const Value& v = at(k);
     switch (v.kind) {
-      case Kind::str: return std::string(1, 's').append(v.s);
-      case Kind::bytes: return std::string(1, 'b').append(v.s);
+      case Kind::str:
+      case Kind::bytes:
+        work(v.str().size(), op, "hashing a dict key");
+        return std::string(1, v.kind == Kind::str ? 's' : 'b').append(v.str());
       case Kind::integer:
       case Kind::boolean: return std::string(1, 'i').append(std::to_string(v.i));
       case Kind::none: return std::string(1, 'n');
@@ -258,7 +299,7 @@ class Machine {
     if (it != index.end()) {
       val(dict).items[it->second + 1] = v;
     } else {
-      spend(hk.size() + 64 + 2 * sizeof(int));  // the index node and the two items
+      spend(hk.size() + 64 + 2 * sizeof(int), "a dict entry");  // the index node and the two items
       index.emplace(std::move(hk), at(dict).items.size());
       val(dict).items.push_back(k);
       val(dict).items.push_back(v);
@@ -268,7 +309,7 @@ class Machine {
     if (at(list).kind != Kind::list)
       fail(std::string(op) + " on " + a_kind(at(list).kind) + ", expected a list");
     grow_depth(list, v);
-    spend(sizeof(int));
+    spend(sizeof(int), "a list item");
     val(list).items.push_back(v);
   }
 
@@ -276,7 +317,7 @@ class Machine {
     if (stack_.empty()) fail("stack underflow in memo put");
     if (!memo_.count(idx)) {
       if (memo_.size() >= kMaxObjects) fail("more than " + std::to_string(kMaxObjects) + " memo entries");
-      spend(48);  // a hash node
+      spend(48, "a memo entry");  // a hash node
     }
     memo_[idx] = stack_.back();
   }
@@ -300,6 +341,9 @@ class Machine {
     const Value& x = at(v);
     if (x.kind != Kind::tuple && x.kind != Kind::list)
       fail(std::string("_rebuild_tensor_v2: ") + what + " is " + a_kind(x.kind) + ", expected a tuple of ints");
+    // The tensor keeps the ints (a memoised tuple of 250k ints given to
+    // every tensor is 2 MB per tensor): paid for before they are copied.
+    spend(x.items.size() * sizeof(std::int64_t), std::strcmp(what, "size") == 0 ? "a tensor's size" : "a tensor's stride");
     std::vector<std::int64_t> out;
     for (int e : x.items) out.push_back(int_arg(e, what));
     return out;
@@ -311,6 +355,7 @@ class Machine {
   std::size_t pos_ = 0;
   std::size_t op_pos_ = 0;
   std::size_t max_memory_, memory_ = 0;
+  std::size_t max_work_, work_ = 0;
   std::vector<Value> vals_;
   std::vector<int> stack_;
   std::vector<std::size_t> marks_;
@@ -320,9 +365,9 @@ class Machine {
 
 int Machine::do_global(const std::string& module, const std::string& name) {
   const std::string full = module + "." + name;
-  spend(full.size());
+  spend(full.size(), "a global's name");
   const int g = new_value(Kind::global);
-  val(g).s = full;
+  val(g).s = std::make_shared<const std::string>(full);
   if (module == "collections" && name == "OrderedDict") {
     val(g).tag = static_cast<std::uint8_t>(Global::ordered_dict);
     return g;
@@ -350,6 +395,7 @@ int Machine::do_reduce(int callable, int args, const char* op) {
   const Value& c = at(callable);
   if (c.kind != Kind::global) fail(std::string(op) + ": cannot call " + a_kind(c.kind));
   if (at(args).kind != Kind::tuple) fail(std::string(op) + ": arguments are " + a_kind(at(args).kind) + ", expected a tuple");
+  work(at(args).items.size() * sizeof(int), op, "copying an argument tuple");
   const std::vector<int> a = at(args).items;
   switch (static_cast<Global>(c.tag)) {
     case Global::ordered_dict: {
@@ -384,7 +430,7 @@ int Machine::do_reduce(int callable, int args, const char* op) {
     }
     case Global::storage_type: break;
   }
-  fail(std::string(op) + ": cannot call " + detail::quote(c.s));
+  fail(std::string(op) + ": cannot call " + detail::quote(c.str()));
 }
 
 int Machine::do_persid(int pid) {
@@ -396,14 +442,16 @@ int Machine::do_persid(int pid) {
   const Value& key = at(t.items[2]);
   const Value& loc = at(t.items[3]);
   const Value& numel = at(t.items[4]);
-  if (tag.kind != Kind::str || tag.s != "storage") fail("persistent id tag is not 'storage'");
+  if (tag.kind != Kind::str || tag.str() != "storage") fail("persistent id tag is not 'storage'");
   if (type.kind != Kind::global || type.tag != static_cast<std::uint8_t>(Global::storage_type))
     fail("persistent id storage type is not a torch.*Storage");
   if (key.kind != Kind::str) fail(std::string("persistent id key is ") + a_kind(key.kind) + ", expected a str");
   if (loc.kind != Kind::str) fail(std::string("persistent id location is ") + a_kind(loc.kind) + ", expected a str");
   if (numel.kind != Kind::integer || numel.i < 0) fail("persistent id numel is not a non-negative int");
   const auto dtype = static_cast<std::uint8_t>(type.i);
-  const std::string k = key.s;
+  // The key is shared, not copied: a memoised 1 MiB key given to 4096
+  // persistent ids took 4 GiB as copies.
+  const Str k = key.s;
   const std::int64_t n = numel.i;
   const int s = new_value(Kind::storage);
   val(s).tag = dtype;
@@ -419,7 +467,10 @@ void Machine::do_build(int obj, int state) {
     bool only_metadata = true;
     for (std::size_t k = 0; k < st.items.size(); k += 2) {
       const Value& kv = at(st.items[k]);
-      if (kv.kind != Kind::str || kv.s != "_metadata") only_metadata = false;
+      if (kv.kind != Kind::str || kv.str() != "_metadata") {
+        only_metadata = false;  // and no more work on a memoised state of many items
+        break;
+      }
     }
     if (only_metadata) return;  // OrderedDict._metadata of a state dict: ignored
   }
@@ -497,9 +548,9 @@ int Machine::run() {
         const char* nm = op == 'X' ? "BINUNICODE" : op == 0x8c ? "SHORT_BINUNICODE" : op == 'B' ? "BINBYTES" : "SHORT_BINBYTES";
         const std::size_t len = static_cast<std::size_t>(le(shrt ? 1 : 4, nm));
         const std::uint8_t* q = take(len, nm);
-        spend(len);
+        spend(len, "a string");
         const int x = new_value(op == 'X' || op == 0x8c ? Kind::str : Kind::bytes);
-        val(x).s.assign(reinterpret_cast<const char*>(q), len);
+        val(x).s = std::make_shared<const std::string>(reinterpret_cast<const char*>(q), len);
         push(x);
         break;
       }
@@ -666,13 +717,14 @@ TensorMap read_pth_in(const std::uint8_t* data, std::size_t size, const std::str
   }
 
   std::unordered_map<std::string, std::vector<std::uint8_t>> storages;
+  std::unordered_map<const std::string*, const std::vector<std::uint8_t>*> by_string;
   TensorMap out;
   const Value& d = m.at(sd);
   for (std::size_t k = 0; k + 1 < d.items.size(); k += 2) {
     const Value& kv = m.at(d.items[k]);
     const Value& tv = m.at(d.items[k + 1]);
     if (kv.kind != Kind::str || tv.kind != Kind::tensor) continue;
-    const std::string& key = kv.s;
+    const std::string& key = kv.str();
     const Value& sv = m.at(tv.items[0]);
     const auto dtype = static_cast<DType>(sv.tag);
     const std::size_t es = dtype_size(dtype);
@@ -687,28 +739,42 @@ TensorMap read_pth_in(const std::uint8_t* data, std::size_t size, const std::str
       throw Error(tname + ": invalid view (offset " + std::to_string(tv.i) + ", size " + shape_str(shape) +
                   ", stride " + shape_str(stride) + ")");
 
-    const std::string entry = ar.root + "data/" + sv.s;
-    auto it = storages.find(sv.s);
-    if (it == storages.end()) {
-      const long idx = zip.find(entry);
-      if (idx < 0) throw Error(tname + ": storage entry '" + entry + "' is not in the archive");
-      // torch.save writes numel x dtype bytes: never inflate more.
-      const std::uint64_t recorded = zip.entry_size(static_cast<std::size_t>(idx));
-      if (recorded != static_cast<std::uint64_t>(storage_bytes))
-        throw Error(tname + ": storage '" + entry + "' holds " + std::to_string(recorded) + " bytes, expected " +
-                    std::to_string(storage_bytes) + " (" + std::to_string(sv.i) + " x " + dtype_name(dtype) + ")");
-      it = storages.emplace(sv.s, zip.read(static_cast<std::size_t>(idx), &budget)).first;
+    const std::string& skey = sv.str();
+    auto entry = [&] { return ar.root + "data/" + skey; };
+    // By the key's shared string first: a storage shared by many tensors
+    // (one memoised persistent id) costs no hashing of its key per tensor.
+    const std::vector<std::uint8_t>* st = nullptr;
+    if (auto seen = by_string.find(&skey); seen != by_string.end()) {
+      st = seen->second;
+    } else {
+      auto it = storages.find(skey);
+      if (it == storages.end()) {
+        const long idx = zip.find(entry());
+        if (idx < 0) throw Error(tname + ": storage entry '" + entry() + "' is not in the archive");
+        // torch.save writes numel x dtype bytes: never inflate more.
+        const std::uint64_t recorded = zip.entry_size(static_cast<std::size_t>(idx));
+        if (recorded != static_cast<std::uint64_t>(storage_bytes))
+          throw Error(tname + ": storage '" + entry() + "' holds " + std::to_string(recorded) + " bytes, expected " +
+                      std::to_string(storage_bytes) + " (" + std::to_string(sv.i) + " x " + dtype_name(dtype) + ")");
+        it = storages.emplace(skey, zip.read(static_cast<std::size_t>(idx), &budget)).first;
+      }
+      st = &it->second;
+      by_string.emplace(&skey, st);
     }
+    // Every persistent id of one key must declare the storage read: a later
+    // one declaring more would let its view past the bytes held.
+    if (st->size() != static_cast<std::uint64_t>(storage_bytes))
+      throw Error(tname + ": storage '" + entry() + "' holds " + std::to_string(st->size()) + " bytes, expected " +
+                  std::to_string(storage_bytes) + " (" + std::to_string(sv.i) + " x " + dtype_name(dtype) + ")");
     std::int64_t needed = 0;  // elements
     if (extent > 0 && !detail::add_ok(tv.i, extent, &needed))
       throw Error(tname + ": invalid view offset " + std::to_string(tv.i));
     std::int64_t needed_bytes = 0;
     if (!detail::mul_ok(needed, static_cast<std::int64_t>(es), &needed_bytes) || needed_bytes > storage_bytes)
-      throw Error(tname + ": storage '" + entry + "' too small: the view (offset " + std::to_string(tv.i) +
+      throw Error(tname + ": storage '" + entry() + "' too small: the view (offset " + std::to_string(tv.i) +
                   ", size " + shape_str(shape) + ", stride " + shape_str(stride) + ", " + dtype_name(dtype) +
                   ") needs " + std::to_string(needed) + " x " + std::to_string(es) + " = " +
                   std::to_string(needed_bytes) + " bytes, the storage has " + std::to_string(storage_bytes));
-    const std::vector<std::uint8_t>& st = it->second;
     // A view may repeat its storage (stride 0): the tensor is sized by its
     // shape, checked, and paid for before it is allocated.
     const std::uint64_t bytes = checked_bytes(shape, es, tname);
@@ -718,7 +784,7 @@ TensorMap read_pth_in(const std::uint8_t* data, std::size_t size, const std::str
     t.dtype = dtype;
     t.shape = shape;
     t.bytes.resize(static_cast<std::size_t>(bytes));
-    detail::strided_copy(st.data(), es, tv.i, shape, stride, t.bytes.data());
+    detail::strided_copy(st->data(), es, tv.i, shape, stride, t.bytes.data());
     const std::string out_key = detail::strip_module(key);
     if (!out.emplace(out_key, std::move(t)).second)
       throw Error(name + ": " + which + " holds " + detail::quote(out_key) + " twice (with and without 'module.')");

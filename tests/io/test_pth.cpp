@@ -1,10 +1,14 @@
 #include <doctest/doctest.h>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
+#include <new>
 
 #include "tests/io/io_test_util.h"
+#include "tests/reliability/child.h"
 
 using namespace dfp::io;
 using namespace dfp::io::test;
@@ -417,4 +421,128 @@ TEST_CASE("pth: other inert opcodes (LONG1, BINBYTES, MEMOIZE, FRAME, NEWOBJ, li
     q.op(0x80).op(6).stop();
     CHECK(err(q) == "e.pth: data.pkl: unsupported pickle protocol 6 at byte 0");
   }
+}
+
+// --- issue 24: budgets for memoised values (bytes and work) ---
+
+namespace {
+
+// A pickle that memoises a 1 MiB string (memo 0) and torch.FloatStorage
+// (memo 1), then makes `copies` persistent ids of that key inside one MARK,
+// and a tuple of them: the top level is a tuple.
+Pickle persid_copies(int copies) {
+  Pickle p;
+  p.proto().str(std::string(1 << 20, 'k')).put(0).global("torch", "FloatStorage").put(1).mark();
+  for (int i = 0; i < copies; ++i) p.mark().str("storage").get(1).get(0).str("cpu").integer(0).tuple().binpersid();
+  return p.tuple().stop();
+}
+
+}  // namespace
+
+TEST_CASE("pth: a memoised persistent-id key is shared by its storages, not copied") {
+  // 4096 storages of one 1 MiB key took 4 GiB as key copies (3.8 GiB peak
+  // before failing). Shared, the 4 GiB never exist: in a child with 256 MiB
+  // of address space to spare the pickle runs to its real error.
+  const auto z = pth_zip(persid_copies(4096));
+  const std::string want = "copies.pth: data.pkl: top-level object is a tuple, expected a dict";
+#ifndef DFP_TEST_ASAN
+  const std::string e = dfp::test::in_child([&] {
+    struct rlimit rl;
+    long pages = 0;
+    if (FILE* s = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(s, "%ld", &pages) != 1) pages = 0;
+      std::fclose(s);
+    }
+    rl.rlim_cur = rl.rlim_max = rlim_t(pages) * rlim_t(sysconf(_SC_PAGESIZE)) + (rlim_t(256) << 20);
+    if (setrlimit(RLIMIT_AS, &rl) != 0) return std::string("setrlimit failed");
+    try {
+      return error_of([&] { read_pth(z.data(), z.size(), "copies.pth"); });
+    } catch (const std::bad_alloc&) {
+      return std::string("bad_alloc");
+    }
+  });
+  CHECK(e == want);
+#else
+  CHECK(error_of([&] { read_pth(z.data(), z.size(), "copies.pth"); }) == want);  // ASan: no RLIMIT_AS
+#endif
+}
+
+TEST_CASE("pth: SETITEM of one memoised 1 MiB key, over and over, stops at the work budget") {
+  // Each SETITEM copies and hashes its key: 100,000 of them hashed 100 GB
+  // (> 30 s) while allocating nothing. The work budget (16 MiB + 64 bytes
+  // per pickle byte) stops it after the SETITEMs whose keys fit.
+  const std::size_t K = std::size_t(1) << 20;
+  Pickle p;
+  p.proto().empty_dict().str(std::string(K, 'k')).put(0).none().setitem();
+  std::vector<std::size_t> setitem_at = {p.b.size() - 1};
+  for (int i = 1; i < 100000; ++i) {
+    p.get(0).none().setitem();
+    setitem_at.push_back(p.b.size() - 1);
+  }
+  p.stop();
+  const std::size_t n = p.b.size();
+  const std::size_t budget = (std::size_t(16) << 20) + 64 * n;
+  const std::size_t fit = budget / K;  // SETITEMs that run; the next one is refused
+  REQUIRE(fit < 200);
+  const auto z = pth_zip(p);
+  CHECK(error_of([&] { read_pth(z.data(), z.size(), "setitem.pth"); }) ==
+        "setitem.pth: data.pkl: SETITEM: hashing a dict key of 1048576 bytes would exceed the pickle's work budget of " +
+            std::to_string(budget) + " bytes touched (16 MiB + 64 per byte of its " + std::to_string(n) +
+            ", at most 4294967296; " + std::to_string(fit * K) + " touched by then) at byte " +
+            std::to_string(setitem_at[fit]));
+}
+
+TEST_CASE("pth: a memoised shape tuple given to tensor after tensor stops at the bytes budget") {
+  // Every tensor keeps its size and stride: a memoised tuple of 200,000 ints
+  // (400 KB of BINGETs) is 1.6 MB per size, 3.2 MB per tensor, uncounted
+  // before (100 tensors: 320 MB from a 400 KB pickle).
+  const int R = 200000, tensors = 100;
+  Pickle p;
+  p.proto().empty_dict().mark();
+  std::vector<std::size_t> tensor_at;
+  for (int t = 0; t < tensors; ++t) {
+    tensor_at.push_back(p.b.size());
+    std::string key = "t";
+    key += std::to_string(t);
+    p.str(key);
+    if (t == 0) {
+      p.global("torch._utils", "_rebuild_tensor_v2").put(4).mark();
+      p.mark().str("storage").global("torch", "FloatStorage").str("0").str("cpu").integer(1).tuple().binpersid().put(5);
+      p.integer(0).mark().integer(1).put(2);
+      for (int i = 1; i < R; ++i) p.get(2);
+      p.tuple().put(3).get(3);
+    } else {
+      p.get(4).mark().get(5).integer(0).get(3).get(3);
+    }
+    p.boolean(false).ordered_dict().tuple().reduce();
+  }
+  p.setitems().stop();
+  const std::size_t n = p.b.size();
+  const std::size_t budget = (std::size_t(1) << 20) + 128 * n;
+  const auto z = pth_zip(p, {{"0", raw_bytes(iota_f(1))}});
+  const std::string e = error_of([&] { read_pth(z.data(), z.size(), "shape.pth"); });
+  const std::string head = "shape.pth: data.pkl: the pickle's values need more than " + std::to_string(budget) +
+                           " bytes (1 MiB + 128 per byte of its " + std::to_string(n) +
+                           ", at most 536870912): a tensor's s";
+  REQUIRE(e.rfind(head, 0) == 0);
+  CHECK(e.find(" of 1600000 bytes with ") != std::string::npos);
+  // Refused within the tensors the budget pays for (about budget / 3.2 MB), not after all of them.
+  const std::size_t at = std::stoul(e.substr(e.rfind(' ') + 1));
+  const std::size_t paid = budget / (2 * 8 * std::size_t(R)) + 2;
+  REQUIRE(paid < std::size_t(tensors));
+  CHECK(at < tensor_at[paid]);
+  CHECK(at > tensor_at[1]);
+}
+
+TEST_CASE("pth: a second persistent id of one storage declaring more bytes than the storage holds") {
+  // Only the first persistent id of a key was checked against its member: a
+  // second one of numel 2^20 let its view read 4 MiB from the 4 bytes read.
+  Pickle p;
+  p.proto().empty_dict().mark();
+  p.str("a").tensor("0", 1, 0, {1}, {1});
+  p.str("b").tensor("0", 1 << 20, 0, {1 << 20}, {1});
+  p.setitems().stop();
+  const auto z = pth_zip(p, {{"0", raw_bytes(iota_f(1))}});
+  CHECK(error_of([&] { read_pth(z.data(), z.size(), "twice.pth"); }) ==
+        "twice.pth: tensor 'b': storage 'archive/data/0' holds 4 bytes, expected 4194304 (1048576 x f32)");
 }
