@@ -99,7 +99,9 @@ dfp_scene* dfp_scene_new_for_model(const dfp_model* model, char* err, size_t err
 dfp_scene* dfp_scene_new(void);
 dfp_scene* dfp_scene_load_npz(const dfp_model* model, const char* path, char* err, size_t err_size);
 /* Copies data (C order, float32, shape[0 .. ndim)) under key, a DP .npz key.
- * 0 or -1. Whether key and shape suit the model is checked when planning. */
+ * 0 or -1. Whether key and shape suit the model is checked when planning.
+ * data and shape must not be NULL, also for an array of no values or of
+ * rank 0 (pass any valid pointer): a NULL is refused, never stored. */
 int dfp_scene_set(dfp_scene* scene, const char* key, const float* data, const int64_t* shape, int ndim, char* err,
                   size_t err_size);
 void dfp_scene_free(dfp_scene* scene);

@@ -270,10 +270,13 @@ int dfp_scene_set(dfp_scene* scene, const char* key, const float* data, const in
   return guard(err, err_size, -1, [&] {
     need(scene, "dfp_scene_set", "scene");
     need(key, "dfp_scene_set", "key");
+    // NULL is refused for every pointer, also where no value would be read
+    // (an empty or 0-d array): a NULL is a caller's bug, never a key set.
+    need(data, "dfp_scene_set", "data");
+    need(shape, "dfp_scene_set", "shape");
     if (ndim < 0 || ndim > 8)
       throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': ndim = " + std::to_string(ndim) +
                        ", expected 0 .. 8");
-    if (ndim > 0) need(shape, "dfp_scene_set", "shape");
     std::size_t n = 1;
     for (int i = 0; i < ndim; ++i) {
       if (shape[i] < 0)
@@ -283,7 +286,6 @@ int dfp_scene_set(dfp_scene* scene, const char* key, const float* data, const in
         throw dfp::Error(std::string("dfp_scene_set: key '") + key + "': the shape has too many values");
       n *= std::size_t(shape[i]);
     }
-    if (n > 0) need(data, "dfp_scene_set", "data");
     scene->s.set(key, data, n, shape, std::size_t(ndim));
     return 0;
   });
@@ -344,9 +346,9 @@ int dfp_planner_max_steps(const dfp_planner* p) {
 int dfp_planner_cores(const dfp_planner* p, int* cores, int capacity) {
   return guard(nullptr, 0, -1, [&] {
     need(p, "dfp_planner_cores", "planner");
+    need(cores, "dfp_planner_cores", "cores");  // also when no thread is pinned
     const std::vector<int>& c = p->p->cores();
     if (c.empty()) return 0;
-    need(cores, "dfp_planner_cores", "cores");
     if (capacity < int(c.size()))
       throw dfp::Error("dfp_planner_cores: capacity " + std::to_string(capacity) + " is smaller than the " +
                        std::to_string(c.size()) + " threads");

@@ -47,6 +47,9 @@ static void null_arguments(const dfp_model* m, dfp_planner* p, dfp_scene* s) {
   char err[256];
   float data[10] = {0};
   int64_t shape[1] = {10};
+  int64_t no_values[2] = {0, 10};
+  dfp_planner_params one = dfp_planner_default_params();
+  dfp_planner* unpinned;
   int64_t sh[3];
   int cores[64];
   dfp_point pts[80];
@@ -95,6 +98,14 @@ static void null_arguments(const dfp_model* m, dfp_planner* p, dfp_scene* s) {
   EXPECT_ERROR("dfp_scene_set: data is NULL");
   EXPECT(dfp_scene_set(s, "ego_current_state", data, NULL, 1, err, sizeof err) == -1);
   EXPECT_ERROR("dfp_scene_set: shape is NULL");
+  /* NULL where no value would be read is refused too (it returned 0 before):
+   * an array of no values, a 0-d array (a scalar) without data or shape. */
+  EXPECT(dfp_scene_set(s, "static_objects", NULL, no_values, 2, err, sizeof err) == -1);
+  EXPECT_ERROR("dfp_scene_set: data is NULL");
+  EXPECT(dfp_scene_set(s, "ego_current_state", NULL, NULL, 0, err, sizeof err) == -1);
+  EXPECT_ERROR("dfp_scene_set: data is NULL");
+  EXPECT(dfp_scene_set(s, "ego_current_state", data, NULL, 0, err, sizeof err) == -1);
+  EXPECT_ERROR("dfp_scene_set: shape is NULL");
 
   EXPECT(dfp_planner_new(NULL, dfp_planner_default_params(), err, sizeof err) == NULL);
   EXPECT_ERROR("dfp_planner_new: model is NULL");
@@ -104,6 +115,16 @@ static void null_arguments(const dfp_model* m, dfp_planner* p, dfp_scene* s) {
   EXPECT_ERROR("dfp_planner_max_steps: planner is NULL");
   EXPECT(dfp_planner_cores(NULL, cores, 64) == -1);
   EXPECT_ERROR("dfp_planner_cores: planner is NULL");
+  EXPECT(dfp_planner_cores(p, NULL, 64) == -1);
+  EXPECT_ERROR("dfp_planner_cores: cores is NULL");
+  /* ... also for a planner with no pinned thread (it returned 0 before). */
+  one.threads = 1;
+  one.pin = 0;
+  unpinned = dfp_planner_new(m, one, err, sizeof err);
+  EXPECT(unpinned != NULL);
+  EXPECT(dfp_planner_cores(unpinned, NULL, 64) == -1);
+  EXPECT_ERROR("dfp_planner_cores: cores is NULL");
+  dfp_planner_free(unpinned);
   EXPECT(dfp_planner_isa(NULL) == NULL);
   EXPECT_ERROR("dfp_planner_isa: planner is NULL");
   EXPECT(dfp_planner_kernel_path(NULL) == NULL);

@@ -138,7 +138,10 @@ bool c_scene(const std::uint8_t* data, std::size_t size) {
         const std::size_t at = in.u32() % count;
         values[at] = (op & 0x80) ? in.f32() : values[at] + float(std::int8_t(in.u8())) * 0.25f;
       }
-      if (dfp_scene_set(scene.get(), key.c_str(), values.empty() ? nullptr : values.data(), shape, ndim, nullptr, 0) != 0)
+      // The API refuses a NULL data pointer (also for no values): an empty or
+      // refused shape gets a pointer to nothing it may read.
+      static float nothing = 0.0f;
+      if (dfp_scene_set(scene.get(), key.c_str(), values.empty() ? &nothing : values.data(), shape, ndim, nullptr, 0) != 0)
         check_failure("dfp_scene_set");
     } else {  // dfp_encode, or dfp_plan with the input's sampler parameters
       dfp_plan_params pp = dfp_plan_default_params(md.m);
