@@ -1,5 +1,6 @@
 #include "runtime/arena.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -30,24 +31,40 @@ AlignedFloats::~AlignedFloats() { std::free(p_); }
 
 void Arena::reserve(Buf& b, std::size_t floats, const char* what) { wants_.push_back({&b, floats, what}); }
 
-void Arena::commit(const std::string& owner) {
-  constexpr std::size_t kAlign = 16;  // floats: 64 bytes
+namespace {
+constexpr std::size_t kAlign = 16;  // floats: 64 bytes
+}
+
+std::size_t Arena::planned_bytes(const std::string& owner) const {
   const std::size_t cap = std::numeric_limits<std::size_t>::max() / sizeof(float) / 2;
   std::size_t total = 0;
-  const Want* largest = nullptr;
   for (const Want& w : wants_) {
     if (w.floats > cap || total > cap - w.floats - kAlign)
       throw Error(owner + ": buffer '" + w.what + "' of " + std::to_string(w.floats) +
                   " floats makes the arena's size overflow");
     total += (w.floats + kAlign - 1) / kAlign * kAlign;
-    if (!largest || w.floats > largest->floats) largest = &w;
   }
+  return total * sizeof(float);
+}
+
+std::string Arena::largest(int count) const {
+  std::vector<const Want*> order;
+  for (const Want& w : wants_) order.push_back(&w);
+  std::stable_sort(order.begin(), order.end(), [](const Want* a, const Want* b) { return a->floats > b->floats; });
+  std::string s;
+  for (int i = 0; i < count && std::size_t(i) < order.size(); ++i)
+    s += std::string(i ? ", '" : "'") + order[std::size_t(i)]->what + "' " +
+         std::to_string(order[std::size_t(i)]->floats * sizeof(float)) + " bytes";
+  return s;
+}
+
+void Arena::commit(const std::string& owner) {
+  const std::size_t bytes = planned_bytes(owner);
   try {
-    storage_ = AlignedFloats(total, "arena");
+    storage_ = AlignedFloats(bytes / sizeof(float), "arena");
   } catch (const Error&) {
-    throw Error(owner + ": cannot allocate the session arena of " + std::to_string(total * sizeof(float)) +
-                " bytes (largest buffer '" + std::string(largest ? largest->what : "") + "': " +
-                std::to_string(largest ? largest->floats * sizeof(float) : 0) + " bytes)");
+    throw Error(owner + ": cannot allocate its buffers, " + std::to_string(bytes) + " bytes in one arena (out of memory; the largest: " +
+                largest(3) + ")");
   }
   float* p = storage_.data();
   for (const Want& w : wants_) {

@@ -54,8 +54,13 @@ struct Buf {
 class Arena {
  public:
   void reserve(Buf& b, std::size_t floats, const char* what);
-  // One allocation for every reservation. Sizes are checked for overflow and
-  // a failure names the total and the largest reservation.
+  // The bytes commit() will allocate for the reservations so far (checked
+  // for overflow: an error naming the buffer), before anything is allocated.
+  std::size_t planned_bytes(const std::string& owner) const;
+  // The `count` largest reservations, "'what' N bytes, ...", for messages.
+  std::string largest(int count) const;
+  // One allocation for every reservation. A failure names the owner, the
+  // total and the largest reservations.
   void commit(const std::string& owner);
   std::size_t bytes() const { return storage_.size() * sizeof(float); }
 

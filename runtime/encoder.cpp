@@ -130,7 +130,7 @@ void Session::embed_items(const rt::MixerEncoder& w, int channels, int n, float*
   Buffers& b = *b_;
   const int D = c_.encoder_width();
   const kernels::RowNorm norm{w.norm.w, w.norm.b};
-  mlp(n, b.pooled.data(), channels, w.emb_project, b.ehid.data(), b.emb.data(), D, &norm);
+  mlp(n, b.pooled.data(), channels, w.emb_project, b.ehid, "emb_project", b.emb.data(), D, &norm);
   for (int i = 0; i < n; ++i)
     std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
                 sizeof(float) * D);
@@ -153,7 +153,7 @@ void Session::statics(float* tokens, float* pos) {
     b.index[std::size_t(n++)] = s0 + i;
   }
   if (n == 0) return;
-  mlp(n, b.feat.data(), kStaticFeatures, w_.statics, b.ehid.data(), b.emb.data(), D);
+  mlp(n, b.feat.data(), kStaticFeatures, w_.statics, b.ehid, "static objects' projection", b.emb.data(), D);
   for (int i = 0; i < n; ++i)
     std::memcpy(tokens + std::size_t(b.index[std::size_t(i)]) * D, b.emb.data() + std::size_t(i) * D,
                 sizeof(float) * D);
@@ -252,7 +252,7 @@ void Session::route() {
   float* pooled = b.pooled.data();
   set_->route({&w_.route, &route_sizes_, 1, b.feat.data(), pooled, b.mix_ptrs.data(), &team_});
   const kernels::RowNorm norm{w_.route.norm.w, w_.route.norm.b};
-  mlp(1, pooled, Ch, w_.route.emb_project, b.rhid.data(), b.r.data(), D, &norm);
+  mlp(1, pooled, Ch, w_.route.emb_project, b.rhid, "route emb_project", b.r.data(), D, &norm);
 }
 
 }  // namespace dfp

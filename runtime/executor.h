@@ -48,7 +48,9 @@ class Session {
   // session.cpp: the ops outside the blocks, split over the team.
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
               int n0, int n1, const kernels::RowNorm* norm = nullptr);
-  void mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* hidden, float* y, int ldy,
+  // hidden: a buffer of at least m x the MLP's hidden width (checked: a
+  // named error, never an overrun).
+  void mlp(int m, const float* x, int ldx, const rt::Mlp& w, const Buf& hidden, const char* what, float* y, int ldy,
            const kernels::RowNorm* norm = nullptr);
   void layernorm(int m, const float* x, int ldx, const rt::Norm& w, float* y, int ldy);
   // encoder.cpp

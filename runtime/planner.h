@@ -162,6 +162,15 @@ struct PlannerOptions {
   // modulation vectors, preproj of shared tokens) in every denoiser call.
   // Gives the same bits as the cached path, slower.
   bool recompute = false;
+  // The most the planner's buffers may take: every activation, cache and
+  // scratch of a plan, made at construction in one arena. The constructor
+  // computes them first and refuses a model that needs more, naming its
+  // sizes, the total and the largest buffers, before allocating any. The
+  // default, 512 MiB, is over 100 times what the default sizes need (2
+  // threads: DFP 4.2 MB, DP 3.5 MB) and 3 times a DFP of 2000 one-step
+  // chunks (178 MB); a DP of 1024 agents and neighbours over 4096 steps
+  // needs 810 MiB. The C API plans with the default.
+  std::size_t max_buffer_bytes = std::size_t(512) << 20;
 };
 
 class Planner {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <string>
 
@@ -50,9 +51,25 @@ blocks::MixerSizes mixer_sizes(int steps, int features, int tokens, int channels
   return s;
 }
 
+// The sizes a planner's buffers grow with, for its messages.
+std::string buffer_sizes(const Config& c) {
+  auto s = [](const char* name, int v) { return std::string(name) + " " + std::to_string(v); };
+  std::string out = s("hidden_dim", c.hidden_dim) + ", " + s("agent_num", c.agent_num) + " x " +
+                    s("time_len", c.time_len) + ", " + s("static_objects_num", c.static_objects_num) + ", " +
+                    s("lane_num", c.lane_num) + " x " + s("lane_len", c.lane_len) + ", " +
+                    s("route_num", c.route_num) + " x " + s("route_len", c.route_len) + ", " +
+                    s("future_len", c.future_len);
+  if (c.arch == Arch::dp) out += ", " + s("predicted_neighbor_num", c.predicted_neighbor_num);
+  if (c.arch == Arch::dfp)
+    out += ", " + s("history_len", c.history_len) + ", " + s("chunk_len", c.chunk_len) + ", " +
+           s("chunk_stride", c.chunk_stride);
+  return out;
+}
+
 }  // namespace
 
-Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
+Session::Session(
+std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
     : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)),
       team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
@@ -71,13 +88,35 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
   table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
   for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
+  // The item MLPs' hidden buffers from the ops themselves (a buffer sized
+  // from another dimension made every plan of a DFP of 2000 one-step chunks
+  // fail, issue 24).
+  const int ehid = std::max({w_.agents.emb_project.fc1.p.n, w_.lanes.emb_project.fc1.p.n, w_.statics.fc1.p.n, 1});
   b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
-              {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()});
+              {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()}, ehid,
+              std::max(w_.route.emb_project.fc1.p.n, 1));
   if (c.arch == Arch::fp) {
     fp_ = std::make_unique<FpBuffers>();
     fp_->reserve(arena_, c, team_.size(), max_steps_);
   }
-  arena_.commit("planner");
+  // Every buffer's size is known now: a model whose buffers exceed the
+  // limit is refused before any of them is allocated (a DP model of 1024
+  // agents and neighbours touched 2.26 GiB before failing).
+  const std::string owner = "planner: " + std::string(arch_name(c.arch)) + " model " + c.signature() + " (" +
+                            buffer_sizes(c) + "; " + std::to_string(team_.size()) + " threads, max_steps " +
+                            std::to_string(max_steps_) + ")";
+  const std::size_t need = arena_.planned_bytes(owner);
+  if (need > options.max_buffer_bytes) {
+    char gib[32];
+    if (need >= (std::size_t(1) << 30))
+      std::snprintf(gib, sizeof gib, "%.2f GiB", double(need) / double(std::size_t(1) << 30));
+    else
+      std::snprintf(gib, sizeof gib, "%.1f MiB", double(need) / double(std::size_t(1) << 20));
+    throw Error(owner + " needs " + gib + " of buffers (" + std::to_string(need) + " bytes; the largest: " +
+                arena_.largest(3) + "): more than the limit of " + std::to_string(options.max_buffer_bytes) +
+                " bytes (PlannerOptions::max_buffer_bytes)");
+  }
+  arena_.commit(owner);
   b_->point();
   if (fp_) fp_->point();
   sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
@@ -132,8 +171,15 @@ void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const ker
   }
 }
 
-void Session::mlp(int m, const float* x, int ldx, const rt::Mlp& w, float* hidden, float* y, int ldy,
-                  const kernels::RowNorm* norm) {
+void Session::mlp(int m, const float* x, int ldx, const rt::Mlp& w, const Buf& hidden_buf, const char* what, float* y,
+                  int ldy, const kernels::RowNorm* norm) {
+  const std::size_t need = std::size_t(std::max(m, 0)) * std::size_t(w.fc1.p.n);
+  if (need > hidden_buf.size())
+    throw Error(std::string("planner: internal: the ") + what + " needs " + std::to_string(m) + " x " +
+                std::to_string(w.fc1.p.n) + " = " + std::to_string(need) + " floats of hidden buffer, it holds " +
+                std::to_string(hidden_buf.size()) + " (a buffer sized from the wrong dimension; report it with " +
+                c_.signature() + ")");
+  float* hidden = hidden_buf.data();
   kernels::Epilogue e1;
   e1.act = w.act;
   linear(m, x, ldx, w.fc1, e1, hidden, w.fc1.p.n, 0, w.fc1.p.n, norm);

@@ -41,7 +41,11 @@ struct Session::Buffers {
   std::vector<double> times;
 
   // Reserves every buffer for a model of config c on a team of `members`.
-  void reserve(Arena& arena, const Config& c, int members, int table_rows, int ada, std::vector<int> mixer_scratch) {
+  // ehid_width, rhid_width: the hidden widths of the encoder's item MLPs
+  // (emb_project, the static projection) and of the route's emb_project, as
+  // the bound weights (the graph's ops) have them.
+  void reserve(Arena& arena, const Config& c, int members, int table_rows, int ada, std::vector<int> mixer_scratch,
+               int ehid_width, int rhid_width) {
     const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens()),
                       T = std::size_t(c.time_len);
     const std::size_t A = std::size_t(c.agent_num), Ln = std::size_t(c.lane_num), S = std::size_t(c.static_objects_num);
@@ -65,7 +69,7 @@ struct Session::Buffers {
     add(pooled, items * Ch, "pooled items");
     add(side, items * 4, "item side features");
     add(emb, items * W, "item embeddings");
-    add(ehid, items * std::max(W, Ch), "emb_project hidden");
+    add(ehid, items * std::size_t(ehid_width), "emb_project hidden");
     index.assign(items, 0);
     add(tokens, Nc * W, "encoder tokens");
     add(pos, Nc * 7, "token positions");
@@ -85,7 +89,7 @@ struct Session::Buffers {
       add(kt[std::size_t(i)], D * ldkt, "cross-attention K^T");  // zeroed: the padding columns stay 0
     }
     add(r, D, "r");
-    add(rhid, D, "route emb_project hidden");
+    add(rhid, std::size_t(rhid_width), "route emb_project hidden");
 
     const std::size_t M = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
     const std::size_t tok = std::size_t(c.token_dim()), TR = std::size_t(table_rows);

@@ -28,7 +28,7 @@ struct Binder {
   rt::Lin lin(const std::string& p, const char* weight = "weight", const char* bias = "bias") {
     const auto& info = f.tensor_info(p + weight);
     const int n = int(info.shape[0]), k = int(info.shape[1]);
-    AlignedFloats buf(kernels::packed_size(n, k), "packed weights");
+    AlignedFloats buf(kernels::packed_size(n, k), ("packed weights of '" + p + weight + "'").c_str());
     kernels::pack_linear(info.data, n, k, buf.data());
     rt::Lin l;
     l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
