@@ -7,7 +7,9 @@
 #include <cmath>
 #include <functional>
 
+#include "runtime/arena.h"
 #include "tests/common/cases.h"
+#include "tests/reliability/child.h"  // DFP_TEST_ASAN
 
 using namespace dfp;
 
@@ -95,4 +97,26 @@ TEST_CASE("planner buffers: the golden sizes fit the default limit; a lower limi
         "history_len 20, chunk_len 20, chunk_stride 20; 2 threads, max_steps 20) needs 1.7 MiB of buffers (1744448 "
         "bytes; the largest: 'modulation tables' 405504 bytes, 'fusion mlp hidden' 124928 bytes, 'mixer item scratch' "
         "118784 bytes): more than the limit of 1048576 bytes (PlannerOptions::max_buffer_bytes)");
+}
+
+TEST_CASE("an arena that cannot be allocated names its owner, the total and the largest buffers") {
+  // 2^55 floats (128 PiB) no allocator gives: the error names what needed it
+  // (ASan aborts on such a request instead of returning NULL).
+#ifndef DFP_TEST_ASAN
+  Arena arena;
+  Buf small, huge;
+  arena.reserve(small, 16, "small buffer");
+  arena.reserve(huge, std::size_t(1) << 55, "huge buffer");
+  CHECK(arena.planned_bytes("test arena") == (std::size_t(1) << 57) + 64);
+  CHECK(error_of([&] { arena.commit("planner: dfp model X (sizes)"); }) ==
+        "planner: dfp model X (sizes): cannot allocate its buffers, 144115188075855936 bytes in one arena (out of "
+        "memory; the largest: 'huge buffer' 144115188075855872 bytes, 'small buffer' 64 bytes)");
+#endif
+  // A size whose sum overflows is refused before anything is added up.
+  Arena wraps;
+  Buf w;
+  wraps.reserve(w, SIZE_MAX / 2, "wrapping buffer");
+  CHECK(error_of([&] { (void)wraps.planned_bytes("test arena"); }) ==
+        "test arena: buffer 'wrapping buffer' of " + std::to_string(SIZE_MAX / 2) +
+            " floats makes the arena's size overflow");
 }
