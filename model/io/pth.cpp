@@ -55,9 +55,9 @@ constexpr std::size_t kMaxMemory = std::size_t(512) << 20;
 // allocating nothing. The golden checkpoints touch 0.6 bytes per pickle
 // byte; the most any input may touch is 4 GiB, about a second of memory
 // traffic.
-constexpr std::size_t kWorkPerByte = 64;
-constexpr std::size_t kWorkFloor = std::size_t(16) << 20;
-constexpr std::size_t kMaxWork = std::size_t(4) << 30;
+constexpr std::uint64_t kWorkPerByte = 64;
+constexpr std::uint64_t kWorkFloor = std::uint64_t(16) << 20;
+constexpr std::uint64_t kMaxWork = std::uint64_t(4) << 30;
 
 enum class Kind : std::uint8_t { none, boolean, integer, real, str, bytes, list, tuple, dict, global, storage, tensor };
 
@@ -134,7 +134,7 @@ class Machine {
   Machine(const std::uint8_t* p, std::size_t n, std::string where)
       : p_(p), n_(n), where_(std::move(where)),
         max_memory_(std::min(kMaxMemory, kMemoryFloor + kMemoryPerByte * n)),
-        max_work_(std::min(kMaxWork, kWorkFloor + kWorkPerByte * n)) {
+        max_work_(std::min(kMaxWork, kWorkFloor + kWorkPerByte * std::uint64_t(n))) {
     // Shared constants: None, False, True.
     add(Kind::none);
     add(Kind::boolean).i = 0;
@@ -172,7 +172,7 @@ class Machine {
   }
   // Every opcode's work beyond a fixed amount is counted here, before it is
   // done: `bytes` touched by `op` for `what`.
-  void work(std::size_t bytes, const char* op, const char* what) {
+  void work(std::uint64_t bytes, const char* op, const char* what) {
     if (bytes > max_work_ - work_)
       fail(std::string(op) + ": " + what + " of " + std::to_string(bytes) +
            " bytes would exceed the pickle's work budget of " + std::to_string(max_work_) +
@@ -355,7 +355,7 @@ class Machine {
   std::size_t pos_ = 0;
   std::size_t op_pos_ = 0;
   std::size_t max_memory_, memory_ = 0;
-  std::size_t max_work_, work_ = 0;
+  std::uint64_t max_work_, work_ = 0;
   std::vector<Value> vals_;
   std::vector<int> stack_;
   std::vector<std::size_t> marks_;
