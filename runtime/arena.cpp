@@ -63,8 +63,8 @@ void Arena::commit(const std::string& owner) {
   try {
     storage_ = AlignedFloats(bytes / sizeof(float), "arena");
   } catch (const Error&) {
-    throw Error(owner + ": cannot allocate its buffers, " + std::to_string(bytes) + " bytes in one arena (out of memory; the largest: " +
-                largest(3) + ")");
+    throw Error(owner + ": cannot allocate its buffers, " + std::to_string(bytes) +
+                " bytes in one arena (out of memory; the largest: " + largest(3) + ")");
   }
   float* p = storage_.data();
   for (const Want& w : wants_) {

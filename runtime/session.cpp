@@ -68,8 +68,7 @@ std::string buffer_sizes(const Config& c) {
 
 }  // namespace
 
-Session::Session(
-std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
+Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
     : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)),
       team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
@@ -88,9 +87,10 @@ std::shared_ptr<const Model> model, const PlannerOptions& options, const std::ve
   const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
   table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
   for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
-  // The item MLPs' hidden buffers from the ops themselves (a buffer sized
-  // from another dimension made every plan of a DFP of 2000 one-step chunks
-  // fail, issue 24).
+  // The item MLPs' hidden buffers from the ops themselves, the bound weights
+  // (the executor before 7b24e38 gave every encoder MLP one hidden buffer
+  // sized from another dimension: "internal: mlp hidden buffer too small"
+  // on every plan of a DFP of 2000 one-step chunks, issues 11, 12 and 24).
   const int ehid = std::max({w_.agents.emb_project.fc1.p.n, w_.lanes.emb_project.fc1.p.n, w_.statics.fc1.p.n, 1});
   b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
               {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()}, ehid,

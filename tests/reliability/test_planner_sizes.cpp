@@ -50,9 +50,11 @@ PlannerOptions unpinned(int threads) {
 }  // namespace
 
 TEST_CASE("a DFP model of 2000 one-step chunks (--future_len 2000 --chunk_len 1) plans every point") {
-  // Issue 24 (and the lead's row of issues 11/12): every plan of such a
-  // model failed with "internal: mlp hidden buffer too small" while the
-  // encoder's MLPs shared one hidden buffer sized from the denoiser's rows.
+  // Issues 11, 12 and 24: every plan of such a model failed with "internal:
+  // mlp hidden buffer too small" while the executor (before 7b24e38) ran the
+  // encoder's MLPs in the denoiser's hidden buffer or one scratch buffer,
+  // sized from other dimensions. At 0fbe6ba it planned already; the item
+  // MLPs' hidden buffers are now sized from their ops and checked by name.
   Config c = tiny(Arch::dfp);
   c.future_len = 2000, c.chunk_len = 1, c.chunk_stride = 1;
   const auto model = random_model(c, 11);
