@@ -100,6 +100,28 @@ inline std::vector<ClassInput> pth_inputs() {
                  io::build_zip({{"archive/data.pkl", p.b}, {"archive/version", bytes_of("3\n")}}, true),
                  "fuzz.pth: data.pkl: the state dict (top-level dict) holds no tensors"});
   }
+  {  // Issue 24: one memoised long key given to 4096 persistent ids (each
+     // storage copied it: 4096 x the key); storages share it now.
+    Pickle p;
+    p.proto().str(std::string(30000, 'k')).put(0).global("torch", "FloatStorage").put(1).mark();
+    for (int i = 0; i < 4096; ++i) p.mark().str("storage").get(1).get(0).str("cpu").integer(0).tuple().binpersid();
+    p.tuple().stop();
+    v.push_back({"pth", "persid_key_copies.pth",
+                 io::build_zip({{"archive/data.pkl", p.b}, {"archive/version", bytes_of("3\n")}}, true),
+                 "fuzz.pth: data.pkl: top-level object is a tuple, expected a dict"});
+  }
+  {  // Issue 24: SETITEM of one memoised long key into one dict, 100000
+     // times: no memory, but the key hashed each time (the work budget).
+    Pickle p;
+    p.proto().empty_dict().str(std::string(30000, 'k')).put(0).none().setitem();
+    for (int i = 1; i < 100000; ++i) p.get(0).none().setitem();
+    p.stop();
+    v.push_back({"pth", "setitem_same_key_work.pth",
+                 io::build_zip({{"archive/data.pkl", p.b}, {"archive/version", bytes_of("3\n")}}, true),
+                 "fuzz.pth: data.pkl: SETITEM: hashing a dict key of 30000 bytes would exceed the pickle's work "
+                 "budget of ",
+                 true});
+  }
   return v;
 }
 
