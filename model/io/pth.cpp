@@ -37,8 +37,8 @@ constexpr int kMaxDepth = 256;               // nesting of containers
 // data.pkl of 18 KB can ask for millions (8M took 1.2 GB and 11 s under ASan).
 constexpr std::size_t kMaxObjects = 1u << 20;
 // Memory the values may take, bounded by the pickle's own size: a real
-// state dict's values take about 15 bytes per pickle byte (the golden
-// checkpoints: 15.7 for dfp_small/model.pth, 13.5 for dp_small's training
+// state dict's values take about 13 bytes per pickle byte (the golden
+// checkpoints: 14.1 for dfp_small/model.pth, 12.2 for dp_small's training
 // checkpoint). Without it, a few opcodes repeated (BINGET of one long key +
 // SETITEM into fresh dicts, APPEND of one value) grow containers and key
 // copies without creating values.
