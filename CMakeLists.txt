@@ -20,6 +20,9 @@ add_compile_options(-Wall -Wextra)
 # only the kernel units built with -mfma.
 add_compile_options(-ffp-contract=off)
 
+# The public headers: include/dfp/ (<dfp/planner.h>, <dfp/dfp.h>, ...).
+include_directories("${PROJECT_SOURCE_DIR}/include")
+
 option(DFP_BUILD_TESTS "Build the test suite" ON)
 option(DFP_BUILD_BENCH "Build the benchmarks" ON)
 

@@ -4,33 +4,40 @@
 #   lib/libdfp.a                                 the same code as one static archive
 #   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
 #   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static
-#   include/dfp/runtime/{dfp.h,planner.h,scene.h,realtime.h}, include/dfp/model/{config.h,sizes.inc,io/error.h}
+#   include/dfp/{dfp.h,planner.h,scene.h,config.h,error.h,realtime.h,export.h,sizes.inc,phases.inc}
 #   bin/dfp-*                                    the tools
 #   share/doc/dfp/scene.md                       the scene format
 #
 # The headers are the public API only (an opaque Model, Planner, Scene, Plan,
 # options, errors; the C API), C++17 and C99; consumers include
-# "runtime/planner.h" or "runtime/dfp.h". Both libraries hold every object of
+# <dfp/planner.h> or <dfp/dfp.h>. Both libraries hold every object of
 # the runtime (dfp, dfp_model, dfp_io, dfp_kernels): a consumer links one
 # library, and needs nothing else to find (the shared one carries its own
 # dependencies; the static one names libzip, libstdc++, libm and threads).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(DFP_INSTALL_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}/dfp")
+set(DFP_INSTALL_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}")
 set(DFP_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/dfp")
 # ABI: a 0.x minor version may change it, so the SONAME carries major.minor.
 set(DFP_SOVERSION "${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}")
 
 set(DFP_RUNTIME_LIBS dfp dfp_model dfp_io dfp_kernels)
+# The objects of both libraries are compiled with hidden visibility: what
+# libdfp.so exports is what the public headers mark DFP_EXPORT
+# (include/dfp/export.h; tests/tools/install_embed.cmake checks nm -D). The
+# tests and tools link the static targets and are not affected.
+set_target_properties(${DFP_RUNTIME_LIBS} PROPERTIES CXX_VISIBILITY_PRESET hidden C_VISIBILITY_PRESET hidden
+                                                     VISIBILITY_INLINES_HIDDEN ON)
 set(_objects "")
 foreach(lib IN LISTS DFP_RUNTIME_LIBS)
   list(APPEND _objects "$<TARGET_OBJECTS:${lib}>")
 endforeach()
 
-# The shared library exports the C API (dfp_*) and the dfp:: namespace, nothing
-# of the libraries it is built from (FlatBuffers, nlohmann_json, libstdc++
-# template instances stay local), and links its own dependencies.
+# The shared library exports the public API only: its objects are compiled
+# with hidden visibility and the API says DFP_EXPORT (include/dfp/export.h);
+# the version script keeps what other libraries' templates instantiate local
+# (FlatBuffers, nlohmann_json, libstdc++). It links its own dependencies.
 add_library(dfp_shared SHARED ${_objects})
 target_link_libraries(dfp_shared PRIVATE libzip::zip Threads::Threads m)
 set_target_properties(dfp_shared PROPERTIES OUTPUT_NAME dfp LINKER_LANGUAGE CXX VERSION "${PROJECT_VERSION}" SOVERSION "${DFP_SOVERSION}"
@@ -45,7 +52,7 @@ set_target_properties(dfp_static PROPERTIES OUTPUT_NAME dfp LINKER_LANGUAGE CXX 
 target_link_libraries(dfp_static PRIVATE zip Threads::Threads m)
 
 foreach(lib dfp_shared dfp_static)
-  target_include_directories(${lib} INTERFACE "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>"
+  target_include_directories(${lib} INTERFACE "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>"
                                                "$<INSTALL_INTERFACE:${DFP_INSTALL_INCLUDEDIR}>")
   target_compile_features(${lib} INTERFACE cxx_std_17)
   foreach(dep IN LISTS DFP_RUNTIME_LIBS)
@@ -57,16 +64,8 @@ install(TARGETS dfp_shared dfp_static EXPORT dfpTargets
         LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT runtime NAMELINK_COMPONENT dev
         ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT dev)
 
-# The public headers: the C and C++ APIs and what they include.
-set(DFP_PUBLIC_HEADERS runtime/dfp.h runtime/planner.h runtime/scene.h runtime/realtime.h model/config.h
-                       model/sizes.inc model/io/error.h)
-if(EXISTS "${PROJECT_SOURCE_DIR}/runtime/phases.inc")
-  list(APPEND DFP_PUBLIC_HEADERS runtime/phases.inc)  # PhaseTimes' fields
-endif()
-foreach(h IN LISTS DFP_PUBLIC_HEADERS)
-  get_filename_component(_dir "${h}" DIRECTORY)
-  install(FILES "${PROJECT_SOURCE_DIR}/${h}" DESTINATION "${DFP_INSTALL_INCLUDEDIR}/${_dir}" COMPONENT dev)
-endforeach()
+# The public headers: include/dfp/, the C and C++ APIs and what they include.
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/include/dfp" DESTINATION "${DFP_INSTALL_INCLUDEDIR}" COMPONENT dev)
 install(FILES "${PROJECT_SOURCE_DIR}/docs/scene.md" DESTINATION "${CMAKE_INSTALL_DOCDIR}" COMPONENT dev)
 
 # The tools that exist in this build.

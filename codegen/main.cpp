@@ -33,7 +33,7 @@
 #include "model/graph.h"
 #include "model/format.h"
 #include "model/fp_config.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/blocks/sites.h"
 #include "model/model_file.h"
 #include "tools/common/cli.h"
@@ -58,7 +58,7 @@ const char* kUsage = R"(usage:
       args=path/to/args.json     the graph of a DFP or DP checkpoint's args.json sizes
       config=path/config.yaml    the graph of a Flow Planner checkpoint's .hydra/config.yaml sizes
       sizes=key=value,...        an architecture's defaults (arch=dfp|dp|fp, first; default dp)
-                                 changed by the given sizes of model/sizes.inc (hidden_dim,
+                                 changed by the given sizes of include/dfp/sizes.inc (hidden_dim,
                                  num_heads, encoder_depth, decoder_depth, agent_num, ...)
   Writes DIR/gen_set_<i>_<isa>.cpp per model and ISA path, DIR/kernel_sets.inc,
   DIR/gen_linears.inc and DIR/registry.cpp from the templates in TEMPLATES
@@ -416,9 +416,9 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
                                  {"tokens", S(tokens)},
                                  {"channels", S(channels)}});
   };
-  mixer("Agents", "agents", "The agents", c.time_len, 9, c.agent_mixer().tokens, c.agent_mixer().channels);
-  mixer("Lanes", "lanes", "The lanes", c.lane_len, 8, c.lane_mixer().tokens, c.lane_mixer().channels);
-  mixer("Route", "route", "The route", c.route_num * c.route_len, 4, c.route_mixer().tokens, c.route_mixer().channels);
+  mixer("Agents", "agents", "The agents", c.time_len, 9, agent_mixer(c).tokens, agent_mixer(c).channels);
+  mixer("Lanes", "lanes", "The lanes", c.lane_len, 8, lane_mixer(c).tokens, lane_mixer(c).channels);
+  mixer("Route", "route", "The route", c.route_num * c.route_len, 4, route_mixer(c).tokens, route_mixer(c).channels);
   e.file = dfp::codegen::expand(templ, v, "codegen/templates/kernel-set.cc.in");
   return e;
 }

@@ -2,7 +2,7 @@
 
 #include <sstream>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp::codegen {
 

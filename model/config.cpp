@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string_view>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/json.h"
 #include "model/values.h"
 
@@ -21,7 +21,7 @@ namespace {
 
 constexpr SizeField kSizes[] = {
 #define DFP_SIZE(name, dflt, min, max, arch, sig, sig_add) {#name, &Config::name, dflt, min, max, SizeArch::arch, sig, sig_add},
-#include "model/sizes.inc"
+#include <dfp/sizes.inc>
 };
 
 // Flow Planner: the chunks tile the 80 future points (FLOW_PLANNER.md 1).
@@ -54,7 +54,7 @@ void check_sizes(const Config& c) {
 #define DFP_SIZE_PRODUCT(a, b, max, what)                                                                 \
   if (std::int64_t(c.a) * c.b > (max))                                                                    \
     fail(#a " * " #b " = " + std::to_string(std::int64_t(c.a) * c.b) + ": expected at most " #max " " what);
-#include "model/sizes.inc"
+#include <dfp/sizes.inc>
   if (c.hidden_dim % c.num_heads != 0)
     fail("hidden_dim = " + std::to_string(c.hidden_dim) + " is not divisible by num_heads = " + std::to_string(c.num_heads));
   if (c.arch == Arch::dfp) {

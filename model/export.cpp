@@ -1,6 +1,6 @@
 #include "model/export.h"
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "model/values.h"
 

@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "model/graph.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/tensor.h"
 #include "model/weights_hash.h"
 #include "schema/dfp_model_generated.h"
@@ -77,7 +77,7 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
 
   fb::SizesBuilder sb(b);
 #define DFP_SIZE(name, ...) sb.add_##name(c.name);
-#include "model/sizes.inc"
+#include <dfp/sizes.inc>
   auto sizes = sb.Finish();
 
   std::vector<flatbuffers::Offset<fb::Normalizer>> state, obs;

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 

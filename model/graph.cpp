@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <map>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 
@@ -124,7 +124,7 @@ struct Builder {
   }
   // Encoder of agents or lanes: per step features -> channel MLP -> token MLP -> mixers -> pooled.
   void mixer_encoder(Stage st, const std::string& who, const std::string& p, int steps, int features,
-                     Config::MixerDims m, int D) {
+                     MixerDims m, int D) {
     const int Ch = m.channels, Tk = m.tokens;
     mlp(who + ".channel_pre_project", st, Role::channel_pre_project, p + "channel_pre_project.", steps, features, Ch,
         Ch, Activation::gelu);
@@ -143,7 +143,7 @@ struct Builder {
     mlp(who + ".emb_project", st, Role::emb_project, p + "emb_project.", 1, Ch, D, D, Activation::gelu);
   }
   // The route encoder: its points as one item, one mixer block named Mixer.
-  void route_encoder(const std::string& R, int route_points, Config::MixerDims m, int D) {
+  void route_encoder(const std::string& R, int route_points, MixerDims m, int D) {
     mlp("route.channel_pre_project", Stage::route_encoder, Role::channel_pre_project, R + "channel_pre_project.",
         route_points, 4, m.channels, m.channels, Activation::gelu);
     mlp("route.token_pre_project", Stage::route_encoder, Role::token_pre_project, R + "token_pre_project.", m.channels,
@@ -203,10 +203,10 @@ struct Builder {
 void build_diffusion_planner_graph(const Config& c, Builder& b) {
   const int D = c.hidden_dim, Nc = c.context_tokens();
   const std::string E = "encoder.encoder.";
-  b.mixer_encoder(Stage::agent_encoder, "agents", E + "neighbor_encoder.", c.time_len, 9, c.agent_mixer(), D);
+  b.mixer_encoder(Stage::agent_encoder, "agents", E + "neighbor_encoder.", c.time_len, 9, agent_mixer(c), D);
   b.mlp("static.projection", Stage::static_encoder, Role::projection, E + "static_encoder.projection.",
         c.static_objects_num, kStaticFeatures, D, D, Activation::gelu);
-  b.mixer_encoder(Stage::lane_encoder, "lanes", E + "lane_encoder.", c.lane_len, 8, c.lane_mixer(), D);
+  b.mixer_encoder(Stage::lane_encoder, "lanes", E + "lane_encoder.", c.lane_len, 8, lane_mixer(c), D);
   b.linear("fusion.pos_emb", Stage::fusion, Role::pos_emb, E + "pos_emb.", Nc, 7, D);
   for (int i = 0; i < c.encoder_depth; ++i)
     b.self_attention("fusion.block." + std::to_string(i), Stage::fusion, Role::fusion_block,
@@ -218,7 +218,7 @@ void build_diffusion_planner_graph(const Config& c, Builder& b) {
   const std::string embedding = dfp ? "pos_embedding" : "agent_embedding";
   // DiT.__init__ registers the time embedder after the token embedding.
   b.registers(T, {"route_encoder", "preproj", embedding, "t_embedder", "blocks", "final_layer"});
-  b.route_encoder(T + "route_encoder.", c.route_num * c.route_len, c.route_mixer(), D);
+  b.route_encoder(T + "route_encoder.", c.route_num * c.route_len, route_mixer(c), D);
   b.t_embedder(T + "t_embedder.", D, 10000);
   const int tokens = c.denoiser_tokens(), tok = c.token_dim();
   b.mlp("denoiser.preproj", Stage::denoiser, Role::preproj, T + "preproj.", tokens, tok, kPreprojHidden, D,
@@ -281,12 +281,12 @@ void build_flow_planner_graph(const Config& c, Builder& b) {
               {"type_emb", "channel_pre_project", "token_pre_project", "blocks", "norm", "emb_project"});
   b.registers(M + "lane_encoder.", {"speed_limit_emb", "unknown_speed_emb", "traffic_emb", "channel_pre_project",
                                     "token_pre_project", "blocks", "norm", "emb_project"});
-  b.mixer_encoder(Stage::agent_encoder, "agents", M + "neighbor_encoder.", c.time_len, 9, c.agent_mixer(), E);
+  b.mixer_encoder(Stage::agent_encoder, "agents", M + "neighbor_encoder.", c.time_len, 9, agent_mixer(c), E);
   b.mlp("static.projection", Stage::static_encoder, Role::projection, M + "static_encoder.projection.",
         c.static_objects_num, kStaticFeatures, E, E, Activation::gelu);
-  b.mixer_encoder(Stage::lane_encoder, "lanes", M + "lane_encoder.", c.lane_len, 8, c.lane_mixer(), E);
+  b.mixer_encoder(Stage::lane_encoder, "lanes", M + "lane_encoder.", c.lane_len, 8, lane_mixer(c), E);
   b.linear("encoder.pos_emb", Stage::fusion, Role::pos_emb, M + "pos_emb.", Nc, 7, E);
-  b.route_encoder(M + "route_encoder.", c.route_num * c.route_len, c.route_mixer(), D);
+  b.route_encoder(M + "route_encoder.", c.route_num * c.route_len, route_mixer(c), D);
   // Its MixerBlock registers the channels MLP before the tokens MLP.
   for (const BlockDesc& blk : b.g)
     if (blk.role == Role::mixer) b.registers(blk.prefix, {"norm1", "channels_mlp", "norm2", "tokens_mlp"});

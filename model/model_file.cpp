@@ -12,7 +12,7 @@
 #include <map>
 
 #include "model/format.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/tensor.h"
 #include "model/values.h"
 #include "model/weights_hash.h"
@@ -136,10 +136,10 @@ void ModelFile::load(const std::string& name) {
       throw Error(f + ": unknown architecture " + std::to_string(int(m->architecture())) +
                   " (expected 0 = DFP, 1 = DP or 2 = FP)");
   }
-  // Every size (model/sizes.inc); validate() below bounds them before
+  // Every size (include/dfp/sizes.inc); validate() below bounds them before
   // anything is computed from them.
 #define DFP_SIZE(name, ...) c.name = s->name();
-#include "model/sizes.inc"
+#include <dfp/sizes.inc>
   if (m->state_normalizer())
     for (const auto* n : *m->state_normalizer()) c.state_normalizer.push_back({floats(n->mean()), floats(n->std())});
   if (m->observation_normalizer())

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <string>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 

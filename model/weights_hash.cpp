@@ -4,7 +4,7 @@
 #define XXH_INLINE_ALL
 #include <xxhash.h>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 

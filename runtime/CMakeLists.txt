@@ -3,7 +3,7 @@ add_library(dfp STATIC input_checks.cpp scene.cpp schedule.cpp team.cpp arena.cp
             sampler.cpp flops.cpp blocks/generic.cpp planner.cpp dfp_c.cpp generated.cpp)
 target_include_directories(dfp PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE Threads::Threads)
-target_sources(dfp PRIVATE realtime.cpp)  # runtime/realtime.h: lock_memory()
+target_sources(dfp PRIVATE realtime.cpp)  # include/dfp/realtime.h: lock_memory()
 # The registry of generated kernels: codegen/ adds the generated one when
 # DFP_KERNEL_MODELS names models; otherwise the empty one.
 if(DEFINED DFP_KERNEL_MODELS AND NOT DFP_KERNEL_MODELS)

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <limits>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 

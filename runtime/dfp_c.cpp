@@ -1,13 +1,14 @@
-// The C API over dfp::Planner (runtime/dfp.h).
+// The C API over dfp::Planner (include/dfp/dfp.h).
 #include <chrono>
 #include <cstring>
 #include <exception>
 #include <mutex>
 #include <string>
 
-#include "model/io/error.h"
-#include "runtime/dfp.h"
-#include "runtime/planner.h"
+#include <dfp/error.h>
+#include <dfp/dfp.h>
+#include "model/config.h"
+#include <dfp/planner.h>
 
 struct dfp_model {
   std::shared_ptr<const dfp::Model> m;
@@ -76,7 +77,7 @@ dfp::PlanOptions options(const dfp_plan_params* p) {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-// The timed phases of a plan (runtime/phases.inc) and how each is read from
+// The timed phases of a plan (include/dfp/phases.inc) and how each is read from
 // PhaseTimes (a phase of every denoiser call: the sum over the calls), then
 // the whole plan.
 struct Phase {
@@ -91,7 +92,7 @@ double call_sum(const double* v, int calls) {
 constexpr Phase kPhases[] = {
 #define DFP_PLAN_PHASE(name, what) {#name, [](const dfp::PhaseTimes& t) { return t.name; }},
 #define DFP_CALL_PHASE(name, what) {#name, [](const dfp::PhaseTimes& t) { return call_sum(t.name, t.calls); }},
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
     {"total", [](const dfp::PhaseTimes& t) { return t.total; }},
 };
 constexpr int kPhaseCount = int(sizeof kPhases / sizeof kPhases[0]);

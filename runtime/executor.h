@@ -21,7 +21,7 @@
 #include "model/config.h"
 #include "runtime/arena.h"
 #include "runtime/blocks/blocks.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "runtime/schedule.h"
 #include "runtime/team.h"
 #include "runtime/weights.h"

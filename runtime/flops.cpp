@@ -36,7 +36,7 @@ double item(double steps, double features, double T, double C, int depth) {
 // route encoder when any route point is set (Session::route).
 double sub_encoders(const Config& c, const Scene& s) {
   const double W = c.encoder_width(), D = c.hidden_dim, Nc = c.context_tokens();
-  const auto am = c.agent_mixer(), lm = c.lane_mixer(), rm = c.route_mixer();
+  const auto am = agent_mixer(c), lm = lane_mixer(c), rm = route_mixer(c);
   const int agents = valid_rows(s, "neighbor_agents_past", c.agent_num, c.time_len, 8);
   const int statics = valid_rows(s, "static_objects", c.static_objects_num, 1, kStaticFeatures);
   const int lanes = valid_rows(s, "lanes", c.lane_num, c.lane_len, 8);

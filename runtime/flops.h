@@ -1,4 +1,4 @@
-// The floating-point work of a plan, per latency phase (runtime/phases.inc):
+// The floating-point work of a plan, per latency phase (include/dfp/phases.inc):
 // 2 x the multiply-adds of every linear layer and attention the planner runs
 // for this model, scene and sampler settings (elementwise work, LayerNorms
 // and softmaxes are not counted). What the benchmarks divide by the time of
@@ -7,8 +7,8 @@
 #pragma once
 
 #include "model/config.h"
-#include "runtime/planner.h"
-#include "runtime/scene.h"
+#include <dfp/planner.h>
+#include <dfp/scene.h>
 
 namespace dfp {
 

@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/values.h"
-#include "runtime/scene.h"
+#include <dfp/scene.h>
 
 namespace dfp {
 

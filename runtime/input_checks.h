@@ -8,7 +8,7 @@
 
 #include "model/config.h"
 #include "model/io/readers.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp {
 

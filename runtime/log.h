@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp {
 

@@ -4,7 +4,7 @@
 
 #include <memory>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp {
 

@@ -1,4 +1,4 @@
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 #include <cctype>
 #include <cstdio>
@@ -6,7 +6,7 @@
 
 #include "kernels/kernels.h"
 #include "model/format.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/executor.h"
 #include "runtime/log.h"
 #include "runtime/model_access.h"

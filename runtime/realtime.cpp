@@ -1,4 +1,4 @@
-#include "runtime/realtime.h"
+#include <dfp/realtime.h>
 
 #include <sys/mman.h>
 #include <sys/resource.h>
@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp {
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/executor.h"
 #include "runtime/input_checks.h"
 #include "runtime/session_buffers.h"

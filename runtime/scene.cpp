@@ -1,11 +1,11 @@
-#include "runtime/scene.h"
+#include <dfp/scene.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "runtime/input_checks.h"
 

@@ -8,7 +8,7 @@
 #include <mutex>
 #include <string>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/executor.h"
 #include "runtime/generated.h"
 #include "runtime/log.h"
@@ -80,9 +80,9 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
                 std::to_string(PhaseTimes::kMaxCalls - 1));
   const Config& c = c_;
   dims_ = blocks::dims_of(c);
-  agent_sizes_ = mixer_sizes(c.time_len, 9, c.agent_mixer().tokens, c.agent_mixer().channels);
-  lane_sizes_ = mixer_sizes(c.lane_len, 8, c.lane_mixer().tokens, c.lane_mixer().channels);
-  route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, c.route_mixer().tokens, c.route_mixer().channels);
+  agent_sizes_ = mixer_sizes(c.time_len, 9, agent_mixer(c).tokens, agent_mixer(c).channels);
+  lane_sizes_ = mixer_sizes(c.lane_len, 8, lane_mixer(c).tokens, lane_mixer(c).channels);
+  route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, route_mixer(c).tokens, route_mixer(c).channels);
   // Every time of a plan's schedule (DFP: 1, 0, and t_k, t_k^beta per call).
   const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
   table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);

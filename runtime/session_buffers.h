@@ -61,7 +61,7 @@ struct Session::Buffers {
     const std::size_t items = std::max({A, Ln, S, std::size_t(1)});
     // The encoder's token width (Flow Planner's E, else D) and the mixers' channels.
     const std::size_t W = std::max(D, std::size_t(c.encoder_width()));
-    const std::size_t Ch = std::size_t(std::max({c.agent_mixer().channels, c.lane_mixer().channels, c.route_mixer().channels}));
+    const std::size_t Ch = std::size_t(std::max({agent_mixer(c).channels, lane_mixer(c).channels, route_mixer(c).channels}));
     add(feat, std::max({A * T * 9, Ln * LL * 8, S * kStaticFeatures, RP * 4}), "encoder features");
     mix.resize(std::size_t(members));
     const int per_member = *std::max_element(mixer_scratch.begin(), mixer_scratch.end());

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <string>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>

@@ -3,7 +3,7 @@
 #include <string>
 
 #include "model/graph.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/model_file.h"
 
 namespace dfp {

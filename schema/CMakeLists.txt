@@ -1,17 +1,17 @@
 # flatc generates the schema header into the build tree at build time.
 #
-# The Sizes table's fields come from model/sizes.inc (one line per size):
+# The Sizes table's fields come from include/dfp/sizes.inc (one line per size):
 # this writes them into a copy of dfp_model.fbs in the build tree, which
 # flatc compiles.
 set(DFP_SCHEMA_IN "${CMAKE_CURRENT_SOURCE_DIR}/dfp_model.fbs")
-set(DFP_SIZES_INC "${PROJECT_SOURCE_DIR}/model/sizes.inc")
+set(DFP_SIZES_INC "${PROJECT_SOURCE_DIR}/include/dfp/sizes.inc")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${DFP_SCHEMA_IN}" "${DFP_SIZES_INC}")
 file(STRINGS "${DFP_SIZES_INC}" size_lines REGEX "^DFP_SIZE\\(")
 set(DFP_SIZES_FIELDS "")
 foreach(line IN LISTS size_lines)
   # DFP_SIZE(name, default, min, max, arch, sig, sig_add)
   if(NOT line MATCHES "^DFP_SIZE\\( *([a-z_0-9]+), *(-?[0-9]+), *(-?[0-9]+), *(-?[0-9]+), *([a-z_]+),")
-    message(FATAL_ERROR "model/sizes.inc: cannot read '${line}'")
+    message(FATAL_ERROR "include/dfp/sizes.inc: cannot read '${line}'")
   endif()
   string(APPEND DFP_SIZES_FIELDS
          "  ${CMAKE_MATCH_1}: int = ${CMAKE_MATCH_2};  // ${CMAKE_MATCH_3} .. ${CMAKE_MATCH_4}, ${CMAKE_MATCH_5}\n")

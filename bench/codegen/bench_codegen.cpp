@@ -23,7 +23,7 @@
 #include "runtime/executor.h"
 #include "runtime/generated.h"
 #include "runtime/model_access.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "runtime/team.h"
 
 using namespace dfp;

@@ -9,7 +9,7 @@
 #include <algorithm>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp::bench {
 

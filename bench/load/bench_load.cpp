@@ -17,7 +17,7 @@
 #include "model/model_file.h"
 #include "model/values.h"
 #include "model/weights_hash.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "tools/common/cli.h"
 
 namespace {

@@ -30,7 +30,7 @@
 #include "model/io/readers.h"
 #include "model/model_file.h"
 #include "runtime/flops.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace {
 

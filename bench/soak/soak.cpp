@@ -30,9 +30,9 @@
 
 #include "bench/soak/memory_check.h"
 #include "kernels/kernels.h"
-#include "model/io/error.h"
-#include "runtime/planner.h"
-#include "runtime/realtime.h"
+#include <dfp/error.h>
+#include <dfp/planner.h>
+#include <dfp/realtime.h>
 #include "tools/common/cli.h"
 #include "tools/common/stats.h"
 

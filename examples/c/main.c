@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "runtime/dfp.h"
+#include <dfp/dfp.h>
 
 static void say(int level, const char* message, void* user) {
   (void)user;

@@ -34,8 +34,8 @@
 #include <thread>
 #include <vector>
 
-#include "model/io/error.h"
-#include "runtime/planner.h"
+#include <dfp/error.h>
+#include <dfp/planner.h>
 
 #include "count_allocations.h"  // every allocation function, counted
 

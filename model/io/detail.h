@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/tensor.h"
 
 namespace dfp::io::detail {

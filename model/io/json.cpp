@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "model/io/detail.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp::io {
 

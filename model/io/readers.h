@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/tensor.h"
 
 namespace dfp::io {
@@ -19,7 +19,7 @@ namespace dfp::io {
 // in total of members decompressed and tensors copied or materialised,
 // checked before anything is allocated or decompressed; beyond it, a
 // dfp::Error naming the tensor or member and the sizes. The default covers
-// the largest model (model/sizes.inc) in f64; callers that know the model
+// the largest model (include/dfp/sizes.inc) in f64; callers that know the model
 // pass what it needs (model/export.cpp, Scene::from_npz).
 inline constexpr std::uint64_t kDefaultReadBudget = std::uint64_t(5) << 30;
 struct ReadLimits {

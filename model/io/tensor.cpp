@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "model/io/detail.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/tensor.h"
 
 namespace dfp::io {

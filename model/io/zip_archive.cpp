@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "model/io/detail.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp::io {
 

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "runtime/dfp.h"
+#include <dfp/dfp.h>
 
 static int checks = 0, fails = 0;
 #define EXPECT(cond)                                                     \

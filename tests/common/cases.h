@@ -14,7 +14,7 @@
 #include "model/format.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp::test {
 

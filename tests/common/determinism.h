@@ -7,7 +7,7 @@
 #include <cstring>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp::test {
 

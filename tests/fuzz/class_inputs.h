@@ -20,7 +20,7 @@
 
 #include "model/format.h"
 #include "model/io/zip_archive.h"
-#include "runtime/scene.h"
+#include <dfp/scene.h>
 #include "schema/dfp_model_generated.h"
 #include "tests/fuzz/entry_points.h"
 #include "tests/io/io_test_util.h"

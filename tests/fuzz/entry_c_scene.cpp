@@ -1,5 +1,5 @@
 // The c_scene fuzz entry point: the input is a small program of C API calls
-// on a scene (runtime/dfp.h) — dfp_scene_new / _new_for_model, dfp_scene_set
+// on a scene (include/dfp/dfp.h) — dfp_scene_new / _new_for_model, dfp_scene_set
 // of the model's keys or other names with shapes and values taken from the
 // input (the expected shape or not, NaN and huge values, negative or
 // overflowing dimensions), dfp_encode, dfp_plan with sampler parameters from
@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "model/format.h"
-#include "runtime/dfp.h"
-#include "runtime/scene.h"
+#include <dfp/dfp.h>
+#include <dfp/scene.h>
 #include "tests/fuzz/entry_points.h"
 
 namespace dfp::fuzz {

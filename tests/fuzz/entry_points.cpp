@@ -3,11 +3,11 @@
 #include <string>
 
 #include "model/fp_config.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "model/model_file.h"
 #include "runtime/input_checks.h"
-#include "runtime/scene.h"
+#include <dfp/scene.h>
 
 namespace dfp::fuzz {
 

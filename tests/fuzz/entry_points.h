@@ -31,7 +31,7 @@ bool fp_config(const std::uint8_t* data, std::size_t size);
 // scene_read_limits(scene_config(dfp)), then a Scene built from it as
 // Scene::from_npz does, validated against scene_config(dfp) and (dp).
 bool npz_scene(const std::uint8_t* data, std::size_t size);
-// runtime/dfp.h: a program of C API scene calls (entry_c_scene.cpp): sets of
+// include/dfp/dfp.h: a program of C API scene calls (entry_c_scene.cpp): sets of
 // keys with shapes and values from the input, dfp_encode, dfp_plan with the
 // input's sampler parameters, on a tiny DFP or DP model. True if a plan ran.
 bool c_scene(const std::uint8_t* data, std::size_t size);

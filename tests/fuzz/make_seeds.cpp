@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "model/format.h"
-#include "model/io/error.h"
-#include "runtime/scene.h"
+#include <dfp/error.h>
+#include <dfp/scene.h>
 #include "tests/fuzz/class_inputs.h"
 #include "tests/fuzz/entry_points.h"
 #include "tests/io/io_test_util.h"

@@ -8,7 +8,7 @@
 
 #include "model/config.h"
 #include "model/graph.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tests/common/cases.h"
 
 using namespace dfp;

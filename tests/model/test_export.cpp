@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "model/export.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tests/common/cases.h"
 
 using namespace dfp;

@@ -14,7 +14,7 @@
 #include "model/format.h"
 #include "model/fp_config.h"
 #include "model/graph.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "model/model_file.h"
 

@@ -1,4 +1,4 @@
-// The size list (model/sizes.inc) drives every reader and writer of the
+// The size list (include/dfp/sizes.inc) drives every reader and writer of the
 // sizes. Each test walks the list, so a size added there is checked here with
 // no change to this file: its limits, its round trip through the model file,
 // its args.json key, its part of the signature. (dfp-export's --<size> flags
@@ -11,7 +11,7 @@
 
 #include "model/config.h"
 #include "model/format.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/model_file.h"
 
 using namespace dfp;

@@ -13,7 +13,7 @@
 #include <iterator>
 
 #include "model/fp_config.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "model/model_file.h"
 #include "tests/fuzz/entry_points.h"
@@ -102,7 +102,7 @@ TEST_CASE("each regression input gets its own clear error") {
   // Found by review, confirmed by the fuzz targets (UBSan signed overflow,
   // std::length_error), kept as regressions.
   // route_num = route_len = 65536 overflowed int in route_num * route_len; the
-  // sizes' limits (model/sizes.inc) now stop it first.
+  // sizes' limits (include/dfp/sizes.inc) now stop it first.
   CHECK(error_of(load_model, regression("model_file/route_points_overflow.dfp.bin")) ==
         "m.dfp: size route_num = 65536: expected 1 .. 1024");
   CHECK(error_of(parse_args, regression("args_json/predicted_neighbor_num_int_max.json")) ==

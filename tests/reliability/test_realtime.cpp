@@ -14,8 +14,8 @@
 #include <optional>
 #include <string>
 
-#include "model/io/error.h"
-#include "runtime/realtime.h"
+#include <dfp/error.h>
+#include <dfp/realtime.h>
 #include "tests/common/skip.h"
 #include "tests/reliability/child.h"
 

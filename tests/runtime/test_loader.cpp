@@ -4,7 +4,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "schema/dfp_model_generated.h"
 #include "tests/common/cases.h"
 

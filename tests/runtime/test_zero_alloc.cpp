@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/dfp.h"
+#include <dfp/dfp.h>
 #include "tests/common/cases.h"
 #include "tests/common/fp_case.h"
 
@@ -171,7 +171,7 @@ TEST_CASE("a scene refreshed in place every cycle: set() and plan() allocate not
   }
 }
 
-// The C API (runtime/dfp.h) as a C embedder runs its cycle: dfp_scene_set
+// The C API (include/dfp/dfp.h) as a C embedder runs its cycle: dfp_scene_set
 // for every key from the application's own arrays, dfp_plan into its own
 // points, DP's neighbours, the phase timings, and encode + denoise.
 TEST_CASE("through the C API: dfp_scene_set, dfp_plan and dfp_encode/dfp_denoise allocate nothing, every architecture") {

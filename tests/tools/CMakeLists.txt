@@ -47,7 +47,7 @@ endif()
 add_test(NAME tools_flags
          COMMAND "${CMAKE_COMMAND}" -DBENCH=$<TARGET_FILE:dfp-bench> -DPLAN=$<TARGET_FILE:dfp-plan>
                  -DEXPORT=$<TARGET_FILE:dfp-export> ${soak}
-                 -DCODEGEN=$<TARGET_FILE:dfp-codegen> -DSIZES=${PROJECT_SOURCE_DIR}/model/sizes.inc
+                 -DCODEGEN=$<TARGET_FILE:dfp-codegen> -DSIZES=${PROJECT_SOURCE_DIR}/include/dfp/sizes.inc
                  -DMODEL=${DFP_TOOLS_TEST_DIR}/tiny.dfp -DNOISE=${DFP_TEST_DATA}/dfp_small/noise.npz
                  -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/tools_flags.cmake")
 set_tests_properties(tools_flags PROPERTIES FIXTURES_REQUIRED dfp_tiny_model TIMEOUT 60)

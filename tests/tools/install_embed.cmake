@@ -40,10 +40,10 @@ get_filename_component(libdir "${libdir}" DIRECTORY)
 string(REGEX MATCH "^([0-9]+)\\.([0-9]+)" _ "${VERSION}")
 set(soname "libdfp.so.${CMAKE_MATCH_1}.${CMAKE_MATCH_2}")
 foreach(f "${libdir}/libdfp.so" "${libdir}/${soname}" "${libdir}/libdfp.so.${VERSION}" "${libdir}/libdfp.a"
-          "${libdir}/cmake/dfp/dfpConfig.cmake" "${prefix}/include/dfp/runtime/dfp.h"
-          "${prefix}/include/dfp/runtime/planner.h" "${prefix}/include/dfp/runtime/scene.h"
-          "${prefix}/include/dfp/runtime/realtime.h" "${prefix}/include/dfp/model/config.h"
-          "${prefix}/include/dfp/model/io/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
+          "${libdir}/cmake/dfp/dfpConfig.cmake" "${prefix}/include/dfp/dfp.h"
+          "${prefix}/include/dfp/planner.h" "${prefix}/include/dfp/scene.h"
+          "${prefix}/include/dfp/realtime.h" "${prefix}/include/dfp/config.h"
+          "${prefix}/include/dfp/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
           "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-inspect" "${prefix}/bin/dfp-bench" ${SOAK})
   if(NOT EXISTS "${f}")
     message(FATAL_ERROR "not installed: ${f}")
@@ -55,23 +55,50 @@ expect_in("${out}" "readelf -d libdfp.so" "Library soname: [${soname}]")
 # Only the public API: no internal header, and none that names an internal type.
 file(GLOB_RECURSE headers RELATIVE "${prefix}/include/dfp" "${prefix}/include/dfp/*")
 list(SORT headers)
-set(public model/config.h model/io/error.h model/sizes.inc runtime/dfp.h runtime/planner.h runtime/realtime.h runtime/scene.h)
-if(EXISTS "${prefix}/include/dfp/runtime/phases.inc")
-  list(APPEND public runtime/phases.inc)
-  list(SORT public)
-endif()
+set(public config.h dfp.h error.h export.h phases.inc planner.h realtime.h scene.h sizes.inc)
 if(NOT headers STREQUAL public)
   message(FATAL_ERROR "installed headers: ${headers}\nexpected exactly: ${public}")
 endif()
 foreach(h IN LISTS headers)
   file(READ "${prefix}/include/dfp/${h}" text)
-  foreach(internal "ModelFile" "BoundWeights" "<span>" "kernels/" "readers.h" "executor.h")
+  foreach(internal "ModelFile" "BoundWeights" "<span>" "kernels/" "readers.h" "executor.h" "#include \""
+                   "kMixerTokens" "TensorSpec" "SizeField")
     string(FIND "${text}" "${internal}" at)
     if(NOT at EQUAL -1)
       message(FATAL_ERROR "installed ${h} names '${internal}'")
     endif()
   endforeach()
 endforeach()
+
+# ---- what libdfp.so exports: the API only ----------------------------------
+# Every defined dynamic symbol is a C API function (dfp_*) or belongs to one of
+# the public C++ types and functions (include/dfp/*.h, DFP_EXPORT): nothing of
+# the thread team, the kernels, the session or the readers.
+find_program(NM nm REQUIRED)
+step("nm -D libdfp.so" "${NM}" -D --defined-only -C "${libdir}/libdfp.so.${VERSION}")
+string(REPLACE "\n" ";" symbols "${out}")
+set(n_c 0)
+set(n_cxx 0)
+foreach(line IN LISTS symbols)
+  if(line STREQUAL "")
+    continue()
+  endif()
+  string(REGEX REPLACE "^[0-9a-f]+ [A-Za-z] " "" sym "${line}")
+  if(sym MATCHES "^dfp_[a-z0-9_]+$")
+    math(EXPR n_c "${n_c} + 1")
+  elseif(sym MATCHES "^(typeinfo for |typeinfo name for |vtable for )?dfp::(Model|Planner|Scene|Error|Config)(::|$| )"
+         OR sym MATCHES "^dfp::(arch_name|default_config|set_log_handler|library_version|supported_schema_version|scene_shape|is_ignored_scene_key|lock_memory)\\(")
+    math(EXPR n_cxx "${n_cxx} + 1")
+  elseif(sym MATCHES "^(DFP_|_init$|_fini$|_edata$|_end$|__bss_start$)")
+    # the version node and the linker's own
+  else()
+    message(FATAL_ERROR "libdfp.so exports '${sym}', which is not the public API")
+  endif()
+endforeach()
+message(STATUS "libdfp.so exports ${n_c} C functions and ${n_cxx} C++ symbols of the public API")
+if(n_c LESS 30 OR n_cxx LESS 10)
+  message(FATAL_ERROR "libdfp.so exports ${n_c} C and ${n_cxx} C++ API symbols: too few, the API is missing")
+endif()
 
 # ---- a model, made with the installed tool ---------------------------------
 step("dfp-export (installed)" "${prefix}/bin/dfp-export" --random --arch dfp --hidden_dim 64 --num_heads 2
@@ -100,12 +127,12 @@ set(tu "${WORK}/headers.cpp")
 file(WRITE "${tu}" "")
 foreach(h IN LISTS headers)
   if(h MATCHES "\\.h$")
-    file(APPEND "${tu}" "#include \"${h}\"\n")
+    file(APPEND "${tu}" "#include <dfp/${h}>\n")
   endif()
 endforeach()
 file(APPEND "${tu}" "int main() { return 0; }\n")
 step("the installed headers as C++17" "${CXX}" -std=c++17 -pedantic -Wall -Wextra -Werror -fsyntax-only
-     "-I${prefix}/include/dfp" "${tu}")
+     "-I${prefix}/include" "${tu}")
 
 # ---- C++17 (shared) and C++20 (static), find_package -------------------------
 foreach(variant "17;OFF" "20;ON")

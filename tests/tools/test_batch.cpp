@@ -13,7 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "tests/common/cases.h"
 #include "tools/common/plan_json.h"

@@ -22,7 +22,7 @@
 
 #include "bench/kernels/fma-peak-probes.h"
 #include "bench/soak/memory_check.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tools/common/plan_json.h"
 #include "tools/common/stats.h"
 #include "tools/dfp-bench/bench_lib.h"
@@ -158,10 +158,10 @@ TEST_CASE("stats: percentiles interpolate between order statistics; the summary"
 
 // ---- the phases list -------------------------------------------------------
 
-// Every line of runtime/phases.inc, expanded here once more, must reach
+// Every line of include/dfp/phases.inc, expanded here once more, must reach
 // the report under its name with the value of its PhaseTimes field: a
 // phase added to the list is covered by this test without editing it.
-TEST_CASE("bench: every phase of runtime/phases.inc reaches the recorder, JSON, CSV, table and picture") {
+TEST_CASE("bench: every phase of include/dfp/phases.inc reaches the recorder, JSON, CSV, table and picture") {
   dfp::PhaseTimes t;
   double value = 1;
   std::vector<std::pair<std::string, double>> expected = {{"plan", 100.0}};
@@ -173,7 +173,7 @@ TEST_CASE("bench: every phase of runtime/phases.inc reaches the recorder, JSON, 
   for (int i = 0; i < 3; ++i) t.name[i] = value;    \
   expected.push_back({#name, value});               \
   expected.push_back({#name "_sum", 3 * value++});
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
   REQUIRE(expected.size() == std::size(bench::kPhases));
   for (std::size_t i = 0; i < expected.size(); ++i) {
     CHECK(expected[i].first == bench::kPhases[i]);

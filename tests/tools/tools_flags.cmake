@@ -1,4 +1,4 @@
-# cmake -DBENCH=... -DPLAN=... -DEXPORT=... [-DSOAK=...] -DCODEGEN=... -DSIZES=model/sizes.inc -DMODEL=tiny.dfp
+# cmake -DBENCH=... -DPLAN=... -DEXPORT=... [-DSOAK=...] -DCODEGEN=... -DSIZES=include/dfp/sizes.inc -DMODEL=tiny.dfp
 #       -DWORK=dir -P tools_flags.cmake
 # Every tool's integer and float flags are parsed strictly (tools/common/cli.h):
 # a value that would wrap, is out of range, NaN or has trailing characters is a

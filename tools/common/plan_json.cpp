@@ -39,7 +39,7 @@ nlohmann::json timing_json(const PhaseTimes& t) {
     timing[#name "_sum"] = ms(sum);                     \
     timing[#name "_calls"] = t.calls;                   \
   }
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
   return timing;
 }
 

@@ -1,6 +1,6 @@
 // A plan as JSON, the one document of dfp-plan --json and of each of
 // dfp-batch's records: {"architecture", "signature", "seed", "units",
-// "sampler", "timing_ms" (runtime/phases.inc's phases, a per-call one as
+// "sampler", "timing_ms" (include/dfp/phases.inc's phases, a per-call one as
 // "<name>_sum" and "<name>_calls", and "total"), "planner", "trajectory":
 // [{"t", "x", "y", "heading"}, ...], DP: "neighbors": [{"agent_slot",
 // "trajectory"}]}. Numbers are written in their shortest form that reads
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp::tools {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 
 namespace dfp::svg {
 

@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/team.h"
 #include "tools/common/cli.h"
 #include "tools/common/plan_json.h"

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 
 namespace dfp::batch {
 

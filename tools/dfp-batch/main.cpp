@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "kernels/kernels.h"
-#include "model/io/error.h"
-#include "runtime/planner.h"
+#include <dfp/error.h>
+#include <dfp/planner.h>
 #include "tools/common/cli.h"
 #include "tools/common/progress.h"
 #include "tools/dfp-batch/batch_lib.h"

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tools/common/svg.h"
 #include "tools/dfp-bench/version.h"  // generated: DFP_BENCH_COMMIT
 
@@ -89,7 +89,7 @@ Recorder::Recorder(std::string scene, long runs, int calls_per_plan) {
 }
 
 void Recorder::add(const PhaseTimes& t, double wall_ms) {
-  // kPhases order: "plan", then runtime/phases.inc line by line.
+  // kPhases order: "plan", then include/dfp/phases.inc line by line.
   Phase* p = run_.phases.data();
   (p++)->samples_ms.push_back(wall_ms);
 #define DFP_PLAN_PHASE(name, what) (p++)->samples_ms.push_back(t.name);
@@ -103,7 +103,7 @@ void Recorder::add(const PhaseTimes& t, double wall_ms) {
     ++p;                                             \
     (p++)->samples_ms.push_back(sum);                \
   }
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
 }
 
 SceneRun Recorder::finish(double deadline_ms) {

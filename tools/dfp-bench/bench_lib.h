@@ -3,8 +3,8 @@
 // gate over two reports is tools/dfp-bench/gate.h; running plans (alone or
 // interleaved with another build) is tools/dfp-bench/runner.h.
 //
-// A report is the latency of every phase of a plan (runtime/phases.inc, the
-// fields of runtime/planner.h PhaseTimes) and of the whole plan, over N
+// A report is the latency of every phase of a plan (include/dfp/phases.inc, the
+// fields of include/dfp/planner.h PhaseTimes) and of the whole plan, over N
 // plans of one or more scenes, with the facts that make two reports
 // comparable: commit, model signature, CPU, ISA path, threads and pinning,
 // date.
@@ -36,7 +36,7 @@
 //   }
 //
 // Phases: "plan" (wall time of Planner::plan as the caller sees it), then
-// runtime/phases.inc's in its order: a per-plan phase is one sample per plan,
+// include/dfp/phases.inc's in its order: a per-plan phase is one sample per plan,
 // a per-call phase ("denoiser") one sample per call (steps + 1 per plan) and
 // "<name>_sum", their sum per plan. Percentiles are tools/common/stats.h's.
 //
@@ -52,18 +52,18 @@
 #include <string>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "tools/common/stats.h"
 
 namespace dfp::bench {
 
 // The phases of a report, in report order: "plan", then every line of
-// runtime/phases.inc (a per-call phase and its "_sum").
+// include/dfp/phases.inc (a per-call phase and its "_sum").
 inline constexpr const char* kPhases[] = {
     "plan",
 #define DFP_PLAN_PHASE(name, what) #name,
 #define DFP_CALL_PHASE(name, what) #name, #name "_sum",
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
 };
 // What each of kPhases measures, and whether it has one sample per
 // denoiser call (else one per plan).
@@ -76,7 +76,7 @@ inline constexpr PhaseInfo kPhaseInfo[] = {
     {"plan", "wall time of Planner::plan as the caller sees it (deadline misses count this)", false},
 #define DFP_PLAN_PHASE(name, what) {#name, what, false},
 #define DFP_CALL_PHASE(name, what) {#name, what, true}, {#name "_sum", "the sum of one plan's " #name " calls", false},
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
 };
 // "plan, normalise, ..." for messages.
 std::string phase_list();

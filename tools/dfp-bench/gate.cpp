@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tools/common/cli.h"
 
 namespace dfp::bench {

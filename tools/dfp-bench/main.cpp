@@ -11,7 +11,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "tools/common/cli.h"
 #include "tools/dfp-bench/bench_lib.h"
 #include "tools/dfp-bench/gate.h"

@@ -13,7 +13,7 @@
 
 #include "bench/kernels/fma-peak-probes.h"
 #include "kernels/kernels.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "runtime/flops.h"
 
 namespace dfp::bench {
@@ -125,7 +125,7 @@ SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Prog
 #define DFP_CALL_PHASE(ph, what)                    \
   if (p.name == #ph) p.gflop = f.ph / 1e9;          \
   if (p.name == #ph "_sum") p.gflop = f.calls * f.ph / 1e9;
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
   }
   return r;
 }

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "tools/common/progress.h"
 #include "tools/dfp-bench/bench_lib.h"
 

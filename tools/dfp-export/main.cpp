@@ -7,13 +7,13 @@
 #include "model/export.h"
 #include "model/format.h"
 #include "model/fp_config.h"
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/model_file.h"
 #include "tools/common/cli.h"
 
 namespace {
 
-// The sizes come from model/sizes.inc, with their limits.
+// The sizes come from include/dfp/sizes.inc, with their limits.
 std::string usage() {
   std::string u = R"(usage:
   dfp-export --args args.json --weights model.pth|model.safetensors -o model.dfp

@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
     else
       std::printf("kernels         generic (no generated kernels for this signature in this build)\n");
     if (c.arch == dfp::Arch::fp) {
-      const auto ag = c.agent_mixer(), ln = c.lane_mixer(), rt = c.route_mixer();
+      const auto ag = agent_mixer(c), ln = lane_mixer(c), rt = route_mixer(c);
       std::printf("sizes           D %d, E %d, heads %d (dh %d), depth %d\n", c.hidden_dim, c.encoder_dim, c.num_heads,
                   c.hidden_dim / c.num_heads, c.decoder_depth);
       std::printf("                agents %d x %d steps, static %d, lanes %d x %d, route %d x %d, future %d\n",

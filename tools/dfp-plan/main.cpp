@@ -14,10 +14,10 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "model/io/error.h"
+#include <dfp/error.h>
 #include "model/io/readers.h"
 #include "runtime/input_checks.h"
-#include "runtime/planner.h"
+#include <dfp/planner.h>
 #include "runtime/team.h"
 #include "tools/common/cli.h"
 #include "tools/common/plan_json.h"

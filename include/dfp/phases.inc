@@ -1,5 +1,5 @@
 // The latency phases of one plan, in the order a plan runs them: the one
-// list that PhaseTimes (runtime/planner.h), dfp-bench's recorder, reports,
+// list that PhaseTimes (include/dfp/planner.h), dfp-bench's recorder, reports,
 // tables and pictures, and dfp-batch's records expand. Adding a phase is one
 // line here plus the line of the planner that times it
 // (docs/benchmarking.md, "Adding a phase").

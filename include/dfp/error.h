@@ -5,9 +5,11 @@
 #include <stdexcept>
 #include <string>
 
+#include <dfp/export.h>
+
 namespace dfp {
 
-class Error : public std::runtime_error {
+class DFP_EXPORT Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

@@ -6,7 +6,7 @@
 //   scene.set("lanes", data, count, shape, rank);     // each cycle, in place
 //   planner.plan(scene, {}, plan);                    // into a Plan kept across cycles
 //
-// The C header over it is runtime/dfp.h.
+// The C header over it is include/dfp/dfp.h.
 #pragma once
 
 #include <cstddef>
@@ -16,8 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "model/config.h"
-#include "runtime/scene.h"
+#include <dfp/config.h>
+#include <dfp/export.h>
+#include <dfp/scene.h>
 
 namespace dfp {
 
@@ -25,7 +26,7 @@ class Session;
 
 // An immutable loaded model: a verified model file (dfp-export writes it) and
 // its weights packed for the kernels. Opaque; share it between planners.
-class Model {
+class DFP_EXPORT Model {
  public:
   // Maps and verifies `path`. A file that is not a model file (a checkpoint,
   // an args.json, a scene) is a dfp::Error saying to convert it with dfp-export.
@@ -57,12 +58,12 @@ class Model {
 enum class LogLevel { info = 0, warning = 1 };
 using LogHandler = void (*)(LogLevel level, const char* message, void* user);
 // Thread-safe; nullptr removes the handler. `user` is passed back unchanged.
-void set_log_handler(LogHandler handler, void* user = nullptr);
+DFP_EXPORT void set_log_handler(LogHandler handler, void* user = nullptr);
 
 // The library's version ("0.1.0") and the newest model-file schema version
 // it reads (dfp-export of the same build writes it).
-const char* library_version();
-std::uint32_t supported_schema_version();
+DFP_EXPORT const char* library_version();
+DFP_EXPORT std::uint32_t supported_schema_version();
 
 // Replaces the planner's own generator (MODEL.md section 5, "Noise tape").
 // DFP: x_T [N_F, 4L] (unscaled), eps_u and eps_g [steps+1, N_H, 4L].
@@ -92,12 +93,12 @@ struct Trace {
 };
 
 // Wall time of each phase of one plan, in milliseconds (PlanOptions::profile):
-// one field per line of runtime/phases.inc.
+// one field per line of include/dfp/phases.inc.
 struct PhaseTimes {
   static constexpr int kMaxCalls = 1001;  // steps + 1 <= 1001
 #define DFP_PLAN_PHASE(name, what) double name = 0;
 #define DFP_CALL_PHASE(name, what) double name[kMaxCalls] = {};
-#include "runtime/phases.inc"
+#include <dfp/phases.inc>
   double total = 0;  // the whole plan
   int calls = 0;     // denoiser evaluations (each runs every active CFG branch in one batch)
 };
@@ -173,7 +174,7 @@ struct PlannerOptions {
   std::size_t max_buffer_bytes = std::size_t(512) << 20;
 };
 
-class Planner {
+class DFP_EXPORT Planner {
  public:
   explicit Planner(std::shared_ptr<const Model> model, PlannerOptions options = {});
   ~Planner();

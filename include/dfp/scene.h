@@ -16,7 +16,8 @@
 #include <string_view>
 #include <vector>
 
-#include "model/config.h"
+#include <dfp/config.h>
+#include <dfp/export.h>
 
 namespace dfp {
 
@@ -25,7 +26,7 @@ struct SceneArray {
   std::vector<float> data;  // C order
 };
 
-class Scene {
+class DFP_EXPORT Scene {
  public:
   // An empty scene of no particular model: each key gets its storage at its
   // first set() (later set()s of the same size reuse it).
@@ -80,9 +81,9 @@ class Scene {
 // Expected shape of a key for the model's sizes (ego_agent_past: [time_len, 4];
 // validate() also takes more than 4 features); dfp::Error for a key no
 // architecture reads.
-std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key);
+DFP_EXPORT std::vector<std::int64_t> scene_shape(const Config& c, const std::string& key);
 
 // The keys a DP .npz may carry that no model reads (skipped by from_npz).
-bool is_ignored_scene_key(std::string_view key);
+DFP_EXPORT bool is_ignored_scene_key(std::string_view key);
 
 }  // namespace dfp

@@ -1,5 +1,5 @@
 /* The C API of the DFP planner runtime, for embedders (C99; the C++ API is
- * runtime/planner.h, and this is a thin layer over it).
+ * include/dfp/planner.h, and this is a thin layer over it).
  *
  * An opaque immutable model (load once, share between planners) and a
  * separate per-run planner state (arena, caches, threads), defaults returned
@@ -36,8 +36,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include <dfp/export.h>
+
 #ifdef __cplusplus
 extern "C" {
+#endif
+/* Every function below is exported from libdfp.so (include/dfp/export.h). */
+#if defined(__GNUC__) || defined(__clang__)
+#pragma GCC visibility push(default)
 #endif
 
 typedef struct dfp_model dfp_model;
@@ -179,6 +185,9 @@ double dfp_planner_phase_ms(const dfp_planner* planner, int i);
 int dfp_planner_denoiser_calls(const dfp_planner* planner);
 double dfp_planner_denoiser_call_ms(const dfp_planner* planner, int k);
 
+#if defined(__GNUC__) || defined(__clang__)
+#pragma GCC visibility pop
+#endif
 #ifdef __cplusplus
 }
 #endif

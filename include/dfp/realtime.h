@@ -6,6 +6,8 @@
 // what the process as a whole decides.
 #pragma once
 
+#include <dfp/export.h>
+
 namespace dfp {
 
 // mlockall(MCL_CURRENT | MCL_FUTURE): every page mapped now and later stays
@@ -15,7 +17,7 @@ namespace dfp {
 // the message names RLIMIT_MEMLOCK, its current value and how to raise it.
 // Do not call it in a process built with AddressSanitizer: its shadow memory
 // is terabytes of reserved address space.
-void lock_memory();
+DFP_EXPORT void lock_memory();
 
 // munlockall(): undoes lock_memory(). Never throws.
 void unlock_memory() noexcept;
