@@ -74,6 +74,12 @@ foreach(tool dfp-export dfp-inspect dfp-plan dfp-bench dfp-batch dfp-soak dfp-co
     install(TARGETS ${tool} RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT tools)
   endif()
 endforeach()
+# dfp-codegen's templates, where an installed dfp-codegen looks for them
+# (share/dfp/codegen/templates beside its bin/; codegen/main.cpp).
+if(TARGET dfp-codegen)
+  install(DIRECTORY "${PROJECT_SOURCE_DIR}/codegen/templates" DESTINATION "${CMAKE_INSTALL_DATADIR}/dfp/codegen"
+          COMPONENT tools)
+endif()
 install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/dfp-bench/regress.sh" DESTINATION "${CMAKE_INSTALL_BINDIR}"
         RENAME dfp-bench-regress COMPONENT tools)
 

@@ -17,6 +17,7 @@
 // deterministic: the same inputs give the same bytes, so the build's
 // copy_if_different leaves unchanged files alone.
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -44,6 +45,20 @@
 
 namespace {
 
+// The templates: an installed copy's, share/dfp/codegen/templates beside the
+// bin/ this executable is in (cmake/DfpInstall.cmake installs them), else the
+// source tree's (DFP_CODEGEN_TEMPLATES: a build's own dfp-codegen).
+std::string default_templates() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "dfp" / "codegen" / "templates";
+    if (fs::exists(installed / "kernel-set.cc.in", ec)) return installed.string();
+  }
+  return DFP_CODEGEN_TEMPLATES;  // read_file names it when it is missing
+}
+
 using dfp::codegen::Row;
 using dfp::codegen::Vars;
 namespace blk = dfp::blocks;
@@ -62,7 +77,8 @@ const char* kUsage = R"(usage:
                                  num_heads, encoder_depth, decoder_depth, agent_num, ...)
   Writes DIR/gen_set_<i>_<isa>.cpp per model and ISA path, DIR/kernel_sets.inc,
   DIR/gen_linears.inc and DIR/registry.cpp from the templates in TEMPLATES
-  (default: the source tree's codegen/templates).
+  (default: the source tree's codegen/templates, else an installed copy's
+  share/dfp/codegen/templates next to its bin/).
 )";
 
 // An ISA path the generator emits for: its vector width and register file.
@@ -427,7 +443,7 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
 
 int main(int argc, char** argv) {
   try {
-    std::string dir, templates = DFP_CODEGEN_TEMPLATES;
+    std::string dir, templates = default_templates();
     std::vector<std::string> models, isas;
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];

@@ -100,6 +100,28 @@ if(n_c LESS 30 OR n_cxx LESS 10)
   message(FATAL_ERROR "libdfp.so exports ${n_c} C and ${n_cxx} C++ API symbols: too few, the API is missing")
 endif()
 
+# ---- the installed dfp-codegen reads the installed templates ----------------
+if(EXISTS "${prefix}/bin/dfp-codegen")
+  if(NOT EXISTS "${prefix}/share/dfp/codegen/templates/kernel-set.cc.in")
+    message(FATAL_ERROR "not installed: ${prefix}/share/dfp/codegen/templates/kernel-set.cc.in")
+  endif()
+  # A copy of the installed tree under another name: the templates it reads
+  # are the copy's, found from its own bin/, not the source tree's.
+  file(MAKE_DIRECTORY "${WORK}/gen")
+  file(COPY "${prefix}/bin/dfp-codegen" DESTINATION "${WORK}/moved/bin")
+  file(COPY "${prefix}/share/dfp/codegen/templates" DESTINATION "${WORK}/moved/share/dfp/codegen")
+  file(APPEND "${WORK}/moved/share/dfp/codegen/templates/kernel-set.cc.in" "// from the moved copy\n")
+  step("dfp-codegen (installed, moved)" "${WORK}/moved/bin/dfp-codegen" -o "${WORK}/gen" --isa avx2
+       "sizes=arch=dfp,hidden_dim=64,num_heads=2,encoder_depth=1,decoder_depth=1,agent_num=4,lane_num=6,route_num=2")
+  file(GLOB gen_sets "${WORK}/gen/gen_set_0_*.cpp")
+  list(LENGTH gen_sets n_sets)
+  if(NOT n_sets EQUAL 1)
+    message(FATAL_ERROR "the installed dfp-codegen wrote ${n_sets} sets into ${WORK}/gen, expected 1")
+  endif()
+  file(READ "${gen_sets}" gen_text)
+  expect_in("${gen_text}" "the set the installed dfp-codegen wrote" "// from the moved copy")
+endif()
+
 # ---- a model, made with the installed tool ---------------------------------
 step("dfp-export (installed)" "${prefix}/bin/dfp-export" --random --arch dfp --hidden_dim 64 --num_heads 2
      --encoder_depth 1 --decoder_depth 1 --agent_num 4 --lane_num 6 --route_num 2 -o "${WORK}/tiny.dfp")
