@@ -81,7 +81,14 @@ set(sources "${gen_dir}/registry.cpp")
 set(inputs)
 set(args)
 set(i 0)
+set(names)
 foreach(m IN LISTS models)
+  # The set's name: a hash of its model argument, so that adding or removing a
+  # model changes no other set's file (and recompiles none of them).
+  string(SHA1 name "${m}")
+  string(SUBSTRING "${name}" 0 12 name)
+  set(name "m${name}")
+  list(APPEND names "${name}")
   if(m MATCHES "^sizes=")
     list(APPEND args "${m}")
   elseif(m MATCHES "^(args|config)=(.*)$")
@@ -94,9 +101,9 @@ foreach(m IN LISTS models)
     list(APPEND inputs "${f}")
   endif()
   foreach(isa IN LISTS gen_isas)
-    set(f "${gen_dir}/gen_set_${i}_${isa}.cpp")
+    set(f "${gen_dir}/gen_set_${name}_${isa}.cpp")
     list(APPEND outputs "${f}")
-    list(APPEND tmp_outputs "${tmp_dir}/gen_set_${i}_${isa}.cpp")
+    list(APPEND tmp_outputs "${tmp_dir}/gen_set_${name}_${isa}.cpp")
     list(APPEND sources "${f}")
     # Each set is compiled for its ISA path only, without fma contraction
     # (the same bits as the generic kernels, kernels/CMakeLists.txt).
@@ -111,12 +118,13 @@ foreach(m IN LISTS models)
   math(EXPR i "${i} + 1")
 endforeach()
 
+list(JOIN names "," names_arg)
 # Generate into a scratch directory, then copy only the files whose content
 # changed, so an unchanged kernel is not recompiled.
 add_custom_command(
   OUTPUT ${outputs}
   COMMAND ${CMAKE_COMMAND} -E make_directory "${tmp_dir}" "${gen_dir}"
-  COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" ${args}
+  COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" --names "${names_arg}" ${args}
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${tmp_outputs} "${gen_dir}"
   DEPENDS dfp-codegen ${inputs} "${CMAKE_CURRENT_SOURCE_DIR}/templates/kernel-set.cc.in"
   COMMENT "dfp-codegen: kernels for ${i} model size(s)"

@@ -9,7 +9,7 @@
 // runtime/blocks/ run (runtime/blocks/sites.inc) with its K, N and row
 // count, chooses a register tile per site and ISA path with a cost model,
 // and expands codegen/templates/ into
-//   DIR/gen_set_<i>_<isa>.cpp   one blocks::KernelSet per model and ISA path
+//   DIR/gen_set_<name>_<isa>.cpp   one blocks::KernelSet per model and ISA path
 //   DIR/kernel_sets.inc         the X-macro list of the sets
 //   DIR/gen_linears.inc         the X-macro list of every fixed-shape kernel
 //   DIR/registry.cpp            the table runtime/generated.cpp reads
@@ -75,7 +75,8 @@ const char* kUsage = R"(usage:
       sizes=key=value,...        an architecture's defaults (arch=dfp|dp|fp, first; default dp)
                                  changed by the given sizes of include/dfp/sizes.inc (hidden_dim,
                                  num_heads, encoder_depth, decoder_depth, agent_num, ...)
-  Writes DIR/gen_set_<i>_<isa>.cpp per model and ISA path, DIR/kernel_sets.inc,
+  Writes DIR/gen_set_<name>_<isa>.cpp per model and ISA path (--names n0,n1,...:
+  one name of [a-z0-9_] per model, default its position), DIR/kernel_sets.inc,
   DIR/gen_linears.inc and DIR/registry.cpp from the templates in TEMPLATES
   (default: the source tree's codegen/templates, else an installed copy's
   share/dfp/codegen/templates next to its bin/).
@@ -365,12 +366,12 @@ struct Emitted {
   std::vector<std::string> linears;  // DFP_GEN_LINEAR rows
 };
 
-Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, const std::string& templ) {
+Emitted emit_set(const Model& md, const Shapes& sh, const std::string& index, const Isa& isa, const std::string& templ) {
   const dfp::Config& c = md.config;
   Vars v;
   v.values["GENERATOR"] = kGenerator;
   v.values["SIGNATURE"] = c.signature();
-  v.values["INDEX"] = S(index);
+  v.values["INDEX"] = index;
   v.values["ISA"] = isa.name;
   v.values["ISA_ID"] = isa.id;
   v.values["ARCH"] = isa.arch;
@@ -416,7 +417,7 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
                                                              : "gated"},
             {"ldb", S(s.ldb)},
             {"note", s.note + (s.m ? ", " + S(s.m) + " rows" : ", rows at run time")}};
-      e.linears.push_back("DFP_GEN_LINEAR(" + S(index) + ", " + isa.id + ", " + sc.name + ", " + info.name + ", " +
+      e.linears.push_back("DFP_GEN_LINEAR(" + index + ", " + isa.id + ", " + sc.name + ", " + info.name + ", " +
                           S(s.rows) + ", " + S(s.m) + ", " + S(s.k) + ", " + S(s.n) + ", " + S(t.mr) + ", " +
                           S(t.nv) + ", " + r["a"] + ", " + r["act"] + ", " + r["store"] + ", " + S(s.ldb) + ")");
       rows.push_back(std::move(r));
@@ -444,18 +445,22 @@ Emitted emit_set(const Model& md, const Shapes& sh, int index, const Isa& isa, c
 int main(int argc, char** argv) {
   try {
     std::string dir, templates = default_templates();
-    std::vector<std::string> models, isas;
+    std::vector<std::string> models, isas, names;
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "--help" || a == "-h") {
         std::cout << kUsage;
         return 0;
       }
-      if (a == "-o" || a == "-t" || a == "--isa") {
+      if (a == "-o" || a == "-t" || a == "--isa" || a == "--names") {
         if (++i == argc) throw dfp::Error(a + " needs a value");
         if (a == "-o") dir = argv[i];
         else if (a == "-t") templates = argv[i];
-        else {
+        else if (a == "--names") {
+          std::stringstream ss(argv[i]);
+          std::string x;
+          while (std::getline(ss, x, ',')) names.push_back(x);
+        } else {
           std::stringstream ss(argv[i]);
           std::string x;
           while (std::getline(ss, x, ',')) isas.push_back(x);
@@ -474,12 +479,25 @@ int main(int argc, char** argv) {
     for (const std::string& x : isas)
       if (std::none_of(std::begin(kIsas), std::end(kIsas), [&](const Isa& i) { return x == i.name; }))
         throw dfp::Error("--isa: '" + x + "' is not a path the generator emits for (kernels/isa.inc's gen paths)");
+    // A set's name (its file gen_set_<name>_<isa>.cpp and its namespace): the
+    // caller's, so that adding a model changes no other set's file (the build
+    // names each after its model argument); else its position in the list.
+    if (!names.empty() && names.size() != models.size())
+      throw dfp::Error("--names: " + std::to_string(names.size()) + " names for " + std::to_string(models.size()) +
+                       " models, expected one per model");
+    for (const std::string& n : names)
+      if (n.empty() || !std::all_of(n.begin(), n.end(), [](char ch) {
+            return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_';
+          }))
+        throw dfp::Error("--names: '" + n + "' is not a name of [a-z0-9_]");
+    if (names.empty())
+      for (std::size_t i = 0; i < models.size(); ++i) names.push_back(S(long(i)));
     const std::string templ = read_file(templates + "/kernel-set.cc.in");
     const std::string stamp = std::string("// generated by ") + kGenerator + ", do not edit.\n";
     std::ostringstream sets, linears, registry;
     sets << stamp
          << "// The generated kernel sets of this build, one per model signature and ISA path:\n"
-         << "// DFP_GEN_KERNEL_SET(index, isa, \"signature\"). Included by the registry, the tests and the\n"
+         << "// DFP_GEN_KERNEL_SET(name, isa, \"signature\"). Included by the registry, the tests and the\n"
          << "// benchmarks with their own definition of DFP_GEN_KERNEL_SET.\n";
     linears << stamp
             << "// Every fixed-shape kernel of the generated sets:\n"
@@ -492,17 +510,17 @@ int main(int argc, char** argv) {
       const bool dup = !seen.insert(sig).second;
       const Shapes sh = shapes_of(md);
       for (const Isa* isa : paths) {
-        const std::string file = dir + "/gen_set_" + S(long(i)) + "_" + isa->id + ".cpp";
+        const std::string file = dir + "/gen_set_" + names[i] + "_" + isa->id + ".cpp";
         if (dup) {
           write(file, stamp + "// " + sig + ": already generated by an earlier model of the list.\n");
           continue;
         }
-        const Emitted e = emit_set(md, sh, int(i), *isa, templ);
+        const Emitted e = emit_set(md, sh, names[i], *isa, templ);
         write(file, e.file);
-        sets << "DFP_GEN_KERNEL_SET(" << i << ", " << isa->id << ", \"" << sig << "\")\n";
+        sets << "DFP_GEN_KERNEL_SET(" << names[i] << ", " << isa->id << ", \"" << sig << "\")\n";
         for (const std::string& l : e.linears) linears << l << "\n";
       }
-      std::cout << "dfp-codegen: " << sig << (dup ? " (duplicate, skipped)" : "") << " -> gen_set_" << i << "_*.cpp\n";
+      std::cout << "dfp-codegen: " << sig << (dup ? " (duplicate, skipped)" : "") << " -> gen_set_" << names[i] << "_*.cpp\n";
     }
     write(dir + "/kernel_sets.inc", sets.str());
     write(dir + "/gen_linears.inc", linears.str());

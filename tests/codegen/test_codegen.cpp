@@ -24,12 +24,12 @@
 
 // The sets this build generated, from the generator's own X-macro list.
 struct Listed {
-  int index;
+  const char* name;
   const char* isa;
   const char* signature;
 };
 constexpr Listed kListed[] = {
-#define DFP_GEN_KERNEL_SET(i, isa, sig) {i, #isa, sig},
+#define DFP_GEN_KERNEL_SET(name, isa, sig) {#name, #isa, sig},
 #include "kernel_sets.inc"
 #undef DFP_GEN_KERNEL_SET
 };

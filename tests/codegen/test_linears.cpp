@@ -166,12 +166,12 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
 // kernel of each set and ISA path (read here only, for this count).
 constexpr struct {
   const char* isa;
-  int set;
+  const char* set;
 } kListed[] = {
-#define DFP_GEN_LINEAR(set, isa, scope, site, rows, M, K, N, MR, NV, a, act, store, ldb) {#isa, set},
+#define DFP_GEN_LINEAR(set, isa, scope, site, rows, M, K, N, MR, NV, a, act, store, ldb) {#isa, #set},
 #include "gen_linears.inc"
 #undef DFP_GEN_LINEAR
-    {nullptr, -1}};
+    {nullptr, nullptr}};
 
 TEST_CASE("generated kernels: every fixed-shape kernel of the path's generated sets vs the fp64 reference and kernels::linear") {
   struct Path {
