@@ -821,29 +821,45 @@ TEST_CASE("gate: the verdict as JSON and Markdown names every check and the fail
 
 // The command line end to end on the planted reports: exit status 1 and the
 // statistic named; the same report against itself exits 0.
-TEST_CASE("gate: dfp-bench --compare exits 1 on the planted p99 regression and names it") {
-  auto [base, head] = planted_p99();
-  const std::string dir = DFP_BINARY_DIR "/tests/tools";
-  bench::save_json(base, dir + "/planted-base.json");
-  bench::save_json(head, dir + "/planted-head.json");
-  const std::string cmd = std::string(DFP_BENCH_EXE) + " --report " + dir + "/planted-head.json --compare " + dir +
-                          "/planted-base.json --verdict-json " + dir + "/planted-verdict.json > " + dir +
-                          "/planted.txt 2>&1";
+namespace {
+
+// dfp-bench --report <stem>-head.json --compare <stem>-base.json with a
+// verdict file, as a CI job runs it: its exit status, its output and the
+// verdict JSON.
+struct CliVerdict {
+  int status = -1;
+  std::string output;
+  nlohmann::json verdict;
+};
+CliVerdict compare_cli(const bench::Report& base, const bench::Report& head, const std::string& stem) {
+  const std::string p = DFP_BINARY_DIR "/tests/tools/" + stem;
+  bench::save_json(base, p + "-base.json");
+  bench::save_json(head, p + "-head.json");
+  const std::string cmd = std::string(DFP_BENCH_EXE) + " --report " + p + "-head.json --compare " + p +
+                          "-base.json --verdict-json " + p + "-verdict.json > " + p + ".txt 2>&1";
   const int rc = std::system(cmd.c_str());
   REQUIRE(WIFEXITED(rc));
-  CHECK(WEXITSTATUS(rc) == 1);
-  std::ifstream f(dir + "/planted.txt");
+  CliVerdict v;
+  v.status = WEXITSTATUS(rc);
+  std::ifstream f(p + ".txt");
   std::stringstream ss;
   ss << f.rdbuf();
-  INFO(ss.str());
-  CHECK(ss.str().find("REGRESSION: worst-case plan p99 +") != std::string::npos);
-  std::ifstream vf(dir + "/planted-verdict.json");
-  CHECK(nlohmann::json::parse(vf).at("regressions") == nlohmann::json({"worst-case plan p99"}));
-  const std::string same = std::string(DFP_BENCH_EXE) + " --report " + dir + "/planted-base.json --compare " + dir +
-                           "/planted-base.json > /dev/null 2>&1";
-  const int rc0 = std::system(same.c_str());
-  REQUIRE(WIFEXITED(rc0));
-  CHECK(WEXITSTATUS(rc0) == 0);
+  v.output = ss.str();
+  std::ifstream vf(p + "-verdict.json");
+  if (vf) v.verdict = nlohmann::json::parse(vf);
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("gate: dfp-bench --compare exits 1 on the planted p99 regression and names it") {
+  auto [base, head] = planted_p99();
+  const CliVerdict v = compare_cli(base, head, "planted");
+  INFO(v.output);
+  CHECK(v.status == 1);
+  CHECK(v.output.find("REGRESSION: worst-case plan p99 +") != std::string::npos);
+  CHECK(v.verdict.at("regressions") == nlohmann::json({"worst-case plan p99"}));
+  CHECK(compare_cli(base, base, "planted-same").status == 0);
 }
 
 TEST_CASE("gate: dfp-bench --compare exits 3 on an unresolved check and says INCONCLUSIVE") {
@@ -856,21 +872,11 @@ TEST_CASE("gate: dfp-bench --compare exits 3 on an unresolved check and says INC
     found = c.inconclusive();
   }
   REQUIRE(found);
-  const std::string dir = DFP_BINARY_DIR "/tests/tools";
-  bench::save_json(run.first, dir + "/tail-base.json");
-  bench::save_json(run.second, dir + "/tail-head.json");
-  const std::string cmd = std::string(DFP_BENCH_EXE) + " --report " + dir + "/tail-head.json --compare " + dir +
-                          "/tail-base.json --verdict-json " + dir + "/tail-verdict.json > " + dir + "/tail.txt 2>&1";
-  const int rc = std::system(cmd.c_str());
-  REQUIRE(WIFEXITED(rc));
-  CHECK(WEXITSTATUS(rc) == 3);
-  std::ifstream f(dir + "/tail.txt");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  INFO(ss.str());
-  CHECK(ss.str().find("INCONCLUSIVE") != std::string::npos);
-  std::ifstream vf(dir + "/tail-verdict.json");
-  CHECK(nlohmann::json::parse(vf).at("verdict") == "inconclusive");
+  const CliVerdict v = compare_cli(run.first, run.second, "tail");
+  INFO(v.output);
+  CHECK(v.status == 3);
+  CHECK(v.output.find("INCONCLUSIVE") != std::string::npos);
+  CHECK(v.verdict.at("verdict") == "inconclusive");
 }
 
 // ---- dfp-soak's memory verdict ------------------------------------------------
