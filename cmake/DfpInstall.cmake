@@ -4,7 +4,7 @@
 #   lib/libdfp.a                                 the same code as one static archive
 #   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
 #   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static
-#   include/dfp/runtime/{dfp.h,planner.h,scene.h,realtime.h}, include/dfp/model/{config.h,sizes.inc,io/error.h}
+#   include/dfp/runtime/{dfp.h,planner.h,guidance.h,scene.h,realtime.h}, include/dfp/model/{config.h,sizes.inc,io/error.h}
 #   bin/dfp-*                                    the tools
 #   share/doc/dfp/scene.md                       the scene format
 #
@@ -58,7 +58,7 @@ install(TARGETS dfp_shared dfp_static EXPORT dfpTargets
         ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT dev)
 
 # The public headers: the C and C++ APIs and what they include.
-set(DFP_PUBLIC_HEADERS runtime/dfp.h runtime/planner.h runtime/scene.h runtime/realtime.h model/config.h
+set(DFP_PUBLIC_HEADERS runtime/dfp.h runtime/planner.h runtime/guidance.h runtime/scene.h runtime/realtime.h model/config.h
                        model/sizes.inc model/io/error.h)
 if(EXISTS "${PROJECT_SOURCE_DIR}/runtime/phases.inc")
   list(APPEND DFP_PUBLIC_HEADERS runtime/phases.inc)  # PhaseTimes' fields

@@ -1,6 +1,6 @@
 # Load, verify, execute, plan.
 add_library(dfp STATIC input_checks.cpp scene.cpp schedule.cpp team.cpp arena.cpp weights.cpp session.cpp encoder.cpp denoiser.cpp fp_encoder.cpp fp_denoiser.cpp fp_sampler.cpp
-            sampler.cpp flops.cpp blocks/generic.cpp planner.cpp dfp_c.cpp generated.cpp)
+            sampler.cpp guidance.cpp flops.cpp blocks/generic.cpp planner.cpp dfp_c.cpp generated.cpp)
 target_include_directories(dfp PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE Threads::Threads)
 target_sources(dfp PRIVATE realtime.cpp)  # runtime/realtime.h: lock_memory()

@@ -132,12 +132,58 @@ const char* dfp_planner_kernel_path(const dfp_planner* planner);
 /* Slices of parallel work thread `member` (0 = the calling thread) has run. */
 int64_t dfp_planner_slices_run(const dfp_planner* planner, int member);
 
+/* ---- guidance (docs/guidance.md) ----------------------------------------- */
+
+/* A guidance corrects the planner's prediction of the clean trajectory after
+ * every denoiser evaluation (the last one included unless it opts out): it
+ * reads the CFG-fused prediction, de-normalised, and writes a delta in the
+ * same units (the runtime adds it, in normalised units, and goes on). A
+ * built-in from its text ("stop:decel=2.5", "centerline:weight=1",
+ * "start:distance=5"), or your function with user data. */
+typedef struct dfp_guidance dfp_guidance;
+
+typedef struct dfp_guidance_step {
+  int call, calls; /* evaluation call of calls (0-based) */
+  int last;        /* call == calls - 1 */
+  double t;        /* DFP/DP: diffusion time (1 noise .. 1e-3); Flow Planner: flow time (0 noise .. < 1) */
+  double noise_level; /* DFP/DP: sqrt(1 - a(t)^2); Flow Planner: 1 - t */
+  int points;      /* future points F */
+  const float* trajectory; /* [points][4]: x, y (m, ego frame), cos h, sin h; earlier guidances' deltas added */
+  const float* ego_current_state; /* [10] raw, or NULL when the scene has none */
+  const float* route_lanes;       /* [route_num][route_len][12] raw */
+  int route_num, route_len;
+} dfp_guidance_step;
+
+/* Writes delta[points][4] (zero on entry) and returns 1, or returns 0 (no
+ * change), or a negative number (the plan fails with a message naming the
+ * guidance). Called on the thread that plans. */
+typedef int (*dfp_guidance_fn)(const dfp_guidance_step* step, float* delta, void* user);
+
+/* A built-in from its text; NULL + err on a bad name, parameter or value. */
+dfp_guidance* dfp_guidance_new(const char* spec, char* err, size_t err_size);
+/* Your function: name names it in the plan's results and in errors;
+ * guides_last 0 skips the plan's last evaluation. */
+dfp_guidance* dfp_guidance_new_callback(const char* name, dfp_guidance_fn fn, void* user, int guides_last, char* err,
+                                        size_t err_size);
+void dfp_guidance_free(dfp_guidance* guidance);
+/* Guidances run in every plan of the planner, ahead of a plan's own (count
+ * 0 removes them; at most 16 in all). Not copied: keep them alive. 0 or -1. */
+int dfp_planner_set_guidance(dfp_planner* planner, dfp_guidance* const* list, int count, char* err, size_t err_size);
+/* The last plan's guidances (the planner's, then the plan's): how many, the
+ * name of guidance i, and at how many evaluations it changed the prediction
+ * (0: it did not trigger); -1 / NULL outside the range. */
+int dfp_planner_guidance_count(const dfp_planner* planner);
+const char* dfp_planner_guidance_name(const dfp_planner* planner, int i);
+int dfp_planner_guidance_triggered(const dfp_planner* planner, int i);
+
 typedef struct dfp_plan_params {
   float cfg_weight;          /* w (DFP) */
   float history_anneal_beta; /* beta (DFP) */
   float init_noise_std;      /* sigma_init */
   int steps;                 /* 1 .. dfp_planner_max_steps */
   uint64_t seed;
+  dfp_guidance* const* guidance; /* this plan's guidances after the planner's (default NULL) */
+  int guidance_count;            /* default 0 */
 } dfp_plan_params;
 
 /* The model's sampler defaults (steps = -1 for a NULL model: no plan takes it). */

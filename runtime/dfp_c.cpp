@@ -13,8 +13,12 @@ struct dfp_model {
   std::shared_ptr<const dfp::Model> m;
   std::string signature;
 };
+struct dfp_guidance {
+  std::unique_ptr<dfp::Guidance> g;
+};
 struct dfp_planner {
   std::unique_ptr<dfp::Planner> p;
+  std::vector<dfp::Guidance*> per_plan;  // a plan's guidances, reserved once (no allocation per plan)
   dfp::Plan last;
   dfp::PhaseTimes encoded;  // the phases of the last encode (total: its wall time)
   dfp::PhaseTimes times;    // of the last encode + denoise
@@ -105,11 +109,55 @@ void encode(dfp_planner* planner, const dfp_scene* scene) {
   planner->encoded.total = ms_since(t0);
 }
 
+// The C callback behind dfp::Guidance.
+class CallbackGuidance : public dfp::Guidance {
+ public:
+  CallbackGuidance(std::string name, dfp_guidance_fn fn, void* user, bool last)
+      : name_(std::move(name)), fn_(fn), user_(user), last_(last) {}
+  const char* name() const override { return name_.c_str(); }
+  bool guides_last() const override { return last_; }
+  bool guide(const dfp::GuidanceStep& s, float* delta) override {
+    const dfp_guidance_step c{s.call,   s.calls,      int(s.last),         s.t,           s.noise_level, s.points,
+                              s.trajectory, s.ego_current_state, s.route_lanes, s.route_num,   s.route_len};
+    const int r = fn_(&c, delta, user_);
+    if (r < 0)
+      throw dfp::Error("guidance '" + name_ + "': the callback returned " + std::to_string(r) + " at evaluation " +
+                       std::to_string(s.call) + " (expected 0 or 1)");
+    return r > 0;
+  }
+
+ private:
+  std::string name_;
+  dfp_guidance_fn fn_;
+  void* user_;
+  bool last_;
+};
+
+// The guidances list[0 .. count) of `fn` into `dst` (reserved: no allocation).
+void take_guidance(std::vector<dfp::Guidance*>& dst, dfp_guidance* const* list, int count, const char* fn) {
+  if (count < 0 || count > dfp::kMaxGuidances)
+    throw dfp::Error(std::string(fn) + ": guidance_count = " + std::to_string(count) + ", expected 0 .. " +
+                     std::to_string(dfp::kMaxGuidances));
+  if (count > 0 && !list) throw dfp::Error(std::string(fn) + ": guidance is NULL with guidance_count " + std::to_string(count));
+  dst.clear();
+  for (int i = 0; i < count; ++i) {
+    if (!list[i]) throw dfp::Error(std::string(fn) + ": guidance[" + std::to_string(i) + "] is NULL");
+    dst.push_back(list[i]->g.get());
+  }
+}
+
 int denoise(dfp_planner* planner, const dfp_plan_params* params, dfp_point* out, int capacity, const char* fn) {
   // Each denoise of one encoding adds its own phases to the encoding's.
   planner->times = planner->encoded;
   dfp::PlanOptions o = options(params);
   o.profile = &planner->times;
+  take_guidance(planner->per_plan, params ? params->guidance : nullptr, params ? params->guidance_count : 0, fn);
+  o.guidance.swap(planner->per_plan);  // lent for this plan, given back below
+  struct GiveBack {
+    std::vector<dfp::Guidance*>& a;
+    std::vector<dfp::Guidance*>& b;
+    ~GiveBack() { a.swap(b); }
+  } give_back{o.guidance, planner->per_plan};
   const auto t0 = Clock::now();
   planner->p->denoise(o, planner->last);
   planner->times.total = planner->encoded.total + ms_since(t0);
@@ -321,6 +369,7 @@ dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, 
     o.max_steps = params.max_steps;
     auto p = std::make_unique<dfp_planner>();
     p->p = std::make_unique<dfp::Planner>(model->m, o);
+    p->per_plan.reserve(dfp::kMaxGuidances);
     return p.release();
   });
 }
@@ -380,11 +429,11 @@ int64_t dfp_planner_slices_run(const dfp_planner* p, int member) {
 }
 
 dfp_plan_params dfp_plan_default_params(const dfp_model* model) {
-  dfp_plan_params p{0, 0, 0, -1, 0};
+  dfp_plan_params p{0, 0, 0, -1, 0, nullptr, 0};
   return guard(nullptr, 0, p, [&] {
     need(model, "dfp_plan_default_params", "model");
     const auto& s = model->m->config().sampler;
-    return dfp_plan_params{s.cfg_weight, s.history_anneal_beta, s.init_noise_std, s.steps, 0};
+    return dfp_plan_params{s.cfg_weight, s.history_anneal_beta, s.init_noise_std, s.steps, 0, nullptr, 0};
   });
 }
 
@@ -427,6 +476,69 @@ int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params
     encode(planner, scene);
     return denoise(planner, params, out, capacity, "dfp_plan");
   });
+}
+
+// ---- guidance ---------------------------------------------------------------
+
+dfp_guidance* dfp_guidance_new(const char* spec, char* err, std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_guidance*>(nullptr), [&] {
+    need(spec, "dfp_guidance_new", "spec");
+    auto g = std::make_unique<dfp_guidance>();
+    g->g = dfp::make_guidance(spec);
+    return g.release();
+  });
+}
+
+dfp_guidance* dfp_guidance_new_callback(const char* name, dfp_guidance_fn fn, void* user, int guides_last, char* err,
+                                        std::size_t err_size) {
+  return guard(err, err_size, static_cast<dfp_guidance*>(nullptr), [&] {
+    need(name, "dfp_guidance_new_callback", "name");
+    need(reinterpret_cast<const void*>(fn), "dfp_guidance_new_callback", "fn");
+    auto g = std::make_unique<dfp_guidance>();
+    g->g = std::make_unique<CallbackGuidance>(name, fn, user, guides_last != 0);
+    return g.release();
+  });
+}
+
+void dfp_guidance_free(dfp_guidance* guidance) { delete guidance; }
+
+int dfp_planner_set_guidance(dfp_planner* planner, dfp_guidance* const* list, int count, char* err,
+                             std::size_t err_size) {
+  return guard(err, err_size, -1, [&] {
+    need(planner, "dfp_planner_set_guidance", "planner");
+    std::vector<dfp::Guidance*> v;
+    v.reserve(dfp::kMaxGuidances);
+    take_guidance(v, list, count, "dfp_planner_set_guidance");
+    planner->p->set_guidance(v);
+    return 0;
+  });
+}
+
+int dfp_planner_guidance_count(const dfp_planner* planner) {
+  return guard(nullptr, 0, -1, [&] {
+    need(planner, "dfp_planner_guidance_count", "planner");
+    return int(planner->last.guidance.size());
+  });
+}
+
+namespace {
+const dfp::GuidanceResult& guidance_result(const dfp_planner* planner, int i, const char* fn) {
+  need(planner, fn, "planner");
+  const auto& g = planner->last.guidance;
+  if (i < 0 || std::size_t(i) >= g.size())
+    throw dfp::Error(std::string(fn) + ": i = " + std::to_string(i) + ", the last plan has " +
+                     std::to_string(g.size()) + " guidances");
+  return g[std::size_t(i)];
+}
+}  // namespace
+
+const char* dfp_planner_guidance_name(const dfp_planner* planner, int i) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr),
+               [&] { return guidance_result(planner, i, "dfp_planner_guidance_name").name.c_str(); });
+}
+
+int dfp_planner_guidance_triggered(const dfp_planner* planner, int i) {
+  return guard(nullptr, 0, -1, [&] { return guidance_result(planner, i, "dfp_planner_guidance_triggered").calls; });
 }
 
 // ---- timing -----------------------------------------------------------------

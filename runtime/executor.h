@@ -41,6 +41,8 @@ class Session {
   int max_steps() const { return max_steps_; }
   const char* kernel_path() const { return set_->generator; }
   const blocks::KernelSet& kernel_set() const { return *set_; }
+  // Guidances of every plan (Planner::set_guidance), ahead of a plan's own.
+  void set_guidance(const std::vector<Guidance*>& list);
 
  private:
   struct Buffers;
@@ -99,6 +101,15 @@ class Session {
   void fp_tables(int e0, int n);
   void fp_eval(const int* branches, int nb, int e, const float* x);
   void fp_denoise(const PlanOptions& options, Plan& out);
+  // guidance (sampler.cpp; the built-ins are runtime/guidance.cpp): the raw
+  // ego state and route of the scene being encoded kept for the guidances;
+  // a plan's list (the planner's, then the plan's) and its results in
+  // out.guidance; one evaluation's guidances on the normalised prediction in
+  // g_norm_ [F][4], the sum of their deltas (normalised) into g_sum_;
+  // false when none changed it.
+  void keep_guidance_scene(const Scene& scene);
+  void begin_guidance(const PlanOptions& options, Plan& out);
+  bool run_guidance(int call, int calls, double t, double noise_level, Plan& out);
 
   std::shared_ptr<const Model> model_;
   const Config& c_;
@@ -119,6 +130,11 @@ class Session {
   int max_steps_ = 0;
   int table_rows_ = 0;      // rows of the modulation tables
   Schedule sched_;
+  std::vector<Guidance*> planner_guidance_;
+  Guidance* guidance_[kMaxGuidances] = {};
+  int guidance_count_ = 0;
+  std::vector<float> g_norm_, g_traj_, g_delta_, g_sum_, g_chunks_, g_ego_, g_route_;
+  bool g_has_ego_ = false;
 };
 
 }  // namespace dfp

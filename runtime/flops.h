@@ -14,6 +14,7 @@ namespace dfp {
 
 struct PhaseFlops {
   double normalise = 0, encoder = 0, caches = 0, denoiser = 0, solver = 0, stitch = 0;  // denoiser: per call
+  double guidance = 0;  // no linear layer or attention: 0
   int calls = 0;                                                                        // denoiser calls per plan
   int branches = 0;                                                                     // CFG branches per call
   double plan() const { return normalise + encoder + caches + calls * denoiser + solver + stitch; }

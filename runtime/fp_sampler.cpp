@@ -19,6 +19,42 @@ namespace dfp {
 using session_util::ms_since;
 using session_util::Clock;
 
+namespace {
+
+// The chunks [K][L][4] assembled into the future [F][4] (FLOW_PLANNER.md 5,
+// "Assembly"): averaged, or feathered with linear ramps.
+void assemble(const Config& c, int K, const float* x, float* traj) {
+  const int F = c.future_len, L = c.action_len, O = c.action_overlap, S = L - O;
+  std::memset(traj, 0, sizeof(float) * std::size_t(F) * 4);
+  if (c.sampler.assembly == Assembly::average) {
+    for (int p = 0; p < F; ++p) {
+      int count = 0;
+      for (int j = 0; j < K; ++j) {
+        const int q = p - j * S;
+        if (q < 0 || q >= L) continue;
+        ++count;
+        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += x[(std::size_t(j) * L + q) * 4 + d];
+      }
+      for (int d = 0; d < 4; ++d) traj[p * 4 + d] /= float(count);
+    }
+  } else {
+    // torch.linspace(0, 1, O) on a chunk's first O points (all but the
+    // first chunk), linspace(1, 0, O) on its last O (all but the last); a
+    // weighted sum.
+    for (int j = 0; j < K; ++j)
+      for (int q = 0; q < L; ++q) {
+        float wt = 1.0f;
+        const float ramp = O > 1 ? float(q) / float(O - 1) : 0.0f;
+        if (j > 0 && q < O) wt = ramp;
+        if (j < K - 1 && q >= L - O) wt = O > 1 ? float(L - 1 - q) / float(O - 1) : 1.0f;
+        const int p = j * S + q;
+        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += wt * x[(std::size_t(j) * L + q) * 4 + d];
+      }
+  }
+}
+
+}  // namespace
+
 void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
   FpBuffers& f = *fp_;
@@ -28,8 +64,9 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   const bool midpoint = c.sampler.ode_method == OdeMethod::midpoint;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
+  begin_guidance(opt, out);
   auto clock = Clock::now();
-  if (prof) prof->calls = 0, prof->solver = 0;
+  if (prof) prof->calls = 0, prof->solver = 0, prof->guidance = 0;
   const int K = f.K, tok = f.tok;
   const std::size_t size = std::size_t(K) * tok;
 
@@ -106,6 +143,30 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
       }
       trace->x0_fused.emplace_back(v, v + size);
     }
+    if (guidance_count_ > 0) {
+      // The guidances on the predicted endpoint x1 = (1 - w) x1_u + w x1_c,
+      // assembled into the future; a point's delta d goes to every chunk
+      // that covers it, on x1, so on the velocity as d / (1 - t).
+      if (prof) prof->solver += ms_since(clock);
+      float* x1 = g_chunks_.data();
+      const float* xc = f.br[0].x1.data();
+      const float* xu = f.br[1].x1.data();
+      if (run_c && run_u) {
+        for (std::size_t i = 0; i < size; ++i) x1[i] = (1.0f - w) * xu[i] + w * xc[i];
+      } else {
+        std::memcpy(x1, run_c ? xc : xu, sizeof(float) * size);
+      }
+      assemble(c, K, x1, g_norm_.data());
+      if (run_guidance(e, evals, double(t), double(one_minus_t), out)) {
+        const int L = c.action_len, S = L - c.action_overlap;
+        const float* d = g_sum_.data();
+        for (int j = 0; j < K; ++j)
+          for (int q = 0; q < L; ++q)
+            for (int k = 0; k < 4; ++k)
+              v[(std::size_t(j) * L + q) * 4 + k] += d[std::size_t(j * S + q) * 4 + k] / one_minus_t;
+      }
+      if (prof) prof->guidance += ms_since(clock);
+    }
   };
 
   int e = 0;
@@ -124,34 +185,9 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   if (prof) prof->solver += ms_since(clock);
 
   // Assembly of the chunks into the future, then de-normalisation.
-  const int F = c.future_len, L = c.action_len, O = c.action_overlap, S = L - O;
+  const int F = c.future_len;
   float* traj = f.traj.data();
-  std::memset(traj, 0, sizeof(float) * std::size_t(F) * 4);
-  if (c.sampler.assembly == Assembly::average) {
-    for (int p = 0; p < F; ++p) {
-      int count = 0;
-      for (int j = 0; j < K; ++j) {
-        const int q = p - j * S;
-        if (q < 0 || q >= L) continue;
-        ++count;
-        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += x[(std::size_t(j) * L + q) * 4 + d];
-      }
-      for (int d = 0; d < 4; ++d) traj[p * 4 + d] /= float(count);
-    }
-  } else {
-    // torch.linspace(0, 1, O) on a chunk's first O points (all but the
-    // first chunk), linspace(1, 0, O) on its last O (all but the last); a
-    // weighted sum.
-    for (int j = 0; j < K; ++j)
-      for (int q = 0; q < L; ++q) {
-        float wt = 1.0f;
-        const float ramp = O > 1 ? float(q) / float(O - 1) : 0.0f;
-        if (j > 0 && q < O) wt = ramp;
-        if (j < K - 1 && q >= L - O) wt = O > 1 ? float(L - 1 - q) / float(O - 1) : 1.0f;
-        const int p = j * S + q;
-        for (int d = 0; d < 4; ++d) traj[p * 4 + d] += wt * x[(std::size_t(j) * L + q) * 4 + d];
-      }
-  }
+  assemble(c, K, x, traj);
   const Normalizer& s = c.state_normalizer[0];
   out.ego.resize(std::size_t(F));
   out.ego_norm.assign(traj, traj + std::size_t(F) * 4);

@@ -15,6 +15,7 @@ DFP_PLAN_PHASE(normalise, "scene validation and normalisation")
 DFP_PLAN_PHASE(encoder, "the scene encoder and the route encoder (C and r)")
 DFP_PLAN_PHASE(caches, "per-plan caches: cross-attention K/V of every decoder block, time embeddings, modulations")
 DFP_CALL_PHASE(denoiser, "one denoiser call (every active CFG branch in one batch)")
+DFP_PLAN_PHASE(guidance, "the guidances after every denoiser call: the prediction de-normalised, their calls, their deltas added (0 without guidance)")
 DFP_PLAN_PHASE(solver, "the DPM-Solver++ updates")
 DFP_PLAN_PHASE(stitch, "stitching the chunks and de-normalising")
 #undef DFP_PLAN_PHASE

@@ -177,5 +177,6 @@ void Planner::plan(const Scene& scene, const PlanOptions& options, Plan& out) { 
 void Planner::encode(const Scene& scene, const PlanOptions& options) { session_->encode(scene, options); }
 
 void Planner::denoise(const PlanOptions& options, Plan& out) { session_->denoise(options, out); }
+void Planner::set_guidance(const std::vector<Guidance*>& guidance) { session_->set_guidance(guidance); }
 
 }  // namespace dfp

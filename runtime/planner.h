@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "model/config.h"
+#include "runtime/guidance.h"
 #include "runtime/scene.h"
 
 namespace dfp {
@@ -111,6 +112,10 @@ struct PlanOptions {
   const NoiseTape* noise = nullptr;  // instead of the seeded generator
   Trace* trace = nullptr;
   PhaseTimes* profile = nullptr;
+  // Guidances of this plan, after the planner's (Planner::set_guidance), in
+  // the order they run (runtime/guidance.h, docs/guidance.md); not owned.
+  // At most kMaxGuidances in all.
+  std::vector<Guidance*> guidance;
 };
 
 struct TrajectoryPoint {
@@ -120,10 +125,18 @@ struct TrajectoryPoint {
   float heading;  // atan2(sin, cos)
 };
 
+// What one guidance did in one plan.
+struct GuidanceResult {
+  std::string name;       // Guidance::name()
+  bool triggered = false; // it changed the prediction at one evaluation or more
+  int calls = 0;          // the evaluations at which it changed it
+};
+
 struct Plan {
   std::vector<TrajectoryPoint> ego;                     // F points
   std::vector<std::vector<TrajectoryPoint>> neighbors;  // DP: predicted neighbours (P - 1) x F
   std::vector<float> ego_norm;                          // F x 4, normalised units
+  std::vector<GuidanceResult> guidance;                 // one per guidance of the plan, in order
 };
 
 // Which kernels run the blocks: the generated, size-specialised ones when
@@ -182,6 +195,10 @@ class Planner {
   // re-encoding. `options.trace`/`profile` of encode() record the encoder part.
   void encode(const Scene& scene, const PlanOptions& options = {});
   void denoise(const PlanOptions& options, Plan& out);
+
+  // Guidances run in every plan, ahead of PlanOptions::guidance (not owned;
+  // an empty list removes them). At most kMaxGuidances; no null entry.
+  void set_guidance(const std::vector<Guidance*>& guidance);
 
   const Model& model() const { return *model_; }
   int threads() const;

@@ -29,6 +29,7 @@ Clock::time_point Session::begin_encode(const Scene& scene, PhaseTimes* prof) {
   encoded_ = false;
   scene.validate(c_);
   auto t = Clock::now();
+  keep_guidance_scene(scene);
   if (c_.arch == Arch::fp)
     fp_normalise(scene);
   else
@@ -64,6 +65,87 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
   encoded_ = true;
 }
 
+// ---- guidance (runtime/guidance.h, docs/guidance.md) ------------------------
+
+void Session::set_guidance(const std::vector<Guidance*>& list) {
+  if (list.size() > std::size_t(kMaxGuidances))
+    throw Error("Planner::set_guidance: " + std::to_string(list.size()) + " guidances, expected at most " +
+                std::to_string(kMaxGuidances));
+  for (std::size_t i = 0; i < list.size(); ++i)
+    if (!list[i]) throw Error("Planner::set_guidance: guidance[" + std::to_string(i) + "] is null");
+  planner_guidance_.assign(list.begin(), list.end());  // reserved for kMaxGuidances: no allocation
+}
+
+void Session::keep_guidance_scene(const Scene& scene) {
+  // The raw ego state (validated for DFP and DP; Flow Planner reads no ego
+  // key, so its scene's is kept only when it has the shape and is finite)
+  // and the raw route (validated for every architecture).
+  const SceneArray* e = scene.find("ego_current_state");
+  g_has_ego_ = e && e->data.size() == std::size_t(kEgoFeatures);
+  for (int i = 0; g_has_ego_ && i < kEgoFeatures; ++i) g_has_ego_ = std::isfinite(e->data[std::size_t(i)]);
+  if (g_has_ego_) std::memcpy(g_ego_.data(), e->data.data(), sizeof(float) * kEgoFeatures);
+  const SceneArray* r = scene.find("route_lanes");
+  std::memcpy(g_route_.data(), r->data.data(), sizeof(float) * g_route_.size());
+}
+
+void Session::begin_guidance(const PlanOptions& opt, Plan& out) {
+  const std::size_t n = planner_guidance_.size() + opt.guidance.size();
+  if (n > std::size_t(kMaxGuidances))
+    throw Error("plan: " + std::to_string(planner_guidance_.size()) + " guidances of the planner and " +
+                std::to_string(opt.guidance.size()) + " of the plan, expected at most " +
+                std::to_string(kMaxGuidances) + " in all");
+  guidance_count_ = 0;
+  for (Guidance* g : planner_guidance_) guidance_[guidance_count_++] = g;
+  for (std::size_t i = 0; i < opt.guidance.size(); ++i) {
+    if (!opt.guidance[i]) throw Error("plan: PlanOptions::guidance[" + std::to_string(i) + "] is null");
+    guidance_[guidance_count_++] = opt.guidance[i];
+  }
+  out.guidance.resize(std::size_t(guidance_count_));  // the same count as last time: no allocation
+  for (int i = 0; i < guidance_count_; ++i) {
+    GuidanceResult& r = out.guidance[std::size_t(i)];
+    r.name = guidance_[i]->name();  // reuses the string's storage
+    r.triggered = false;
+    r.calls = 0;
+  }
+}
+
+bool Session::run_guidance(int call, int calls, double t, double noise_level, Plan& out) {
+  const int F = c_.future_len;
+  const std::size_t F4 = std::size_t(F) * 4;
+  const Normalizer& s = c_.state_normalizer[0];
+  float* traj = g_traj_.data();
+  float* delta = g_delta_.data();
+  float* sum = g_sum_.data();
+  for (std::size_t i = 0; i < F4; ++i) traj[i] = g_norm_[i] * s.std[i % 4] + s.mean[i % 4];
+  GuidanceStep step;
+  step.call = call, step.calls = calls, step.last = call == calls - 1;
+  step.t = t, step.noise_level = noise_level;
+  step.points = F, step.trajectory = traj;
+  step.ego_current_state = g_has_ego_ ? g_ego_.data() : nullptr;
+  step.route_lanes = g_route_.data(), step.route_num = c_.route_num, step.route_len = c_.route_len;
+  bool any = false;
+  for (int i = 0; i < guidance_count_; ++i) {
+    Guidance* g = guidance_[i];
+    if (step.last && !g->guides_last()) continue;
+    std::memset(delta, 0, sizeof(float) * F4);
+    if (!g->guide(step, delta)) continue;
+    for (std::size_t j = 0; j < F4; ++j)
+      if (!std::isfinite(delta[j]))
+        throw Error(std::string("guidance '") + g->name() + "': delta of point " + std::to_string(j / 4) +
+                    " feature " + std::to_string(j % 4) + " at evaluation " + std::to_string(call) +
+                    " is not finite, expected a finite change");
+    if (!any) std::memset(sum, 0, sizeof(float) * F4);
+    for (std::size_t j = 0; j < F4; ++j) traj[j] += delta[j], sum[j] += delta[j];
+    GuidanceResult& r = out.guidance[std::size_t(i)];
+    r.triggered = true;
+    ++r.calls;
+    any = true;
+  }
+  if (!any) return false;
+  for (std::size_t j = 0; j < F4; ++j) sum[j] /= s.std[j % 4];  // into normalised units
+  return true;
+}
+
 Session::SamplerInputs Session::begin_denoise(const PlanOptions& opt) const {
   const Config& c = c_;
   if (!encoded_) throw Error("denoise: no encoded scene (call encode() first; a failed encode() clears it)");
@@ -94,6 +176,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   out.ego = staged_.ego;
   out.neighbors = staged_.neighbors;
   out.ego_norm = staged_.ego_norm;
+  out.guidance = staged_.guidance;
 }
 
 void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
@@ -104,10 +187,12 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
   const float w = in.cfg_weight, beta = in.history_anneal_beta, sigma = in.init_noise_std;
   Trace* trace = opt.trace;
   PhaseTimes* prof = opt.profile;
+  begin_guidance(opt, out);
   auto clock = Clock::now();
   if (prof) {
     prof->calls = 0;
     prof->solver = 0;
+    prof->guidance = 0;
   }
 
   const int F = c.future_len;
@@ -276,6 +361,30 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
         record(trace->u_out, x0, ssize);
         record(trace->x0_fused, x0, ssize);
       }
+    }
+    if (guidance_count_ > 0) {
+      // The guidances on the ego's fused x0: DFP's future chunks stitched,
+      // DP's row 0 after its current point. A point's delta goes to every
+      // chunk that covers it, so the stitched point moves by it.
+      if (prof) prof->solver += ms_since(clock);
+      if (dfp)
+        stitch(c, x0 + tok, g_norm_.data());
+      else
+        std::memcpy(g_norm_.data(), x0 + 4, sizeof(float) * std::size_t(F) * 4);
+      if (run_guidance(k, steps + 1, t, Schedule::sigma(t), out)) {
+        const float* d = g_sum_.data();
+        if (dfp) {
+          for (int j = 0; j < NF; ++j)
+            for (int q = 0; q < L; ++q) {
+              float* xq = x0 + std::size_t(1 + j) * tok + std::size_t(q) * 4;
+              const float* dq = d + std::size_t(j * c.chunk_stride + q) * 4;
+              for (int e = 0; e < 4; ++e) xq[e] += dq[e];
+            }
+        } else {
+          for (int i = 0; i < F * 4; ++i) x0[4 + i] += d[i];
+        }
+      }
+      if (prof) prof->guidance += ms_since(clock);
     }
     if (k == steps) break;
 

@@ -185,6 +185,129 @@ static int bad_isa(const char* model_path) {
   return fails ? 1 : 0;
 }
 
+/* Guidance through the C API: a built-in from its text, callbacks with user
+ * data, on the planner and per plan, the per-plan results, the errors. */
+typedef struct recorder {
+  int calls, lasts;
+  float shift_y; /* added to every y at the last evaluation */
+  double speed;  /* |(vx, vy)| of the ego_current_state it was shown */
+} recorder;
+static int record(const dfp_guidance_step* st, float* delta, void* user) {
+  recorder* r = (recorder*)user;
+  int k;
+  ++r->calls;
+  r->lasts += st->last;
+  r->speed = st->ego_current_state ? sqrt((double)st->ego_current_state[4] * st->ego_current_state[4] +
+                                          (double)st->ego_current_state[5] * st->ego_current_state[5])
+                                   : -1;
+  if (r->shift_y == 0 || !st->last) return 0;
+  for (k = 0; k < st->points; ++k) delta[4 * k + 1] = r->shift_y;
+  return 1;
+}
+static int failing(const dfp_guidance_step* st, float* delta, void* user) {
+  (void)st, (void)delta, (void)user;
+  return -1;
+}
+
+static void guidance(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
+  char err[256];
+  dfp_plan_params pp = dfp_plan_default_params(m);
+  dfp_point plain[80], out[80];
+  recorder rec = {0, 0, 0, 0}, early = {0, 0, 0, 0};
+  dfp_guidance *stop, *watch, *watch_early, *bad, *list[17];
+  double limit, far = 0;
+  int i;
+
+  EXPECT(pp.guidance == NULL && pp.guidance_count == 0);
+  EXPECT(dfp_plan(p, s, &pp, plain, 80, err, sizeof err) == 80);
+  EXPECT(dfp_planner_guidance_count(p) == 0);
+
+  /* Built-ins: bad text is a named error. */
+  EXPECT(dfp_guidance_new("stop:decel=0", err, sizeof err) == NULL);
+  EXPECT(strcmp(err, "guidance 'stop': decel = 0: expected 0 < decel <= 20 (m/s^2)") == 0);
+  EXPECT(dfp_guidance_new("brake", err, sizeof err) == NULL);
+  EXPECT_ERROR("guidance 'brake': unknown guidance (expected stop, centerline or start, as name:key=value,...)");
+  stop = dfp_guidance_new("stop:decel=2.5", err, sizeof err);
+  EXPECT(stop != NULL);
+
+  /* A callback that changes nothing: the same bits; it sees every evaluation. */
+  watch = dfp_guidance_new_callback("watch", record, &rec, 1, err, sizeof err);
+  watch_early = dfp_guidance_new_callback("watch-early", record, &early, 0, err, sizeof err);
+  EXPECT(watch != NULL && watch_early != NULL);
+  list[0] = watch;
+  list[1] = watch_early;
+  pp.guidance = list;
+  pp.guidance_count = 2;
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == 80);
+  EXPECT(memcmp(out, plain, sizeof out) == 0);
+  EXPECT(rec.calls == 11 && rec.lasts == 1);
+  EXPECT(early.calls == 10 && early.lasts == 0); /* opted out of the last */
+  EXPECT(rec.speed >= 0);
+  EXPECT(dfp_planner_guidance_count(p) == 2);
+  EXPECT(strcmp(dfp_planner_guidance_name(p, 1), "watch-early") == 0);
+  EXPECT(dfp_planner_guidance_triggered(p, 0) == 0);
+
+  /* Its delta at the last evaluation lands in the plan: y + 1 m. */
+  rec.shift_y = 1.0f;
+  pp.guidance_count = 1;
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == 80);
+  EXPECT(dfp_planner_guidance_triggered(p, 0) == 1);
+  for (i = 0; i < 80; ++i) EXPECT(out[i].x == plain[i].x && fabsf(out[i].y - plain[i].y - 1.0f) < 1e-4f);
+  rec.shift_y = 0;
+
+  /* stop on the planner, the recorder per plan: the planner's runs first;
+   * every point within v^2 / (2 decel) + 1e-3 m of the ego. */
+  EXPECT(dfp_planner_set_guidance(p, &stop, 1, err, sizeof err) == 0);
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == 80);
+  EXPECT(dfp_planner_guidance_count(p) == 2);
+  EXPECT(strcmp(dfp_planner_guidance_name(p, 0), "stop") == 0);
+  EXPECT(strcmp(dfp_planner_guidance_name(p, 1), "watch") == 0);
+  limit = rec.speed * rec.speed / (2 * 2.5);
+  for (i = 0; i < 80; ++i) {
+    const double d = sqrt((double)out[i].x * out[i].x + (double)out[i].y * out[i].y);
+    if (d > far) far = d;
+  }
+  EXPECT(far <= limit + 1e-3);
+  EXPECT(dfp_planner_guidance_triggered(p, 0) > 0);
+  EXPECT(dfp_planner_set_guidance(p, NULL, 0, err, sizeof err) == 0);
+
+  /* Errors: a failing callback, bad counts and entries, NULL arguments. */
+  bad = dfp_guidance_new_callback("failing", failing, NULL, 1, err, sizeof err);
+  list[0] = bad;
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "guidance 'failing': the callback returned -1 at evaluation 0 (expected 0 or 1)") == 0);
+  pp.guidance_count = 17;
+  for (i = 0; i < 17; ++i) list[i] = watch;
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan: guidance_count = 17, expected 0 .. 16") == 0);
+  pp.guidance_count = 1;
+  list[0] = NULL;
+  EXPECT(dfp_plan(p, s, &pp, out, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan: guidance[0] is NULL") == 0);
+  pp.guidance = NULL;
+  EXPECT(dfp_denoise(p, &pp, out, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_denoise: guidance is NULL with guidance_count 1") == 0);
+  EXPECT(dfp_planner_set_guidance(p, list, -1, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_planner_set_guidance: guidance_count = -1, expected 0 .. 16") == 0);
+  EXPECT(dfp_planner_set_guidance(NULL, list, 0, err, sizeof err) == -1);
+  EXPECT_ERROR("dfp_planner_set_guidance: planner is NULL");
+  EXPECT(dfp_guidance_new(NULL, err, sizeof err) == NULL);
+  EXPECT_ERROR("dfp_guidance_new: spec is NULL");
+  EXPECT(dfp_guidance_new_callback(NULL, record, NULL, 1, err, sizeof err) == NULL);
+  EXPECT_ERROR("dfp_guidance_new_callback: name is NULL");
+  EXPECT(dfp_guidance_new_callback("x", NULL, NULL, 1, err, sizeof err) == NULL);
+  EXPECT_ERROR("dfp_guidance_new_callback: fn is NULL");
+  EXPECT(dfp_planner_guidance_count(NULL) == -1);
+  EXPECT(dfp_planner_guidance_name(p, 5) == NULL);
+  EXPECT_ERROR("dfp_planner_guidance_name: i = 5, the last plan has 2 guidances"); /* the failed plans left it */
+  EXPECT(dfp_planner_guidance_triggered(p, -1) == -1);
+  dfp_guidance_free(NULL);
+  dfp_guidance_free(bad);
+  dfp_guidance_free(watch_early);
+  dfp_guidance_free(watch);
+  dfp_guidance_free(stop);
+}
+
 int main(int argc, char** argv) {
   char err[512] = "";
   dfp_model *m, *generic;
@@ -359,6 +482,7 @@ int main(int argc, char** argv) {
   EXPECT(strstr(log_text, " in this build; running the generic path") != NULL);
   dfp_model_free(generic);
 
+  guidance(m, p, s);
   null_arguments(m, p, sized);
 
   dfp_scene_free(sized);

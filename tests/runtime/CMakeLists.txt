@@ -22,6 +22,9 @@ endif()
 # (metrics.json), every scene on every path; also emulated on aarch64.
 dfp_add_test(test_demo SOURCES test_demo.cpp LIBS dfp nlohmann_json::nlohmann_json)
 target_compile_definitions(test_demo PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
+# Guidance: the interface on every architecture, the built-ins on the demo model.
+dfp_add_test(test_guidance SOURCES test_guidance.cpp LIBS dfp dfp_fp_config)
+target_compile_definitions(test_guidance PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
 # Flow Planner against its golden case (tests/data/fp_small).
 dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)
 dfp_test_gen_paths(test_fp_golden)

@@ -242,3 +242,97 @@ TEST_CASE("through the C API: dfp_scene_set, dfp_plan and dfp_encode/dfp_denoise
     dfp_model_free(m);
   }
 }
+
+// Guidance (runtime/guidance.h): the built-ins and a user's guidance, on the
+// planner and per plan, C++ and C, every architecture. Flow Planner's scenes
+// carry no ego_current_state of their own: set here, as docs/guidance.md says.
+TEST_CASE("with guidance: plan() and dfp_plan allocate nothing after the first plan, every architecture") {
+  struct Shift : Guidance {  // a user's guidance: y + 0.1 m at every evaluation
+    const char* name() const override { return "a user's guidance with a long name"; }
+    bool guide(const GuidanceStep& s, float* delta) override {
+      for (int k = 0; k < s.points; ++k) delta[4 * k + 1] = 0.1f;
+      return true;
+    }
+  };
+  for (const std::string name : kCases) {
+    CAPTURE(name);
+    auto model = model_of(name);
+    const Config& c = model->config();
+    Scene worst = Scene::worst_case(c);
+    Scene typical = typical_scene(name, c);
+    std::vector<float> ego(kEgoFeatures, 0.0f);
+    ego[2] = 1, ego[4] = 8;
+    if (c.arch == Arch::fp) worst.set("ego_current_state", ego, {kEgoFeatures}), typical.set("ego_current_state", ego, {kEgoFeatures});
+    StopGuidance stop(2.5);
+    CenterlineGuidance centre(0.5);
+    StartGuidance start(5);
+    Shift shift;
+    Planner planner(model);
+    planner.set_guidance({&centre});
+    PlanOptions o;
+    o.guidance = {&stop, &start, &shift};
+    PhaseTimes prof;
+    o.profile = &prof;
+    Plan plan;
+    planner.plan(worst, o, plan);  // warm-up
+    const Counted counted = count([&] {
+      for (int i = 0; i < 3; ++i) {
+        o.seed = std::uint64_t(i);
+        planner.plan(i % 2 ? typical : worst, o, plan);
+      }
+      planner.encode(typical, o);
+      planner.denoise(o, plan);
+    });
+    CHECK(counted.allocs == 0);
+    CHECK(counted.threads == 0);
+    REQUIRE(plan.guidance.size() == 4);
+    CHECK(plan.guidance[0].name == "centerline");
+    CHECK(plan.guidance[3].triggered);
+
+    // The C API: a built-in on the planner, a callback per plan.
+    const std::vector<std::uint8_t>& bytes = model_bytes(name);
+    char err[256] = "";
+    dfp_model* m = dfp_model_load_bytes(bytes.data(), bytes.size(), name.c_str(), err, sizeof err);
+    REQUIRE_MESSAGE(m, err);
+    dfp_planner* p = dfp_planner_new(m, dfp_planner_default_params(), err, sizeof err);
+    REQUIRE_MESSAGE(p, err);
+    dfp_scene* s = dfp_scene_new_for_model(m, err, sizeof err);
+    for (const auto& k : observation_keys(c.arch)) {
+      const SceneArray& a = *typical.find(k.key);
+      REQUIRE(dfp_scene_set(s, k.key, a.data.data(), a.shape.data(), int(a.shape.size()), err, sizeof err) == 0);
+    }
+    const std::int64_t ego_shape[1] = {kEgoFeatures};
+    REQUIRE(dfp_scene_set(s, "ego_current_state", ego.data(), ego_shape, 1, err, sizeof err) == 0);
+    dfp_guidance* builtin = dfp_guidance_new("stop:decel=2.5", err, sizeof err);
+    REQUIRE_MESSAGE(builtin, err);
+    auto fn = [](const dfp_guidance_step* st, float* delta, void*) {
+      delta[4 * (st->points - 1)] = -0.5f;
+      return 1;
+    };
+    dfp_guidance* user = dfp_guidance_new_callback("user", fn, nullptr, 1, err, sizeof err);
+    REQUIRE_MESSAGE(user, err);
+    REQUIRE(dfp_planner_set_guidance(p, &builtin, 1, err, sizeof err) == 0);
+    dfp_plan_params pp = dfp_plan_default_params(m);
+    pp.guidance = &user;
+    pp.guidance_count = 1;
+    std::vector<dfp_point> traj(std::size_t(c.future_len));
+    REQUIRE_MESSAGE(dfp_plan(p, s, &pp, traj.data(), c.future_len, err, sizeof err) == c.future_len, err);
+    int rc = 0, triggered = 0;
+    const Counted capi = count([&] {
+      for (int i = 0; i < 3; ++i) {
+        pp.seed = std::uint64_t(i);
+        rc |= dfp_plan(p, s, &pp, traj.data(), c.future_len, err, sizeof err) == c.future_len ? 0 : 1;
+        triggered += dfp_planner_guidance_triggered(p, 1);
+      }
+    });
+    CHECK(capi.allocs == 0);
+    CHECK(capi.threads == 0);
+    CHECK(rc == 0);
+    CHECK(triggered == 3 * dfp_planner_denoiser_calls(p));
+    dfp_guidance_free(user);
+    dfp_guidance_free(builtin);
+    dfp_scene_free(s);
+    dfp_planner_free(p);
+    dfp_model_free(m);
+  }
+}

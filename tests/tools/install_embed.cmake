@@ -41,7 +41,7 @@ string(REGEX MATCH "^([0-9]+)\\.([0-9]+)" _ "${VERSION}")
 set(soname "libdfp.so.${CMAKE_MATCH_1}.${CMAKE_MATCH_2}")
 foreach(f "${libdir}/libdfp.so" "${libdir}/${soname}" "${libdir}/libdfp.so.${VERSION}" "${libdir}/libdfp.a"
           "${libdir}/cmake/dfp/dfpConfig.cmake" "${prefix}/include/dfp/runtime/dfp.h"
-          "${prefix}/include/dfp/runtime/planner.h" "${prefix}/include/dfp/runtime/scene.h"
+          "${prefix}/include/dfp/runtime/planner.h" "${prefix}/include/dfp/runtime/guidance.h" "${prefix}/include/dfp/runtime/scene.h"
           "${prefix}/include/dfp/runtime/realtime.h" "${prefix}/include/dfp/model/config.h"
           "${prefix}/include/dfp/model/io/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
           "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-inspect" "${prefix}/bin/dfp-bench" ${SOAK})
@@ -55,7 +55,7 @@ expect_in("${out}" "readelf -d libdfp.so" "Library soname: [${soname}]")
 # Only the public API: no internal header, and none that names an internal type.
 file(GLOB_RECURSE headers RELATIVE "${prefix}/include/dfp" "${prefix}/include/dfp/*")
 list(SORT headers)
-set(public model/config.h model/io/error.h model/sizes.inc runtime/dfp.h runtime/planner.h runtime/realtime.h runtime/scene.h)
+set(public model/config.h model/io/error.h model/sizes.inc runtime/dfp.h runtime/guidance.h runtime/planner.h runtime/realtime.h runtime/scene.h)
 if(EXISTS "${prefix}/include/dfp/runtime/phases.inc")
   list(APPEND public runtime/phases.inc)
   list(SORT public)

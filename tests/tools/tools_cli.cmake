@@ -25,7 +25,7 @@ endif()
 file(STRINGS "${WORK}/run.csv" csv)
 list(LENGTH csv rows)
 list(GET csv 0 header)
-if(NOT rows EQUAL 9 OR NOT header MATCHES "^scene,phase,samples,min_ms,p50_ms")
+if(NOT rows EQUAL 10 OR NOT header MATCHES "^scene,phase,samples,min_ms,p50_ms")
   message(FATAL_ERROR "run.csv: ${rows} lines, header ${header}")
 endif()
 

@@ -1,0 +1,218 @@
+// The built-in guidances (runtime/guidance.h), written from their
+// definitions in docs/guidance.md, and the parser of their text form.
+#include "runtime/guidance.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "model/io/error.h"
+
+namespace dfp {
+
+namespace {
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// The ego's speed |(vx, vy)| from ego_current_state, or a named error.
+double ego_speed(const GuidanceStep& s, const char* who) {
+  if (!s.ego_current_state)
+    throw Error(std::string("guidance '") + who +
+                "': the scene has no ego_current_state (features 4, 5: vx, vy, m/s, give the ego's speed; a Flow "
+                "Planner scene must carry it too)");
+  return std::hypot(double(s.ego_current_state[4]), double(s.ego_current_state[5]));
+}
+
+void check_range(const char* who, const char* what, double v, double lo, bool lo_open, double hi, const char* unit) {
+  if (!(lo_open ? v > lo : v >= lo) || !(v <= hi))
+    throw Error(std::string("guidance '") + who + "': " + what + " = " + num(v) + ": expected " + num(lo) +
+                (lo_open ? " < " : " <= ") + what + " <= " + num(hi) + " (" + unit + ")");
+}
+
+// Whether `key` is one of the comma-separated names in `takes`.
+bool takes_key(const char* takes, const std::string& key) {
+  std::string_view t(takes);
+  while (!t.empty()) {
+    const std::size_t comma = t.find(',');
+    if (t.substr(0, comma) == key) return true;
+    if (comma == std::string_view::npos) break;
+    t = t.substr(comma + 2);  // ", "
+  }
+  return false;
+}
+
+}  // namespace
+
+// ---- stop ------------------------------------------------------------------
+
+StopGuidance::StopGuidance(double decel, bool guide_last) : decel_(decel), last_(guide_last) {
+  check_range("stop", "decel", decel, 0, true, 20, "m/s^2");
+}
+
+bool StopGuidance::guide(const GuidanceStep& s, float* delta) {
+  const double v = ego_speed(s, "stop");
+  const double limit = v * v / (2 * decel_);
+  const float* p = s.trajectory;
+  // The first point farther than the limit from the ego (the origin).
+  int k = 0;
+  for (; k < s.points; ++k)
+    if (std::hypot(double(p[4 * k]), double(p[4 * k + 1])) > limit) break;
+  if (k == s.points) return false;
+  // Where the path from the point before it (the ego for k = 0) crosses the
+  // circle of radius `limit`: a + u e with |a + u e| = limit, u in [0, 1].
+  const double ax = k > 0 ? p[4 * (k - 1)] : 0.0, ay = k > 0 ? p[4 * (k - 1) + 1] : 0.0;
+  const double ex = p[4 * k] - ax, ey = p[4 * k + 1] - ay;
+  const double qa = ex * ex + ey * ey, qb = 2 * (ax * ex + ay * ey), qc = ax * ax + ay * ay - limit * limit;
+  const double u = qa > 0 ? std::clamp((-qb + std::sqrt(std::max(0.0, qb * qb - 4 * qa * qc))) / (2 * qa), 0.0, 1.0)
+                          : 0.0;
+  const double qx = ax + u * ex, qy = ay + u * ey;
+  // It and every later point go there.
+  for (int j = k; j < s.points; ++j) {
+    delta[4 * j] = float(qx - double(p[4 * j]));
+    delta[4 * j + 1] = float(qy - double(p[4 * j + 1]));
+  }
+  return true;
+}
+
+// ---- centerline ------------------------------------------------------------
+
+CenterlineGuidance::CenterlineGuidance(double weight, bool guide_last) : weight_(weight), last_(guide_last) {
+  check_range("centerline", "weight", weight, 0, true, 1, "the fraction of the lateral offset removed per evaluation");
+}
+
+bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
+  if (!s.route_lanes || s.route_num <= 0 || s.route_len < 2) return false;
+  constexpr int kF = 12;  // features per route point (docs/scene.md)
+  auto valid = [](const float* f) {
+    for (int i = 0; i < 8; ++i)
+      if (f[i] != 0.0f) return true;
+    return false;
+  };
+  const float* p = s.trajectory;
+  bool any = false;
+  for (int k = 0; k < s.points; ++k) {
+    const double x = p[4 * k], y = p[4 * k + 1];
+    double best = std::numeric_limits<double>::infinity(), qx = 0, qy = 0, dx = 0, dy = 0;
+    for (int i = 0; i < s.route_num; ++i) {
+      const float* lane = s.route_lanes + std::size_t(i) * s.route_len * kF;
+      if (!valid(lane)) continue;  // route lanes fill from the first slot; a padded one has point 0 zero
+      // The lane's bounding box: skip it when it lies farther than the best so far.
+      double x0 = lane[0], x1 = lane[0], y0 = lane[1], y1 = lane[1];
+      int n = 1;
+      for (; n < s.route_len && valid(lane + n * kF); ++n) {
+        x0 = std::min(x0, double(lane[n * kF])), x1 = std::max(x1, double(lane[n * kF]));
+        y0 = std::min(y0, double(lane[n * kF + 1])), y1 = std::max(y1, double(lane[n * kF + 1]));
+      }
+      const double bx = std::max({x0 - x, 0.0, x - x1}), by = std::max({y0 - y, 0.0, y - y1});
+      if (bx * bx + by * by >= best) continue;
+      for (int j = 0; j + 1 < n; ++j) {
+        const double ax = lane[j * kF], ay = lane[j * kF + 1];
+        const double ex = lane[(j + 1) * kF] - ax, ey = lane[(j + 1) * kF + 1] - ay;
+        const double len2 = ex * ex + ey * ey;
+        if (len2 <= 0) continue;
+        const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);
+        const double cx = ax + u * ex, cy = ay + u * ey;
+        const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+        if (d2 < best) {
+          const double len = std::sqrt(len2);
+          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len;
+        }
+      }
+    }
+    if (!std::isfinite(best)) return false;  // no segment: no route
+    // The lateral part of the offset to the nearest centre-line point (the
+    // part across the segment's direction): never along the lane.
+    const double ox = qx - x, oy = qy - y, along = ox * dx + oy * dy;
+    const double lx = ox - along * dx, ly = oy - along * dy;
+    if (lx == 0 && ly == 0) continue;
+    delta[4 * k] = float(weight_ * lx);
+    delta[4 * k + 1] = float(weight_ * ly);
+    any = true;
+  }
+  return any;
+}
+
+// ---- start -----------------------------------------------------------------
+
+StartGuidance::StartGuidance(double distance, double standstill, bool guide_last)
+    : distance_(distance), standstill_(standstill), last_(guide_last) {
+  check_range("start", "distance", distance, 0, true, 200, "m");
+  check_range("start", "standstill", standstill, 0, false, 5, "m/s");
+}
+
+bool StartGuidance::guide(const GuidanceStep& s, float* delta) {
+  if (ego_speed(s, "start") > standstill_ || s.points <= 0) return false;
+  const double last_x = s.trajectory[4 * (s.points - 1)];
+  if (last_x >= distance_) return false;
+  const double shortfall = distance_ - last_x;
+  for (int k = 0; k < s.points; ++k) delta[4 * k] = float(shortfall * double(k + 1) / double(s.points));
+  return true;
+}
+
+// ---- the text form ---------------------------------------------------------
+
+std::unique_ptr<Guidance> make_guidance(std::string_view spec) {
+  const std::size_t colon = spec.find(':');
+  const std::string name(spec.substr(0, colon));
+  const char* known = "stop, centerline or start";
+  if (name != "stop" && name != "centerline" && name != "start")
+    throw Error("guidance '" + name + "': unknown guidance (expected " + known + ", as name:key=value,...)");
+  const char* takes = name == "stop" ? "decel, last" : name == "centerline" ? "weight, last" : "distance, standstill, last";
+  struct Param {
+    std::string key;
+    double value;
+  };
+  std::vector<Param> params;
+  if (colon != std::string_view::npos) {
+    std::string_view rest = spec.substr(colon + 1);
+    while (true) {
+      const std::size_t comma = rest.find(',');
+      const std::string_view item = rest.substr(0, comma);
+      const std::size_t eq = item.find('=');
+      if (eq == std::string_view::npos || eq == 0)
+        throw Error("guidance '" + name + "': '" + std::string(item) + "' is not key=value (" + name + " takes " +
+                    takes + ")");
+      const std::string key(item.substr(0, eq));
+      const std::string_view text = item.substr(eq + 1);
+      if (!takes_key(takes, key))
+        throw Error("guidance '" + name + "': unknown parameter '" + key + "' (" + name + " takes " + takes + ")");
+      for (const Param& q : params)
+        if (q.key == key) throw Error("guidance '" + name + "': parameter '" + key + "' given twice");
+      double v = 0;
+      const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (text.empty() || ec != std::errc() || ptr != text.data() + text.size())
+        throw Error("guidance '" + name + "': " + key + " = '" + std::string(text) + "' is not a number");
+      params.push_back({key, v});
+      if (comma == std::string_view::npos) break;
+      rest = rest.substr(comma + 1);
+    }
+  }
+  auto get = [&](const char* key, const char* what) -> double {
+    for (const Param& q : params)
+      if (q.key == key) return q.value;
+    throw Error("guidance '" + name + "': missing parameter '" + key + "' (" + what + ")");
+  };
+  auto get_or = [&](const char* key, double dflt) {
+    for (const Param& q : params)
+      if (q.key == key) return q.value;
+    return dflt;
+  };
+  const double last = get_or("last", 1);
+  if (last != 0 && last != 1)
+    throw Error("guidance '" + name + "': last = " + num(last) + ": expected 0 or 1 (guide the last evaluation)");
+  if (name == "stop") return std::make_unique<StopGuidance>(get("decel", "the deceleration in m/s^2, 0 < decel <= 20"), last == 1);
+  if (name == "centerline")
+    return std::make_unique<CenterlineGuidance>(get("weight", "0 < weight <= 1"), last == 1);
+  return std::make_unique<StartGuidance>(get("distance", "the minimum progress in m, 0 < distance <= 200"),
+                                         get_or("standstill", 0.5), last == 1);
+}
+
+}  // namespace dfp
