@@ -96,23 +96,38 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
       if (f[i] != 0.0f) return true;
     return false;
   };
+  auto lane_of = [&](int i) { return s.route_lanes + std::size_t(i) * s.route_len * kF; };
+  // Each lane's run of valid points from point 0 (route lanes fill from
+  // point 0; a padded lane has none) and its bounding box.
+  if (lanes_.size() < std::size_t(s.route_num) * 5) lanes_.resize(std::size_t(s.route_num) * 5);
+  bool route = false;
+  for (int i = 0; i < s.route_num; ++i) {
+    const float* lane = lane_of(i);
+    double* b = &lanes_[std::size_t(i) * 5];
+    int n = 0;
+    b[1] = b[3] = std::numeric_limits<double>::infinity(), b[2] = b[4] = -b[1];
+    for (; n < s.route_len && valid(lane + n * kF); ++n) {
+      const double x = lane[n * kF], y = lane[n * kF + 1];
+      b[1] = std::min(b[1], x), b[2] = std::max(b[2], x), b[3] = std::min(b[3], y), b[4] = std::max(b[4], y);
+    }
+    b[0] = n;
+    route = route || n >= 2;
+  }
+  if (!route) return false;
   const float* p = s.trajectory;
   bool any = false;
+  int hint = -1;  // the lane nearest the previous point: searched first, so the boxes prune the others
   for (int k = 0; k < s.points; ++k) {
     const double x = p[4 * k], y = p[4 * k + 1];
     double best = std::numeric_limits<double>::infinity(), qx = 0, qy = 0, dx = 0, dy = 0;
-    for (int i = 0; i < s.route_num; ++i) {
-      const float* lane = s.route_lanes + std::size_t(i) * s.route_len * kF;
-      if (!valid(lane)) continue;  // route lanes fill from the first slot; a padded one has point 0 zero
-      // The lane's bounding box: skip it when it lies farther than the best so far.
-      double x0 = lane[0], x1 = lane[0], y0 = lane[1], y1 = lane[1];
-      int n = 1;
-      for (; n < s.route_len && valid(lane + n * kF); ++n) {
-        x0 = std::min(x0, double(lane[n * kF])), x1 = std::max(x1, double(lane[n * kF]));
-        y0 = std::min(y0, double(lane[n * kF + 1])), y1 = std::max(y1, double(lane[n * kF + 1]));
-      }
-      const double bx = std::max({x0 - x, 0.0, x - x1}), by = std::max({y0 - y, 0.0, y - y1});
-      if (bx * bx + by * by >= best) continue;
+    int best_lane = -1;
+    auto search = [&](int i) {
+      const double* b = &lanes_[std::size_t(i) * 5];
+      const int n = int(b[0]);
+      if (n < 2) return;
+      const double bx = std::max({b[1] - x, 0.0, x - b[2]}), by = std::max({b[3] - y, 0.0, y - b[4]});
+      if (bx * bx + by * by >= best) return;  // the whole lane is farther than the best so far
+      const float* lane = lane_of(i);
       for (int j = 0; j + 1 < n; ++j) {
         const double ax = lane[j * kF], ay = lane[j * kF + 1];
         const double ex = lane[(j + 1) * kF] - ax, ey = lane[(j + 1) * kF + 1] - ay;
@@ -121,13 +136,16 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
         const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);
         const double cx = ax + u * ex, cy = ay + u * ey;
         const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
-        if (d2 < best) {
+        if (d2 < best || (d2 == best && i < best_lane)) {
           const double len = std::sqrt(len2);
-          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len;
+          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len, best_lane = i;
         }
       }
-    }
-    if (!std::isfinite(best)) return false;  // no segment: no route
+    };
+    if (hint >= 0) search(hint);
+    for (int i = 0; i < s.route_num; ++i)
+      if (i != hint) search(i);
+    hint = best_lane;
     // The lateral part of the offset to the nearest centre-line point (the
     // part across the segment's direction): never along the lane.
     const double ox = qx - x, oy = qy - y, along = ox * dx + oy * dy;

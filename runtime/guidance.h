@@ -23,6 +23,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace dfp {
 
@@ -94,6 +95,7 @@ class CenterlineGuidance : public Guidance {
  private:
   double weight_;
   bool last_;
+  std::vector<double> lanes_;  // per route lane: valid points and bounding box (grown once; no allocation after)
 };
 
 // start: from standstill (the ego's speed <= `standstill`, m/s), make the

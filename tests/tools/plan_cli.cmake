@@ -123,3 +123,43 @@ endif()
 run(1 "${PLAN}" --model "${WORK}/fp_small.dfp" --scene "${DATA}/fp_small/scene_0.npz" --threads 1 --quiet
     --noise "${DATA}/dfp_small/noise.npz")
 expect_in("${err}" "${DATA}/dfp_small/noise.npz: missing noise key 'x_init'")
+
+# --guide (docs/guidance.md): the demo model on scene 1 with stop and centerline; the
+# JSON's "guidance" with each one's spec, the text lines, the picture with the plan
+# without guidance under the guided one; bad specs exit 2 with the named error.
+execute_process(COMMAND "${B}/dfp-plan" --model "${WORK}/dfp_demo.dfp" --scene examples/models/dfp_demo/scene_1.npz
+                        --noise examples/models/dfp_demo/noise.npz --guide stop:decel=2.5 --guide centerline:weight=1
+                        --svg "${WORK}/guided.svg" --json "${WORK}/guided.json" --quiet
+                WORKING_DIRECTORY "${source}" RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "dfp-plan --guide failed (${rc})\n${o}\n${e}")
+endif()
+expect_in("${o}" "guidance stop: triggered at 11 of 11 evaluations" "guidance centerline: triggered at 11 of 11 evaluations")
+file(READ "${WORK}/guided.json" gj)
+string(JSON g0 GET "${gj}" guidance 0 name)
+string(JSON g0t GET "${gj}" guidance 0 triggered)
+string(JSON g0c GET "${gj}" guidance 0 calls)
+string(JSON g1s GET "${gj}" guidance 1 spec)
+string(JSON gt GET "${gj}" timing_ms guidance)
+string(JSON lx GET "${gj}" trajectory 79 x)
+string(JSON ly GET "${gj}" trajectory 79 y)
+if(NOT g0 STREQUAL "stop" OR NOT g0t STREQUAL "ON" OR NOT g0c EQUAL 11 OR NOT g1s STREQUAL "centerline:weight=1"
+   OR NOT gt GREATER 0)
+  message(FATAL_ERROR "dfp-plan --guide JSON: ${g0} ${g0t} ${g0c} ${g1s} guidance ${gt} ms\n${gj}")
+endif()
+if(lx GREATER 24.201)
+  message(FATAL_ERROR "dfp-plan --guide: the guided plan ends at x = ${lx} m, past the 24.2 m stopping distance")
+endif()
+file(READ "${WORK}/guided.svg" gsvg)
+expect_in("${gsvg}" "plan without guidance (w = 0.2)" "plan guided: stop:decel=2.5, centerline:weight=1")
+run(2 "${PLAN}" --model "${MODEL}" --worst-case --guide stop:decel=0)
+expect_in("${err}" "dfp-plan: option --guide: guidance 'stop': decel = 0: expected 0 < decel <= 20 (m/s^2)")
+run(2 "${PLAN}" --model "${MODEL}" --worst-case --guide centre:weight=1)
+expect_in("${err}" "dfp-plan: option --guide: guidance 'centre': unknown guidance (expected stop, centerline or start")
+# Flow Planner: the .npz's ego_current_state gives stop the ego's speed.
+run(0 "${PLAN}" --model "${WORK}/fp_small.dfp" --scene "${DATA}/fp_small/scene_0.npz" --threads 1 --quiet
+    --guide stop:decel=2.5 --json -)
+string(JSON fp_g GET "${out}" guidance 0 name)
+if(NOT fp_g STREQUAL "stop")
+  message(FATAL_ERROR "Flow Planner --guide: ${out}")
+endif()

@@ -85,7 +85,15 @@ class Args {
         value = argv[++i];
       }
       values_[name] = value;
+      ordered_.emplace_back(name, value);
     }
+  }
+  // Every value of a repeatable option, in command-line order.
+  std::vector<std::string> values(const std::string& n) const {
+    std::vector<std::string> v;
+    for (const auto& [k, x] : ordered_)
+      if (k == n) v.push_back(x);
+    return v;
   }
   bool has(const std::string& n) const { return values_.count(n) > 0; }
   std::string get(const std::string& n, const std::string& dflt = "") const {
@@ -109,7 +117,8 @@ class Args {
 
  private:
   std::set<std::string> flags_;
-  std::map<std::string, std::string> values_;
+  std::map<std::string, std::string> values_;  // the last value of each option
+  std::vector<std::pair<std::string, std::string>> ordered_;
   std::vector<std::string> positional_;
 };
 

@@ -68,6 +68,12 @@ nlohmann::json plan_document(const Config& c, const Planner& planner, const Plan
   j["timing_ms"] = timing_json(t);
   j["planner"] = {{"threads", planner.threads()}, {"isa", planner.isa()}, {"kernels", planner.kernel_path()}};
   j["trajectory"] = points_json(plan.ego);
+  if (!plan.guidance.empty()) {
+    // Each guidance of the plan in order: did it change the prediction, at how many evaluations.
+    j["guidance"] = nlohmann::json::array();
+    for (const GuidanceResult& g : plan.guidance)
+      j["guidance"].push_back({{"name", g.name}, {"triggered", g.triggered}, {"calls", g.calls}});
+  }
   if (c.arch == Arch::dp) {
     // Predicted neighbour i is the agent in slot i of neighbor_agents_past.
     j["neighbors"] = nlohmann::json::array();

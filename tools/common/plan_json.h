@@ -3,7 +3,8 @@
 // "sampler", "timing_ms" (runtime/phases.inc's phases, a per-call one as
 // "<name>_sum" and "<name>_calls", and "total"), "planner", "trajectory":
 // [{"t", "x", "y", "heading"}, ...], DP: "neighbors": [{"agent_slot",
-// "trajectory"}]}. Numbers are written in their shortest form that reads
+// "trajectory"}], and with guidance "guidance": [{"name", "triggered",
+// "calls"}] (docs/guidance.md)}. Numbers are written in their shortest form that reads
 // back as the same float.
 #pragma once
 

@@ -40,6 +40,10 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --quiet             print no trajectory
   --svg plan.svg      draw the scene (lanes, route, agents, static objects, ego history) and the plan
   --branches          with --svg: also the unguided (w=0) and guided (w=1) plans, same seed
+  --guide SPEC        a guidance of the plan (repeatable, run in order; docs/guidance.md):
+                      stop:decel=A, centerline:weight=W, start:distance=D[,standstill=S]; each takes last=0|1.
+                      The JSON gets "guidance": [{"name", "triggered", "calls", "spec"}]; the SVG draws the
+                      plan without guidance under the guided one
 Numbers are written in their shortest form that reads back as the same float.
 DFP_ISA=<path> forces an ISA path (a name this CPU lacks is refused with the list of those it has).
 )";
@@ -303,7 +307,7 @@ int main(int argc, char** argv) {
       return a.has("help") ? 0 : 2;
     }
     a.only({"help", "model", "scene", "worst-case", "json", "csv", "seed", "w", "beta", "steps", "sigma-init",
-            "noise", "dump", "threads", "repeat", "quiet", "svg", "branches"});
+            "noise", "dump", "threads", "repeat", "quiet", "svg", "branches", "guide"});
     if (std::count_if(argv + 1, argv + argc, [](const char* s) { return std::strncmp(s, "--scene", 7) == 0; }) > 1)
       throw std::invalid_argument("--scene given more than once: dfp-plan plans one scene; dfp-batch plans many (docs/batch.md)");
     if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
@@ -366,6 +370,22 @@ int main(int argc, char** argv) {
       }
       opt.noise = &tape;
     }
+    // --guide: the built-ins, in order. A Flow Planner model reads no ego
+    // key (from_npz skips it): the guidances take the .npz's ego_current_state.
+    const std::vector<std::string> specs = a.values("guide");
+    std::vector<std::unique_ptr<dfp::Guidance>> guides;
+    for (const std::string& spec : specs) {
+      try {
+        guides.push_back(dfp::make_guidance(spec));
+      } catch (const dfp::Error& e) {
+        throw std::invalid_argument(std::string("option --guide: ") + e.what());
+      }
+      opt.guidance.push_back(guides.back().get());
+    }
+    if (!guides.empty() && c.arch == dfp::Arch::fp && a.has("scene")) {
+      const dfp::io::TensorMap m = dfp::io::read_npz(a.get("scene"));
+      if (auto it = m.find("ego_current_state"); it != m.end()) scene.set("ego_current_state", it->second.to_f32(), it->second.shape);
+    }
     dfp::Trace trace;
     if (a.has("dump")) opt.trace = &trace;
 
@@ -391,6 +411,11 @@ int main(int argc, char** argv) {
                    repeat, planner.threads(), planner.isa(), s.min, s.p50, s.p90, s.p99, s.max);
     }
 
+    for (const dfp::GuidanceResult& g : plan.guidance)
+      std::fprintf(text, "guidance %s: %s\n", g.name.c_str(),
+                   g.triggered ? ("triggered at " + std::to_string(g.calls) + " of " + std::to_string(times.calls) +
+                                  " evaluations").c_str()
+                               : "not triggered");
     if (!a.has("quiet")) {
       std::fprintf(text, "%s plan, %zu points (t [s], x [m], y [m], heading [rad]):\n", dfp::arch_name(c.arch),
                    plan.ego.size());
@@ -404,7 +429,9 @@ int main(int argc, char** argv) {
     }
     if (a.has("json")) {
       const std::string noise = a.has("noise") ? "tape " + a.get("noise") : "generator";
-      const std::string doc = plan_document(c, planner, opt, noise, plan, times).dump(1);
+      nlohmann::json j = plan_document(c, planner, opt, noise, plan, times);
+      for (std::size_t i = 0; i < specs.size(); ++i) j["guidance"][i]["spec"] = specs[i];
+      const std::string doc = j.dump(1);
       if (json_stdout) {
         std::cout << doc << "\n" << std::flush;
         if (!std::cout) throw dfp::Error("stdout: write failed");
@@ -434,7 +461,20 @@ int main(int argc, char** argv) {
     if (a.has("svg")) {
       char wbuf[32];
       std::snprintf(wbuf, sizeof wbuf, "%g", double(opt.cfg_weight.value_or(c.sampler.cfg_weight)));
-      std::vector<Curve> curves = {{std::string("plan (w = ") + wbuf + ")", "#d62728", &plan.ego}};
+      std::vector<Curve> curves;
+      dfp::Plan free;  // with --guide: the same plan without guidance, drawn under the guided one
+      if (!specs.empty()) {
+        dfp::PlanOptions b = opt;
+        b.trace = nullptr;
+        b.guidance.clear();
+        planner.plan(scene, b, free);
+        curves.push_back({std::string("plan without guidance (w = ") + wbuf + ")", "#f5a623", &free.ego});
+        std::string list;
+        for (const std::string& spec : specs) list += (list.empty() ? "" : ", ") + spec;
+        curves.push_back({"plan guided: " + list, "#d62728", &plan.ego});
+      } else {
+        curves.push_back({std::string("plan (w = ") + wbuf + ")", "#d62728", &plan.ego});
+      }
       dfp::Plan unguided, guided;
       if (a.has("branches")) {
         dfp::PlanOptions b = opt;
