@@ -209,6 +209,21 @@ int dfp_neighbor_trajectory(const dfp_planner* planner, int i, dfp_point* out, i
 int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, dfp_point* out,
              int capacity, char* err, size_t err_size);
 
+/* ---- candidates ----------------------------------------------------------- */
+
+/* The score of candidate `index` (higher is better). */
+typedef double (*dfp_candidate_score_fn)(const dfp_point* trajectory, int points, int index, void* user);
+/* K candidate trajectories (1 <= K <= 64) of one scene from one encoding:
+ * candidate i samples with seed params->seed + i (NULL params: the model's
+ * defaults, seed 0) and is bit for bit what dfp_plan gives with that seed;
+ * it goes to out[i * capacity ...] (capacity >= future_len). Returns the
+ * chosen index (the highest score, the first on ties; 0 without score), or
+ * -1. The planner's last plan (dfp_neighbor_trajectory, guidance results)
+ * is the chosen one; the timings are the encoding's plus every candidate's. */
+int dfp_plan_candidates(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
+                        dfp_candidate_score_fn score, void* user, dfp_point* out, int capacity, char* err,
+                        size_t err_size);
+
 /* ---- timing of the last plan -------------------------------------------- */
 
 /* The phases a plan is timed in, i = 0 .. dfp_phase_count() - 1, in the

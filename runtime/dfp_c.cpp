@@ -20,6 +20,7 @@ struct dfp_planner {
   std::unique_ptr<dfp::Planner> p;
   std::vector<dfp::Guidance*> per_plan;  // a plan's guidances, reserved once (no allocation per plan)
   dfp::Plan last;
+  dfp::Candidates candidates;  // of the last dfp_plan_candidates
   dfp::PhaseTimes encoded;  // the phases of the last encode (total: its wall time)
   dfp::PhaseTimes times;    // of the last encode + denoise
 };
@@ -475,6 +476,49 @@ int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params
     need(out, "dfp_plan", "out");
     encode(planner, scene);
     return denoise(planner, params, out, capacity, "dfp_plan");
+  });
+}
+
+// ---- candidates -------------------------------------------------------------
+
+int dfp_plan_candidates(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
+                        dfp_candidate_score_fn score, void* user, dfp_point* out, int capacity, char* err,
+                        std::size_t err_size) {
+  return guard(err, err_size, -1, [&] {
+    need(planner, "dfp_plan_candidates", "planner");
+    need(scene, "dfp_plan_candidates", "scene");
+    need(out, "dfp_plan_candidates", "out");
+    if (K < 1 || K > dfp::kMaxCandidates)
+      throw dfp::Error("dfp_plan_candidates: K = " + std::to_string(K) + ", expected 1 .. " +
+                       std::to_string(dfp::kMaxCandidates));
+    const int F = planner->p->model().config().future_len;
+    if (capacity < F)
+      throw dfp::Error("dfp_plan_candidates: capacity " + std::to_string(capacity) + " is smaller than the " +
+                       std::to_string(F) + " trajectory points");
+    planner->encoded = planner->times = dfp::PhaseTimes{};
+    dfp::PlanOptions o = options(params);
+    o.profile = &planner->times;
+    take_guidance(planner->per_plan, params ? params->guidance : nullptr, params ? params->guidance_count : 0,
+                  "dfp_plan_candidates");
+    o.guidance.swap(planner->per_plan);
+    struct GiveBack {
+      std::vector<dfp::Guidance*>& a;
+      std::vector<dfp::Guidance*>& b;
+      ~GiveBack() { a.swap(b); }
+    } give_back{o.guidance, planner->per_plan};
+    dfp::Candidates& c = planner->candidates;
+    planner->p->plan_candidates(scene->s, K, o, c);
+    int chosen = 0;
+    double best = 0;
+    for (int i = 0; i < K; ++i) {
+      dfp_point* dst = out + std::size_t(i) * std::size_t(capacity);
+      copy_points(c.plans[std::size_t(i)].ego, dst, capacity, "dfp_plan_candidates");
+      if (!score) continue;
+      const double v = score(dst, F, i, user);
+      if (i == 0 || v > best) best = v, chosen = i;
+    }
+    planner->last = c.plans[std::size_t(chosen)];  // reuses its storage
+    return chosen;
   });
 }
 

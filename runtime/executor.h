@@ -35,6 +35,8 @@ class Session {
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
   void encode(const Scene& scene, const PlanOptions& options);
   void denoise(const PlanOptions& options, Plan& out);
+  void plan_candidates(const Scene& scene, int K, const PlanOptions& options, const CandidateOptions& candidates,
+                       Candidates& out);
   int threads() const { return team_.size(); }
   const std::vector<int>& cores() const { return team_.cores(); }
   const Team& team() const { return team_; }
@@ -135,6 +137,8 @@ class Session {
   int guidance_count_ = 0;
   std::vector<float> g_norm_, g_traj_, g_delta_, g_sum_, g_chunks_, g_ego_, g_route_;
   bool g_has_ego_ = false;
+  PlanOptions cand_opt_;   // a candidate's options (guidance reserved: assigning allocates nothing)
+  PhaseTimes cand_prof_;   // a candidate's phases, summed into the caller's
 };
 
 }  // namespace dfp

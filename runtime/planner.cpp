@@ -178,5 +178,9 @@ void Planner::encode(const Scene& scene, const PlanOptions& options) { session_-
 
 void Planner::denoise(const PlanOptions& options, Plan& out) { session_->denoise(options, out); }
 void Planner::set_guidance(const std::vector<Guidance*>& guidance) { session_->set_guidance(guidance); }
+void Planner::plan_candidates(const Scene& scene, int K, const PlanOptions& options, Candidates& out,
+                              const CandidateOptions& candidates) {
+  session_->plan_candidates(scene, K, options, candidates, out);
+}
 
 }  // namespace dfp

@@ -139,6 +139,24 @@ struct Plan {
   std::vector<GuidanceResult> guidance;                 // one per guidance of the plan, in order
 };
 
+// K candidate plans from one encoding (Planner::plan_candidates).
+constexpr int kMaxCandidates = 64;
+struct CandidateOptions {
+  // Candidate i's noise: tapes[i] (an array of K tapes) when given, else the
+  // seeded generator with seed PlanOptions::seed + i.
+  const NoiseTape* tapes = nullptr;
+  // Optional: the score of candidate i (higher is better), called once per
+  // candidate after all are planned; the best is Candidates::chosen (the
+  // first on ties). Without a scorer, chosen = 0.
+  double (*score)(const Plan& plan, int index, void* user) = nullptr;
+  void* user = nullptr;
+};
+struct Candidates {
+  std::vector<Plan> plans;     // K: candidate i is the plan plan() gives with candidate i's noise, bit for bit
+  std::vector<double> scores;  // K when scored, else empty
+  int chosen = 0;
+};
+
 // Which kernels run the blocks: the generated, size-specialised ones when
 // this build has them for the model's signature (automatic; otherwise the
 // generic path, said once through the log handler), or one path forced (generated: an
@@ -195,6 +213,18 @@ class Planner {
   // re-encoding. `options.trace`/`profile` of encode() record the encoder part.
   void encode(const Scene& scene, const PlanOptions& options = {});
   void denoise(const PlanOptions& options, Plan& out);
+
+  // K trajectories of one scene from one encoding (the encoder runs once):
+  // candidate i samples with its own noise (CandidateOptions::tapes[i], or
+  // seed options.seed + i) and is bit for bit the plan plan() gives with that
+  // noise; the guidances apply to each. Today the decoder runs the
+  // candidates one after the other (each on the whole team), not batched.
+  // options.profile: the encoder phases once, every other phase summed over
+  // the candidates (denoiser call k: the sum of the candidates' call k),
+  // total the whole call. options.noise and options.trace are not taken.
+  // No allocation once `out` has held K plans of this planner.
+  void plan_candidates(const Scene& scene, int K, const PlanOptions& options, Candidates& out,
+                       const CandidateOptions& candidates = {});
 
   // Guidances run in every plan, ahead of PlanOptions::guidance (not owned;
   // an empty list removes them). At most kMaxGuidances; no null entry.

@@ -3,6 +3,7 @@
 // the blocks.
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -90,6 +91,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   g_ego_.assign(kEgoFeatures, 0.0f);
   g_route_.assign(std::size_t(c.route_num) * std::size_t(c.route_len) * kLaneFeatures, 0.0f);
   planner_guidance_.reserve(kMaxGuidances);
+  cand_opt_.guidance.reserve(kMaxGuidances);
 }
 
 Session::~Session() = default;
@@ -155,6 +157,58 @@ void Session::layernorm(int m, const float* x, int ldx, const rt::Norm& w, float
     kernels::layernorm(e - b, w.n, x + std::size_t(b) * ldx, ldx, w.w, w.b, 1e-5f, nullptr, nullptr, 0,
                        y + std::size_t(b) * ldy, ldy);
   });
+}
+
+void Session::plan_candidates(const Scene& scene, int K, const PlanOptions& opt, const CandidateOptions& co,
+                              Candidates& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (K < 1 || K > kMaxCandidates)
+    throw Error("plan_candidates: K = " + std::to_string(K) + ", expected 1 .. " + std::to_string(kMaxCandidates));
+  if (opt.noise)
+    throw Error("plan_candidates: PlanOptions::noise is not taken: give CandidateOptions::tapes, one per candidate");
+  if (opt.trace) throw Error("plan_candidates: PlanOptions::trace is not taken (trace a single plan)");
+  if (opt.guidance.size() > std::size_t(kMaxGuidances))
+    throw Error("plan: " + std::to_string(opt.guidance.size()) + " guidances of the plan, expected at most " +
+                std::to_string(kMaxGuidances));
+  encode(scene, opt);  // once; its phases into opt.profile
+  cand_opt_ = opt;     // the guidance list's storage is reserved: no allocation
+  cand_opt_.profile = opt.profile ? &cand_prof_ : nullptr;
+  out.plans.resize(std::size_t(K));
+  for (int i = 0; i < K; ++i) {
+    if (co.tapes)
+      cand_opt_.noise = &co.tapes[i];
+    else
+      cand_opt_.seed = opt.seed + std::uint64_t(i);
+    cand_prof_.caches = 0;  // denoise adds its part of the caches phase to what is there
+    denoise(cand_opt_, out.plans[std::size_t(i)]);
+    if (PhaseTimes* prof = opt.profile) {
+      // Every phase but the encoder's summed over the candidates (caches:
+      // the encoding's part plus each candidate's).
+      const PhaseTimes& c = cand_prof_;
+#define DFP_PLAN_PHASE(name, what)                                                 \
+  if (std::strcmp(#name, "normalise") != 0 && std::strcmp(#name, "encoder") != 0) { \
+    if (i == 0 && std::strcmp(#name, "caches") != 0) prof->name = 0;               \
+    prof->name += c.name;                                                          \
+  }
+#define DFP_CALL_PHASE(name, what) \
+  for (int k = 0; k < c.calls; ++k) prof->name[k] = (i == 0 ? 0.0 : prof->name[k]) + c.name[k];
+#include "runtime/phases.inc"
+      prof->calls = c.calls;
+    }
+  }
+  if (co.score) {
+    out.scores.resize(std::size_t(K));
+    out.chosen = 0;
+    for (int i = 0; i < K; ++i) {
+      out.scores[std::size_t(i)] = co.score(out.plans[std::size_t(i)], i, co.user);
+      if (out.scores[std::size_t(i)] > out.scores[std::size_t(out.chosen)]) out.chosen = i;
+    }
+  } else {
+    out.scores.clear();
+    out.chosen = 0;
+  }
+  if (opt.profile)
+    opt.profile->total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void Session::plan(const Scene& scene, const PlanOptions& opt, Plan& out) {

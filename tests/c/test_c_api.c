@@ -308,6 +308,39 @@ static void guidance(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
   dfp_guidance_free(stop);
 }
 
+/* Candidates: K trajectories from one encoding; candidate i is dfp_plan with
+ * seed + i bit for bit; the score function picks the index. */
+static double last_y(const dfp_point* t, int n, int index, void* user) {
+  ++*(int*)user;
+  (void)index;
+  return t[n - 1].y;
+}
+static void candidates(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
+  char err[256];
+  static dfp_point all[3 * 80];
+  dfp_point one[80];
+  dfp_plan_params pp = dfp_plan_default_params(m);
+  int i, chosen, best = 0, calls = 0;
+  pp.seed = 100;
+  chosen = dfp_plan_candidates(p, s, &pp, 3, last_y, &calls, all, 80, err, sizeof err);
+  EXPECT(chosen >= 0 && chosen < 3);
+  EXPECT(calls == 3);
+  for (i = 0; i < 3; ++i) {
+    pp.seed = 100 + (uint64_t)i;
+    EXPECT(dfp_plan(p, s, &pp, one, 80, err, sizeof err) == 80);
+    EXPECT(memcmp(one, all + i * 80, sizeof one) == 0);
+    if (all[i * 80 + 79].y > all[best * 80 + 79].y) best = i;
+  }
+  EXPECT(chosen == best);
+  EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, all, 80, err, sizeof err) == 0);
+  EXPECT(dfp_plan_candidates(p, s, NULL, 0, NULL, NULL, all, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates: K = 0, expected 1 .. 64") == 0);
+  EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, all, 79, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates: capacity 79 is smaller than the 80 trajectory points") == 0);
+  EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, NULL, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates: out is NULL") == 0);
+}
+
 int main(int argc, char** argv) {
   char err[512] = "";
   dfp_model *m, *generic;
@@ -483,6 +516,7 @@ int main(int argc, char** argv) {
   dfp_model_free(generic);
 
   guidance(m, p, s);
+  candidates(m, p, s);
   null_arguments(m, p, sized);
 
   dfp_scene_free(sized);

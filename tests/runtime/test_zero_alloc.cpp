@@ -336,3 +336,60 @@ TEST_CASE("with guidance: plan() and dfp_plan allocate nothing after the first p
     dfp_model_free(m);
   }
 }
+
+TEST_CASE("plan_candidates and dfp_plan_candidates allocate nothing once the candidates are sized, every architecture") {
+  for (const std::string name : kCases) {
+    CAPTURE(name);
+    auto model = model_of(name);
+    const Config& c = model->config();
+    const Scene worst = Scene::worst_case(c);
+    const Scene typical = typical_scene(name, c);
+    Planner planner(model);
+    CenterlineGuidance centre(0.5);
+    PlanOptions o;
+    o.guidance = {&centre};
+    PhaseTimes prof;
+    o.profile = &prof;
+    CandidateOptions co;
+    co.score = [](const Plan& p, int, void*) { return double(p.ego.back().x); };
+    Candidates cands;
+    planner.plan_candidates(worst, 4, o, cands, co);  // warm-up: the candidates' plans get their size
+    const Counted counted = count([&] {
+      for (int i = 0; i < 3; ++i) {
+        o.seed = std::uint64_t(10 * i);
+        planner.plan_candidates(i % 2 ? typical : worst, 4, o, cands, co);
+      }
+    });
+    CHECK(counted.allocs == 0);
+    CHECK(counted.threads == 0);
+    CHECK(cands.plans.size() == 4);
+
+    const std::vector<std::uint8_t>& bytes = model_bytes(name);
+    char err[256] = "";
+    dfp_model* m = dfp_model_load_bytes(bytes.data(), bytes.size(), name.c_str(), err, sizeof err);
+    dfp_planner* p = dfp_planner_new(m, dfp_planner_default_params(), err, sizeof err);
+    dfp_scene* s = dfp_scene_new_for_model(m, err, sizeof err);
+    REQUIRE_MESSAGE((m && p && s), err);
+    for (const auto& k : observation_keys(c.arch)) {
+      const SceneArray& a = *typical.find(k.key);
+      REQUIRE(dfp_scene_set(s, k.key, a.data.data(), a.shape.data(), int(a.shape.size()), err, sizeof err) == 0);
+    }
+    std::vector<dfp_point> out(std::size_t(4 * c.future_len));
+    dfp_plan_params pp = dfp_plan_default_params(m);
+    auto score = [](const dfp_point* t, int n, int, void*) { return double(t[n - 1].y); };
+    REQUIRE_MESSAGE(dfp_plan_candidates(p, s, &pp, 4, score, nullptr, out.data(), c.future_len, err, sizeof err) >= 0, err);
+    int bad = 0;
+    const Counted capi = count([&] {
+      for (int i = 0; i < 3; ++i) {
+        pp.seed = std::uint64_t(i);
+        bad += dfp_plan_candidates(p, s, &pp, 4, score, nullptr, out.data(), c.future_len, err, sizeof err) < 0;
+      }
+    });
+    CHECK(capi.allocs == 0);
+    CHECK(capi.threads == 0);
+    CHECK(bad == 0);
+    dfp_scene_free(s);
+    dfp_planner_free(p);
+    dfp_model_free(m);
+  }
+}

@@ -163,3 +163,23 @@ string(JSON fp_g GET "${out}" guidance 0 name)
 if(NOT fp_g STREQUAL "stop")
   message(FATAL_ERROR "Flow Planner --guide: ${out}")
 endif()
+
+# --candidates K: K trajectories from one encoding in the JSON, candidate 0 the plan
+# itself (seed S), the SVG's legend entry; not with --noise (exit 2).
+run(0 "${PLAN}" --model "${MODEL}" --worst-case --threads 1 --seed 3 --candidates 3 --quiet --json -
+    --svg "${WORK}/candidates.svg")
+string(JSON nc LENGTH "${out}" candidates)
+string(JSON c2s GET "${out}" candidates 2 seed)
+string(JSON chosen GET "${out}" chosen)
+string(JSON c0 GET "${out}" candidates 0 trajectory 79)
+string(JSON p0 GET "${out}" trajectory 79)
+string(JSON c1 GET "${out}" candidates 1 trajectory 79)
+if(NOT nc EQUAL 3 OR NOT c2s EQUAL 5 OR NOT chosen EQUAL 0 OR NOT c0 STREQUAL p0 OR c1 STREQUAL p0)
+  message(FATAL_ERROR "dfp-plan --candidates 3: ${nc} candidates, seed ${c2s}, chosen ${chosen}\n${out}")
+endif()
+file(READ "${WORK}/candidates.svg" csvg)
+expect_in("${csvg}" "3 candidates (seeds 3 .. 5)")
+run(2 "${PLAN}" --model "${MODEL}" --worst-case --candidates 2 --noise "${DATA}/dfp_small/noise.npz")
+expect_in("${err}" "--candidates draws its K noises from the generator (seeds S .. S+K-1): not with --noise")
+run(2 "${PLAN}" --model "${MODEL}" --worst-case --candidates 65)
+expect_in("${err}" "option --candidates expects an integer in 1 .. 64, got '65'")

@@ -122,3 +122,17 @@ run(2 "${BENCH}" --ab --model "${MODEL}" --runs 5 --block-runs 2)
 expect_in("${err}" "must be a multiple of --block-runs")
 run(2 "${BENCH}" --model "${MODEL}" --base-model "${MODEL}")
 expect_in("${err}" "--base-model needs --ab")
+
+# --guide and --candidates: the guidance phase is recorded; each timed plan is
+# plan_candidates(K), its denoiser calls one plan's, each the sum over the candidates.
+run(0 "${BENCH}" --model "${MODEL}" --runs 3 --warmup 1 --threads 1 --guide centerline:weight=1 --candidates 2
+      --json "${WORK}/guided-run.json" --quiet)
+file(READ "${WORK}/guided-run.json" gjson)
+string(JSON gn GET "${gjson}" phases guidance samples)
+string(JSON gp GET "${gjson}" phases guidance p50_ms)
+string(JSON gcalls GET "${gjson}" phases denoiser samples)
+if(NOT gn EQUAL 3 OR NOT gp GREATER 0 OR NOT gcalls EQUAL 33)
+  message(FATAL_ERROR "dfp-bench --guide --candidates: ${gn} guidance samples, p50 ${gp} ms, ${gcalls} denoiser samples")
+endif()
+run(2 "${BENCH}" --model "${MODEL}" --runs 3 --guide stop)
+expect_in("${err}" "option --guide: guidance 'stop': missing parameter 'decel'")

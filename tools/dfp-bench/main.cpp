@@ -35,6 +35,9 @@ Runs W warm-up plans, then N timed plans, of every scene: the worst case
   --steps K --w W --seed S   sampler overrides (default: the model's)
   --kernels K         generated | generic | auto (default auto: the generated
                       set when this build has one for the model)
+  --guide SPEC        plan with this guidance (repeatable; docs/guidance.md): its cost is the guidance phase
+  --candidates K      time plan_candidates(K) (one encoding, K decoder runs) as each "plan"; the phases
+                      are summed over the candidates, denoiser call k over the candidates' call k
   --json out.json     every sample and the summary (schema in docs/benchmarking.md)
   --csv out.csv       one row per scene and phase
   --svg out.svg       percentile plot per phase (comparing: base dashed, the verdict)
@@ -102,6 +105,15 @@ dfp::bench::RunOptions run_options(const dfp::cli::Args& a, int argc, char** arg
   if (a.has("steps")) r.steps = int(a.integer("steps", 10, 1, 1000));
   if (a.has("w")) r.cfg_weight = float(a.number("w", 0, -dfp::cli::kFloatMax, dfp::cli::kFloatMax));
   r.kernels = kernel_path(a.get("kernels", "auto"), "kernels");
+  r.guides = a.values("guide");
+  for (const auto& g : r.guides) {
+    try {
+      (void)dfp::make_guidance(g);
+    } catch (const dfp::Error& e) {
+      throw std::invalid_argument(std::string("option --guide: ") + e.what());
+    }
+  }
+  r.candidates = int(a.integer("candidates", 0, 1, dfp::kMaxCandidates));
   if (!r.worst_case && r.scenes.empty())
     throw std::invalid_argument("no scene: --no-worst-case needs at least one --scene");
   return r;
@@ -135,7 +147,7 @@ int main(int argc, char** argv) {
             "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "tail-threshold",
             "misses-threshold", "confidence", "resamples", "min-delta-ms", "report", "gate", "ab", "base-model",
             "base-bin", "head-bin", "block-runs", "base-json", "serve", "allow-mismatch", "verdict-json", "markdown",
-            "list-phases", "kernels", "base-kernels"});
+            "list-phases", "kernels", "base-kernels", "guide", "candidates"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     if (a.has("list-phases")) {
       for (const auto& p : bench::kPhaseInfo)

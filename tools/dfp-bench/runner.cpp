@@ -42,6 +42,8 @@ std::vector<std::string> RunOptions::flags() const {
   if (!worst_case) f.push_back("--no-worst-case");
   if (kernels != KernelPath::automatic) f.insert(f.end(), {"--kernels", kernels == KernelPath::generic ? "generic" : "generated"});
   for (const auto& s : scenes) f.insert(f.end(), {"--scene", s});
+  for (const auto& g : guides) f.insert(f.end(), {"--guide", g});
+  if (candidates > 0) f.insert(f.end(), {"--candidates", std::to_string(candidates)});
   return f;
 }
 
@@ -73,6 +75,17 @@ Bench::Bench(const RunOptions& o) : o_(o) {
   opt_.steps = o.steps;
   opt_.cfg_weight = o.cfg_weight;
   opt_.profile = &times_;
+  for (const auto& g : o.guides) {
+    guides_.push_back(make_guidance(g));
+    opt_.guidance.push_back(guides_.back().get());
+  }
+}
+
+void Bench::plan_once(const Scene& s) {
+  if (o_.candidates > 0)
+    planner_->plan_candidates(s, o_.candidates, opt_, cands_);
+  else
+    planner_->plan(s, opt_, plan_);
 }
 
 Bench::~Bench() = default;
@@ -102,7 +115,7 @@ double Bench::probe_peak() {
 }
 
 void Bench::warmup(std::size_t scene, long plans) {
-  for (long i = 0; i < plans; ++i) planner_->plan(scenes_.at(scene), opt_, plan_);
+  for (long i = 0; i < plans; ++i) plan_once(scenes_.at(scene));
 }
 
 SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Progress* progress, long* done) {
@@ -110,14 +123,20 @@ SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Prog
   Recorder rec(names_[scene], plans, opt_.steps.value_or(model_->config().sampler.steps) + 1);
   for (long i = 0; i < plans; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    planner_->plan(s, opt_, plan_);
+    plan_once(s);
     const auto t1 = std::chrono::steady_clock::now();
     rec.add(times_, std::chrono::duration<double, std::milli>(t1 - t0).count());
     if (progress && done) progress->update(names_[scene], ++*done);
   }
   SceneRun r = rec.finish(deadline_ms);
   // The work of each phase (runtime/flops.h; its fields are the phases' names).
-  const PhaseFlops f = plan_flops(model_->config(), s, opt_);
+  // With --candidates K: one encoding, K times every other phase (the
+  // per-plan caches counted once).
+  PhaseFlops f = plan_flops(model_->config(), s, opt_);
+  if (o_.candidates > 1) {
+    f.solver *= o_.candidates, f.stitch *= o_.candidates;
+    f.denoiser *= o_.candidates;  // denoiser call k: the sum of the K candidates' call k
+  }
   for (Phase& p : r.phases) {
     if (p.name == "plan") p.gflop = f.plan() / 1e9;
 #define DFP_PLAN_PHASE(ph, what) \

@@ -30,6 +30,8 @@ struct RunOptions {
   std::optional<float> cfg_weight;
   std::uint64_t seed = 0;
   KernelPath kernels = KernelPath::automatic;  // --kernels generic|generated
+  std::vector<std::string> guides;             // --guide SPEC, in order (docs/guidance.md)
+  int candidates = 0;                          // --candidates K: each timed "plan" is plan_candidates(K)
   // The same as dfp-bench flags, for a child: "--model", m, "--threads", ...
   std::vector<std::string> flags() const;
 };
@@ -62,6 +64,9 @@ class Bench {
   double peak_gflops_ = 0;
   PhaseTimes times_;
   Plan plan_;
+  std::vector<std::unique_ptr<Guidance>> guides_;
+  Candidates cands_;
+  void plan_once(const Scene& s);
 };
 
 // dfp-bench --serve: builds a Bench from `o`, writes a hello line and then

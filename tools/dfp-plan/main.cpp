@@ -40,6 +40,9 @@ const char* kUsage = R"(usage: dfp-plan --model model.dfp [--scene scene.npz | -
   --quiet             print no trajectory
   --svg plan.svg      draw the scene (lanes, route, agents, static objects, ego history) and the plan
   --branches          with --svg: also the unguided (w=0) and guided (w=1) plans, same seed
+  --candidates K      plan K candidates from one encoding (seeds S .. S+K-1; not with --noise): the JSON
+                      gets "candidates": [{"index", "seed", "trajectory"}] and "chosen" (0), the SVG draws them
+                      thin; the trajectory printed and written is candidate 0's (seed S)
   --guide SPEC        a guidance of the plan (repeatable, run in order; docs/guidance.md):
                       stop:decel=A, centerline:weight=W, start:distance=D[,standstill=S]; each takes last=0|1.
                       The JSON gets "guidance": [{"name", "triggered", "calls", "spec"}]; the SVG draws the
@@ -89,7 +92,7 @@ void log_to_stderr(dfp::LogLevel level, const char* message, void*) {
 using Pts = std::vector<std::pair<double, double>>;
 
 struct Curve {
-  std::string label, colour;
+  std::string label, colour;  // an empty label: drawn, not in the legend (the candidates after the first)
   const std::vector<dfp::TrajectoryPoint>* points;
 };
 
@@ -249,7 +252,7 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
   for (const auto& p : plans) {
     Pts pts = {{f.px(ex), f.py(ey)}};
     for (const auto& q : *p.points) pts.push_back({f.px(q.x), f.py(q.y)});
-    doc.polyline(pts, {p.colour, "none", p.label.rfind("plan", 0) == 0 ? 4.0 : 1.5});
+    doc.polyline(pts, {p.colour, "none", !p.label.empty() && p.label.rfind("plan", 0) == 0 ? 4.0 : 1.5});
   }
   doc.end_group();
 
@@ -263,7 +266,8 @@ void write_plan_svg(const std::string& path, const dfp::Config& c, const dfp::Sc
     bool box;
   };
   std::vector<Item> items;
-  for (const auto& p : plans) items.push_back({p.label, {p.colour, "none", 3}, false});
+  for (const auto& p : plans)
+    if (!p.label.empty()) items.push_back({p.label, {p.colour, "none", 3}, false});
   items.push_back({"ego history", {"#444", "none", 2.5}, false});
   items.push_back({"ego (nominal 4.8 x 2 m)", {"#222", "#f2c14e", 1}, true});
   if (agents) items.push_back({"agents and their past", {"#2f5d8a", "#a9c4e0", 1}, true});
@@ -307,7 +311,7 @@ int main(int argc, char** argv) {
       return a.has("help") ? 0 : 2;
     }
     a.only({"help", "model", "scene", "worst-case", "json", "csv", "seed", "w", "beta", "steps", "sigma-init",
-            "noise", "dump", "threads", "repeat", "quiet", "svg", "branches", "guide"});
+            "noise", "dump", "threads", "repeat", "quiet", "svg", "branches", "guide", "candidates"});
     if (std::count_if(argv + 1, argv + argc, [](const char* s) { return std::strncmp(s, "--scene", 7) == 0; }) > 1)
       throw std::invalid_argument("--scene given more than once: dfp-plan plans one scene; dfp-batch plans many (docs/batch.md)");
     if (a.has("branches") && !a.has("svg")) throw std::invalid_argument("--branches needs --svg");
@@ -394,6 +398,16 @@ int main(int argc, char** argv) {
     opt.profile = &times;
     planner.plan(scene, opt, plan);
     opt.profile = nullptr;
+    // --candidates K: K plans from one encoding, seeds S .. S+K-1; candidate 0 is the plan above.
+    const int K = int(a.integer("candidates", 0, 1, dfp::kMaxCandidates));
+    if (K > 0 && a.has("noise"))
+      throw std::invalid_argument("--candidates draws its K noises from the generator (seeds S .. S+K-1): not with --noise");
+    dfp::Candidates cands;
+    if (K > 0) {
+      dfp::PlanOptions co = opt;
+      co.trace = nullptr;
+      planner.plan_candidates(scene, K, co, cands);
+    }
 
     const long repeat = a.integer("repeat", 0, 0, 10000000);
     if (repeat > 0) {
@@ -431,6 +445,14 @@ int main(int argc, char** argv) {
       const std::string noise = a.has("noise") ? "tape " + a.get("noise") : "generator";
       nlohmann::json j = plan_document(c, planner, opt, noise, plan, times);
       for (std::size_t i = 0; i < specs.size(); ++i) j["guidance"][i]["spec"] = specs[i];
+      if (K > 0) {
+        j["candidates"] = nlohmann::json::array();
+        for (int i = 0; i < K; ++i)
+          j["candidates"].push_back({{"index", i},
+                                     {"seed", opt.seed + std::uint64_t(i)},
+                                     {"trajectory", dfp::tools::points_json(cands.plans[std::size_t(i)].ego)}});
+        j["chosen"] = cands.chosen;
+      }
       const std::string doc = j.dump(1);
       if (json_stdout) {
         std::cout << doc << "\n" << std::flush;
@@ -475,6 +497,11 @@ int main(int argc, char** argv) {
       } else {
         curves.push_back({std::string("plan (w = ") + wbuf + ")", "#d62728", &plan.ego});
       }
+      for (int i = 0; i < K; ++i)
+        curves.push_back({i == 0 ? std::to_string(K) + " candidates (seeds " + std::to_string(opt.seed) + " .. " +
+                                       std::to_string(opt.seed + std::uint64_t(K - 1)) + ")"
+                                 : std::string(),
+                          "#9467bd", &cands.plans[std::size_t(i)].ego});
       dfp::Plan unguided, guided;
       if (a.has("branches")) {
         dfp::PlanOptions b = opt;
