@@ -62,9 +62,12 @@ bool StopGuidance::guide(const GuidanceStep& s, float* delta) {
   const double limit = v * v / (2 * decel_);
   const float* p = s.trajectory;
   // The first point farther than the limit from the ego (the origin).
+  const double limit2 = limit * limit;
   int k = 0;
-  for (; k < s.points; ++k)
-    if (std::hypot(double(p[4 * k]), double(p[4 * k + 1])) > limit) break;
+  for (; k < s.points; ++k) {
+    const double x = p[4 * k], y = p[4 * k + 1];
+    if (x * x + y * y > limit2) break;
+  }
   if (k == s.points) return false;
   // Where the path from the point before it (the ego for k = 0) crosses the
   // circle of radius `limit`: a + u e with |a + u e| = limit, u in [0, 1].
@@ -98,35 +101,52 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   };
   auto lane_of = [&](int i) { return s.route_lanes + std::size_t(i) * s.route_len * kF; };
   // Each lane's run of valid points from point 0 (route lanes fill from
-  // point 0; a padded lane has none) and its bounding box.
-  if (lanes_.size() < std::size_t(s.route_num) * 5) lanes_.resize(std::size_t(s.route_num) * 5);
-  bool route = false;
-  for (int i = 0; i < s.route_num; ++i) {
-    const float* lane = lane_of(i);
-    double* b = &lanes_[std::size_t(i) * 5];
-    int n = 0;
-    b[1] = b[3] = std::numeric_limits<double>::infinity(), b[2] = b[4] = -b[1];
-    for (; n < s.route_len && valid(lane + n * kF); ++n) {
-      const double x = lane[n * kF], y = lane[n * kF + 1];
-      b[1] = std::min(b[1], x), b[2] = std::max(b[2], x), b[3] = std::min(b[3], y), b[4] = std::max(b[4], y);
+  // point 0; a padded lane has none) and its bounding box: once per plan
+  // (the route is the encoded scene's, the same at every evaluation).
+  const std::size_t flag = std::size_t(s.route_num) * 5;
+  if (lanes_.size() < flag + 1) lanes_.resize(flag + 1);
+  if (s.call == 0 || s.route_lanes != route_seen_) {
+    route_seen_ = s.route_lanes;
+    bool any_lane = false;
+    for (int i = 0; i < s.route_num; ++i) {
+      const float* lane = lane_of(i);
+      double* b = &lanes_[std::size_t(i) * 5];
+      int n = 0;
+      b[1] = b[3] = std::numeric_limits<double>::infinity(), b[2] = b[4] = -b[1];
+      for (; n < s.route_len && valid(lane + n * kF); ++n) {
+        const double x = lane[n * kF], y = lane[n * kF + 1];
+        b[1] = std::min(b[1], x), b[2] = std::max(b[2], x), b[3] = std::min(b[3], y), b[4] = std::max(b[4], y);
+      }
+      b[0] = n;
+      any_lane = any_lane || n >= 2;
     }
-    b[0] = n;
-    route = route || n >= 2;
+    lanes_[flag] = any_lane;
   }
+  const bool route = lanes_[flag] != 0;
   if (!route) return false;
   const float* p = s.trajectory;
   bool any = false;
-  int hint = -1;  // the lane nearest the previous point: searched first, so the boxes prune the others
+  // Per point, the lanes in order of the distance to their bounding box, so
+  // that the search stops at the first lane whose box is farther than the
+  // nearest segment found (order_ and box_d2_ grow once: no allocation after).
+  if (order_.size() < std::size_t(s.route_num)) order_.resize(std::size_t(s.route_num)), box_d2_.resize(order_.size());
   for (int k = 0; k < s.points; ++k) {
     const double x = p[4 * k], y = p[4 * k + 1];
     double best = std::numeric_limits<double>::infinity(), qx = 0, qy = 0, dx = 0, dy = 0;
-    int best_lane = -1;
-    auto search = [&](int i) {
+    int lanes = 0;
+    for (int i = 0; i < s.route_num; ++i) {
       const double* b = &lanes_[std::size_t(i) * 5];
-      const int n = int(b[0]);
-      if (n < 2) return;
+      if (b[0] < 2) continue;
       const double bx = std::max({b[1] - x, 0.0, x - b[2]}), by = std::max({b[3] - y, 0.0, y - b[4]});
-      if (bx * bx + by * by >= best) return;  // the whole lane is farther than the best so far
+      const double d2 = bx * bx + by * by;
+      int at = lanes++;  // insertion by distance, then lane index: a fixed order, so fixed results
+      for (; at > 0 && box_d2_[std::size_t(at - 1)] > d2; --at)
+        box_d2_[std::size_t(at)] = box_d2_[std::size_t(at - 1)], order_[std::size_t(at)] = order_[std::size_t(at - 1)];
+      box_d2_[std::size_t(at)] = d2, order_[std::size_t(at)] = i;
+    }
+    for (int r = 0; r < lanes && box_d2_[std::size_t(r)] < best; ++r) {
+      const int i = order_[std::size_t(r)];
+      const int n = int(lanes_[std::size_t(i) * 5]);
       const float* lane = lane_of(i);
       for (int j = 0; j + 1 < n; ++j) {
         const double ax = lane[j * kF], ay = lane[j * kF + 1];
@@ -136,16 +156,12 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
         const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);
         const double cx = ax + u * ex, cy = ay + u * ey;
         const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
-        if (d2 < best || (d2 == best && i < best_lane)) {
+        if (d2 < best) {
           const double len = std::sqrt(len2);
-          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len, best_lane = i;
+          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len;
         }
       }
-    };
-    if (hint >= 0) search(hint);
-    for (int i = 0; i < s.route_num; ++i)
-      if (i != hint) search(i);
-    hint = best_lane;
+    }
     // The lateral part of the offset to the nearest centre-line point (the
     // part across the segment's direction): never along the lane.
     const double ox = qx - x, oy = qy - y, along = ox * dx + oy * dy;

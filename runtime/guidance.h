@@ -95,7 +95,12 @@ class CenterlineGuidance : public Guidance {
  private:
   double weight_;
   bool last_;
-  std::vector<double> lanes_;  // per route lane: valid points and bounding box (grown once; no allocation after)
+  // Per route lane: valid points and bounding box, then whether there is a
+  // route; made at a plan's first evaluation (grown once: no allocation after).
+  std::vector<double> lanes_;
+  const float* route_seen_ = nullptr;
+  std::vector<int> order_;       // per point: the lanes by distance to their box
+  std::vector<double> box_d2_;
 };
 
 // start: from standstill (the ego's speed <= `standstill`, m/s), make the
