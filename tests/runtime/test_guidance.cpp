@@ -99,6 +99,23 @@ double mean_route_distance(const Plan& p, const Scene& s, const Config& c) {
   return sum / double(p.ego.size());
 }
 
+// f(i, scene, planner, options, free) for each demo scene i: the options
+// carry the reference's tape, `free` is the scene's plan without guidance.
+template <class F>
+void each_demo_scene(F&& f) {
+  auto model = demo_model();
+  const NoiseTape tape = test::read_noise_tape(demo("noise.npz"));
+  Planner planner(model);
+  for (int i = 0; i < 4; ++i) {
+    CAPTURE(i);
+    const Scene scene = Scene::from_npz(demo("scene_" + std::to_string(i) + ".npz"), model->config());
+    PlanOptions o;
+    o.noise = &tape;
+    const Plan free = planner.plan(scene, o);
+    f(i, scene, planner, o, free);
+  }
+}
+
 std::string error_of(const std::string& spec) {
   try {
     make_guidance(spec);
@@ -286,19 +303,10 @@ TEST_CASE("guidance is deterministic: the same bits twice and on 1 and 2 threads
 
 TEST_CASE("stop: on every demo scene whose unguided plan goes farther, every point of the plan, the last one "
           "included, lies within v^2 / (2 decel) + 1e-3 m of the ego") {
-  auto model = demo_model();
-  const Config& c = model->config();
-  const NoiseTape tape = test::read_noise_tape(demo("noise.npz"));
-  Planner planner(model);
   int farther = 0;
-  for (const double decel : {2.5, 6.0}) {
-    for (int i = 0; i < 4; ++i) {
-      CAPTURE(i);
+  each_demo_scene([&](int i, const Scene& scene, Planner& planner, PlanOptions& o, const Plan& free) {
+    for (const double decel : {2.5, 6.0}) {
       CAPTURE(decel);
-      const Scene scene = Scene::from_npz(demo("scene_" + std::to_string(i) + ".npz"), c);
-      PlanOptions o;
-      o.noise = &tape;
-      const Plan free = planner.plan(scene, o);
       StopGuidance stop(decel);
       o.guidance = {&stop};
       const Plan p = planner.plan(scene, o);
@@ -319,22 +327,14 @@ TEST_CASE("stop: on every demo scene whose unguided plan goes farther, every poi
       const Plan both = planner.plan(scene, o);
       for (const auto& q : both.ego) CHECK(std::hypot(double(q.x), double(q.y)) <= limit + 1e-3);
     }
-  }
+  });
   CHECK(farther == 8);  // every scene (the stopped one: limit 0) at 2.5 and at 6 m/s^2
 }
 
 TEST_CASE("centerline: on the demo scenes with a route the mean distance to the route's centre line drops; without "
           "a route nothing changes") {
-  auto model = demo_model();
-  const Config& c = model->config();
-  const NoiseTape tape = test::read_noise_tape(demo("noise.npz"));
-  Planner planner(model);
-  for (int i = 0; i < 4; ++i) {
-    CAPTURE(i);
-    const Scene scene = Scene::from_npz(demo("scene_" + std::to_string(i) + ".npz"), c);
-    PlanOptions o;
-    o.noise = &tape;
-    const Plan free = planner.plan(scene, o);
+  each_demo_scene([&](int i, const Scene& scene, Planner& planner, PlanOptions& o, const Plan& free) {
+    const Config& c = planner.model().config();
     for (const double weight : {0.3, 1.0}) {
       CenterlineGuidance centre(weight);
       o.guidance = {&centre};
@@ -351,32 +351,23 @@ TEST_CASE("centerline: on the demo scenes with a route the mean distance to the 
       CHECK(after < 0.7 * before);
       if (weight == 1.0) CHECK(after < 0.05);  // the last evaluation puts every point on the line
     }
-  }
+  });
 }
 
 TEST_CASE("start: from standstill the plan's last point is at least `distance` ahead; a moving ego is untouched") {
-  auto model = demo_model();
-  const Config& c = model->config();
-  const NoiseTape tape = test::read_noise_tape(demo("noise.npz"));
-  Planner planner(model);
-  for (int i = 0; i < 4; ++i) {
-    CAPTURE(i);
-    const Scene scene = Scene::from_npz(demo("scene_" + std::to_string(i) + ".npz"), c);
-    PlanOptions o;
-    o.noise = &tape;
-    const Plan free = planner.plan(scene, o);
+  each_demo_scene([&](int, const Scene& scene, Planner& planner, PlanOptions& o, const Plan& free) {
     StartGuidance start(40.0);
     o.guidance = {&start};
     const Plan p = planner.plan(scene, o);
     if (speed(scene) > 0.5) {
       CHECK(!p.guidance[0].triggered);
       CHECK(same_bits(p, free));
-      continue;
+      return;
     }
     REQUIRE(free.ego.back().x < 40);  // the stopped scene's unguided plan ends short of 40 m
     CHECK(p.guidance[0].triggered);
     CHECK(p.ego.back().x >= 40 - 1e-3);
-  }
+  });
 }
 
 TEST_CASE("guidance parameters: bad names, parameters and values are named errors") {
