@@ -147,6 +147,16 @@ void take_guidance(std::vector<dfp::Guidance*>& dst, dfp_guidance* const* list, 
   }
 }
 
+// Guidance i of the planner's last plan, or an error naming `fn`.
+const dfp::GuidanceResult& guidance_result(const dfp_planner* planner, int i, const char* fn) {
+  need(planner, fn, "planner");
+  const auto& g = planner->last.guidance;
+  if (i < 0 || std::size_t(i) >= g.size())
+    throw dfp::Error(std::string(fn) + ": i = " + std::to_string(i) + ", the last plan has " +
+                     std::to_string(g.size()) + " guidances");
+  return g[std::size_t(i)];
+}
+
 int denoise(dfp_planner* planner, const dfp_plan_params* params, dfp_point* out, int capacity, const char* fn) {
   // Each denoise of one encoding adds its own phases to the encoding's.
   planner->times = planner->encoded;
@@ -564,17 +574,6 @@ int dfp_planner_guidance_count(const dfp_planner* planner) {
     return int(planner->last.guidance.size());
   });
 }
-
-namespace {
-const dfp::GuidanceResult& guidance_result(const dfp_planner* planner, int i, const char* fn) {
-  need(planner, fn, "planner");
-  const auto& g = planner->last.guidance;
-  if (i < 0 || std::size_t(i) >= g.size())
-    throw dfp::Error(std::string(fn) + ": i = " + std::to_string(i) + ", the last plan has " +
-                     std::to_string(g.size()) + " guidances");
-  return g[std::size_t(i)];
-}
-}  // namespace
 
 const char* dfp_planner_guidance_name(const dfp_planner* planner, int i) {
   return guard(nullptr, 0, static_cast<const char*>(nullptr),
