@@ -4,7 +4,7 @@
 #   lib/libdfp.a                                 the same code as one static archive
 #   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
 #   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static
-#   include/dfp/{dfp.h,planner.h,scene.h,config.h,error.h,realtime.h,export.h,sizes.inc,phases.inc}
+#   include/dfp/{dfp.h,planner.h,guidance.h,scene.h,config.h,error.h,realtime.h,export.h,sizes.inc,phases.inc}
 #   bin/dfp-*                                    the tools
 #   share/doc/dfp/scene.md                       the scene format
 #

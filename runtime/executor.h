@@ -35,12 +35,16 @@ class Session {
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
   void encode(const Scene& scene, const PlanOptions& options);
   void denoise(const PlanOptions& options, Plan& out);
+  void plan_candidates(const Scene& scene, int K, const PlanOptions& options, const CandidateOptions& candidates,
+                       Candidates& out);
   int threads() const { return team_.size(); }
   const std::vector<int>& cores() const { return team_.cores(); }
   const Team& team() const { return team_; }
   int max_steps() const { return max_steps_; }
   const char* kernel_path() const { return set_->generator; }
   const blocks::KernelSet& kernel_set() const { return *set_; }
+  // Guidances of every plan (Planner::set_guidance), ahead of a plan's own.
+  void set_guidance(const std::vector<Guidance*>& list);
 
  private:
   struct Buffers;
@@ -101,6 +105,15 @@ class Session {
   void fp_tables(int e0, int n);
   void fp_eval(const int* branches, int nb, int e, const float* x);
   void fp_denoise(const PlanOptions& options, Plan& out);
+  // guidance (sampler.cpp; the built-ins are runtime/guidance.cpp): the raw
+  // ego state and route of the scene being encoded kept for the guidances;
+  // a plan's list (the planner's, then the plan's) and its results in
+  // out.guidance; one evaluation's guidances on the normalised prediction in
+  // g_norm_ [F][4], the sum of their deltas (normalised) into g_sum_;
+  // false when none changed it.
+  void keep_guidance_scene(const Scene& scene);
+  void begin_guidance(const PlanOptions& options, Plan& out);
+  bool run_guidance(int call, int calls, double t, double noise_level, Plan& out);
 
   std::shared_ptr<const Model> model_;
   const Config& c_;
@@ -121,6 +134,13 @@ class Session {
   int max_steps_ = 0;
   int table_rows_ = 0;      // rows of the modulation tables
   Schedule sched_;
+  std::vector<Guidance*> planner_guidance_;
+  Guidance* guidance_[kMaxGuidances] = {};
+  int guidance_count_ = 0;
+  std::vector<float> g_norm_, g_traj_, g_delta_, g_sum_, g_chunks_, g_ego_, g_route_;
+  bool g_has_ego_ = false;
+  PlanOptions cand_opt_;   // a candidate's options (guidance reserved: assigning allocates nothing)
+  PhaseTimes cand_prof_;   // a candidate's phases, summed into the caller's
 };
 
 }  // namespace dfp

@@ -18,6 +18,7 @@
 
 #include <dfp/config.h>
 #include <dfp/export.h>
+#include <dfp/guidance.h>
 #include <dfp/scene.h>
 
 namespace dfp {
@@ -112,6 +113,10 @@ struct PlanOptions {
   const NoiseTape* noise = nullptr;  // instead of the seeded generator
   Trace* trace = nullptr;
   PhaseTimes* profile = nullptr;
+  // Guidances of this plan, after the planner's (Planner::set_guidance), in
+  // the order they run (include/dfp/guidance.h, docs/guidance.md); not owned.
+  // At most kMaxGuidances in all.
+  std::vector<Guidance*> guidance;
 };
 
 struct TrajectoryPoint {
@@ -121,10 +126,36 @@ struct TrajectoryPoint {
   float heading;  // atan2(sin, cos)
 };
 
+// What one guidance did in one plan.
+struct GuidanceResult {
+  std::string name;       // Guidance::name()
+  bool triggered = false; // it changed the prediction at one evaluation or more
+  int calls = 0;          // the evaluations at which it changed it
+};
+
 struct Plan {
   std::vector<TrajectoryPoint> ego;                     // F points
   std::vector<std::vector<TrajectoryPoint>> neighbors;  // DP: predicted neighbours (P - 1) x F
   std::vector<float> ego_norm;                          // F x 4, normalised units
+  std::vector<GuidanceResult> guidance;                 // one per guidance of the plan, in order
+};
+
+// K candidate plans from one encoding (Planner::plan_candidates).
+constexpr int kMaxCandidates = 64;
+struct CandidateOptions {
+  // Candidate i's noise: tapes[i] (an array of K tapes) when given, else the
+  // seeded generator with seed PlanOptions::seed + i.
+  const NoiseTape* tapes = nullptr;
+  // Optional: the score of candidate i (higher is better), called once per
+  // candidate after all are planned; the best is Candidates::chosen (the
+  // first on ties). Without a scorer, chosen = 0.
+  double (*score)(const Plan& plan, int index, void* user) = nullptr;
+  void* user = nullptr;
+};
+struct Candidates {
+  std::vector<Plan> plans;     // K: candidate i is the plan plan() gives with candidate i's noise, bit for bit
+  std::vector<double> scores;  // K when scored, else empty
+  int chosen = 0;
 };
 
 // Which kernels run the blocks: the generated, size-specialised ones when
@@ -192,6 +223,22 @@ class DFP_EXPORT Planner {
   // re-encoding. `options.trace`/`profile` of encode() record the encoder part.
   void encode(const Scene& scene, const PlanOptions& options = {});
   void denoise(const PlanOptions& options, Plan& out);
+
+  // K trajectories of one scene from one encoding (the encoder runs once):
+  // candidate i samples with its own noise (CandidateOptions::tapes[i], or
+  // seed options.seed + i) and is bit for bit the plan plan() gives with that
+  // noise; the guidances apply to each. Today the decoder runs the
+  // candidates one after the other (each on the whole team), not batched.
+  // options.profile: the encoder phases once, every other phase summed over
+  // the candidates (denoiser call k: the sum of the candidates' call k),
+  // total the whole call. options.noise and options.trace are not taken.
+  // No allocation once `out` has held K plans of this planner.
+  void plan_candidates(const Scene& scene, int K, const PlanOptions& options, Candidates& out,
+                       const CandidateOptions& candidates = {});
+
+  // Guidances run in every plan, ahead of PlanOptions::guidance (not owned;
+  // an empty list removes them). At most kMaxGuidances; no null entry.
+  void set_guidance(const std::vector<Guidance*>& guidance);
 
   const Model& model() const { return *model_; }
   int threads() const;

@@ -41,7 +41,7 @@ string(REGEX MATCH "^([0-9]+)\\.([0-9]+)" _ "${VERSION}")
 set(soname "libdfp.so.${CMAKE_MATCH_1}.${CMAKE_MATCH_2}")
 foreach(f "${libdir}/libdfp.so" "${libdir}/${soname}" "${libdir}/libdfp.so.${VERSION}" "${libdir}/libdfp.a"
           "${libdir}/cmake/dfp/dfpConfig.cmake" "${prefix}/include/dfp/dfp.h"
-          "${prefix}/include/dfp/planner.h" "${prefix}/include/dfp/scene.h"
+          "${prefix}/include/dfp/planner.h" "${prefix}/include/dfp/guidance.h" "${prefix}/include/dfp/scene.h"
           "${prefix}/include/dfp/realtime.h" "${prefix}/include/dfp/config.h"
           "${prefix}/include/dfp/error.h" "${prefix}/share/doc/dfp/scene.md" "${prefix}/bin/dfp-export"
           "${prefix}/bin/dfp-plan" "${prefix}/bin/dfp-inspect" "${prefix}/bin/dfp-bench" ${SOAK})
@@ -55,7 +55,7 @@ expect_in("${out}" "readelf -d libdfp.so" "Library soname: [${soname}]")
 # Only the public API: no internal header, and none that names an internal type.
 file(GLOB_RECURSE headers RELATIVE "${prefix}/include/dfp" "${prefix}/include/dfp/*")
 list(SORT headers)
-set(public config.h dfp.h error.h export.h phases.inc planner.h realtime.h scene.h sizes.inc)
+set(public config.h dfp.h error.h export.h guidance.h phases.inc planner.h realtime.h scene.h sizes.inc)
 if(NOT headers STREQUAL public)
   message(FATAL_ERROR "installed headers: ${headers}\nexpected exactly: ${public}")
 endif()
@@ -86,8 +86,8 @@ foreach(line IN LISTS symbols)
   string(REGEX REPLACE "^[0-9a-f]+ [A-Za-z] " "" sym "${line}")
   if(sym MATCHES "^dfp_[a-z0-9_]+$")
     math(EXPR n_c "${n_c} + 1")
-  elseif(sym MATCHES "^(typeinfo for |typeinfo name for |vtable for )?dfp::(Model|Planner|Scene|Error|Config)(::|$| )"
-         OR sym MATCHES "^dfp::(arch_name|default_config|set_log_handler|library_version|supported_schema_version|scene_shape|is_ignored_scene_key|lock_memory)\\(")
+  elseif(sym MATCHES "^(typeinfo for |typeinfo name for |vtable for )?dfp::(Model|Planner|Scene|Error|Config|Guidance|StopGuidance|CenterlineGuidance|StartGuidance)(::|$| )"
+         OR sym MATCHES "^dfp::(arch_name|default_config|make_guidance|set_log_handler|library_version|supported_schema_version|scene_shape|is_ignored_scene_key|lock_memory)\\(")
     math(EXPR n_cxx "${n_cxx} + 1")
   elseif(sym MATCHES "^(DFP_|_init$|_fini$|_edata$|_end$|__bss_start$)")
     # the version node and the linker's own
