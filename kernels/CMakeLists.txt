@@ -83,6 +83,15 @@ foreach(line IN LISTS isa_lines)
     endif()
   endforeach()
 endforeach()
+# The bf16 GEMM's AVX512-BF16 kernel (kernels/bf16.h): one unit, on x86 only,
+# with the avx512 path's flags and -mavx512bf16; dispatch.cpp calls it only
+# where cpuid reports AVX512-BF16.
+if(DFP_ISA_FAMILY STREQUAL "x86")
+  get_property(bf16_flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512)
+  list(APPEND bf16_flags -mavx512bf16)
+  target_sources(dfp_kernels PRIVATE bf16-gemm-avx512bf16.cpp)
+  set_source_files_properties(bf16-gemm-avx512bf16.cpp PROPERTIES COMPILE_OPTIONS "${bf16_flags}")
+endif()
 # The xsimd paths built here (all but the portable one), for the benchmarks.
 set_property(GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS ${simd_isas})
 

@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels/bf16.h"
 #include "kernels/kernel-table.h"
 
 #if DFP_ISA_X86
@@ -116,6 +117,7 @@ constexpr int kSlots = 64;
 struct alignas(64) Slot {
   std::atomic<std::uint64_t> n[kIsaCount];
   std::atomic<std::uint64_t> macs;  // kernel_macs()
+  std::atomic<std::uint64_t> bf16[2];  // bf16_calls()
 };
 Slot g_calls[kSlots];
 std::atomic<int> g_slots{0};
@@ -178,7 +180,125 @@ void add_macs(std::uint64_t n) {
     s.macs.fetch_add(n, std::memory_order_relaxed);
 }
 
+void bump(std::atomic<std::uint64_t>& n) {
+  Slot& s = my_slot();
+  if (&s != &g_calls[kSlots - 1])
+    n.store(n.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  else
+    n.fetch_add(1, std::memory_order_relaxed);
+}
+
+// A gemm whose rows are rounded to bf16 at the input (kernels/bf16.h):
+// the avx512bf16 kernel on k-pair panels, or the emulated path (the rows
+// rounded into a stack tile, the active path's fp32 gemm on the bf16
+// values' fp32 panels). Every other call: false, the table serves it.
+bool bf16_route(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0,
+                int n1) {
+  if (!w.bf16_input) return false;
+  if (m <= 0 || n0 >= n1) return true;
+  Slot& s = my_slot();
+  if (w.wt_bf16) {
+    bump(s.bf16[int(Bf16Path::avx512bf16)]);
+#if DFP_ISA_X86
+    bf16_gemm__avx512bf16(m, x, ldx, w, e, y, ldy, n0, n1);
+    return true;
+#else
+    throw std::logic_error("gemm: k-pair bf16 panels on a build without the avx512bf16 kernel");
+#endif
+  }
+  bump(s.bf16[int(Bf16Path::emulated)]);
+  const int k = w.k;
+  if (k > kLinearTileFloats)
+    throw std::invalid_argument("gemm: bf16 inputs of " + std::to_string(k) + " columns, expected at most " +
+                                std::to_string(kLinearTileFloats));
+  PackedLinear wf = w;
+  wf.bf16_input = false;
+  const KernelTable& t = use();
+  const int rb = kLinearTileFloats / k;
+  alignas(64) float tile[kLinearTileFloats];
+  for (int r0 = 0; r0 < m; r0 += rb) {
+    const int r1 = std::min(m, r0 + rb);
+    for (int r = r0; r < r1; ++r)
+      for (int c = 0; c < k; ++c) tile[std::size_t(r - r0) * k + c] = bf16_round(x[std::size_t(r) * ldx + c]);
+    Epilogue er = e;
+    if (er.gate) er.gate += std::size_t(r0) * er.ldg;
+    if (er.row_bias) er.row_bias += r0;
+    t.gemm(r1 - r0, tile, k, wf, er, y + std::size_t(r0) * ldy, ldy, n0, n1);
+  }
+  return true;
+}
+template <class... A>
+bool bf16_route(const A&...) {
+  return false;
+}
+
+// DFP_BF16 at first use: -1 automatic, else the forced Bf16Path.
+std::atomic<int> g_bf16_forced{-2};  // -2: DFP_BF16 not read yet
+
+int bf16_forced() {
+  int v = g_bf16_forced.load(std::memory_order_acquire);
+  if (v != -2) return v;
+  const char* env = std::getenv("DFP_BF16");
+  int chosen = -1;
+  if (env && *env) {
+    if (std::string(env) != "emulate")
+      throw std::runtime_error("DFP_BF16=\"" + std::string(env) + "\": expected \"emulate\" (run bf16 models on the "
+                               "emulated fallback) or unset");
+    chosen = int(Bf16Path::emulated);
+  }
+  int expected = -2;
+  g_bf16_forced.compare_exchange_strong(expected, chosen, std::memory_order_acq_rel);
+  return g_bf16_forced.load(std::memory_order_acquire);
+}
+
+bool cpu_bf16() {
+#if DFP_ISA_X86
+  if (!(platform().mask & (1u << int(Isa::avx512)))) return false;
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (__get_cpuid_max(0, nullptr) < 7) return false;
+  __cpuid_count(7, 1, a, b, c, d);
+  return a & (1u << 5);  // AVX512_BF16
+#else
+  return false;
+#endif
+}
+
 }  // namespace
+
+const char* bf16_path_name(Bf16Path p) { return p == Bf16Path::avx512bf16 ? "avx512bf16" : "emulated"; }
+
+bool cpu_has_avx512bf16() {
+  static const bool has = cpu_bf16();
+  return has;
+}
+
+Bf16Path bf16_path() {
+  const int forced = bf16_forced();
+  if (forced >= 0) return Bf16Path(forced);
+#if DFP_ISA_X86
+  if (cpu_has_avx512bf16() && active_isa() == Isa::avx512) return Bf16Path::avx512bf16;
+#endif
+  return Bf16Path::emulated;
+}
+
+void force_bf16_path(Bf16Path p) {
+  if (p == Bf16Path::avx512bf16 && !cpu_has_avx512bf16())
+    throw std::invalid_argument("force_bf16_path(avx512bf16): this CPU has no AVX512-BF16");
+  bf16_forced();  // DFP_BF16 read (and checked) first, so it cannot override this later
+  g_bf16_forced.store(int(p), std::memory_order_release);
+}
+
+void clear_forced_bf16_path() {
+  bf16_forced();
+  g_bf16_forced.store(-1, std::memory_order_release);
+}
+
+std::uint64_t bf16_calls(Bf16Path p) {
+  std::uint64_t n = 0;
+  for (const Slot& s : g_calls) n += s.bf16[int(p) & 1].load(std::memory_order_relaxed);
+  return n;
+}
+
 
 const char* isa_name(Isa isa) { return valid(isa) ? kIsaNames[int(isa)] : "unknown"; }
 
@@ -261,6 +381,7 @@ std::uint64_t kernel_macs() {
 #define DFP_KERNEL_DISPATCH(a, op, name, unit, params, args) \
   void name params {                                        \
     add_macs(macs args);                                    \
+    if (bf16_route args) return;                            \
     use().name args;                                        \
   }
 DFP_KERNELS(DFP_KERNEL_DISPATCH, _)

@@ -13,3 +13,15 @@ void f32_gemm__avx512(int m, const float* x, int ldx, const PackedLinear& w, con
 }
 
 }  // namespace dfp::kernels
+
+namespace dfp::kernels {
+
+// The epilogue above, out of line for the bf16 kernel
+// (kernels/bf16-gemm-avx512bf16.cpp): its sums get the fp32 path's own
+// bias, activation and store code, compiled here with this path's flags.
+void f32_gemm_epilogue__avx512(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias,
+                               const Epilogue& e, float* y, int ldy, const float* gate) {
+  gemm_detail::epilogue<arch_avx512>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate);
+}
+
+}  // namespace dfp::kernels

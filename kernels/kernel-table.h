@@ -30,3 +30,13 @@ struct KernelTable {
   KernelTable { DFP_KERNELS(DFP_KERNEL_ENTRY, isa) }
 
 }  // namespace dfp::kernels
+
+#if DFP_ISA_X86
+namespace dfp::kernels {
+// The avx512 path's GEMM epilogue (kernels/f32-gemm-avx512.cpp), which the
+// bf16 kernel shares: the sums of `rows` x `nvec` vectors in t[rows][nvec*16]
+// to columns [nc, nc + nvec*16) of y (lanes [lo, hi) when nvec == 1).
+void f32_gemm_epilogue__avx512(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias,
+                               const Epilogue& e, float* y, int ldy, const float* gate);
+}  // namespace dfp::kernels
+#endif

@@ -85,6 +85,11 @@ struct PackedLinear {
   int n = 0;
   int ldw = 0;                  // floats from row k to row k + 1
   int pstride = kPackAlign;     // floats from a 16-column panel to the next
+  // bf16 GEMM inputs (kernels/bf16.h): the rows of x are rounded to bf16 at
+  // the GEMM input; wt_bf16, when set, is pack_linear_bf16's k-pair panels
+  // (wt unused), else wt holds the bf16 values as fp32 panels (emulated).
+  const std::uint16_t* wt_bf16 = nullptr;
+  bool bf16_input = false;
 };
 // pack_linear's layout of W^T [K][N].
 inline PackedLinear panels(const float* wt, const float* bias, int k, int n) {

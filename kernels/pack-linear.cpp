@@ -22,3 +22,40 @@ void pack_linear(const float* w, int n, int k, float* out) {
 }
 
 }  // namespace dfp::kernels
+
+#include "kernels/bf16.h"
+
+namespace dfp::kernels {
+
+void pack_linear_bf16(const std::uint16_t* w, int n, int k, std::uint16_t* out) {
+  constexpr int P = kPackAlign;
+  const int kp = kpairs(k);
+  for (int n0 = 0; n0 < packed_ld(n); n0 += P) {
+    std::uint16_t* panel = out + std::size_t(n0) * 2 * kp;
+    for (int q = 0; q < kp; ++q) {
+      std::uint16_t* row = panel + std::size_t(q) * 2 * P;
+      for (int c = 0; c < P; ++c) {
+        const int col = n0 + c;
+        for (int h = 0; h < 2; ++h) {
+          const int kk = 2 * q + h;
+          row[2 * c + h] = col < n && kk < k ? w[std::size_t(col) * k + kk] : std::uint16_t(0);
+        }
+      }
+    }
+  }
+}
+
+void pack_linear_bf16_as_f32(const std::uint16_t* w, int n, int k, float* out) {
+  constexpr int P = kPackAlign;
+  for (int n0 = 0; n0 < n; n0 += P) {
+    float* panel = out + std::size_t(n0) * k;
+    const int cols = n - n0 < P ? n - n0 : P;
+    for (int kk = 0; kk < k; ++kk) {
+      float* row = panel + std::size_t(kk) * P;
+      for (int c = 0; c < cols; ++c) row[c] = bf16_to_float(w[std::size_t(n0 + c) * k + kk]);
+      for (int c = cols; c < P; ++c) row[c] = 0.0f;
+    }
+  }
+}
+
+}  // namespace dfp::kernels

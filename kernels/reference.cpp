@@ -2,6 +2,8 @@
 // the definition, in the most direct loop order.
 #include "kernels/reference.h"
 
+#include "kernels/bf16.h"
+
 #include <cmath>
 #include <cstddef>
 #include <vector>
@@ -30,6 +32,27 @@ void linear(int m, const float* x, int ldx, const float* w, int n, int k, const 
       if (bias) s += double(bias[j]);
       if (e.row_bias) s += double(e.row_bias[i]);
       double v = act(e.act, s);
+      float& out = y[std::size_t(i) * ldy + j];
+      if (e.accumulate) {
+        const double g = e.gate ? double(e.gate[std::size_t(i) * e.ldg + j]) : 1.0;
+        v = double(out) + g * v;
+      }
+      out = float(v);
+    }
+  }
+}
+
+void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
+                 float* y, int ldy) {
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < n; ++j) {
+      float s = 0.0f;
+      for (int kk = 0; kk < k; ++kk)
+        s = s + bf16_round(x[std::size_t(i) * ldx + kk]) * bf16_round(w[std::size_t(j) * k + kk]);
+      double v = s;
+      if (bias) v += double(bias[j]);
+      if (e.row_bias) v += double(e.row_bias[i]);
+      v = act(e.act, v);
       float& out = y[std::size_t(i) * ldy + j];
       if (e.accumulate) {
         const double g = e.gate ? double(e.gate[std::size_t(i) * e.ldg + j]) : 1.0;

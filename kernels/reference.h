@@ -25,6 +25,14 @@ double act(Act act, double v);
 void linear(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
             float* y, int ldy);
 
+// The bf16 GEMM's reference (kernels/bf16.h), from the UNPACKED fp32 weight
+// w [N][K]: every x[m][k] and w[n][k] rounded to bf16 (bf16_round: round to
+// nearest even, fp32 denormals to zero), their products (exact in fp32)
+// summed in fp32 in the order k = 0..K-1 from 0, then the epilogue of
+// linear() above in double.
+void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
+                 float* y, int ldy);
+
 // Same arguments and meaning as kernels::layernorm; x and y may alias.
 void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,
                const float* shift, const float* scale, int ldm, float* y, int ldy);

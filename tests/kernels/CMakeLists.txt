@@ -1,6 +1,6 @@
 # Every kernel on every ISA path the machine has, against kernels/reference.
 dfp_add_test(test_kernels
-  SOURCES test_attention.cpp test_dispatch.cpp test_gemm.cpp test_reference.cpp test_rowwise.cpp
+  SOURCES test_attention.cpp test_dispatch.cpp test_gemm.cpp test_gemm_bf16.cpp test_reference.cpp test_rowwise.cpp
   LIBS dfp_kernels)
 
 # DFP_ISA at first use: the test case runs alone so nothing forced a path
@@ -16,3 +16,7 @@ foreach(isa IN LISTS isas ITEMS bogus)
   add_test(NAME test_kernels_dfp_isa_${isa} COMMAND test_kernels "--test-case=DFP_ISA*")
   set_tests_properties(test_kernels_dfp_isa_${isa} PROPERTIES ENVIRONMENT "DFP_ISA=${value}")
 endforeach()
+
+# The avx512bf16 kernel alone: skipped (CTest) on a CPU without AVX512-BF16.
+add_test(NAME test_kernels_bf16_avx512bf16 COMMAND test_kernels "--test-case=bf16 gemm, avx512bf16*")
+set_tests_properties(test_kernels_bf16_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
