@@ -2,7 +2,7 @@ add_subdirectory(io)
 
 # What a DFP, DP or Flow Planner network is (sizes, tensors, graph), the model file's writer
 # (format.cpp) and its reader (model_file.cpp).
-add_library(dfp_model STATIC config.cpp graph.cpp format.cpp model_file.cpp export.cpp values.cpp weights_hash.cpp)
+add_library(dfp_model STATIC config.cpp graph.cpp format.cpp model_file.cpp export.cpp precision.cpp values.cpp weights_hash.cpp)
 target_include_directories(dfp_model PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp_model PUBLIC dfp_io dfp_schema nlohmann_json::nlohmann_json)
 # The weights checksum uses Debian's libxxhash-dev header-only (XXH_INLINE_ALL

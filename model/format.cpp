@@ -6,6 +6,7 @@
 
 #include "model/graph.h"
 #include "model/io/error.h"
+#include "kernels/bf16.h"
 #include "model/io/tensor.h"
 #include "model/weights_hash.h"
 #include "schema/dfp_model_generated.h"
@@ -56,10 +57,27 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
     flatbuffers::Offset<flatbuffers::Vector<std::uint8_t>> data;
     const float* values;
   };
-  std::map<std::size_t, Stored> data_of_size;  // share_data: the first tensor of each byte size
+  std::map<std::size_t, Stored> data_of_size;  // share_data: the first fp32 tensor of each byte size
   WeightsHash hash;                            // of the data as stored
+  // The weights stored in bf16 (options.precision), rounded to nearest even.
+  std::map<std::string, Part> reduced;
+  for (const GemmWeight& g : gemm_weights(c))
+    if (options.precision.of(g.part) == WeightType::bf16) reduced.emplace(g.name, g.part);
+  std::vector<std::uint16_t> half;
   for (auto& s : specs) {
     const auto& t = w.at(s.name);
+    if (reduced.count(s.name)) {
+      half.resize(t.data.size());
+      for (std::size_t i = 0; i < half.size(); ++i) half[i] = kernels::bf16_from_float(t.data[i]);
+      const std::size_t bytes = half.size() * 2;
+      b.ForceVectorAlignment(bytes, 1, std::size_t(options.data_alignment));
+      const auto data = b.CreateVector(reinterpret_cast<const std::uint8_t*>(half.data()), bytes);
+      hash.add(half.data(), bytes);
+      auto shape = b.CreateVector(s.shape);
+      auto name = b.CreateString(s.name);
+      tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::BF16, data));
+      continue;
+    }
     const std::size_t bytes = t.data.size() * 4;
     auto it = data_of_size.find(bytes);
     if (!options.share_data || it == data_of_size.end()) {
@@ -106,7 +124,9 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   auto producer_str = b.CreateString(producer);
   auto signature_str = b.CreateString(c.signature());
   fb::ModelBuilder mb(b);
-  mb.add_schema_version(options.schema_version);
+  mb.add_schema_version(options.schema_version ? options.schema_version
+                                                : reduced.empty()   ? 1u
+                                                                    : kSchemaVersionBf16);
   mb.add_architecture(c.arch == Arch::dfp  ? fb::Architecture::DFP
                       : c.arch == Arch::dp ? fb::Architecture::DP
                                            : fb::Architecture::FP);

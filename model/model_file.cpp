@@ -13,6 +13,7 @@
 
 #include "model/format.h"
 #include "model/io/error.h"
+#include "kernels/bf16.h"
 #include "model/io/tensor.h"
 #include "model/values.h"
 #include "model/weights_hash.h"
@@ -92,7 +93,11 @@ const TensorInfo& ModelFile::tensor_info(const std::string& name) const {
   throw Error(name_ + ": no tensor '" + name + "'");
 }
 
-const float* ModelFile::tensor(const std::string& name) const { return tensor_info(name).data; }
+const float* ModelFile::tensor(const std::string& name) const {
+  const TensorInfo& t = tensor_info(name);
+  if (!t.data) throw Error(name_ + ": tensor '" + name + "' is " + t.dtype + ", expected f32 here");
+  return t.data;
+}
 
 void ModelFile::load(const std::string& name) {
   name_ = name;
@@ -190,6 +195,12 @@ void ModelFile::load(const std::string& name) {
         throw Error(f + ": tensor '" + t->name()->str() + "' appears twice");
     }
   const auto specs = expected_tensors(c);
+  // The tensors that may be bf16 (model/precision.h), with their part; the
+  // type each part's were found in (-1: none seen yet).
+  std::map<std::string, Part> reducible;
+  for (const GemmWeight& g : gemm_weights(c)) reducible.emplace(g.name, g.part);
+  int part_type[2] = {-1, -1};
+  std::string part_first[2];
   for (const auto& spec : specs) {
     auto it = present.find(spec.name);
     if (it == present.end())
@@ -207,14 +218,28 @@ void ModelFile::load(const std::string& name) {
     if (shape != spec.shape)
       throw Error(f + ": tensor '" + spec.name + "' has shape " + io::shape_str(shape) + ", expected " +
                   io::shape_str(spec.shape));
-    if (t->dtype() != fb::DType::F32)
-      throw Error(f + ": tensor '" + spec.name + "' has dtype " + dtype_str(t->dtype()) +
-                  ", expected f32 (this runtime executes fp32 weights)");
-    const std::uint64_t want = io::checked_bytes(shape, 4, f + ": tensor '" + spec.name + "'");
+    const auto red = reducible.find(spec.name);
+    const bool bf16 = t->dtype() == fb::DType::BF16;
+    if (t->dtype() != fb::DType::F32 && !(bf16 && red != reducible.end()))
+      throw Error(f + ": tensor '" + spec.name + "' has dtype " + dtype_str(t->dtype()) + ", expected f32" +
+                  (red != reducible.end() ? " or bf16 (a linear layer's weight)"
+                                          : " (only the linear layers' weights may be bf16)"));
+    if (bf16 && schema_version_ < kSchemaVersionBf16)
+      throw Error(f + ": tensor '" + spec.name + "' is bf16 in a schema version " + std::to_string(schema_version_) +
+                  " file (bf16 tensors need version " + std::to_string(kSchemaVersionBf16) + ")");
+    if (red != reducible.end()) {
+      const int p = int(red->second), type = bf16 ? 1 : 0;
+      if (part_type[p] >= 0 && part_type[p] != type)
+        throw Error(f + ": tensor '" + spec.name + "' is " + (bf16 ? "bf16" : "f32") + " but '" + part_first[p] +
+                    "' of the same part (" + part_name(red->second) + ") is " + (bf16 ? "f32" : "bf16") +
+                    ": expected one type for every linear weight of a part");
+      if (part_type[p] < 0) part_type[p] = type, part_first[p] = spec.name;
+    }
+    const std::uint64_t want = io::checked_bytes(shape, bf16 ? 2 : 4, f + ": tensor '" + spec.name + "'");
     const std::uint64_t got = t->data() ? t->data()->size() : 0;
     if (got != want)
       throw Error(f + ": tensor '" + spec.name + "' holds " + std::to_string(got) + " bytes, expected " +
-                  std::to_string(want) + " (shape " + io::shape_str(shape) + " x 4 bytes)");
+                  std::to_string(want) + " (shape " + io::shape_str(shape) + (bf16 ? " x 2 bytes)" : " x 4 bytes)"));
     const std::uint8_t* data = t->data() ? t->data()->data() : nullptr;
     if (data && (data < base_ || data + got > base_ + size_))
       throw Error(f + ": tensor '" + spec.name + "' data lies outside the file");
@@ -222,7 +247,10 @@ void ModelFile::load(const std::string& name) {
     if (offset % 64 != 0)
       throw Error(f + ": tensor '" + spec.name + "' data at offset " + std::to_string(offset) +
                   " is not 64-byte aligned");
-    tensors_.push_back({spec.name, shape, "f32", reinterpret_cast<const float*>(data), std::size_t(got)});
+    if (bf16)
+      tensors_.push_back({spec.name, shape, "bf16", nullptr, std::size_t(got), reinterpret_cast<const std::uint16_t*>(data)});
+    else
+      tensors_.push_back({spec.name, shape, "f32", reinterpret_cast<const float*>(data), std::size_t(got)});
     present.erase(it);
   }
   if (!present.empty())
@@ -237,13 +265,27 @@ void ModelFile::load(const std::string& name) {
     throw Error(f + ": no weights checksum (weights_xxh3): written by a dfp-export that did not checksum its "
                     "weights; export it again");
   WeightsHash hash;
-  for (const TensorInfo& t : tensors_) hash.add(t.data, t.bytes);
+  for (const TensorInfo& t : tensors_) hash.add(t.raw(), t.bytes);
+  precision_.encoder = part_type[0] == 1 ? WeightType::bf16 : WeightType::f32;
+  precision_.decoder = part_type[1] == 1 ? WeightType::bf16 : WeightType::f32;
   weights_xxh3_ = hash.digest();
   if (weights_xxh3_ != *recorded)
     throw Error(f + ": weights checksum mismatch: the file records " + hex64(*recorded) +
                 ", its weights hash to " + hex64(weights_xxh3_) + " (corrupt weights; export the model again)");
-  for (const TensorInfo& t : tensors_)
-    check_values(t.data, t.bytes / 4, kMaxAbsWeight, (f + ": tensor '" + t.name + "'").c_str());
+  for (const TensorInfo& t : tensors_) {
+    const std::string what = f + ": tensor '" + t.name + "'";
+    if (t.data) {
+      check_values(t.data, t.bytes / 4, kMaxAbsWeight, what.c_str());
+      continue;
+    }
+    // bf16: each value widened (exact), within kMaxAbsWeight rounded to bf16.
+    const float max_abs = kernels::bf16_round(kMaxAbsWeight);
+    for (std::size_t i = 0; i < t.bytes / 2; ++i) {
+      const float v = kernels::bf16_to_float(t.bf16[i]);
+      if (!(v >= -max_abs && v <= max_abs))
+        check_values(&v, 1, max_abs, (what + " (bf16, flat index " + std::to_string(i) + ")").c_str());
+    }
+  }
 
   // The graph must be the one this code builds for these sizes.
   const auto want = build_graph(c);

@@ -10,15 +10,18 @@
 
 #include "model/config.h"
 #include "model/graph.h"
+#include "model/precision.h"
 
 namespace dfp {
 
 struct TensorInfo {
   std::string name;
   std::vector<std::int64_t> shape;
-  const char* dtype;       // "f32"
-  const float* data;       // 64-byte aligned, inside the mapping
+  const char* dtype;       // "f32" or "bf16"
+  const float* data;       // f32: 64-byte aligned, inside the mapping; bf16: nullptr
   std::size_t bytes;
+  const std::uint16_t* bf16 = nullptr;  // bf16: the values, 64-byte aligned, inside the mapping
+  const void* raw() const { return bf16 ? static_cast<const void*>(bf16) : static_cast<const void*>(data); }
 };
 
 class ModelFile {
@@ -35,10 +38,14 @@ class ModelFile {
   const Config& config() const { return config_; }
   const std::vector<BlockDesc>& graph() const { return graph_; }
   const std::vector<TensorInfo>& tensors() const { return tensors_; }
-  // The fp32 data of a tensor the loader checked; dfp::Error if absent.
+  // The fp32 data of a tensor the loader checked; dfp::Error if absent or
+  // stored in bf16 (tensor_info() has those).
   const float* tensor(const std::string& name) const;
   const TensorInfo& tensor_info(const std::string& name) const;
   std::uint32_t schema_version() const { return schema_version_; }
+  // The linear layers' weight type per part (model/precision.h), read from
+  // the tensors' dtypes: one type for every gemm_weights() tensor of a part.
+  const Precision& precision() const { return precision_; }
   // XXH3-64 of the weights (model/weights_hash.h), verified at load.
   std::uint64_t weights_xxh3() const { return weights_xxh3_; }
   const std::string& producer() const { return producer_; }
@@ -58,6 +65,7 @@ class ModelFile {
   std::vector<BlockDesc> graph_;
   std::vector<TensorInfo> tensors_;
   std::uint32_t schema_version_ = 0;
+  Precision precision_;
   std::uint64_t weights_xxh3_ = 0;
   std::string producer_;
 };

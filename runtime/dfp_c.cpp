@@ -204,6 +204,13 @@ int dfp_model_schema_version(const dfp_model* m) {
   });
 }
 
+const char* dfp_model_precision(const dfp_model* m) {
+  return guard(nullptr, 0, static_cast<const char*>(nullptr), [&] {
+    need(m, "dfp_model_precision", "model");
+    return m->m->precision().c_str();
+  });
+}
+
 const char* dfp_model_signature(const dfp_model* m) {
   return guard(nullptr, 0, static_cast<const char*>(nullptr), [&] {
     need(m, "dfp_model_signature", "model");
@@ -302,6 +309,7 @@ dfp_planner_params dfp_planner_default_params(void) {
   p.cores = nullptr;
   p.spin_us = o.spin_us;
   p.max_steps = o.max_steps;
+  p.bf16_emulation = o.bf16_emulation ? 1 : 0;
   return p;
 }
 
@@ -319,6 +327,7 @@ dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, 
     }
     o.spin_us = params.spin_us;
     o.max_steps = params.max_steps;
+    o.bf16_emulation = params.bf16_emulation != 0;
     auto p = std::make_unique<dfp_planner>();
     p->p = std::make_unique<dfp::Planner>(model->m, o);
     return p.release();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include "runtime/planner.h"
 
@@ -14,6 +15,7 @@ struct BoundWeights;
 struct Model::Impl {
   std::shared_ptr<const ModelFile> file;
   std::unique_ptr<const BoundWeights> weights;
+  std::string precision;  // precision_name() of the file's
 };
 
 struct ModelAccess {

@@ -66,6 +66,7 @@ std::shared_ptr<const Model> Model::from_bytes(const void* data, std::size_t siz
 std::shared_ptr<const Model> ModelAccess::from_file(std::shared_ptr<const ModelFile> file) {
   auto impl = std::make_unique<Model::Impl>();
   impl->weights = BoundWeights::bind(*file);
+  impl->precision = precision_name(file->precision());
   impl->file = std::move(file);
   return std::shared_ptr<const Model>(new Model(std::move(impl)));
 }
@@ -79,6 +80,12 @@ const Config& Model::config() const { return impl_->file->config(); }
 std::uint32_t Model::schema_version() const { return impl_->file->schema_version(); }
 
 const std::string& Model::producer() const { return impl_->file->producer(); }
+
+const std::string& Model::precision() const { return impl_->precision; }
+
+const char* Model::bf16_path() const {
+  return impl_->weights->precision.any_bf16() ? kernels::bf16_path_name(impl_->weights->bf16_path) : "none";
+}
 
 namespace {
 

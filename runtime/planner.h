@@ -41,6 +41,13 @@ class Model {
   // The model file's schema version and the tool that wrote it.
   std::uint32_t schema_version() const;
   const std::string& producer() const;
+  // The linear layers' weight precision (docs/precision.md): "fp32", "bf16",
+  // or per part "encoder=bf16,decoder=fp32" (dfp-export --precision).
+  const std::string& precision() const;
+  // For a model with bf16 layers, the path their GEMMs were bound for at
+  // load: "avx512bf16" (the CPU has AVX512-BF16 and the avx512 path was
+  // active) or "emulated"; "none" for an fp32 model.
+  const char* bf16_path() const;
 
  private:
   struct Impl;  // runtime/model_access.h
@@ -162,6 +169,13 @@ struct PlannerOptions {
   // modulation vectors, preproj of shared tokens) in every denoiser call.
   // Gives the same bits as the cached path, slower.
   bool recompute = false;
+  // A bf16 model (Model::precision()) whose weights were bound for the
+  // emulated path (no AVX512-BF16 here) runs only when this is set or the
+  // environment has DFP_BF16=emulate; otherwise the constructor throws
+  // "planner: model is bf16 (...); this CPU has no AVX512-BF16; available:
+  // ...". The emulated path gives the results of kernels::ref::linear_bf16's
+  // rounding with the fp32 kernels, slower than avx512bf16.
+  bool bf16_emulation = false;
 };
 
 class Planner {

@@ -3,6 +3,8 @@
 // the blocks.
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <cstdlib>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -14,6 +16,7 @@
 #include "runtime/model_access.h"
 #include "runtime/fp_buffers.h"
 #include "runtime/session_buffers.h"
+#include "runtime/weights.h"
 
 namespace dfp {
 
@@ -44,6 +47,38 @@ const blocks::KernelSet* choose_set(const Config& c, KernelPath path) {
   return &blocks::generic_set();
 }
 
+// A model with bf16 linear layers (docs/precision.md): the generic set (the
+// generated sets are fp32 only), on the path its weights were bound for.
+// The emulated path runs only when the caller asked for it.
+const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, const PlannerOptions& options) {
+  const std::string what = "planner: model is bf16 (" + m.precision() + ")";
+  if (options.kernels == KernelPath::generated)
+    throw Error(what + ": the generated kernel sets are fp32 only; use KernelPath::generic or automatic");
+  if (w.bf16_path == kernels::Bf16Path::emulated) {
+    const char* env = std::getenv("DFP_BF16");
+    const bool asked = options.bf16_emulation || (env && std::string(env) == "emulate");
+    if (!asked) {
+      std::string available;
+      for (int i = 0; i < kernels::kIsaCount; ++i)
+        if (kernels::isa_supported(kernels::Isa(i)))
+          available += std::string(available.empty() ? "" : ", ") + kernels::isa_name(kernels::Isa(i));
+      const std::string why =
+          kernels::cpu_has_avx512bf16()
+              ? std::string("this CPU has AVX512-BF16 but the model was loaded on the ") +
+                    kernels::isa_name(kernels::active_isa()) + " path (DFP_ISA, force_isa)"
+              : "this CPU has no AVX512-BF16";
+      throw Error(what + "; " + why + "; available: " + available +
+                  " (fp32) and the emulated bf16 fallback, which runs only when asked for: "
+                  "PlannerOptions::bf16_emulation, dfp_planner_params.bf16_emulation or DFP_BF16=emulate");
+    }
+  }
+  static std::once_flag told;
+  std::call_once(told, [] {
+    log_message(LogLevel::info, "a bf16 model runs the generic kernel set (the generated sets are fp32 only)");
+  });
+  return &blocks::generic_set();
+}
+
 blocks::MixerSizes mixer_sizes(int steps, int features, int tokens, int channels) {
   blocks::MixerSizes s;
   s.steps = steps, s.features = features, s.tokens = tokens, s.channels = channels;
@@ -57,7 +92,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
       team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
   recompute_ = options.recompute;
-  set_ = choose_set(c_, options.kernels);
+  set_ = w_.precision.any_bf16() ? choose_bf16_set(*model_, w_, options) : choose_set(c_, options.kernels);
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
   if (max_steps_ > PhaseTimes::kMaxCalls - 1)
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +

@@ -28,9 +28,27 @@ struct Binder {
   rt::Lin lin(const std::string& p, const char* weight = "weight", const char* bias = "bias") {
     const auto& info = f.tensor_info(p + weight);
     const int n = int(info.shape[0]), k = int(info.shape[1]);
+    rt::Lin l;
+    if (info.bf16) {  // bf16 GEMM inputs (kernels/bf16.h)
+      if (w.bf16_path == kernels::Bf16Path::avx512bf16) {
+        AlignedFloats buf((kernels::packed_size_bf16(n, k) + 1) / 2, "packed bf16 weights");
+        auto* panels = reinterpret_cast<std::uint16_t*>(buf.data());
+        kernels::pack_linear_bf16(info.bf16, n, k, panels);
+        l.p = kernels::panels(nullptr, bias ? t(p + bias) : nullptr, k, n);
+        l.p.wt_bf16 = panels;
+        w.packed.push_back(std::move(buf));
+      } else {
+        AlignedFloats buf(kernels::packed_size(n, k), "packed weights");
+        kernels::pack_linear_bf16_as_f32(info.bf16, n, k, buf.data());
+        l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
+        w.packed.push_back(std::move(buf));
+      }
+      l.p.bf16_input = true;
+      ++w.bf16_linears;
+      return l;
+    }
     AlignedFloats buf(kernels::packed_size(n, k), "packed weights");
     kernels::pack_linear(info.data, n, k, buf.data());
-    rt::Lin l;
     l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
     w.packed.push_back(std::move(buf));
     return l;
@@ -101,6 +119,8 @@ void bind_mixer_encoder(Binder& b, const BlockDesc& blk, rt::MixerEncoder& enc) 
 // bind is an error, never skipped.
 std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
   auto w = std::make_unique<BoundWeights>();
+  w->precision = f.precision();
+  if (w->precision.any_bf16()) w->bf16_path = kernels::bf16_path();
   Binder b{f, *w};
   for (const BlockDesc& blk : f.graph()) {
     const std::string& p = blk.prefix;
@@ -172,6 +192,12 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
       default: throw unbound();
     }
   }
+  // Every weight the file stores in bf16 went through a bf16 GEMM.
+  int want = 0;
+  for (const GemmWeight& g : gemm_weights(f.config())) want += w->precision.of(g.part) == WeightType::bf16;
+  if (w->bf16_linears != want)
+    throw Error(f.name() + ": internal: " + std::to_string(w->bf16_linears) + " linear layers bound with bf16 inputs, expected " +
+                std::to_string(want));
   return w;
 }
 

@@ -6,6 +6,8 @@
 #include <memory>
 #include <vector>
 
+#include "kernels/bf16.h"
+#include "model/precision.h"
 #include "runtime/arena.h"
 #include "runtime/blocks/fp_weights.h"
 #include "runtime/blocks/weights.h"
@@ -28,6 +30,14 @@ struct BoundWeights {
   rt::FpDecoder fp;  // Flow Planner's decoder around its final layer
 
   std::vector<AlignedFloats> packed;  // storage of every packed W^T
+
+  // The linear layers' weight type per part (the model file's), and, when
+  // any is bf16, the path their GEMMs were bound for at load
+  // (kernels::bf16_path(): k-pair panels for avx512bf16, the bf16 values as
+  // fp32 panels for the emulated path).
+  Precision precision;
+  kernels::Bf16Path bf16_path = kernels::Bf16Path::emulated;
+  int bf16_linears = 0;  // Linears bound with bf16 inputs
 
   // Walks the model file's graph and binds every block's parameters.
   static std::unique_ptr<BoundWeights> bind(const ModelFile& f);

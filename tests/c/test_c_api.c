@@ -70,6 +70,8 @@ static void null_arguments(const dfp_model* m, dfp_planner* p, dfp_scene* s) {
   EXPECT_ERROR("dfp_model_schema_version: model is NULL");
   EXPECT(dfp_model_signature(NULL) == NULL);
   EXPECT_ERROR("dfp_model_signature: model is NULL");
+  EXPECT(dfp_model_precision(NULL) == NULL);
+  EXPECT_ERROR("dfp_model_precision: model is NULL");
 
   EXPECT(dfp_scene_key_count(NULL) == -1);
   EXPECT_ERROR("dfp_scene_key_count: model is NULL");
@@ -225,7 +227,11 @@ int main(int argc, char** argv) {
   EXPECT(dfp_model_arch(m) == DFP_ARCH_DFP);
   EXPECT(dfp_model_future_len(m) == 80);
   EXPECT(dfp_model_neighbors(m) == 0);
-  EXPECT(dfp_model_schema_version(m) == dfp_schema_version());
+  /* An fp32 model file is schema version 1 (the oldest that reads it); this runtime reads up to 2. */
+  EXPECT(dfp_model_schema_version(m) == 1);
+  EXPECT(dfp_schema_version() == 2);
+  EXPECT(strcmp(dfp_model_precision(m), "fp32") == 0);
+  EXPECT(dfp_planner_default_params().bf16_emulation == 0);
   EXPECT(starts_with(dfp_model_signature(m), "dfp-D"));
 
   /* Scene keys and shapes. */

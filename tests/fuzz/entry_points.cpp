@@ -62,7 +62,10 @@ bool model_file(const std::uint8_t* data, std::size_t size) {
     // First and last value of every tensor: the loader's bounds checks hold.
     volatile float sink = 0;
     for (const auto& t : f->tensors())
-      if (t.bytes >= 4) sink = sink + t.data[0] + t.data[t.bytes / 4 - 1];
+      if (t.bytes >= 2) {
+        const auto* p = static_cast<const volatile std::uint8_t*>(t.raw());
+        sink = sink + float(p[0]) + float(p[t.bytes - 1]);
+      }
     (void)sink;
   });
 }

@@ -1,7 +1,10 @@
 # Every kernel on every ISA path the machine has, against kernels/reference.
-dfp_add_test(test_kernels
+dfp_add_test(test_kernels NO_CTEST
   SOURCES test_attention.cpp test_dispatch.cpp test_gemm.cpp test_gemm_bf16.cpp test_reference.cpp test_rowwise.cpp
   LIBS dfp_kernels)
+# The avx512bf16 case has its own entry below (skipped without the instruction).
+add_test(NAME test_kernels COMMAND test_kernels "--test-case-exclude=bf16 gemm, avx512bf16*")
+set_tests_properties(test_kernels PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
 
 # DFP_ISA at first use: the test case runs alone so nothing forced a path
 # before it. Every path built here (kernels/isa.inc) by name: the ones the CPU

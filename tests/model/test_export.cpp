@@ -53,7 +53,7 @@ TEST_CASE("the loaded model keeps the checkpoint's sizes, normalisers and sample
   CHECK(c.state_normalizer[0].std == want.state_normalizer[0].std);
   CHECK(c.observation_normalizer.at("neighbor_agents_past").mean == want.observation_normalizer.at("neighbor_agents_past").mean);
   CHECK(c.sampler.history_anneal_beta == want.sampler.history_anneal_beta);
-  CHECK(f->schema_version() == kSchemaVersion);
+  CHECK(f->schema_version() == 1);  // all fp32: the oldest version that reads it (bf16 files: 2, test_precision)
 }
 
 TEST_CASE("fp16 and bf16 checkpoints are widened exactly") {

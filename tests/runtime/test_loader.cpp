@@ -71,7 +71,7 @@ TEST_CASE("wrong identifier") {
 TEST_CASE("newer schema version") {
   auto b = good();
   REQUIRE(fb::GetMutableModel(b.data())->mutate_schema_version(kSchemaVersion + 1));
-  CHECK(load_error(b) == "m.dfp: schema version 2 is newer than this runtime reads (1); upgrade the runtime or "
+  CHECK(load_error(b) == "m.dfp: schema version 3 is newer than this runtime reads (2); upgrade the runtime or "
                          "re-export with this dfp-export");
 }
 
@@ -118,9 +118,9 @@ TEST_CASE("misshaped tensor") {
 TEST_CASE("wrong dtype") {
   auto b = good();
   auto* t = find_tensor(b, "encoder.encoder.pos_emb.weight");
-  REQUIRE(t->mutate_dtype(fb::DType::BF16));
+  REQUIRE(t->mutate_dtype(fb::DType::F16));
   CHECK(load_error(b) ==
-        "m.dfp: tensor 'encoder.encoder.pos_emb.weight' has dtype bf16, expected f32 (this runtime executes fp32 weights)");
+        "m.dfp: tensor 'encoder.encoder.pos_emb.weight' has dtype f16, expected f32 or bf16 (a linear layer's weight)");
 }
 
 TEST_CASE("tensor data of the wrong size") {

@@ -19,6 +19,12 @@ std::string usage() {
   dfp-export --args args.json --weights model.pth|model.safetensors -o model.dfp
   dfp-export --config run/.hydra/config.yaml --weights model.pth|model.safetensors [--obs_normalized false] -o model.dfp
   dfp-export --random [--args args.json | --config config.yaml | --arch dfp|dp|fp] [--<size> N ...] [--seed S] -o model.dfp
+  any of them [--precision fp32|bf16|encoder=bf16,decoder=fp32]
+
+--precision stores the linear layers' weights in bf16 (rounded to nearest
+even), per part or for the whole network, everything else fp32 (default
+fp32: the file of earlier versions, schema version 1; bf16 writes version 2).
+docs/precision.md says which layers and what it costs.
 
 --config reads a Flow Planner run (FLOW_PLANNER.md; checkpoints of upstream
 DiffusionAD/Flow-Planner 2325849: ema_state_dict, else model, keys 'module.'
@@ -86,7 +92,7 @@ int main(int argc, char** argv) {
         if (const dfp::SizeField* f = dfp::find_size(k)) c.*f->member = int(a.integer(k, 0, f->min, f->max));
         else if (k == "diffusion_steps") c.sampler.steps = int(a.integer(k, 0, 1, dfp::kMaxSteps));
         else if (k != "random" && k != "args" && k != "config" && k != "arch" && k != "seed" && k != "o" &&
-                 k != "output" && k != "obs_normalized")
+                 k != "output" && k != "obs_normalized" && k != "precision")
           throw std::invalid_argument("unknown option --" + k);
       }
       if (c.arch == dfp::Arch::dfp) c.chunk_stride = a.has("chunk_stride") ? c.chunk_stride : c.chunk_len;
@@ -96,7 +102,7 @@ int main(int argc, char** argv) {
       w = dfp::random_weights(c, seed);
       producer += "--random --seed " + std::to_string(seed);
     } else {
-      a.only({"args", "config", "obs_normalized", "weights", "o", "output"});
+      a.only({"args", "config", "obs_normalized", "weights", "o", "output", "precision"});
       if ((!a.has("args") && !a.has("config")) || !a.has("weights"))
         throw std::invalid_argument("need --args (DFP, DP) or --config (Flow Planner), and --weights (or --random)");
       if (a.has("obs_normalized") && !a.has("config"))
@@ -106,12 +112,17 @@ int main(int argc, char** argv) {
       w = dfp::weights_from_state_dict(c, sd, a.get("weights"), &ignored);
       producer += "from " + a.get("weights");
     }
-    auto bytes = dfp::build_model_file(c, w, producer);
+    dfp::WriteOptions wo;
+    if (a.has("precision")) {
+      wo.precision = dfp::parse_precision(a.get("precision"));
+      if (wo.precision.any_bf16()) producer += " --precision " + dfp::precision_name(wo.precision);
+    }
+    auto bytes = dfp::build_model_file(c, w, producer, nullptr, wo);
     // Never write a file the loader would reject.
     dfp::ModelFile::from_bytes(bytes.data(), bytes.size(), out);
     dfp::write_model_file(out, bytes);
     std::cout << "wrote " << out << ": " << dfp::arch_name(c.arch) << " " << c.signature() << ", " << w.size()
-              << " tensors, " << bytes.size() << " bytes\n";
+              << " tensors, " << bytes.size() << " bytes, precision " << dfp::precision_name(wo.precision) << "\n";
     if (!ignored.empty()) {
       std::cout << "ignored " << ignored.size() << " checkpoint entries the architecture does not use:";
       for (std::size_t i = 0; i < ignored.size() && i < 8; ++i) std::cout << " " << ignored[i];

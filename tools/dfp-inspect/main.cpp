@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "kernels/bf16.h"
 #include "model/config.h"
 #include "model/format.h"
 #include "model/io/tensor.h"
@@ -30,11 +31,23 @@ int main(int argc, char** argv) {
       paths += std::string(paths.empty() ? "" : ", ") + reg.sets[i]->isa;
       generator = reg.sets[i]->generator;
     }
+    const dfp::Precision prec = f->precision();
+    if (prec.any_bf16()) {
+      const bool native = dfp::kernels::cpu_has_avx512bf16();
+      std::printf("precision       %s (encoder %s, decoder %s; a bf16 part's linear layers: bf16 weights and GEMM inputs, fp32 sums; everything else fp32)\n",
+                  dfp::precision_name(prec).c_str(), dfp::weight_type_name(prec.encoder), dfp::weight_type_name(prec.decoder));
+      std::printf("bf16 GEMMs      %s (a bf16 model runs the generic kernel set)\n",
+                  native ? "avx512bf16 on this CPU (with the avx512 path)"
+                         : "this CPU has no AVX512-BF16: a planner needs the emulated fallback asked for (DFP_BF16=emulate)");
+      paths.clear();
+    } else {
+      std::printf("precision       fp32\n");
+    }
     if (!paths.empty())
       std::printf("kernels         generated (%s) for %s; the generic set on other paths\n", generator.c_str(),
                   paths.c_str());
     else
-      std::printf("kernels         generic (no generated kernels for this signature in this build)\n");
+      std::printf("kernels         generic (%s)\n", prec.any_bf16() ? "bf16 model" : "no generated kernels for this signature in this build");
     if (c.arch == dfp::Arch::fp) {
       const auto ag = c.agent_mixer(), ln = c.lane_mixer(), rt = c.route_mixer();
       std::printf("sizes           D %d, E %d, heads %d (dh %d), depth %d\n", c.hidden_dim, c.encoder_dim, c.num_heads,
@@ -79,7 +92,7 @@ int main(int argc, char** argv) {
     for (const auto& t : f->tensors()) {
       std::printf("  %-72s %-14s %s %10zu B\n", t.name.c_str(), dfp::io::shape_str(t.shape).c_str(), t.dtype, t.bytes);
       total += t.bytes;
-      params += t.bytes / 4;
+      params += t.bytes / (t.bf16 ? 2 : 4);
     }
     std::printf("  total %zu parameters, %zu bytes\n", params, total);
     std::printf("\ngraph (%zu blocks)\n", f->graph().size());
