@@ -70,7 +70,7 @@ endforeach()
 install(FILES "${PROJECT_SOURCE_DIR}/docs/scene.md" DESTINATION "${CMAKE_INSTALL_DOCDIR}" COMPONENT dev)
 
 # The tools that exist in this build.
-foreach(tool dfp-export dfp-inspect dfp-plan dfp-bench dfp-batch dfp-soak dfp-codegen)
+foreach(tool dfp-export dfp-inspect dfp-plan dfp-bench dfp-batch dfp-soak dfp-codegen dfp-accuracy)
   if(TARGET ${tool})
     install(TARGETS ${tool} RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT tools)
   endif()

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "bench/kernels/fma-peak-probes.h"
+#include "kernels/bf16.h"
 #include "kernels/kernels.h"
 
 namespace {
@@ -178,6 +179,36 @@ std::string row(const char* kernel, Isa isa, const std::string& shape) {
 
 }  // namespace
 
+
+// The bf16 GEMM (kernels/bf16.h) on the same shapes: `path` avx512bf16 (the
+// k-pair panels, VDPBF16PS) or emulated (the bf16 values' fp32 panels, the
+// rows rounded into a stack tile, then the avx512 or best fp32 gemm).
+void gemm_bf16_bench(benchmark::State& state, Bf16Path path, int m, int k, int n) {
+  if (path == Bf16Path::avx512bf16 && !cpu_has_avx512bf16()) {
+    state.SkipWithError("no AVX512-BF16 here");
+    return;
+  }
+  force_isa(best_isa());
+  Buffer x(std::size_t(m) * k), w(std::size_t(n) * k, 2), bias(static_cast<std::size_t>(n), 3), y(std::size_t(m) * n);
+  std::vector<std::uint16_t> wb(std::size_t(n) * k), k16(packed_size_bf16(n, k));
+  for (std::size_t i = 0; i < wb.size(); ++i) wb[i] = bf16_from_float(w.p[i]);
+  Buffer f32(packed_size(n, k));
+  PackedLinear pw = panels(f32.p, bias.p, k, n);
+  if (path == Bf16Path::avx512bf16) {
+    pack_linear_bf16(wb.data(), n, k, k16.data());
+    pw.wt = nullptr;
+    pw.wt_bf16 = k16.data();
+  } else {
+    pack_linear_bf16_as_f32(wb.data(), n, k, f32.p);
+  }
+  pw.bf16_input = true;
+  for (auto _ : state) {
+    gemm(m, x.p, k, pw, Epilogue{}, y.p, n, 0, n);
+    benchmark::ClobberMemory();
+  }
+  state.counters["FLOP/s"] = benchmark::Counter(2.0 * m * n * k, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   benchmark::AddCustomContext("dfp_best_isa", isa_name(best_isa()));
@@ -234,6 +265,12 @@ int main(int argc, char** argv) {
                                    107, 6, 32);
     }
   }
+  for (const Shape& s : gemms)
+    for (Bf16Path path : {Bf16Path::avx512bf16, Bf16Path::emulated}) {
+      const std::string name = std::string("gemm_bf16/") + bf16_path_name(path) + "/" + s.what + "/M:" +
+                               std::to_string(s.m) + "/K:" + std::to_string(s.k) + "/N:" + std::to_string(s.n);
+      benchmark::RegisterBenchmark(name.c_str(), gemm_bf16_bench, path, s.m, s.k, s.n);
+    }
   for (int i = 0; i < kIsaCount; ++i) {
     const Isa isa = Isa(i);
     const auto probe = dfp::kernels::bench::fma_peak_probe(isa);

@@ -70,3 +70,10 @@ add_test(NAME tools_batch_cli
          COMMAND "${CMAKE_COMMAND}" -DBATCH=$<TARGET_FILE:dfp-batch> -DEXPORT=$<TARGET_FILE:dfp-export>
                  -DDATA=${DFP_TEST_DATA} -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/batch_cli.cmake")
 set_tests_properties(tools_batch_cli PROPERTIES TIMEOUT 120)
+
+# dfp-export --precision, dfp-inspect's precision, dfp-accuracy's report and gate (docs/precision.md).
+add_test(NAME tools_accuracy_cli
+         COMMAND "${CMAKE_COMMAND}" -DACCURACY=$<TARGET_FILE:dfp-accuracy> -DEXPORT=$<TARGET_FILE:dfp-export>
+                 -DINSPECT=$<TARGET_FILE:dfp-inspect> -DDEMO=${PROJECT_SOURCE_DIR}/examples/models/dfp_demo
+                 -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/accuracy_cli.cmake")
+set_tests_properties(tools_accuracy_cli PROPERTIES ENVIRONMENT "DFP_BF16=emulate" TIMEOUT 120)

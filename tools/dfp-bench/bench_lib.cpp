@@ -285,6 +285,8 @@ json meta_json(const Meta& m) {
                            ? json(nullptr)
                            : json{{"id", m.interleave_id}, {"side", m.interleave_side}, {"order", m.interleave_order}};
   if (!m.kernels.empty()) meta["kernels"] = m.kernels;
+  meta["precision"] = m.precision;
+  meta["bf16_path"] = m.bf16_path;
   meta["fma_peak_gflops"] = m.fma_peak_gflops > 0 ? json(std::round(m.fma_peak_gflops * 10) / 10) : json(nullptr);
   return meta;
 }
@@ -313,6 +315,8 @@ Meta meta_from_json(const json& m, const std::string& w) {
   if (!std::isfinite(r.deadline_ms) || r.deadline_ms < 0)
     throw Error(w + ": deadline_ms = " + m.at("deadline_ms").dump() + ": expected a time > 0 ms or null");
   r.kernels = str("kernels", "");
+  r.precision = str("precision", "fp32");  // reports written before precisions were recorded: fp32
+  r.bf16_path = str("bf16_path", "none");
   r.fma_peak_gflops =
       m.contains("fma_peak_gflops") && m.at("fma_peak_gflops").is_number() ? m.at("fma_peak_gflops").get<double>() : 0;
   if (!std::isfinite(r.fma_peak_gflops) || r.fma_peak_gflops < 0)
@@ -431,6 +435,7 @@ std::string meta_lines(const Meta& m) {
   std::string o = "commit " + m.commit + "  date " + m.date + "\n";
   o += "model " + m.signature + (m.model.empty() ? "" : " (" + m.model + ")") + "\n";
   o += "cpu " + m.cpu + "  isa " + m.isa + "  threads " + std::to_string(m.threads) + ", " + m.pinning + "\n";
+  o += "precision " + m.precision + (m.bf16_path != "none" ? " (bf16 GEMMs: " + m.bf16_path + ")" : std::string()) + "\n";
   if (!m.kernels.empty() || m.fma_peak_gflops > 0) {
     o += "kernels " + (m.kernels.empty() ? std::string("not recorded") : m.kernels);
     o += m.fma_peak_gflops > 0 ? format("  FMA peak %.1f GFLOP/s", m.fma_peak_gflops) +

@@ -89,6 +89,8 @@ Meta Bench::meta() const {
   m.threads = planner_->threads();
   m.pinning = pinning_of(*planner_);
   m.kernels = planner_->kernel_path();
+  m.precision = model_->precision();
+  m.bf16_path = model_->bf16_path();
   m.fma_peak_gflops = peak_gflops_;
   m.date = utc_now();
   m.steps = opt_.steps.value_or(c.sampler.steps);

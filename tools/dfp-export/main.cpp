@@ -114,7 +114,11 @@ int main(int argc, char** argv) {
     }
     dfp::WriteOptions wo;
     if (a.has("precision")) {
-      wo.precision = dfp::parse_precision(a.get("precision"));
+      try {
+        wo.precision = dfp::parse_precision(a.get("precision"));
+      } catch (const dfp::Error& e) {
+        throw std::invalid_argument(e.what());  // a usage error: exit 2 with the usage
+      }
       if (wo.precision.any_bf16()) producer += " --precision " + dfp::precision_name(wo.precision);
     }
     auto bytes = dfp::build_model_file(c, w, producer, nullptr, wo);

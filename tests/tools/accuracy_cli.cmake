@@ -1,0 +1,41 @@
+# cmake -DACCURACY=dfp-accuracy -DEXPORT=dfp-export -DINSPECT=dfp-inspect -DDEMO=examples/models/dfp_demo -DWORK=dir -P accuracy_cli.cmake
+# The demo model in fp32 and bf16 (dfp-export --precision), dfp-inspect's
+# precision line, and dfp-accuracy's report and gate: the bf16 plans of the
+# four held-out scenes with the reference's tape are 0.054 .. 0.093 m ADE
+# from the fp32 ones here (docs/precision.md), so --max-ade 0.5 passes
+# (exit 0) and --max-ade 0.001 fails (exit 1). DFP_BF16=emulate (set by
+# CTest): the emulated path where the CPU has no AVX512-BF16.
+include("${CMAKE_CURRENT_LIST_DIR}/cli.cmake")
+
+file(MAKE_DIRECTORY "${WORK}/accuracy_scenes")
+file(GLOB scenes "${DEMO}/scene_*.npz")
+file(COPY ${scenes} DESTINATION "${WORK}/accuracy_scenes")
+run(0 "${EXPORT}" --args "${DEMO}/args.json" --weights "${DEMO}/model.safetensors" -o "${WORK}/demo_fp32.dfp")
+expect_in("${out}" "precision fp32")
+run(0 "${EXPORT}" --args "${DEMO}/args.json" --weights "${DEMO}/model.safetensors" --precision bf16 -o "${WORK}/demo_bf16.dfp")
+expect_in("${out}" "precision bf16")
+run(2 "${EXPORT}" --random --precision fp16 -o "${WORK}/never.dfp")
+expect_in("${err}" "--precision 'fp16': cannot read 'fp16'")
+run(0 "${INSPECT}" "${WORK}/demo_bf16.dfp")
+expect_in("${out}" "schema version  2" "precision       bf16 (encoder bf16, decoder bf16;" "kernels         generic (bf16 model)"
+          "decoder.decoder.dit.blocks.0.mlp.fc1.weight" "bf16")
+run(0 "${INSPECT}" "${WORK}/demo_fp32.dfp")
+expect_in("${out}" "schema version  1" "precision       fp32\n")
+
+set(common --model "${WORK}/demo_bf16.dfp" --reference "${WORK}/demo_fp32.dfp" --scenes "${WORK}/accuracy_scenes"
+           --noise "${DEMO}/noise.npz")
+run(0 "${ACCURACY}" ${common} --max-ade 0.5 --json "${WORK}/accuracy.json")
+expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " "4 plans" "scene_3.npz" "ade_m        p50"
+          "pass: largest ADE")
+file(READ "${WORK}/accuracy.json" json)
+string(JSON schema GET "${json}" schema)
+string(JSON n LENGTH "${json}" plans)
+string(JSON worst GET "${json}" summary ade_m max)
+string(JSON pass GET "${json}" pass)
+if(NOT schema STREQUAL "dfp-accuracy/1" OR NOT n EQUAL 4 OR NOT pass OR worst GREATER 0.5 OR NOT worst GREATER 0)
+  message(FATAL_ERROR "accuracy.json: schema ${schema}, ${n} plans, largest ADE ${worst}, pass ${pass}")
+endif()
+run(1 "${ACCURACY}" ${common} --max-ade 0.001)
+expect_in("${out}" "FAIL: largest ADE")
+run(2 "${ACCURACY}" --model "${WORK}/demo_bf16.dfp")
+expect_in("${err}" "need --model and --reference")

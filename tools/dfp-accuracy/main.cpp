@@ -1,0 +1,161 @@
+// dfp-accuracy: how far a reduced-precision model file's plans are from its
+// fp32 reference's (docs/precision.md). Both plan the same scenes with the
+// same noise (the seeded generator, seed s for both, or a noise tape), and
+// each plan's ego trajectory is compared point by point.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "model/io/error.h"
+#include "model/io/readers.h"
+#include "runtime/planner.h"
+#include "tools/common/cli.h"
+#include "tools/common/stats.h"
+
+namespace {
+
+const char* kUsage = R"(usage: dfp-accuracy --model reduced.dfp --reference fp32.dfp [--scenes DIR] [--random N] [--seed S]
+                    [--noise tape.npz] [--threads T] [--json report.json] [--max-ade M]
+
+Plans every scene of DIR (*.npz, sorted by name; default: the worst-case
+scene, every slot valid) with both models and the same noise: N seeds
+S, S+1, ... per scene (--random N, default 1; seed default 0), or the noise
+tape of --noise (then one plan per scene). Per plan: ADE and FDE of the ego
+trajectory against the reference's (m), the largest point distance (m) and
+the largest heading difference (rad); over all plans p50, p90, p99 and max
+of each. Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
+error (usage, files, models). A bf16 model on a CPU without AVX512-BF16 needs DFP_BF16=emulate.
+)";
+
+struct Row {
+  std::string scene;
+  std::uint64_t seed = 0;
+  double ade = 0, fde = 0, max = 0, heading = 0;
+};
+
+double angle_diff(double a, double b) {
+  double d = std::fmod(std::fabs(a - b), 2 * M_PI);
+  return d > M_PI ? 2 * M_PI - d : d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    dfp::cli::Args a(argc, argv, {"help"});
+    if (a.has("help") || argc == 1) {
+      std::cout << kUsage;
+      return a.has("help") ? 0 : 2;
+    }
+    a.only({"model", "reference", "scenes", "random", "seed", "noise", "threads", "json", "max-ade"});
+    if (!a.has("model") || !a.has("reference")) throw std::invalid_argument("need --model and --reference");
+    const auto model = dfp::Model::load(a.get("model"));
+    const auto ref = dfp::Model::load(a.get("reference"));
+    if (model->config().signature() != ref->config().signature())
+      throw dfp::Error("--model is " + model->config().signature() + ", --reference " + ref->config().signature() +
+                       ": expected the same network");
+    const int runs = int(a.integer("random", 1, 1, 100000));
+    const auto seed0 = std::uint64_t(a.integer("seed", 0, 0, dfp::cli::kMaxSeed));
+    const double max_ade = a.number("max-ade", -1, 0, 1e6);
+    dfp::PlannerOptions po;
+    po.threads = int(a.integer("threads", 2, 1, 64));
+    dfp::Planner pm(model, po), pr(ref, po);
+
+    std::vector<std::pair<std::string, dfp::Scene>> scenes;
+    if (a.has("scenes")) {
+      std::vector<std::filesystem::path> files;
+      for (const auto& e : std::filesystem::directory_iterator(a.get("scenes")))
+        if (e.path().extension() == ".npz") files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+      if (files.empty()) throw dfp::Error(a.get("scenes") + ": no .npz scene");
+      for (const auto& f : files) scenes.emplace_back(f.filename().string(), dfp::Scene::from_npz(f.string(), model->config()));
+    } else {
+      scenes.emplace_back("worst-case", dfp::Scene::worst_case(model->config()));
+    }
+    dfp::NoiseTape tape;
+    const bool taped = a.has("noise");
+    if (taped) {
+      const auto m = dfp::io::read_npz(a.get("noise"));
+      auto get = [&](const char* k) { return m.count(k) ? m.at(k).to_f32() : std::vector<float>{}; };
+      tape.x_T = m.count("x_init") ? get("x_init") : get("x_T");
+      tape.eps_u = get("eps_u"), tape.eps_g = get("eps_g"), tape.eps = get("eps");
+    }
+
+    std::vector<Row> rows;
+    dfp::Plan p, q;
+    for (const auto& [name, scene] : scenes)
+      for (int r = 0; r < (taped ? 1 : runs); ++r) {
+        dfp::PlanOptions o;
+        o.seed = seed0 + std::uint64_t(r);
+        if (taped) o.noise = &tape;
+        pm.plan(scene, o, p);
+        pr.plan(scene, o, q);
+        Row row{name, o.seed};
+        for (std::size_t k = 0; k < p.ego.size(); ++k) {
+          const double d = std::hypot(double(p.ego[k].x) - q.ego[k].x, double(p.ego[k].y) - q.ego[k].y);
+          row.ade += d;
+          row.max = std::max(row.max, d);
+          row.heading = std::max(row.heading, angle_diff(p.ego[k].heading, q.ego[k].heading));
+          if (k + 1 == p.ego.size()) row.fde = d;
+        }
+        row.ade /= double(p.ego.size());
+        rows.push_back(row);
+      }
+
+    using nlohmann::json;
+    json summary;
+    double worst_ade = 0;
+    for (const char* key : {"ade_m", "fde_m", "max_m", "heading_rad"}) {
+      std::vector<double> v;
+      for (const Row& r : rows)
+        v.push_back(key[0] == 'a' ? r.ade : key[0] == 'f' ? r.fde : key[0] == 'm' ? r.max : r.heading);
+      std::sort(v.begin(), v.end());
+      summary[key] = {{"p50", dfp::stats::percentile(v, 50)}, {"p90", dfp::stats::percentile(v, 90)},
+                      {"p99", dfp::stats::percentile(v, 99)}, {"max", v.back()}};
+      if (key[0] == 'a') worst_ade = v.back();
+    }
+    const bool pass = max_ade < 0 || worst_ade <= max_ade;
+    std::printf("model %s (%s, bf16 GEMMs %s) against %s (%s), %zu plans\n", a.get("model").c_str(),
+                model->precision().c_str(), model->bf16_path(), a.get("reference").c_str(), ref->precision().c_str(),
+                rows.size());
+    std::printf("%-24s %8s %10s %10s %10s %12s\n", "scene", "seed", "ADE m", "FDE m", "max m", "heading rad");
+    for (const Row& r : rows)
+      std::printf("%-24.24s %8llu %10.4f %10.4f %10.4f %12.5f\n", r.scene.c_str(), static_cast<unsigned long long>(r.seed),
+                  r.ade, r.fde, r.max, r.heading);
+    for (const char* key : {"ade_m", "fde_m", "max_m", "heading_rad"})
+      std::printf("%-12s p50 %.4f  p90 %.4f  p99 %.4f  max %.4f\n", key, summary[key]["p50"].get<double>(),
+                  summary[key]["p90"].get<double>(), summary[key]["p99"].get<double>(), summary[key]["max"].get<double>());
+    if (max_ade >= 0)
+      std::printf("%s: largest ADE %.4f m %s --max-ade %.4f m\n", pass ? "pass" : "FAIL", worst_ade, pass ? "<=" : ">", max_ade);
+    if (a.has("json")) {
+      json j = {{"schema", "dfp-accuracy/1"},
+                {"model", a.get("model")},
+                {"precision", model->precision()},
+                {"bf16_path", model->bf16_path()},
+                {"reference", a.get("reference")},
+                {"reference_precision", ref->precision()},
+                {"signature", model->config().signature()},
+                {"noise", taped ? json(a.get("noise")) : json(nullptr)},
+                {"summary", summary},
+                {"max_ade_m", max_ade >= 0 ? json(max_ade) : json(nullptr)},
+                {"pass", pass}};
+      for (const Row& r : rows)
+        j["plans"].push_back({{"scene", r.scene}, {"seed", r.seed}, {"ade_m", r.ade}, {"fde_m", r.fde}, {"max_m", r.max},
+                              {"heading_rad", r.heading}});
+      std::ofstream f(a.get("json"));
+      f << j.dump(1) << "\n";
+      if (!f) throw dfp::Error(a.get("json") + ": write failed");
+    }
+    return pass ? 0 : 1;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "dfp-accuracy: " << e.what() << "\n" << kUsage;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "dfp-accuracy: " << e.what() << "\n";
+    return 2;
+  }
+}
