@@ -23,6 +23,8 @@ void pack_linear(const float* w, int n, int k, float* out) {
 
 }  // namespace dfp::kernels
 
+#include <vector>
+
 #include "kernels/bf16.h"
 
 namespace dfp::kernels {
@@ -45,17 +47,11 @@ void pack_linear_bf16(const std::uint16_t* w, int n, int k, std::uint16_t* out) 
   }
 }
 
+// Load-time code: the values widened (exactly), then pack_linear's panels.
 void pack_linear_bf16_as_f32(const std::uint16_t* w, int n, int k, float* out) {
-  constexpr int P = kPackAlign;
-  for (int n0 = 0; n0 < n; n0 += P) {
-    float* panel = out + std::size_t(n0) * k;
-    const int cols = n - n0 < P ? n - n0 : P;
-    for (int kk = 0; kk < k; ++kk) {
-      float* row = panel + std::size_t(kk) * P;
-      for (int c = 0; c < cols; ++c) row[c] = bf16_to_float(w[std::size_t(n0 + c) * k + kk]);
-      for (int c = cols; c < P; ++c) row[c] = 0.0f;
-    }
-  }
+  std::vector<float> wide(std::size_t(n) * std::size_t(k));
+  for (std::size_t i = 0; i < wide.size(); ++i) wide[i] = bf16_to_float(w[i]);
+  pack_linear(wide.data(), n, k, out);
 }
 
 }  // namespace dfp::kernels

@@ -15,6 +15,8 @@
 #include <thread>
 #include <vector>
 
+#include "kernels/bf16.h"
+#include "model/model_file.h"
 #include "runtime/dfp.h"
 #include "tests/common/cases.h"
 #include "tests/common/fp_case.h"
@@ -240,5 +242,44 @@ TEST_CASE("through the C API: dfp_scene_set, dfp_plan and dfp_encode/dfp_denoise
     dfp_scene_free(live);
     dfp_planner_free(p);
     dfp_model_free(m);
+  }
+}
+
+TEST_CASE("a bf16 model: plan() allocates nothing after the first plan, every architecture, both bf16 paths") {
+  for (const std::string name : kCases) {
+    CAPTURE(name);
+    const auto& f32 = model_bytes(name);
+    auto file = ModelFile::from_bytes(f32.data(), f32.size(), name);
+    // The same weights in bf16: the file's fp32 tensors as the writer's input.
+    Weights w;
+    for (const TensorInfo& t : file->tensors()) w[t.name] = {t.shape, std::vector<float>(t.data, t.data + t.bytes / 4)};
+    WriteOptions wo;
+    wo.precision = parse_precision("bf16");
+    const auto b16 = build_model_file(file->config(), w, "test", nullptr, wo);
+    for (kernels::Bf16Path path : {kernels::Bf16Path::avx512bf16, kernels::Bf16Path::emulated}) {
+      if (path == kernels::Bf16Path::avx512bf16 && !kernels::cpu_has_avx512bf16()) continue;
+      CAPTURE(kernels::bf16_path_name(path));
+      kernels::force_bf16_path(path);
+      auto model = Model::from_bytes(b16.data(), b16.size(), name + " bf16");
+      kernels::clear_forced_bf16_path();
+      REQUIRE(std::string(model->bf16_path()) == kernels::bf16_path_name(path));
+      PlannerOptions po;
+      po.bf16_emulation = true;
+      Planner planner(model, po);
+      Scene worst = Scene::worst_case(model->config());
+      PlanOptions o;
+      Plan plan;
+      planner.plan(worst, o, plan);
+      const std::uint64_t calls = kernels::bf16_calls(path);
+      auto c = count([&] {
+        for (int i = 0; i < 2; ++i) {
+          o.seed = std::uint64_t(i);
+          planner.plan(worst, o, plan);
+        }
+      });
+      CHECK(c.allocs == 0);
+      CHECK(c.threads == 0);
+      CHECK(kernels::bf16_calls(path) > calls);
+    }
   }
 }
