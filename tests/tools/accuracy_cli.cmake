@@ -25,13 +25,17 @@ expect_in("${out}" "schema version  1" "precision       fp32\n")
 set(common --model "${WORK}/demo_bf16.dfp" --reference "${WORK}/demo_fp32.dfp" --scenes "${WORK}/accuracy_scenes"
            --noise "${DEMO}/noise.npz")
 run(0 "${ACCURACY}" ${common} --max-ade 0.5 --json "${WORK}/accuracy.json")
-expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " "4 plans" "scene_3.npz" "ade_m        p50"
+expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " "4 plans" "scene_3.npz" "ade_m        p50" "SQNR dB: C, r, first call, last x0"
           "pass: largest ADE")
 file(READ "${WORK}/accuracy.json" json)
 string(JSON schema GET "${json}" schema)
 string(JSON n LENGTH "${json}" plans)
 string(JSON worst GET "${json}" summary ade_m max)
 string(JSON pass GET "${json}" pass)
+string(JSON sqnr GET "${json}" plans 0 sqnr_db first_call)
+if(NOT sqnr GREATER 30 OR NOT sqnr LESS 80)
+  message(FATAL_ERROR "accuracy.json: the first call's SQNR ${sqnr} dB, expected 30 .. 80 (measured 52-56)")
+endif()
 if(NOT schema STREQUAL "dfp-accuracy/1" OR NOT n EQUAL 4 OR NOT pass OR worst GREATER 0.5 OR NOT worst GREATER 0)
   message(FATAL_ERROR "accuracy.json: schema ${schema}, ${n} plans, largest ADE ${worst}, pass ${pass}")
 endif()

@@ -27,7 +27,9 @@ S, S+1, ... per scene (--random N, default 1; seed default 0), or the noise
 tape of --noise (then one plan per scene). Per plan: ADE and FDE of the ego
 trajectory against the reference's (m), the largest point distance (m) and
 the largest heading difference (rad); over all plans p50, p90, p99 and max
-of each. Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
+of each. For the first plan of each scene also the signal-to-quantisation-
+noise ratio (dB, the reference as the signal) of the encoder's C, the
+route's r, the first denoiser call's output and the last call's fused x0. Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
 error (usage, files, models). A bf16 model on a CPU without AVX512-BF16 needs DFP_BF16=emulate.
 )";
 
@@ -35,7 +37,24 @@ struct Row {
   std::string scene;
   std::uint64_t seed = 0;
   double ade = 0, fde = 0, max = 0, heading = 0;
+  // Signal-to-quantisation-noise ratio (dB) of the stages' outputs, the
+  // reference's as the signal: the encoder's C, the route's r, the first
+  // denoiser call's output (the same inputs in both), the fused x0 of the
+  // last call. The first plan of each scene only (recorded with a Trace).
+  double sqnr[4] = {NAN, NAN, NAN, NAN};
 };
+constexpr const char* kStages[4] = {"encoder_C", "route_r", "first_call", "last_x0"};
+
+double sqnr_db(const std::vector<float>& ref, const std::vector<float>& got) {
+  if (ref.empty() || ref.size() != got.size()) return NAN;
+  double s = 0, n = 0;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    s += double(ref[i]) * ref[i];
+    n += (double(ref[i]) - got[i]) * (double(ref[i]) - got[i]);
+  }
+  return n > 0 ? 10 * std::log10(s / n) : INFINITY;
+}
+const std::vector<float>& first_out(const dfp::Trace& t) { return t.g_out.empty() ? t.u_out.at(0) : t.g_out.at(0); }
 
 double angle_diff(double a, double b) {
   double d = std::fmod(std::fabs(a - b), 2 * M_PI);
@@ -92,9 +111,18 @@ int main(int argc, char** argv) {
         dfp::PlanOptions o;
         o.seed = seed0 + std::uint64_t(r);
         if (taped) o.noise = &tape;
+        dfp::Trace tm, tr;
+        if (r == 0) o.trace = &tm;
         pm.plan(scene, o, p);
+        if (r == 0) o.trace = &tr;
         pr.plan(scene, o, q);
         Row row{name, o.seed};
+        if (r == 0) {
+          row.sqnr[0] = sqnr_db(tr.C, tm.C);
+          row.sqnr[1] = sqnr_db(tr.r, tm.r);
+          if (!tr.u_out.empty() || !tr.g_out.empty()) row.sqnr[2] = sqnr_db(first_out(tr), first_out(tm));
+          if (!tr.x0_fused.empty()) row.sqnr[3] = sqnr_db(tr.x0_fused.back(), tm.x0_fused.back());
+        }
         for (std::size_t k = 0; k < p.ego.size(); ++k) {
           const double d = std::hypot(double(p.ego[k].x) - q.ego[k].x, double(p.ego[k].y) - q.ego[k].y);
           row.ade += d;
@@ -122,10 +150,14 @@ int main(int argc, char** argv) {
     std::printf("model %s (%s, bf16 GEMMs %s) against %s (%s), %zu plans\n", a.get("model").c_str(),
                 model->precision().c_str(), model->bf16_path(), a.get("reference").c_str(), ref->precision().c_str(),
                 rows.size());
-    std::printf("%-24s %8s %10s %10s %10s %12s\n", "scene", "seed", "ADE m", "FDE m", "max m", "heading rad");
-    for (const Row& r : rows)
-      std::printf("%-24.24s %8llu %10.4f %10.4f %10.4f %12.5f\n", r.scene.c_str(), static_cast<unsigned long long>(r.seed),
+    std::printf("%-24s %8s %10s %10s %10s %12s   SQNR dB: C, r, first call, last x0\n", "scene", "seed", "ADE m", "FDE m",
+                "max m", "heading rad");
+    for (const Row& r : rows) {
+      std::printf("%-24.24s %8llu %10.4f %10.4f %10.4f %12.5f", r.scene.c_str(), static_cast<unsigned long long>(r.seed),
                   r.ade, r.fde, r.max, r.heading);
+      if (!std::isnan(r.sqnr[0])) std::printf("   %6.1f %6.1f %6.1f %6.1f", r.sqnr[0], r.sqnr[1], r.sqnr[2], r.sqnr[3]);
+      std::printf("\n");
+    }
     for (const char* key : {"ade_m", "fde_m", "max_m", "heading_rad"})
       std::printf("%-12s p50 %.4f  p90 %.4f  p99 %.4f  max %.4f\n", key, summary[key]["p50"].get<double>(),
                   summary[key]["p90"].get<double>(), summary[key]["p99"].get<double>(), summary[key]["max"].get<double>());
@@ -143,9 +175,17 @@ int main(int argc, char** argv) {
                 {"summary", summary},
                 {"max_ade_m", max_ade >= 0 ? json(max_ade) : json(nullptr)},
                 {"pass", pass}};
-      for (const Row& r : rows)
-        j["plans"].push_back({{"scene", r.scene}, {"seed", r.seed}, {"ade_m", r.ade}, {"fde_m", r.fde}, {"max_m", r.max},
-                              {"heading_rad", r.heading}});
+      for (const Row& r : rows) {
+        json pl = {{"scene", r.scene}, {"seed", r.seed}, {"ade_m", r.ade}, {"fde_m", r.fde}, {"max_m", r.max},
+                   {"heading_rad", r.heading}};
+        if (!std::isnan(r.sqnr[0])) {
+          json s;
+          for (int k = 0; k < 4; ++k)
+            s[kStages[k]] = std::isnan(r.sqnr[k]) ? json(nullptr) : std::isinf(r.sqnr[k]) ? json("inf") : json(r.sqnr[k]);
+          pl["sqnr_db"] = s;
+        }
+        j["plans"].push_back(pl);
+      }
       std::ofstream f(a.get("json"));
       f << j.dump(1) << "\n";
       if (!f) throw dfp::Error(a.get("json") + ": write failed");
