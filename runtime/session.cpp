@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
-#include <cstdlib>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -62,11 +61,13 @@ const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, 
       for (int i = 0; i < kernels::kIsaCount; ++i)
         if (kernels::isa_supported(kernels::Isa(i)))
           available += std::string(available.empty() ? "" : ", ") + kernels::isa_name(kernels::Isa(i));
+      const char* isa = kernels::isa_name(kernels::active_isa());
       const std::string why =
-          kernels::cpu_has_avx512bf16()
-              ? std::string("this CPU has AVX512-BF16 but the model was loaded on the ") +
-                    kernels::isa_name(kernels::active_isa()) + " path (DFP_ISA, force_isa)"
-              : "this CPU has no AVX512-BF16";
+          !kernels::cpu_has_avx512bf16() ? std::string("this CPU has no AVX512-BF16")
+          : kernels::active_isa() != kernels::Isa::avx512
+              ? std::string("this CPU has AVX512-BF16 but the model was loaded on the ") + isa +
+                    " path (DFP_ISA, force_isa)"
+              : std::string("this CPU has AVX512-BF16 but the model was bound for the emulated path (force_bf16_path)");
       throw Error(what + "; " + why + "; available: " + available +
                   " (fp32) and the emulated bf16 fallback, which runs only when asked for: "
                   "PlannerOptions::bf16_emulation, dfp_planner_params.bf16_emulation or DFP_BF16=emulate");

@@ -193,7 +193,9 @@ TEST_CASE("planner: a bf16 model bound for the emulated path is a named error un
   kernels::clear_forced_bf16_path();
   CHECK(m->precision() == "bf16");
   CHECK(std::string(m->bf16_path()) == "emulated");
-  const std::string why = kernels::cpu_has_avx512bf16() ? "this CPU has AVX512-BF16 but the model was loaded on the "
+  // Here (forced): on a CPU with AVX512-BF16 and the avx512 path active,
+  // "... but the model was bound for the emulated path (force_bf16_path)".
+  const std::string why = kernels::cpu_has_avx512bf16() ? "this CPU has AVX512-BF16 but the model was "
                                                         : "this CPU has no AVX512-BF16; available: ";
   CHECK_THROWS_WITH(Planner(m, PlannerOptions{}), doctest::Contains(("planner: model is bf16 (bf16); " + why).c_str()));
   CHECK_THROWS_WITH(Planner(m, PlannerOptions{}), doctest::Contains("PlannerOptions::bf16_emulation, dfp_planner_params.bf16_emulation or DFP_BF16=emulate"));
