@@ -3,7 +3,7 @@ dfp_add_test(test_kernels NO_CTEST
   SOURCES test_attention.cpp test_dispatch.cpp test_gemm.cpp test_gemm_bf16.cpp test_reference.cpp test_rowwise.cpp
   LIBS dfp_kernels)
 # The avx512bf16 case has its own entry below (skipped without the instruction).
-add_test(NAME test_kernels COMMAND test_kernels "--test-case-exclude=bf16 gemm, avx512bf16*")
+add_test(NAME test_kernels COMMAND test_kernels "--test-case-exclude=avx512bf16 kernel*")
 set_tests_properties(test_kernels PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
 
 # DFP_ISA at first use: the test case runs alone so nothing forced a path
@@ -21,5 +21,7 @@ foreach(isa IN LISTS isas ITEMS bogus)
 endforeach()
 
 # The avx512bf16 kernel alone: skipped (CTest) on a CPU without AVX512-BF16.
-add_test(NAME test_kernels_bf16_avx512bf16 COMMAND test_kernels "--test-case=bf16 gemm, avx512bf16*")
-set_tests_properties(test_kernels_bf16_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
+add_test(NAME test_kernels_bf16_avx512bf16 COMMAND test_kernels "--test-case=avx512bf16 kernel*")
+# (a filter that matched no case would pass: fail on doctest's "test cases: 0 |")
+set_tests_properties(test_kernels_bf16_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE}
+                     FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")

@@ -246,8 +246,8 @@ TEST_CASE("bf16 gemm, the tolerance tells rounded from unrounded activations") {
   CHECK_MESSAGE(outside > s.m * s.n * 3 / 4, outside << " of " << s.m * s.n << " outside the tolerance");
 }
 
-// Its own CTest entry (test_kernels_bf16_avx512bf16): skipped on a CPU without AVX512-BF16.
-TEST_CASE("bf16 gemm, avx512bf16: within fp32 accumulation error of ref::linear_bf16") {
+// Its own CTest entry (test_kernels_bf16_avx512bf16, "avx512bf16 kernel*"): skipped on a CPU without AVX512-BF16.
+TEST_CASE("avx512bf16 kernel: within fp32 accumulation error of ref::linear_bf16") {
   if (!cpu_has_avx512bf16()) dfp::test::skip("this CPU has no AVX512-BF16: the avx512bf16 kernel is not tested");
   force_bf16_path(Bf16Path::avx512bf16);
   REQUIRE(bf16_path() == Bf16Path::avx512bf16);

@@ -31,7 +31,8 @@ dfp_add_test(test_flops SOURCES test_flops.cpp LIBS dfp dfp_fp_config)
 # bf16 model files and plans (docs/precision.md); the avx512bf16 plans in an
 # entry of their own, skipped (CTest) on a CPU without AVX512-BF16.
 dfp_add_test(test_precision NO_CTEST SOURCES test_precision.cpp LIBS dfp dfp_fp_config)
-add_test(NAME test_precision COMMAND test_precision "--test-case-exclude=bf16 plans, avx512bf16*")
+add_test(NAME test_precision COMMAND test_precision "--test-case-exclude=avx512bf16 plans*")
 target_compile_definitions(test_precision PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
-add_test(NAME test_precision_avx512bf16 COMMAND test_precision "--test-case=bf16 plans, avx512bf16*")
-set_tests_properties(test_precision_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
+add_test(NAME test_precision_avx512bf16 COMMAND test_precision "--test-case=avx512bf16 plans*")
+set_tests_properties(test_precision_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE}
+                     FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")

@@ -231,7 +231,7 @@ TEST_CASE("bf16 plans, emulated: the plan moves off the fp32 plan, the same bits
 }
 
 // Its own CTest entry (test_precision_avx512bf16): skipped without AVX512-BF16.
-TEST_CASE("bf16 plans, avx512bf16: as close to the emulating reference path as two fp32 ISA paths' emulations are to each other") {
+TEST_CASE("avx512bf16 plans: as close to the emulating reference path as two fp32 ISA paths' emulations are to each other") {
   if (!kernels::cpu_has_avx512bf16()) test::skip("this CPU has no AVX512-BF16: the avx512bf16 plans are not tested");
   for (const char* name : kCases) {
     CAPTURE(name);
