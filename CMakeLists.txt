@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(dfp VERSION 0.1.0 LANGUAGES C CXX)
+project(dfp VERSION 0.2.0 LANGUAGES C CXX)
 
 # Release with -O3 unless told otherwise. No -march=native anywhere in the
 # library: kernels are compiled once per ISA and chosen at run time.

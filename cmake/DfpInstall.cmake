@@ -1,6 +1,6 @@
 # The installed package: `cmake --install build/release --prefix /opt/dfp` gives
 #
-#   lib/libdfp.so.0.1 (SONAME; libdfp.so -> it)  the shared library: the C and C++ API
+#   lib/libdfp.so.0.2 (SONAME; libdfp.so -> it)  the shared library: the C and C++ API
 #   lib/libdfp.a                                 the same code as one static archive
 #   lib/pkgconfig/dfp.pc                         cc app.c $(pkg-config --cflags --libs dfp)
 #   lib/cmake/dfp/                               find_package(dfp): dfp::dfp (shared), dfp::dfp_static

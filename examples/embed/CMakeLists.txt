@@ -18,7 +18,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 option(DFP_EMBED_STATIC "Link the static dfp library" OFF)
 
-find_package(dfp 0.1 REQUIRED)
+find_package(dfp 0.2 REQUIRED)
 
 add_executable(dfp-embed main.cpp)
 target_compile_options(dfp-embed PRIVATE -Wall -Wextra -pedantic)

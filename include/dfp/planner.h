@@ -68,7 +68,7 @@ using LogHandler = void (*)(LogLevel level, const char* message, void* user);
 // Thread-safe; nullptr removes the handler. `user` is passed back unchanged.
 DFP_EXPORT void set_log_handler(LogHandler handler, void* user = nullptr);
 
-// The library's version ("0.1.0") and the newest model-file schema version
+// The library's version ("0.2.0") and the newest model-file schema version
 // it reads (dfp-export of the same build writes it).
 DFP_EXPORT const char* library_version();
 DFP_EXPORT std::uint32_t supported_schema_version();
