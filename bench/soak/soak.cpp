@@ -11,8 +11,9 @@
 // runs the measured loop's own code (the clock, the sampling) so that its
 // code pages are mapped before the baseline: the first call of a library
 // function maps its text page and, with the kernel's fault-around, up to 15
-// cached neighbours at once (a 9-page step right after the warm-up was
-// that, on one host kind and not another). The memory check then compares
+// cached neighbours at once (the likely cause of a 9-page step right after
+// the warm-up on one host kind and not another; docs/reliability.md). The
+// memory check then compares
 // the end and every later sample with the first tenth's sample; what the
 // first tenth added is reported as the step and fails only past its own,
 // looser bound.
