@@ -143,16 +143,21 @@ std::string names_in(std::uint32_t mask) {
 
 bool valid(Isa isa) { return int(isa) >= 0 && int(isa) < kIsaCount; }
 
+// Adds `by` to counter `n` of slot `s` (the calling thread's): a plain load
+// and store on a thread's own slot, fetch_add on the shared last one.
+void add(const Slot& s, std::atomic<std::uint64_t>& n, std::uint64_t by) {
+  if (&s != &g_calls[kSlots - 1])
+    n.store(n.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
+  else
+    n.fetch_add(by, std::memory_order_relaxed);
+}
+
 // The table of the active path; counts the call.
 const KernelTable& use() {
   int v = g_active.load(std::memory_order_relaxed);
   if (v < 0) v = int(active_isa());
   Slot& s = my_slot();
-  if (&s != &g_calls[kSlots - 1]) {
-    s.n[v].store(s.n[v].load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  } else {
-    s.n[v].fetch_add(1, std::memory_order_relaxed);
-  }
+  add(s, s.n[v], 1);
   return *platform().table[v];
 }
 
@@ -174,18 +179,7 @@ std::uint64_t macs(const A&...) {
 void add_macs(std::uint64_t n) {
   if (!n) return;
   Slot& s = my_slot();
-  if (&s != &g_calls[kSlots - 1])
-    s.macs.store(s.macs.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
-  else
-    s.macs.fetch_add(n, std::memory_order_relaxed);
-}
-
-void bump(std::atomic<std::uint64_t>& n) {
-  Slot& s = my_slot();
-  if (&s != &g_calls[kSlots - 1])
-    n.store(n.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  else
-    n.fetch_add(1, std::memory_order_relaxed);
+  add(s, s.macs, n);
 }
 
 // A gemm whose rows are rounded to bf16 at the input (kernels/bf16.h):
@@ -198,7 +192,7 @@ bool bf16_route(int m, const float* x, int ldx, const PackedLinear& w, const Epi
   if (m <= 0 || n0 >= n1) return true;
   Slot& s = my_slot();
   if (w.wt_bf16) {
-    bump(s.bf16[int(Bf16Path::avx512bf16)]);
+    add(s, s.bf16[int(Bf16Path::avx512bf16)], 1);
 #if DFP_ISA_X86
     bf16_gemm__avx512bf16(m, x, ldx, w, e, y, ldy, n0, n1);
     return true;
@@ -206,7 +200,7 @@ bool bf16_route(int m, const float* x, int ldx, const PackedLinear& w, const Epi
     throw std::logic_error("gemm: k-pair bf16 panels on a build without the avx512bf16 kernel");
 #endif
   }
-  bump(s.bf16[int(Bf16Path::emulated)]);
+  add(s, s.bf16[int(Bf16Path::emulated)], 1);
   const int k = w.k;
   if (k > kLinearTileFloats)
     throw std::invalid_argument("gemm: bf16 inputs of " + std::to_string(k) + " columns, expected at most " +
