@@ -11,17 +11,17 @@
 
 namespace dfp {
 
-namespace {
-
-std::string num(double v) {
+std::string value_text(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.9g", v);
   return b;
 }
 
+namespace {
+
 [[noreturn]] void bad_value(const float* v, std::size_t i, const std::string& expected, const char* what) {
   const float x = v[i];
-  throw Error(std::string(what) + " value " + num(x) + " at flat index " + std::to_string(i) +
+  throw Error(std::string(what) + " value " + value_text(x) + " at flat index " + std::to_string(i) +
               (std::isfinite(x) ? ": expected " + expected : " is not finite"));
 }
 
@@ -39,16 +39,16 @@ void check_values(const float* v, std::size_t n, float max_abs, const char* what
   }
   if (worst <= limit) return;
   for (std::size_t i = 0;; ++i)
-    if (!(std::fabs(v[i]) <= max_abs)) bad_value(v, i, "|value| <= " + num(max_abs), what);
+    if (!(std::fabs(v[i]) <= max_abs)) bad_value(v, i, "|value| <= " + value_text(max_abs), what);
 }
 
 void check_values(const float* v, std::size_t n, ValueRange r, const char* what) {
   for (std::size_t i = 0; i < n; ++i)
-    if (!(v[i] >= r.lo && v[i] <= r.hi)) bad_value(v, i, num(r.lo) + " .. " + num(r.hi), what);
+    if (!(v[i] >= r.lo && v[i] <= r.hi)) bad_value(v, i, value_text(r.lo) + " .. " + value_text(r.hi), what);
 }
 
 void check_value(double v, ValueRange r, const char* what) {
-  if (!(v >= r.lo && v <= r.hi)) throw Error(std::string(what) + " = " + num(v) + ": expected " + num(r.lo) + " .. " + num(r.hi));
+  if (!(v >= r.lo && v <= r.hi)) throw Error(std::string(what) + " = " + value_text(v) + ": expected " + value_text(r.lo) + " .. " + value_text(r.hi));
 }
 
 void check_sampler(float cfg_weight, float history_anneal_beta, float init_noise_std, const char* who) {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 
 namespace dfp {
 
@@ -32,6 +33,9 @@ inline constexpr ValueRange kHistoryAnnealBeta{0, 100};
 inline constexpr ValueRange kInitNoiseStd{0, 10};
 // A noise tape holds N(0, 1) samples: |x| > 10 has probability 1.5e-23.
 inline constexpr float kMaxAbsNoise = 1000.0f;
+
+// A value as the range errors print it: "%.9g" (every float's digits).
+std::string value_text(double v);
 
 // Every v[i] finite with |v[i]| <= max_abs, else "<what> value nan at flat
 // index 3 is not finite" / "<what> value 3e+38 at flat index 3: expected

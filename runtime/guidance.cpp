@@ -5,22 +5,16 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include <dfp/error.h>
+#include "model/values.h"
 
 namespace dfp {
 
 namespace {
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
 
 // The ego's speed |(vx, vy)| from ego_current_state, or a named error.
 double ego_speed(const GuidanceStep& s, const char* who) {
@@ -33,8 +27,8 @@ double ego_speed(const GuidanceStep& s, const char* who) {
 
 void check_range(const char* who, const char* what, double v, double lo, bool lo_open, double hi, const char* unit) {
   if (!(lo_open ? v > lo : v >= lo) || !(v <= hi))
-    throw Error(std::string("guidance '") + who + "': " + what + " = " + num(v) + ": expected " + num(lo) +
-                (lo_open ? " < " : " <= ") + what + " <= " + num(hi) + " (" + unit + ")");
+    throw Error(std::string("guidance '") + who + "': " + what + " = " + value_text(v) + ": expected " + value_text(lo) +
+                (lo_open ? " < " : " <= ") + what + " <= " + value_text(hi) + " (" + unit + ")");
 }
 
 // Whether `key` is one of the comma-separated names in `takes`.
@@ -241,7 +235,7 @@ std::unique_ptr<Guidance> make_guidance(std::string_view spec) {
   };
   const double last = get_or("last", 1);
   if (last != 0 && last != 1)
-    throw Error("guidance '" + name + "': last = " + num(last) + ": expected 0 or 1 (guide the last evaluation)");
+    throw Error("guidance '" + name + "': last = " + value_text(last) + ": expected 0 or 1 (guide the last evaluation)");
   if (name == "stop") return std::make_unique<StopGuidance>(get("decel", "the deceleration in m/s^2, 0 < decel <= 20"), last == 1);
   if (name == "centerline")
     return std::make_unique<CenterlineGuidance>(get("weight", "0 < weight <= 1"), last == 1);
