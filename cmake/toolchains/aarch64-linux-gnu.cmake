@@ -25,3 +25,11 @@ set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64)
 # compiler searches the same. pkg-config (libzip) is told the same. Programs
 # such as flatc are the host's.
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig)
+
+# libyaml-cpp-dev:arm64 cannot be installed beside the native one (not
+# Multi-Arch: same); tools/setup/deps-aarch64.sh unpacks it here instead.
+set(_dfp_yaml "${CMAKE_CURRENT_LIST_DIR}/../../build/aarch64-deps/usr/lib/aarch64-linux-gnu/cmake/yaml-cpp")
+if(EXISTS "${_dfp_yaml}/yaml-cpp-config.cmake")
+  get_filename_component(_dfp_yaml "${_dfp_yaml}" REALPATH)
+  set(yaml-cpp_DIR "${_dfp_yaml}" CACHE PATH "yaml-cpp for arm64, unpacked by tools/setup/deps-aarch64.sh" FORCE)
+endif()

@@ -6,9 +6,9 @@ pkgs=(cmake ninja-build g++ pkg-config git
       libxsimd-dev libflatbuffers-dev flatbuffers-compiler doctest-dev libbenchmark-dev
       libzip-dev nlohmann-json3-dev libxxhash-dev "libyaml-cpp-dev:$(dpkg --print-architecture)"
       clang libclang-rt-14-dev)
-# libyaml-cpp-dev is not Multi-Arch: same, so deps-aarch64.sh's :arm64 one
-# replaces this machine's; naming the native architecture makes this script
-# see that and put it back.
+# libyaml-cpp-dev is not Multi-Arch: same; naming the native architecture
+# makes this script put it back if an :arm64 one replaced it (deps-aarch64.sh
+# no longer installs that one: it unpacks it into build/aarch64-deps).
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

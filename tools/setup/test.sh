@@ -51,8 +51,7 @@ soak_model=build/release/soak-tiny.dfp
 build/release/tools/dfp-export --random --hidden_dim 16 --num_heads 2 --encoder_depth 1 --decoder_depth 1 \
   --agent_num 2 --lane_num 2 --route_num 1 --static_objects_num 1 -o "$soak_model"
 build/release/bench/soak/dfp-soak --model "$soak_model" --quick
-# --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. Last:
-# its libyaml-cpp-dev:arm64 replaces the native one (deps-aarch64.sh). ---
+# --- aarch64 (README, "aarch64"): cross build, the NEON path under qemu-user. ---
 step "aarch64: packages (cross compiler, qemu-user, :arm64 libraries) and cross build (aarch64 preset, build/aarch64)"
 bash tools/setup/deps-aarch64.sh
 # The golden and odd sizes' generated sets only (what the emulated tests run):
