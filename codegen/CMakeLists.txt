@@ -6,7 +6,7 @@
 #                     odd size; a list: kernels for those models as well
 #                     (model.dfp paths, or entries "args=<args.json>",
 #                     "config=<config.yaml>" / "sizes=<key=value,...>");
-#                     set to "": no generated kernels (runtime/generated_none.cpp).
+#                     set to "": no generated kernels (runtime/core/kernel_registry_none.cpp).
 #
 # It links dfp_model (sizes, graph, the model file's reader), not the dfp
 # library: that would make the generator depend on its own output.
@@ -55,7 +55,7 @@ if(DEFINED DFP_KERNEL_MODELS)
   list(APPEND models ${DFP_KERNEL_MODELS})
 endif()
 if(NOT models)  # every list switched off and none named
-  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/generated_none.cpp")
+  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/core/kernel_registry_none.cpp")
   set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
   return()
 endif()
@@ -63,7 +63,7 @@ endif()
 # that this target builds (kernels/CMakeLists.txt; the others run the generic set).
 get_property(gen_isas GLOBAL PROPERTY DFP_KERNEL_GEN_ISAS)
 if(NOT gen_isas)
-  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/generated_none.cpp")
+  target_sources(dfp PRIVATE "${PROJECT_SOURCE_DIR}/runtime/core/kernel_registry_none.cpp")
   set_property(GLOBAL PROPERTY DFP_GENERATED_DIR "")
   return()
 endif()

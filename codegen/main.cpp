@@ -12,7 +12,7 @@
 //   DIR/gen_set_<name>_<isa>.cpp   one blocks::KernelSet per model and ISA path
 //   DIR/kernel_sets.inc         the X-macro list of the sets
 //   DIR/gen_linears.inc         the X-macro list of every fixed-shape kernel
-//   DIR/registry.cpp            the table runtime/generated.cpp reads
+//   DIR/registry.cpp            the table runtime/core/kernel_registry.cpp reads
 // The lists feed the registry, the tests and the benchmarks. Output is
 // deterministic: the same inputs give the same bytes, so the build's
 // copy_if_different leaves unchanged files alone.
@@ -524,8 +524,8 @@ int main(int argc, char** argv) {
     }
     write(dir + "/kernel_sets.inc", sets.str());
     write(dir + "/gen_linears.inc", linears.str());
-    registry << stamp << "// The registry of generated kernel sets (runtime/generated.cpp reads it), from kernel_sets.inc.\n"
-             << "#include \"runtime/generated.h\"\n\n"
+    registry << stamp << "// The registry of generated kernel sets (runtime/core/kernel_registry.cpp reads it), from kernel_sets.inc.\n"
+             << "#include \"runtime/core/kernel_registry.h\"\n\n"
              << "#define DFP_GEN_KERNEL_SET(i, isa, sig) \\\n"
              << "  namespace dfp::gen::set##i##_##isa { \\\n"
              << "  extern const blocks::KernelSet kSet; \\\n"

@@ -34,7 +34,7 @@ Precision parse_precision(const std::string& text);
 std::string precision_name(const Precision& p);
 
 // The weights a reduced precision applies to: the [N, K] weight of every
-// Linear the runtime runs through the packed GEMM (runtime/weights.cpp's
+// Linear the runtime runs through the packed GEMM (runtime/core/weights.cpp's
 // lin()), with the part it belongs to. Not among them (fp32 always): the
 // mixers' token MLPs (run with the weights as the left operand), the lanes'
 // speed_limit_emb (K = 1, applied in the encoder), biases, norms,

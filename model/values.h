@@ -2,7 +2,7 @@
 // statistics, sampler parameters, noise tapes — and their checks. Each
 // failure is a dfp::Error naming the tensor or key, the flat index, the value
 // and the range (docs/reliability.md, "Limits"). Scene values have their own
-// checks (runtime/scene.cpp: finite, positions within 1000 m, every feature
+// checks (runtime/core/scene.cpp: finite, positions within 1000 m, every feature
 // within 10000).
 #pragma once
 

@@ -20,11 +20,11 @@
 #include "kernels/kernels.h"
 #include "model/format.h"
 #include "runtime/blocks/blocks.h"
-#include "runtime/executor.h"
-#include "runtime/generated.h"
-#include "runtime/model_access.h"
+#include "runtime/core/session.h"
+#include "runtime/core/kernel_registry.h"
+#include "runtime/core/model_access.h"
 #include <dfp/planner.h>
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 
 using namespace dfp;
 

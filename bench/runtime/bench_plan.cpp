@@ -29,7 +29,7 @@
 #include "model/format.h"
 #include "model/io/readers.h"
 #include "model/model_file.h"
-#include "runtime/flops.h"
+#include "runtime/core/flops.h"
 #include <dfp/planner.h>
 
 namespace {

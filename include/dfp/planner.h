@@ -52,7 +52,7 @@ class DFP_EXPORT Model {
   const char* bf16_path() const;
 
  private:
-  struct Impl;  // runtime/model_access.h
+  struct Impl;  // runtime/core/model_access.h
   explicit Model(std::unique_ptr<const Impl> impl);
   std::unique_ptr<const Impl> impl_;
   friend struct ModelAccess;

@@ -25,7 +25,7 @@
 
 #include "runtime/blocks/blocks.h"
 #include "runtime/blocks/sites.h"
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 
 namespace dfp::blocks {
 

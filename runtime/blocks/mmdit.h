@@ -39,10 +39,10 @@
 #include <numeric>
 
 #include "runtime/blocks/blocks.h"
-#include "runtime/blocks/fp_weights.h"
+#include "runtime/blocks/flow_weights.h"
 #include "runtime/blocks/fusion.h"
 #include "runtime/blocks/sites.h"
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 
 namespace dfp::blocks {
 

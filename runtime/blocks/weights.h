@@ -1,6 +1,6 @@
 // The bound parameters of each block: packed Linear weights (kernels::
 // PackedLinear panels made at load) and pointers into the mapped model file
-// for norms and embeddings. Filled by runtime/weights.cpp, read by the
+// for norms and embeddings. Filled by runtime/core/weights.cpp, read by the
 // blocks. Internal to the runtime (not installed).
 #pragma once
 

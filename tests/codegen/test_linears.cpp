@@ -21,7 +21,7 @@
 #include "kernels/kernels.h"
 #include "kernels/reference.h"
 #include "runtime/blocks/blocks.h"
-#include "runtime/generated.h"
+#include "runtime/core/kernel_registry.h"
 #include "tests/codegen/gen_path.h"
 #include "tests/kernels/kernel_test_util.h"
 

@@ -6,7 +6,7 @@
 #include <dfp/error.h>
 #include "model/io/readers.h"
 #include "model/model_file.h"
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 #include <dfp/scene.h>
 
 namespace dfp::fuzz {

@@ -11,7 +11,7 @@
 
 #include "model/export.h"
 #include "model/io/readers.h"
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 #include "tests/common/cases.h"
 #include "tests/fuzz/class_inputs.h"
 #include "tests/fuzz/entry_points.h"

@@ -11,7 +11,7 @@
 #include <optional>
 
 #include "model/values.h"
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 #include "tests/common/fp_case.h"
 
 using namespace dfp;

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <functional>
 
-#include "runtime/arena.h"
+#include "runtime/core/arena.h"
 #include "tests/common/cases.h"
 #include "tests/reliability/child.h"  // DFP_TEST_ASAN
 

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "model/config.h"
-#include "runtime/schedule.h"
+#include "runtime/core/schedule.h"
 
 using namespace dfp;
 

@@ -1,4 +1,4 @@
-// plan_flops (runtime/flops.h), the work the benchmarks divide by a phase's
+// plan_flops (runtime/core/flops.h), the work the benchmarks divide by a phase's
 // time to report a fraction of the FMA peak, against the multiply-adds the
 // kernels were asked for in that plan (kernels::kernel_macs: every gemm and
 // attention call through dispatch, which is every one on the generic kernel
@@ -10,7 +10,7 @@
 #include <string>
 
 #include "kernels/kernels.h"
-#include "runtime/flops.h"
+#include "runtime/core/flops.h"
 #include "tests/common/fp_case.h"
 
 using namespace dfp;

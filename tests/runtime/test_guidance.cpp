@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/schedule.h"
+#include "runtime/core/schedule.h"
 #include "tests/common/cases.h"
 #include "tests/common/fp_case.h"
 

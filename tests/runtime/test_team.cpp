@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 #include "tests/common/cases.h"
 
 using namespace dfp;

@@ -61,7 +61,7 @@ if(NOT headers STREQUAL public)
 endif()
 foreach(h IN LISTS headers)
   file(READ "${prefix}/include/dfp/${h}" text)
-  foreach(internal "ModelFile" "BoundWeights" "<span>" "kernels/" "readers.h" "executor.h" "#include \""
+  foreach(internal "ModelFile" "BoundWeights" "<span>" "kernels/" "readers.h" "session.h" "#include \""
                    "kMixerTokens" "TensorSpec" "SizeField")
     string(FIND "${text}" "${internal}" at)
     if(NOT at EQUAL -1)

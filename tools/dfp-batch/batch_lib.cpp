@@ -14,7 +14,7 @@
 #include <thread>
 
 #include <dfp/error.h>
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 #include "tools/common/cli.h"
 #include "tools/common/plan_json.h"
 

@@ -41,7 +41,7 @@
 // "<name>_sum", their sum per plan. Percentiles are tools/common/stats.h's.
 //
 // "gflop" is the floating-point work of one sample of the phase
-// (runtime/flops.h: 2 x the multiply-adds of its linear layers and
+// (runtime/core/flops.h: 2 x the multiply-adds of its linear layers and
 // attention); "peak_fraction" = gflop / p50 / meta.fma_peak_gflops, the
 // fraction of the in-run FMA peak the phase's median reaches. A phase
 // without counted work (normalise, solver, stitch) has neither.

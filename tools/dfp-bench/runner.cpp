@@ -14,7 +14,7 @@
 #include "bench/kernels/fma-peak-probes.h"
 #include "kernels/kernels.h"
 #include <dfp/error.h>
-#include "runtime/flops.h"
+#include "runtime/core/flops.h"
 
 namespace dfp::bench {
 
@@ -131,7 +131,7 @@ SceneRun Bench::run(std::size_t scene, long plans, double deadline_ms, cli::Prog
     if (progress && done) progress->update(names_[scene], ++*done);
   }
   SceneRun r = rec.finish(deadline_ms);
-  // The work of each phase (runtime/flops.h; its fields are the phases' names).
+  // The work of each phase (runtime/core/flops.h; its fields are the phases' names).
   // With --candidates K: one encoding, K times every other phase (the
   // per-plan caches counted once).
   PhaseFlops f = plan_flops(model_->config(), s, opt_);

@@ -7,7 +7,7 @@
 #include "model/config.h"
 #include "model/format.h"
 #include "model/io/tensor.h"
-#include "runtime/generated.h"
+#include "runtime/core/kernel_registry.h"
 #include "model/model_file.h"
 
 int main(int argc, char** argv) {

@@ -16,9 +16,9 @@
 
 #include <dfp/error.h>
 #include "model/io/readers.h"
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 #include <dfp/planner.h>
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 #include "tools/common/cli.h"
 #include "tools/common/plan_json.h"
 #include "tools/common/stats.h"

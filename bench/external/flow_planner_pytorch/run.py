@@ -172,7 +172,7 @@ def build_model(a, cfg):
 
 
 def worst_case_scene(A=32, T=21, S=5, L=70, P=20, R=25, Q=20, seed=1):
-    """The C++ runtime's bundled worst case (runtime/scene.cpp
+    """The C++ runtime's bundled worst case (runtime/core/scene.cpp
     Scene::worst_case, same xorshift stream): every agent, object, lane and
     route point valid. DP keys."""
     import numpy as np
@@ -380,7 +380,7 @@ def main():
             "cfg": True, "cfg_weight": float(m.flow_ode.cfg_weight),
             "parameters": sum(x.numel() for x in model.parameters()),
             "weights": a.weights or f"random init, torch.manual_seed({a.seed})",
-            "scene": a.scene or "worst case (runtime/scene.cpp Scene::worst_case, seed 1)",
+            "scene": a.scene or "worst case (runtime/core/scene.cpp Scene::worst_case, seed 1)",
         }
         grad = torch.enable_grad if a.autograd else torch.no_grad
         res["no_grad"] = not a.autograd

@@ -9,8 +9,8 @@
 
 #include "kernels/kernels.h"
 #include "model/config.h"
-#include "runtime/arena.h"
-#include "runtime/executor.h"
+#include "runtime/core/arena.h"
+#include "runtime/core/session.h"
 
 namespace dfp {
 

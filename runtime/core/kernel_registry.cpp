@@ -1,7 +1,7 @@
-#include "runtime/generated.h"
+#include "runtime/core/kernel_registry.h"
 
 // The registry itself is a generated source (codegen/, -DDFP_KERNEL_MODELS);
-// without a generator the build links runtime/generated_none.cpp.
+// without a generator the build links runtime/core/kernel_registry_none.cpp.
 namespace dfp::gen::detail {
 extern const blocks::KernelSet* const kSets[];
 extern const int kSetCount;

@@ -1,4 +1,4 @@
-#include "runtime/schedule.h"
+#include "runtime/core/schedule.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "runtime/team.h"
+#include "runtime/core/team.h"
 
 #include <algorithm>
 #include <cerrno>

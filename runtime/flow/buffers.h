@@ -2,7 +2,7 @@
 // session's arena: per CFG branch (0 conditional, flag 1; 1 unconditional,
 // flag 0) its encoded context and its decoder's working set, so that the
 // two branches can run on two team members at once; the plan's tables of
-// conditions and modulations; the sampler's state. Internal to runtime/fp_*.cpp.
+// conditions and modulations; the sampler's state. Internal to runtime/flow/*.cpp.
 #pragma once
 
 #include <algorithm>
@@ -11,8 +11,8 @@
 
 #include "kernels/kernels.h"
 #include "model/config.h"
-#include "runtime/arena.h"
-#include "runtime/executor.h"
+#include "runtime/core/arena.h"
+#include "runtime/core/session.h"
 
 namespace dfp {
 

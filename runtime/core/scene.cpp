@@ -7,7 +7,7 @@
 
 #include <dfp/error.h>
 #include "model/io/readers.h"
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 
 namespace dfp {
 

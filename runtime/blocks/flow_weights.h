@@ -1,6 +1,6 @@
 // The bound parameters of Flow Planner's decoder blocks (runtime/blocks/
 // mmdit.h): packed Linear weights, and pointers into the mapped model file
-// for the RMSNorm gains and the embeddings. Filled by runtime/weights.cpp.
+// for the RMSNorm gains and the embeddings. Filled by runtime/core/weights.cpp.
 #pragma once
 
 #include <vector>

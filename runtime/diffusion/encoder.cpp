@@ -3,9 +3,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/executor.h"
-#include "runtime/session_buffers.h"
-#include "runtime/session_util.h"
+#include "runtime/core/session.h"
+#include "runtime/diffusion/buffers.h"
+#include "runtime/core/session_util.h"
 
 namespace dfp {
 

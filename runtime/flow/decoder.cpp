@@ -8,9 +8,9 @@
 #include <cstring>
 
 #include "runtime/blocks/mmdit.h"
-#include "runtime/executor.h"
-#include "runtime/fp_buffers.h"
-#include "runtime/session_buffers.h"
+#include "runtime/core/session.h"
+#include "runtime/flow/buffers.h"
+#include "runtime/diffusion/buffers.h"
 
 namespace dfp {
 

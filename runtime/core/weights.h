@@ -8,8 +8,8 @@
 
 #include "kernels/bf16.h"
 #include "model/precision.h"
-#include "runtime/arena.h"
-#include "runtime/blocks/fp_weights.h"
+#include "runtime/core/arena.h"
+#include "runtime/blocks/flow_weights.h"
 #include "runtime/blocks/weights.h"
 
 namespace dfp {

@@ -1,5 +1,5 @@
 // The empty registry of a build without generated kernels.
-#include "runtime/generated.h"
+#include "runtime/core/kernel_registry.h"
 
 namespace dfp::gen::detail {
 extern const blocks::KernelSet* const kSets[] = {nullptr};

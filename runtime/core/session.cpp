@@ -11,13 +11,13 @@
 #include <string>
 
 #include <dfp/error.h>
-#include "runtime/executor.h"
-#include "runtime/generated.h"
-#include "runtime/log.h"
-#include "runtime/model_access.h"
-#include "runtime/fp_buffers.h"
-#include "runtime/session_buffers.h"
-#include "runtime/weights.h"
+#include "runtime/core/session.h"
+#include "runtime/core/kernel_registry.h"
+#include "runtime/core/log.h"
+#include "runtime/core/model_access.h"
+#include "runtime/flow/buffers.h"
+#include "runtime/diffusion/buffers.h"
+#include "runtime/core/weights.h"
 
 namespace dfp {
 

@@ -7,9 +7,9 @@
 #include "kernels/kernels.h"
 #include "model/format.h"
 #include <dfp/error.h>
-#include "runtime/executor.h"
-#include "runtime/log.h"
-#include "runtime/model_access.h"
+#include "runtime/core/session.h"
+#include "runtime/core/log.h"
+#include "runtime/core/model_access.h"
 #include "model/model_file.h"
 
 namespace dfp {

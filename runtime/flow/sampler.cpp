@@ -9,10 +9,10 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/executor.h"
-#include "runtime/fp_buffers.h"
-#include "runtime/session_buffers.h"
-#include "runtime/session_util.h"
+#include "runtime/core/session.h"
+#include "runtime/flow/buffers.h"
+#include "runtime/diffusion/buffers.h"
+#include "runtime/core/session_util.h"
 
 namespace dfp {
 

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/executor.h"
-#include "runtime/session_buffers.h"
+#include "runtime/core/session.h"
+#include "runtime/diffusion/buffers.h"
 
 namespace dfp {
 

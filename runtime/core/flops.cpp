@@ -1,4 +1,4 @@
-#include "runtime/flops.h"
+#include "runtime/core/flops.h"
 
 #include <cstddef>
 
@@ -64,7 +64,7 @@ PhaseFlops fp_flops(const Config& c, const Scene& s, const PlanOptions& o) {
   f.branches = w != 0.0f && w != 1.0f ? 2 : 1;
   f.calls = steps * (c.sampler.ode_method == OdeMethod::midpoint ? 2 : 1);
   // The scene is encoded once: the unconditional context is the conditional
-  // one with the dropped tokens made padding (runtime/fp_encoder.cpp).
+  // one with the dropped tokens made padding (runtime/flow/encoder.cpp).
   f.encoder = 2 * sub_encoders(c, s);
   const double rows_w = n0 * E + n1 * E + K * D, rows_w2 = n0 * E * E + n1 * E * E + K * D * D;
   const double block = rows_w * 3 * I + N * I * N * H + 2 * N * N * I + rows_w * I + 8 * rows_w2;

@@ -4,11 +4,11 @@
 // the model's sizes and this CPU's ISA, or the generic one). Internal to the
 // runtime (not installed).
 //
-//   runtime/session.cpp   construction: the arena, the kernel set, small ops
-//   runtime/encoder.cpp   normalisation, the encoder, the route encoder
-//   runtime/denoiser.cpp  time embeddings, modulation tables, the denoisers
-//   runtime/sampler.cpp   the sampling loop, noise, stitching, the output
-//   runtime/fp_*.cpp      Flow Planner (FLOW_PLANNER.md): its encoder, its
+//   runtime/core/session.cpp   construction: the arena, the kernel set, small ops
+//   runtime/diffusion/encoder.cpp   normalisation, the encoder, the route encoder
+//   runtime/diffusion/denoiser.cpp  time embeddings, modulation tables, the denoisers
+//   runtime/diffusion/sampler.cpp   the sampling loop, noise, stitching, the output
+//   runtime/flow/*.cpp     Flow Planner (FLOW_PLANNER.md): its encoder, its
 //                         decoder and per-plan tables, its ODE sampler
 #pragma once
 
@@ -19,12 +19,12 @@
 
 #include "kernels/kernels.h"
 #include "model/config.h"
-#include "runtime/arena.h"
+#include "runtime/core/arena.h"
 #include "runtime/blocks/blocks.h"
 #include <dfp/planner.h>
-#include "runtime/schedule.h"
-#include "runtime/team.h"
-#include "runtime/weights.h"
+#include "runtime/core/schedule.h"
+#include "runtime/core/team.h"
+#include "runtime/core/weights.h"
 
 namespace dfp {
 
@@ -48,7 +48,7 @@ class Session {
 
  private:
   struct Buffers;
-  struct FpBuffers;  // runtime/fp_buffers.h
+  struct FpBuffers;  // runtime/flow/buffers.h
   // session.cpp: the ops outside the blocks, split over the team.
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
               int n0, int n1, const kernels::RowNorm* norm = nullptr);
@@ -76,7 +76,7 @@ class Session {
   // sampler.cpp: the start of denoise (either architecture): an encoded
   // scene, the plan's steps within max_steps and its sampler parameters
   // (PlanOptions, else the model's), checked with its noise tape
-  // (runtime/input_checks.h: the same named errors for every architecture).
+  // (runtime/core/input_checks.h: the same named errors for every architecture).
   struct SamplerInputs {
     int steps = 0;
     float cfg_weight = 0, history_anneal_beta = 0, init_noise_std = 0;
@@ -98,14 +98,14 @@ class Session {
   bool by_branch(int branches) const;
   void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
   void denoise_dp(const float* x, int tidx, float* out);
-  // Flow Planner: fp_encoder.cpp, fp_denoiser.cpp, fp_sampler.cpp.
+  // Flow Planner: runtime/flow/encoder.cpp, decoder.cpp, sampler.cpp.
   void fp_normalise(const Scene& scene);
   void fp_context(int branch, int drop0, int drops);
   void fp_encode(const Scene& scene, const PlanOptions& options);
   void fp_tables(int e0, int n);
   void fp_eval(const int* branches, int nb, int e, const float* x);
   void fp_denoise(const PlanOptions& options, Plan& out);
-  // guidance (sampler.cpp; the built-ins are runtime/guidance.cpp): the raw
+  // guidance (sampler.cpp; the built-ins are runtime/core/guidance.cpp): the raw
   // ego state and route of the scene being encoded kept for the guidances;
   // a plan's list (the planner's, then the plan's) and its results in
   // out.guidance; one evaluation's guidances on the normalised prediction in

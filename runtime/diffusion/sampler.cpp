@@ -6,10 +6,10 @@
 #include <cstring>
 
 #include <dfp/error.h>
-#include "runtime/executor.h"
-#include "runtime/input_checks.h"
-#include "runtime/session_buffers.h"
-#include "runtime/session_util.h"
+#include "runtime/core/session.h"
+#include "runtime/core/input_checks.h"
+#include "runtime/diffusion/buffers.h"
+#include "runtime/core/session_util.h"
 
 namespace dfp {
 

@@ -1,5 +1,5 @@
-// Small helpers the Session's units share (runtime/encoder.cpp,
-// fp_encoder.cpp, sampler.cpp, fp_sampler.cpp).
+// Small helpers the Session's units share (runtime/diffusion/encoder.cpp,
+// runtime/diffusion/sampler.cpp, runtime/flow/encoder.cpp, runtime/flow/sampler.cpp).
 #pragma once
 
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "runtime/weights.h"
+#include "runtime/core/weights.h"
 
 #include <string>
 

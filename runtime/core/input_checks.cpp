@@ -1,4 +1,4 @@
-#include "runtime/input_checks.h"
+#include "runtime/core/input_checks.h"
 
 #include <cmath>
 #include <cstdio>
