@@ -7,10 +7,10 @@
 #   blocks/     the block functions every pipeline calls (generic and generated)
 add_library(dfp STATIC
             core/input_checks.cpp core/scene.cpp core/schedule.cpp core/team.cpp core/arena.cpp core/weights.cpp
-            core/session.cpp core/guidance.cpp core/flops.cpp core/planner.cpp core/c_api.cpp core/kernel_registry.cpp
+            core/session.cpp core/sampling.cpp core/scene_encoder.cpp core/guidance.cpp core/flops.cpp core/planner.cpp core/c_api.cpp core/kernel_registry.cpp
             core/realtime.cpp  # include/dfp/realtime.h: lock_memory()
-            diffusion/encoder.cpp diffusion/denoiser.cpp diffusion/sampler.cpp
-            flow/encoder.cpp flow/decoder.cpp flow/sampler.cpp
+            diffusion/pipeline.cpp diffusion/encoder.cpp diffusion/denoiser.cpp diffusion/sampler.cpp
+            flow/pipeline.cpp flow/encoder.cpp flow/decoder.cpp flow/sampler.cpp
             blocks/generic.cpp)
 target_include_directories(dfp PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(dfp PUBLIC dfp_model dfp_kernels PRIVATE Threads::Threads)

@@ -59,6 +59,10 @@ static inline kernels::LinearArgs linear_args(int rows, const float* x, int ldx,
   a.n1 = w.n;
   return a;
 }
+static inline kernels::LinearArgs linear_args(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
+                                              const rt::Lin& l, float* y, int ldy) {
+  return linear_args(rows, x, ldx, norm, l.p, y, ldy);
+}
 
 // f(r0, r1) over the runs [r0, r1) of rows [0, rows) that share a table row
 // (rowt[r] equal): the modulated LayerNorms take one call per run.

@@ -31,10 +31,6 @@ namespace dfp::blocks {
 
 namespace dit_detail {
 
-static inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm, const rt::Lin& l,
-                                       float* y, int ldy) {
-  return linear_args(rows, x, ldx, norm, l.p, y, ldy);
-}
 
 // `a` over columns [0, n) split by p.col_align<S, R>() columns.
 template <Site S, int R, class P>
@@ -54,7 +50,7 @@ template <int R, class P, class F>
 void qkv_heads(const P& p, const DitCall& c, const kernels::RowNorm& norm, long work, F&& attend) {
   const int D = p.D, dh = p.dh, rows = R ? R : c.rows;
   c.team->split(p.heads, 1, work, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &norm, c.w->attn.in, c.qkv, 3 * D);
+    kernels::LinearArgs a = linear_args(rows, c.h, D, &norm, c.w->attn.in, c.qkv, 3 * D);
     a.n0 = h0 * dh;
     a.n1 = h1 * dh;
     a.ranges = 3;
@@ -70,7 +66,7 @@ template <int R, class P>
 void cross_heads(const P& p, const DitCall& c, const kernels::RowNorm& norm) {
   const int D = p.D, dh = p.dh, rows = R ? R : c.rows;
   c.team->split(p.heads, 1, long(rows) * D * D + 2L * rows * c.ldkt * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a = args(rows, c.h, D, &norm, c.w->cross.in, c.q, D);
+    kernels::LinearArgs a = linear_args(rows, c.h, D, &norm, c.w->cross.in, c.q, D);
     a.n0 = h0 * dh;
     a.n1 = h1 * dh;
     p.template linear<Site::dit_cross_q, R>(a);
@@ -100,7 +96,7 @@ void dfp_dit_block(const P& p, const DitCall& c) {
     }
   });
   // 2. out_proj, h += gate1 (.).
-  kernels::LinearArgs out = args(rows, c.o, D, nullptr, w.attn.out, c.h, D);
+  kernels::LinearArgs out = linear_args(rows, c.o, D, nullptr, w.attn.out, c.h, D);
   out.e.gate = c.gates;
   out.e.ldg = 3 * D;
   out.e.accumulate = true;
@@ -112,10 +108,10 @@ void dfp_dit_block(const P& p, const DitCall& c) {
   out.e.gate = c.gates + D;
   by_columns<Site::dit_cross_out, kRows>(p, team, D, out);
   // 5-6. norm3 -> fc1 + GELU_tanh; fc2, h += gate3 (.).
-  kernels::LinearArgs up = args(rows, c.h, D, &n3, w.mlp.fc1, c.hidden, 4 * D);
+  kernels::LinearArgs up = linear_args(rows, c.h, D, &n3, w.mlp.fc1, c.hidden, 4 * D);
   up.e.act = kernels::Act::gelu_tanh;
   by_columns<Site::dit_fc1, kRows>(p, team, 4 * D, up);
-  kernels::LinearArgs down = args(rows, c.hidden, 4 * D, nullptr, w.mlp.fc2, c.h, D);
+  kernels::LinearArgs down = linear_args(rows, c.hidden, 4 * D, nullptr, w.mlp.fc2, c.h, D);
   down.e.gate = c.gates + 2 * D;
   down.e.ldg = 3 * D;
   down.e.accumulate = true;
@@ -142,28 +138,28 @@ void dp_dit_block(const P& p, const DitCall& c) {
                 c.attn_scratch[member]);
   });
   // 2. out_proj, h += gate_msa (.) (one gate row for every row).
-  kernels::LinearArgs out = args(rows, c.o, D, nullptr, w.attn.out, c.h, D);
+  kernels::LinearArgs out = linear_args(rows, c.o, D, nullptr, w.attn.out, c.h, D);
   out.e.gate = mod + 2 * D;
   out.e.ldg = 0;
   out.e.accumulate = true;
   by_columns<Site::dit_out, kRows>(p, team, D, out);
   // 3-4. norm2 + adaLN(shift_mlp, scale_mlp) -> mlp1.fc1 + GELU_tanh; mlp1.fc2, h += gate_mlp (.).
-  kernels::LinearArgs up = args(rows, c.h, D, &n2, w.mlp.fc1, c.hidden, 4 * D);
+  kernels::LinearArgs up = linear_args(rows, c.h, D, &n2, w.mlp.fc1, c.hidden, 4 * D);
   up.e.act = kernels::Act::gelu_tanh;
   by_columns<Site::dit_fc1, kRows>(p, team, 4 * D, up);
-  kernels::LinearArgs down = args(rows, c.hidden, 4 * D, nullptr, w.mlp.fc2, c.h, D);
+  kernels::LinearArgs down = linear_args(rows, c.hidden, 4 * D, nullptr, w.mlp.fc2, c.h, D);
   down.e.gate = mod + 5 * D;
   down.e.ldg = 0;
   down.e.accumulate = true;
   by_columns<Site::dit_fc2, kRows>(p, team, D, down);
   // 5. norm3 -> cross Q (this member's heads) -> cross-attention; out_proj stores h.
   cross_heads<kRows>(p, c, n3);
-  by_columns<Site::dp_cross_out, kRows>(p, team, D, args(rows, c.o, D, nullptr, w.cross.out, c.h, D));
+  by_columns<Site::dp_cross_out, kRows>(p, team, D, linear_args(rows, c.o, D, nullptr, w.cross.out, c.h, D));
   // 6. norm4 -> mlp2.fc1 + GELU_tanh; mlp2.fc2 stores h.
-  kernels::LinearArgs up2 = args(rows, c.h, D, &n4, w.mlp2.fc1, c.hidden, 4 * D);
+  kernels::LinearArgs up2 = linear_args(rows, c.h, D, &n4, w.mlp2.fc1, c.hidden, 4 * D);
   up2.e.act = kernels::Act::gelu_tanh;
   by_columns<Site::dp_mlp2_fc1, kRows>(p, team, 4 * D, up2);
-  by_columns<Site::dp_mlp2_fc2, kRows>(p, team, D, args(rows, c.hidden, 4 * D, nullptr, w.mlp2.fc2, c.h, D));
+  by_columns<Site::dp_mlp2_fc2, kRows>(p, team, D, linear_args(rows, c.hidden, 4 * D, nullptr, w.mlp2.fc2, c.h, D));
 }
 
 // Two team steps split by output columns: adaLN(norm_final(h)) (once, on the
@@ -177,21 +173,21 @@ void final_layer(const P& p, const FinalCall& c) {
   p.layernorm_modulated(rows, D, c.h, w.norm_final, c.table, 2 * D, 0, c.rowt, c.a);
   const kernels::RowNorm n0{w.proj0.w, w.proj0.b};
   const kernels::RowNorm n3{w.proj3.w, w.proj3.b};
-  kernels::LinearArgs up = args(rows, c.a, D, &n0, w.proj1, c.hidden, 4 * D);
+  kernels::LinearArgs up = linear_args(rows, c.a, D, &n0, w.proj1, c.hidden, 4 * D);
   up.e.act = kernels::Act::gelu_tanh;
   by_columns<Site::fin_proj1, kRows>(p, *c.team, 4 * D, up);
-  by_columns<Site::fin_proj4, kRows>(p, *c.team, w.proj4.p.n, args(rows, c.hidden, 4 * D, &n3, w.proj4, c.out, w.proj4.p.n));
+  by_columns<Site::fin_proj4, kRows>(p, *c.team, w.proj4.p.n, linear_args(rows, c.hidden, 4 * D, &n3, w.proj4, c.out, w.proj4.p.n));
 }
 
 // preproj, Mlp(token_dim -> 512 -> D, GELU), by output columns.
 template <class P>
 void preproj(const P& p, const PreprojCall& c) {
   using namespace dit_detail;
-  kernels::LinearArgs up = args(c.rows, c.x, c.w->fc1.p.k, nullptr, c.w->fc1, c.hidden, c.w->fc1.p.n);
+  kernels::LinearArgs up = linear_args(c.rows, c.x, c.w->fc1.p.k, nullptr, c.w->fc1, c.hidden, c.w->fc1.p.n);
   up.e.act = kernels::Act::gelu_erf;
   by_columns<Site::pre_fc1, 0>(p, *c.team, c.w->fc1.p.n, up);
   by_columns<Site::pre_fc2, 0>(p, *c.team, c.w->fc2.p.n,
-                               args(c.rows, c.hidden, c.w->fc2.p.k, nullptr, c.w->fc2, c.y, c.w->fc2.p.n));
+                               linear_args(c.rows, c.hidden, c.w->fc2.p.k, nullptr, c.w->fc2, c.y, c.w->fc2.p.n));
 }
 
 }  // namespace dfp::blocks

@@ -36,14 +36,7 @@ void fusion_block(const F& p, const FusionCall& c) {
 
   // 1. norm1 -> Q, x -> K, V (this member's heads) -> masked self-attention.
   team.split(heads, 1, 3 * proj + 2L * n * n * D, [&](int h0, int h1, int member) {
-    kernels::LinearArgs a;
-    a.m = n;
-    a.x = x;
-    a.ldx = D;
-    a.norm = &n1;
-    a.w = w.attn.in.p;
-    a.y = c.qkv;
-    a.ldy = 3 * D;
+    kernels::LinearArgs a = linear_args(n, x, D, &n1, w.attn.in, c.qkv, 3 * D);
     a.n0 = h0 * dh;
     a.n1 = h1 * dh;
     p.template linear<Site::fus_q>(a);
@@ -60,36 +53,16 @@ void fusion_block(const F& p, const FusionCall& c) {
   // 2. by rows: out_proj + residual, norm2 -> fc1 + GELU (erf) -> fc2 + residual.
   const int align = p.template row_align<Site::fus_fc1>();
   team.split(n, align, 9 * proj, [&](int b, int e, int) {
-    kernels::LinearArgs a;
-    a.m = e - b;
-    a.x = c.o + std::size_t(b) * D;
-    a.ldx = D;
-    a.w = w.attn.out.p;
-    a.e.accumulate = true;
-    a.y = x + std::size_t(b) * D;
-    a.ldy = D;
-    a.n0 = 0;
-    a.n1 = D;
-    p.template linear<Site::fus_out>(a);
-    a.x = x + std::size_t(b) * D;
-    a.norm = &n2;
-    a.w = w.mlp.fc1.p;
-    a.e.accumulate = false;
-    a.e.act = Act::gelu_erf;
-    a.y = c.hidden + std::size_t(b) * 4 * D;
-    a.ldy = 4 * D;
-    a.n1 = 4 * D;
-    p.template linear<Site::fus_fc1>(a);
-    a.x = c.hidden + std::size_t(b) * 4 * D;
-    a.ldx = 4 * D;
-    a.norm = nullptr;
-    a.w = w.mlp.fc2.p;
-    a.e.act = Act::none;
-    a.e.accumulate = true;
-    a.y = x + std::size_t(b) * D;
-    a.ldy = D;
-    a.n1 = D;
-    p.template linear<Site::fus_fc2>(a);
+    const std::size_t r0 = std::size_t(b);
+    kernels::LinearArgs out = linear_args(e - b, c.o + r0 * D, D, nullptr, w.attn.out, x + r0 * D, D);
+    out.e.accumulate = true;
+    p.template linear<Site::fus_out>(out);
+    kernels::LinearArgs up = linear_args(e - b, x + r0 * D, D, &n2, w.mlp.fc1, c.hidden + r0 * 4 * D, 4 * D);
+    up.e.act = Act::gelu_erf;
+    p.template linear<Site::fus_fc1>(up);
+    kernels::LinearArgs down = linear_args(e - b, c.hidden + r0 * 4 * D, 4 * D, nullptr, w.mlp.fc2, x + r0 * D, D);
+    down.e.accumulate = true;
+    p.template linear<Site::fus_fc2>(down);
   });
 }
 

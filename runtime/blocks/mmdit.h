@@ -90,18 +90,6 @@ inline constexpr int kMaxBranches = 2;
 
 namespace mmdit_detail {
 
-static inline kernels::LinearArgs args(int rows, const float* x, int ldx, const kernels::RowNorm* norm,
-                                       const rt::Lin& l, float* y, int ldy) {
-  kernels::LinearArgs a;
-  a.m = rows;
-  a.x = x;
-  a.ldx = ldx;
-  a.norm = norm;
-  a.w = l.p;
-  a.y = y;
-  a.ldy = ldy;
-  return a;
-}
 
 // The row offset of modality m in the joint token order [H0; H1; H2].
 template <class C>
@@ -174,7 +162,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
         const int r0 = offset_of(c, m);
         columns_of<Site::mm_ctx_qkv, Site::mm_traj_qkv>(
             m, p,
-            args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m], c.qkv + std::size_t(r0) * 3 * I, 3 * I),
+            linear_args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m], c.qkv + std::size_t(r0) * 3 * I, 3 * I),
             b, e);
       }
       // Q head-major: per token, each head's run of this member's columns is contiguous in both.
@@ -198,7 +186,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
   const int nt = w.gen_taus.p.n;
   team.split(nt, P::template col_align<Site::mm_taus>(), long(nb) * N * I * nt, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br)
-      columns<Site::mm_taus>(p, args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
+      columns<Site::mm_taus>(p, linear_args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
   });
 
   // 3. the distance-biased, masked joint attention of this member's (branch, head) items.
@@ -235,7 +223,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a =
-            args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
+            linear_args(c.rows[m], c.o + std::size_t(offset_of(c, m)) * I, I, nullptr, w.out_proj[m], c.h[m], wm);
         a.e.gate = c.mod[m];
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
@@ -259,7 +247,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       share(4 * wm, col_align_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
-        kernels::LinearArgs a = args(c.rows[m], c.h[m], wm, &ff_norm[br][m], w.ffn[m].fc1, hidden_of(c, m), 4 * wm);
+        kernels::LinearArgs a = linear_args(c.rows[m], c.h[m], wm, &ff_norm[br][m], w.ffn[m].fc1, hidden_of(c, m), 4 * wm);
         a.e.act = Act::gelu_erf;
         columns_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p, a, b, e);
       }
@@ -272,7 +260,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       share(wm, col_align_of<Site::mm_ctx_fc2, Site::mm_traj_fc2>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
-        kernels::LinearArgs a = args(c.rows[m], hidden_of(c, m), 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
+        kernels::LinearArgs a = linear_args(c.rows[m], hidden_of(c, m), 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
         a.e.gate = c.mod[m] + wm;
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
@@ -318,7 +306,7 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
                  for (int m = 0; m < 2; ++m) {
                    float* t = c.t + std::size_t(offset_of(c, m)) * D;
                    if (w.has_in_proj) {
-                     columns<Site::fp_in_proj>(p, args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
+                     columns<Site::fp_in_proj>(p, linear_args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
                                                n1);
                    } else {
                      for (int r = 0; r < c.rows[m]; ++r)
@@ -347,7 +335,7 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
   const int ph = w.pooled_mlp.fc1.p.n;
   team.split(ph, P::template col_align<Site::fp_pool_fc1>(), long(nb) * D * ph, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br) {
-      kernels::LinearArgs up = args(1, cs[br].pooled, D, &pn, w.pooled_mlp.fc1, cs[br].pool_hidden, ph);
+      kernels::LinearArgs up = linear_args(1, cs[br].pooled, D, &pn, w.pooled_mlp.fc1, cs[br].pool_hidden, ph);
       up.e.act = kernels::Act::gelu_erf;
       columns<Site::fp_pool_fc1>(p, up, n0, n1);
     }
@@ -355,7 +343,7 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
   team.split(D, P::template col_align<Site::fp_pool_fc2>(), long(nb) * D * ph, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br) {
       const FpTailCall& c = cs[br];
-      columns<Site::fp_pool_fc2>(p, args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
+      columns<Site::fp_pool_fc2>(p, linear_args(1, c.pool_hidden, ph, nullptr, w.pooled_mlp.fc2, c.pool_out, D), n0, n1);
       for (int r = 0; r < c.rows[2]; ++r)
         for (int k = n0; k < n1; ++k) c.h[2][std::size_t(r) * D + k] += c.pool_out[k];
     }

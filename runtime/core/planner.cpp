@@ -152,7 +152,7 @@ Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : m
   } catch (const std::exception& e) {
     throw Error(std::string("Planner: ") + e.what());
   }
-  session_ = std::make_unique<Session>(model_, options, member_cores(options));
+  session_ = Session::create(model_, options, member_cores(options));
 }
 
 const std::vector<int>& Planner::cores() const { return session_->cores(); }

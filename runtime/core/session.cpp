@@ -12,11 +12,11 @@
 
 #include <dfp/error.h>
 #include "runtime/core/session.h"
+#include "runtime/diffusion/pipeline.h"
+#include "runtime/flow/pipeline.h"
 #include "runtime/core/kernel_registry.h"
 #include "runtime/core/log.h"
 #include "runtime/core/model_access.h"
-#include "runtime/flow/buffers.h"
-#include "runtime/diffusion/buffers.h"
 #include "runtime/core/weights.h"
 
 namespace dfp {
@@ -105,10 +105,15 @@ std::string buffer_sizes(const Config& c) {
 
 }  // namespace
 
+std::unique_ptr<Session> Session::create(std::shared_ptr<const Model> model, const PlannerOptions& options,
+                                         const std::vector<int>& cores) {
+  if (model->config().arch == Arch::fp) return std::make_unique<FlowPipeline>(std::move(model), options, cores);
+  return std::make_unique<DiffusionPipeline>(std::move(model), options, cores);
+}
+
 Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores)
     : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)),
-      team_(options.threads, cores, options.spin_us),
-      b_(std::make_unique<Buffers>()) {
+      team_(options.threads, cores, options.spin_us) {
   recompute_ = options.recompute;
   set_ = w_.precision.any_bf16() ? choose_bf16_set(*model_, w_, options) : choose_set(c_, options.kernels);
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
@@ -120,44 +125,9 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   agent_sizes_ = mixer_sizes(c.time_len, 9, agent_mixer(c).tokens, agent_mixer(c).channels);
   lane_sizes_ = mixer_sizes(c.lane_len, 8, lane_mixer(c).tokens, lane_mixer(c).channels);
   route_sizes_ = mixer_sizes(c.route_num * c.route_len, 4, route_mixer(c).tokens, route_mixer(c).channels);
-  // Every time of a plan's schedule (DFP: 1, 0, and t_k, t_k^beta per call).
-  const int M = c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents();
-  table_rows_ = std::max(M, c.arch == Arch::dfp ? 2 * (max_steps_ + 1) + 2 : max_steps_ + 1);
   for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
-  // The item MLPs' hidden buffers from the ops themselves, the bound weights
-  // (the executor before 7b24e38 gave every encoder MLP one hidden buffer
-  // sized from another dimension: "internal: mlp hidden buffer too small"
-  // on every plan of a DFP of 2000 one-step chunks, issues 11, 12 and 24).
-  const int ehid = std::max({w_.agents.emb_project.fc1.p.n, w_.lanes.emb_project.fc1.p.n, w_.statics.fc1.p.n, 1});
-  b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
-              {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()}, ehid,
-              std::max(w_.route.emb_project.fc1.p.n, 1));
-  if (c.arch == Arch::fp) {
-    fp_ = std::make_unique<FpBuffers>();
-    fp_->reserve(arena_, c, team_.size(), max_steps_);
-  }
-  // Every buffer's size is known now: a model whose buffers exceed the
-  // limit is refused before any of them is allocated (a DP model of 1024
-  // agents and neighbours touched 2.26 GiB before failing).
-  const std::string owner = "planner: " + std::string(arch_name(c.arch)) + " model " + c.signature() + " (" +
-                            buffer_sizes(c) + "; " + std::to_string(team_.size()) + " threads, max_steps " +
-                            std::to_string(max_steps_) + ")";
-  const std::size_t need = arena_.planned_bytes(owner);
-  if (need > options.max_buffer_bytes) {
-    char gib[32];
-    if (need >= (std::size_t(1) << 30))
-      std::snprintf(gib, sizeof gib, "%.2f GiB", double(need) / double(std::size_t(1) << 30));
-    else
-      std::snprintf(gib, sizeof gib, "%.1f MiB", double(need) / double(std::size_t(1) << 20));
-    throw Error(owner + " needs " + gib + " of buffers (" + std::to_string(need) + " bytes; the largest: " +
-                arena_.largest(3) + "): more than the limit of " + std::to_string(options.max_buffer_bytes) +
-                " bytes (PlannerOptions::max_buffer_bytes)");
-  }
-  arena_.commit(owner);
-  b_->point();
-  if (fp_) fp_->point();
   sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
-  // The guidances' buffers (sampler.cpp): the prediction [F][4] normalised,
+  // The guidances' buffers (sampling.cpp): the prediction [F][4] normalised,
   // de-normalised, one delta and their sum; Flow Planner's fused x1 chunks;
   // the scene's raw ego state and route.
   const std::size_t F4 = std::size_t(c.future_len) * 4;
@@ -169,6 +139,43 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   cand_opt_.guidance.reserve(kMaxGuidances);
 }
 
+std::vector<int> Session::mixer_scratch() const {
+  return {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()};
+}
+
+int Session::item_hidden_width() const {
+  // The item MLPs' hidden buffers from the ops themselves, the bound weights
+  // (the executor before 7b24e38 gave every encoder MLP one hidden buffer
+  // sized from another dimension: "internal: mlp hidden buffer too small"
+  // on every plan of a DFP of 2000 one-step chunks, issues 11, 12 and 24).
+  return std::max({w_.agents.emb_project.fc1.p.n, w_.lanes.emb_project.fc1.p.n, w_.statics.fc1.p.n, 1});
+}
+
+int Session::route_hidden_width() const { return std::max(w_.route.emb_project.fc1.p.n, 1); }
+
+void Session::commit_buffers(SceneBuffers& scene, std::size_t max_buffer_bytes) {
+  const Config& c = c_;
+  // Every buffer's size is known now: a model whose buffers exceed the
+  // limit is refused before any of them is allocated (a DP model of 1024
+  // agents and neighbours touched 2.26 GiB before failing).
+  const std::string owner = "planner: " + std::string(arch_name(c.arch)) + " model " + c.signature() + " (" +
+                            buffer_sizes(c) + "; " + std::to_string(team_.size()) + " threads, max_steps " +
+                            std::to_string(max_steps_) + ")";
+  const std::size_t need = arena_.planned_bytes(owner);
+  if (need > max_buffer_bytes) {
+    char gib[32];
+    if (need >= (std::size_t(1) << 30))
+      std::snprintf(gib, sizeof gib, "%.2f GiB", double(need) / double(std::size_t(1) << 30));
+    else
+      std::snprintf(gib, sizeof gib, "%.1f MiB", double(need) / double(std::size_t(1) << 20));
+    throw Error(owner + " needs " + gib + " of buffers (" + std::to_string(need) + " bytes; the largest: " +
+                arena_.largest(3) + "): more than the limit of " + std::to_string(max_buffer_bytes) +
+                " bytes (PlannerOptions::max_buffer_bytes)");
+  }
+  arena_.commit(owner);
+  b_ = &scene;
+}
+
 Session::~Session() = default;
 
 // Tall (encoder): each member streams its rows against all the weights, in
@@ -178,14 +185,8 @@ void Session::linear(int m, const float* x, int ldx, const rt::Lin& w, const ker
                      int n0, int n1, const kernels::RowNorm* norm) {
   if (m <= 0 || n1 <= n0) return;
   const long work = long(m) * (n1 - n0) * w.p.k;
-  kernels::LinearArgs a;
-  a.x = x;
-  a.ldx = ldx;
-  a.norm = norm;
-  a.w = w.p;
+  kernels::LinearArgs a = blocks::linear_args(m, x, ldx, norm, w, y, ldy);
   a.e = e;
-  a.y = y;
-  a.ldy = ldy;
   if (m >= 32 * team_.size()) {
     team_.split(
         m, 12, work,
@@ -231,6 +232,14 @@ void Session::mlp(int m, const float* x, int ldx, const rt::Mlp& w, const Buf& h
   e1.act = w.act;
   linear(m, x, ldx, w.fc1, e1, hidden, w.fc1.p.n, 0, w.fc1.p.n, norm);
   linear(m, hidden, w.fc1.p.n, w.fc2, kernels::Epilogue{}, y, ldy, 0, w.fc2.p.n);
+}
+
+void Session::time_embedder(int rows, const float* features, float* hidden, float* out) {
+  const int D = c_.hidden_dim;
+  kernels::Epilogue silu;
+  silu.act = kernels::Act::silu;
+  linear(rows, features, kTimeFeatures, w_.t_mlp0, silu, hidden, D, 0, D);
+  linear(rows, hidden, D, w_.t_mlp2, kernels::Epilogue{}, out, D, 0, D);
 }
 
 void Session::layernorm(int m, const float* x, int ldx, const rt::Norm& w, float* y, int ldy) {

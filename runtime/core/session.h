@@ -1,15 +1,25 @@
-// The executor: a planner session runs the model's blocks in graph order
-// (encoder, route encoder, then the denoiser per sampler step), each block
+// A planner session: what every architecture shares (the model and its bound
+// weights, the arena, the thread team and its one-member teams, the kernel
+// set, the scene's buffers and the sub-encoders, the shared ops, the
+// guidance state, the plan's checks), and behind it one pipeline per family
+// of models, the subclass that Session::create picks:
+//
+//   runtime/diffusion/pipeline.h  DiffusionPipeline: DFP and DP (the fusion
+//                                 encoder, the DiT denoisers, DPM-Solver++)
+//   runtime/flow/pipeline.h       FlowPipeline: Flow Planner (its context,
+//                                 MMDiT decoder and ODE sampler)
+//
+// The planner calls plan(), encode()/denoise() and plan_candidates(); a
+// pipeline implements normalise(), encode() and sample(). Each block runs
 // through the session's kernel set (runtime/blocks/blocks.h: generated for
 // the model's sizes and this CPU's ISA, or the generic one). Internal to the
 // runtime (not installed).
 //
-//   runtime/core/session.cpp   construction: the arena, the kernel set, small ops
-//   runtime/diffusion/encoder.cpp   normalisation, the encoder, the route encoder
-//   runtime/diffusion/denoiser.cpp  time embeddings, modulation tables, the denoisers
-//   runtime/diffusion/sampler.cpp   the sampling loop, noise, stitching, the output
-//   runtime/flow/*.cpp     Flow Planner (FLOW_PLANNER.md): its encoder, its
-//                         decoder and per-plan tables, its ODE sampler
+//   runtime/core/session.cpp        construction, the shared ops, plan(), plan_candidates()
+//   runtime/core/scene_encoder.cpp  the sub-encoders (agents, statics, lanes, route)
+//   runtime/core/sampling.cpp       what every sampler shares: begin_encode, begin_denoise,
+//                                   denoise()'s checks, running the guidances
+//   runtime/core/guidance.cpp       the built-in guidances
 #pragma once
 
 #include <chrono>
@@ -20,6 +30,7 @@
 #include "kernels/kernels.h"
 #include "model/config.h"
 #include "runtime/core/arena.h"
+#include "runtime/core/scene_buffers.h"
 #include "runtime/blocks/blocks.h"
 #include <dfp/planner.h>
 #include "runtime/core/schedule.h"
@@ -30,10 +41,16 @@ namespace dfp {
 
 class Session {
  public:
-  Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores);
-  ~Session();
+  // The pipeline of the model's architecture.
+  static std::unique_ptr<Session> create(std::shared_ptr<const Model> model, const PlannerOptions& options,
+                                         const std::vector<int>& cores);
+  virtual ~Session();
   void plan(const Scene& scene, const PlanOptions& options, Plan& out);
-  void encode(const Scene& scene, const PlanOptions& options);
+  // The scene validated, normalised and encoded (the pipeline's encoder and
+  // its per-plan caches); a failed encode leaves no encoded scene.
+  virtual void encode(const Scene& scene, const PlanOptions& options) = 0;
+  // The sampler on the encoded scene (sample()), the plan checked
+  // (check_plan_output) and only then copied to `out`.
   void denoise(const PlanOptions& options, Plan& out);
   void plan_candidates(const Scene& scene, int K, const PlanOptions& options, const CandidateOptions& candidates,
                        Candidates& out);
@@ -46,9 +63,23 @@ class Session {
   // Guidances of every plan (Planner::set_guidance), ahead of a plan's own.
   void set_guidance(const std::vector<Guidance*>& list);
 
- private:
-  struct Buffers;
-  struct FpBuffers;  // runtime/flow/buffers.h
+ protected:
+  // The shared state; the pipeline's constructor then reserves the scene's
+  // buffers and its own in arena_ and calls commit_buffers().
+  Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores);
+  // Every buffer reserved: refused above PlannerOptions::max_buffer_bytes
+  // before anything is allocated, else allocated; b_ points at the scene's.
+  void commit_buffers(SceneBuffers& scene, std::size_t max_buffer_bytes);
+  // The scene buffers' sizes that depend on the weights: the mixers' per
+  // member scratch, the item MLPs' and the route MLP's hidden widths.
+  std::vector<int> mixer_scratch() const;
+  int item_hidden_width() const;
+  int route_hidden_width() const;
+  // The pipeline's parts: the scene's keys into b_ (normalised), and the
+  // sampling loop into `out` (unchecked).
+  virtual void normalise(const Scene& scene) = 0;
+  virtual void sample(const PlanOptions& options, Plan& out) = 0;
+
   // session.cpp: the ops outside the blocks, split over the team.
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
               int n0, int n1, const kernels::RowNorm* norm = nullptr);
@@ -57,60 +88,41 @@ class Session {
   void mlp(int m, const float* x, int ldx, const rt::Mlp& w, const Buf& hidden, const char* what, float* y, int ldy,
            const kernels::RowNorm* norm = nullptr);
   void layernorm(int m, const float* x, int ldx, const rt::Norm& w, float* y, int ldy);
-  // encoder.cpp
-  void normalise(const Scene& scene);
+  // The timestep embedder (both architectures' t_embedder MLP): `rows` rows
+  // of kTimeFeatures sinusoidal features (session_util::time_features) ->
+  // Linear + SiLU into hidden [rows][D] -> Linear into out [rows][D].
+  void time_embedder(int rows, const float* features, float* hidden, float* out);
+  // scene_encoder.cpp: DP's sub-encoders on the normalised scene (b_), which
+  // every architecture runs (Flow Planner at its width E): the context
+  // tokens, their positions and invalid flags, pos_emb on the valid ones,
+  // the route condition r.
   void scene_tokens();
   void add_pos_emb();
-  void run_encoder();
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);
   void lanes(float* tokens, float* pos);
   void embed_items(const rt::MixerEncoder& w, int channels, int n, float* tokens);
-  void fusion();
   void route();
-  // sampler.cpp: the start of encode (either architecture): the scene
-  // validated and normalised (fp_normalise for Flow Planner), the normalise
-  // phase timed; returns the clock from then. Clears encoded_ (the caller
-  // sets it when the encoding is done).
+  // sampling.cpp: the start of encode: the scene validated and
+  // normalised (normalise()), the normalise phase timed; returns the clock
+  // from then. Clears encoded_ (the pipeline sets it when the encoding is
+  // done).
   std::chrono::steady_clock::time_point begin_encode(const Scene& scene, PhaseTimes* profile);
-  // sampler.cpp: the start of denoise (either architecture): an encoded
-  // scene, the plan's steps within max_steps and its sampler parameters
-  // (PlanOptions, else the model's), checked with its noise tape
-  // (runtime/core/input_checks.h: the same named errors for every architecture).
+  // The start of sample (every architecture): an encoded scene, the plan's
+  // steps within max_steps and its sampler parameters (PlanOptions, else the
+  // model's), checked with its noise tape (runtime/core/input_checks.h: the
+  // same named errors for every architecture).
   struct SamplerInputs {
     int steps = 0;
     float cfg_weight = 0, history_anneal_beta = 0, init_noise_std = 0;
   };
   SamplerInputs begin_denoise(const PlanOptions& options) const;
-  // sampler.cpp: DFP's and DP's DPM-Solver++ loop; denoise() runs it (or
-  // fp_denoise) and then checks the plan (check_plan_output).
-  void diffusion_denoise(const PlanOptions& options, Plan& out);
-  // denoiser.cpp
-  void cross_kv(std::size_t block);
-  void condition(int rows, const double* t);
-  void modulation_tables(int rows);
-  int ada_width() const;
-  float* block_table(std::size_t block);
-  blocks::DitCall dit_call(std::size_t block, int r0, int branches, int tokens, const int* rowt,
-                           const std::uint8_t* key_mask, Team& team, int member);
-  void copy_gates(std::size_t block, int r0, int rows, const int* rowt);
-  void blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member);
-  bool by_branch(int branches) const;
-  void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
-  void denoise_dp(const float* x, int tidx, float* out);
-  // Flow Planner: runtime/flow/encoder.cpp, decoder.cpp, sampler.cpp.
-  void fp_normalise(const Scene& scene);
-  void fp_context(int branch, int drop0, int drops);
-  void fp_encode(const Scene& scene, const PlanOptions& options);
-  void fp_tables(int e0, int n);
-  void fp_eval(const int* branches, int nb, int e, const float* x);
-  void fp_denoise(const PlanOptions& options, Plan& out);
-  // guidance (sampler.cpp; the built-ins are runtime/core/guidance.cpp): the raw
-  // ego state and route of the scene being encoded kept for the guidances;
-  // a plan's list (the planner's, then the plan's) and its results in
-  // out.guidance; one evaluation's guidances on the normalised prediction in
-  // g_norm_ [F][4], the sum of their deltas (normalised) into g_sum_;
-  // false when none changed it.
+  // Guidance (sampling.cpp; the built-ins are runtime/core/guidance.cpp):
+  // the raw ego state and route of the scene being encoded kept for the
+  // guidances; a plan's list (the planner's, then the plan's) and its
+  // results in out.guidance; one evaluation's guidances on the normalised
+  // prediction in g_norm_ [F][4], the sum of their deltas (normalised) into
+  // g_sum_; false when none changed it.
   void keep_guidance_scene(const Scene& scene);
   void begin_guidance(const PlanOptions& options, Plan& out);
   bool run_guidance(int call, int calls, double t, double noise_level, Plan& out);
@@ -123,16 +135,14 @@ class Session {
   // passes to the blocks when it runs a whole CFG branch alone.
   std::vector<std::unique_ptr<Team>> solo_;
   Arena arena_;
-  std::unique_ptr<Buffers> b_;
-  std::unique_ptr<FpBuffers> fp_;  // Flow Planner only
+  SceneBuffers* b_ = nullptr;  // the pipeline's buffers' scene part (commit_buffers)
   const blocks::KernelSet* set_ = nullptr;
   blocks::Dims dims_;
   blocks::MixerSizes agent_sizes_, lane_sizes_, route_sizes_;
-  Plan staged_;  // denoise's output before its checks (Session::denoise)
+  Plan staged_;  // sample's output before its checks (Session::denoise)
   bool encoded_ = false;
   bool recompute_ = false;  // PlannerOptions::recompute
   int max_steps_ = 0;
-  int table_rows_ = 0;      // rows of the modulation tables
   Schedule sched_;
   std::vector<Guidance*> planner_guidance_;
   Guidance* guidance_[kMaxGuidances] = {};

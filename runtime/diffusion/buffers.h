@@ -1,6 +1,8 @@
-// Every buffer of a planner session, as slices of its arena (runtime/
-// arena.h), sized for the worst case (every slot valid, the largest step
-// count the planner allows). Internal to runtime/*.cpp.
+// The buffers of a DFP or DP session beside the scene's (runtime/core/
+// scene_buffers.h), slices of its arena, sized for the worst case (every
+// slot valid, the largest step count the planner allows): the fusion
+// encoder and C, the cross-attention caches, the denoiser, the sampler.
+// Internal to runtime/diffusion/.
 #pragma once
 
 #include <algorithm>
@@ -10,24 +12,16 @@
 #include "kernels/kernels.h"
 #include "model/config.h"
 #include "runtime/core/arena.h"
-#include "runtime/core/session.h"
+#include "runtime/core/scene_buffers.h"
 
 namespace dfp {
 
-struct Session::Buffers {
-  // Normalised inputs.
-  Buf ego, agents, statics, lanes, speed, has_speed, route;
-  // Encoder.
-  Buf feat;                   // per-item features of the items being encoded (route: its points)
-  std::vector<Buf> mix;       // per team member: a mixer item's activations
-  std::vector<float*> mix_ptrs;
-  Buf pooled, side, emb, ehid;  // per item: mean-pooled, side features, embedding, emb_project hidden
-  std::vector<int> index;
-  Buf tokens, pos, pe, qkv, attn_o, hidden, C;
-  std::vector<std::uint8_t> invalid, mask;
+struct DiffusionBuffers : SceneBuffers {
+  // Fusion encoder.
+  Buf qkv, attn_o, hidden, C;
+  std::vector<std::uint8_t> mask;
   std::vector<Buf> kv;        // per decoder block [Nc][3D]: columns [D, 3D) hold K and V of C
   std::vector<Buf> kt;        // per decoder block K^T [D][packed_ld(Nc)], zero past column Nc
-  Buf r, rhid;
   // Denoiser.
   Buf dx, dout, h, y, sy, tfeat, ttmp, a, dqkv, dq, do_, dhidden, phid, fin;
   Buf mtab, ftab, gates, px, hp, hcur;  // modulation tables, per-row gates, preproj cache
@@ -40,56 +34,26 @@ struct Session::Buffers {
   Buf state, x0, prev0, prev1, hist, cur, noise_T, noise_u, noise_g, fused, stitched;
   std::vector<double> times;
 
-  // Reserves every buffer for a model of config c on a team of `members`.
-  // ehid_width, rhid_width: the hidden widths of the encoder's item MLPs
-  // (emb_project, the static projection) and of the route's emb_project, as
-  // the bound weights (the graph's ops) have them.
+  // The scene's buffers (SceneBuffers::reserve_scene) and these; table_rows:
+  // rows of the modulation tables, ada: a block's adaLN width.
   void reserve(Arena& arena, const Config& c, int members, int table_rows, int ada, std::vector<int> mixer_scratch,
                int ehid_width, int rhid_width) {
-    const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens()),
-                      T = std::size_t(c.time_len);
-    const std::size_t A = std::size_t(c.agent_num), Ln = std::size_t(c.lane_num), S = std::size_t(c.static_objects_num);
-    const std::size_t LL = std::size_t(c.lane_len), RP = std::size_t(c.route_num) * std::size_t(c.route_len);
+    reserve_scene(arena, c, members, std::move(mixer_scratch), ehid_width, rhid_width);
+    const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens());
     auto add = [&](Buf& b, std::size_t n, const char* what) { arena.reserve(b, n, what); };
-    add(ego, kEgoFeatures, "ego_current_state");
-    add(agents, A * T * kAgentFeatures, "neighbor_agents_past");
-    add(statics, S * kStaticFeatures + 1, "static_objects");
-    add(lanes, Ln * LL * kLaneFeatures, "lanes");
-    add(speed, Ln, "lanes_speed_limit");
-    add(has_speed, Ln, "lanes_has_speed_limit");
-    add(route, RP * kLaneFeatures, "route_lanes");
-    const std::size_t items = std::max({A, Ln, S, std::size_t(1)});
-    // The encoder's token width (Flow Planner's E, else D) and the mixers' channels.
-    const std::size_t W = std::max(D, std::size_t(c.encoder_width()));
-    const std::size_t Ch = std::size_t(std::max({agent_mixer(c).channels, lane_mixer(c).channels, route_mixer(c).channels}));
-    add(feat, std::max({A * T * 9, Ln * LL * 8, S * kStaticFeatures, RP * 4}), "encoder features");
-    mix.resize(std::size_t(members));
-    const int per_member = *std::max_element(mixer_scratch.begin(), mixer_scratch.end());
-    for (Buf& m : mix) add(m, std::size_t(per_member), "mixer item scratch");
-    add(pooled, items * Ch, "pooled items");
-    add(side, items * 4, "item side features");
-    add(emb, items * W, "item embeddings");
-    add(ehid, items * std::size_t(ehid_width), "emb_project hidden");
-    index.assign(items, 0);
-    add(tokens, Nc * W, "encoder tokens");
-    add(pos, Nc * 7, "token positions");
-    add(pe, Nc * W, "position embeddings");
     add(qkv, Nc * 3 * D, "fusion qkv");
     add(attn_o, Nc * D, "fusion attention output");
     add(hidden, Nc * 4 * D, "fusion mlp hidden");
     add(C, Nc * D, "C");
-    invalid.assign(Nc, 0);
     mask.assign(Nc, 0);
     const std::size_t ldkt = std::size_t(kernels::packed_ld(int(Nc)));
-    const std::size_t cross = c.arch == Arch::fp ? 0 : std::size_t(c.decoder_depth);  // Flow Planner has none
+    const std::size_t cross = std::size_t(c.decoder_depth);
     kv.resize(cross);
     kt.resize(cross);
     for (std::size_t i = 0; i < cross; ++i) {
       add(kv[std::size_t(i)], Nc * 3 * D, "cross-attention K/V");
       add(kt[std::size_t(i)], D * ldkt, "cross-attention K^T");  // zeroed: the padding columns stay 0
     }
-    add(r, D, "r");
-    add(rhid, std::size_t(rhid_width), "route emb_project hidden");
 
     const std::size_t M = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
     const std::size_t tok = std::size_t(c.token_dim()), TR = std::size_t(table_rows);
@@ -135,7 +99,7 @@ struct Session::Buffers {
   }
   // After Arena::commit().
   void point() {
-    for (Buf& m : mix) mix_ptrs.push_back(m.data());
+    point_scene();
     for (Buf& s : scratch) scratch_ptrs.push_back(s.data());
   }
 };

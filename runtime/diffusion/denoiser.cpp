@@ -4,35 +4,26 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/core/session.h"
-#include "runtime/diffusion/buffers.h"
+#include "runtime/diffusion/pipeline.h"
+#include "runtime/core/session_util.h"
 
 namespace dfp {
 
 // K and V of C for block `blk` (b.kv), and K^T (b.kt).
-void Session::cross_kv(std::size_t blk) {
+void DiffusionPipeline::cross_kv(std::size_t blk) {
   const int D = c_.hidden_dim, Nc = c_.context_tokens(), ldkt = kernels::packed_ld(Nc);
-  Buffers& b = *b_;
+  Buffers& b = *d_;
   linear(Nc, b.C.data(), D, w_.dit[blk].cross.in, kernels::Epilogue{}, b.kv[blk].data(), 3 * D, D, 3 * D);
   kernels::transpose(Nc, D, b.kv[blk].data() + D, 3 * D, b.kt[blk].data(), ldkt);
 }
 
 // Time embedding y = r + t_embedder(t) and SiLU(y) for `rows` times.
-void Session::condition(int rows, const double* t) {
-  const int D = c_.hidden_dim, half = kTimeFeatures / 2;
-  Buffers& b = *b_;
-  for (int i = 0; i < rows; ++i) {
-    float* f = b.tfeat.data() + std::size_t(i) * kTimeFeatures;
-    for (int k = 0; k < half; ++k) {
-      const double arg = t[i] * std::exp(-std::log(10000.0) * k / half);
-      f[k] = float(std::cos(arg));
-      f[half + k] = float(std::sin(arg));
-    }
-  }
-  kernels::Epilogue silu;
-  silu.act = kernels::Act::silu;
-  linear(rows, b.tfeat.data(), kTimeFeatures, w_.t_mlp0, silu, b.ttmp.data(), D, 0, D);
-  linear(rows, b.ttmp.data(), D, w_.t_mlp2, kernels::Epilogue{}, b.y.data(), D, 0, D);
+void DiffusionPipeline::condition(int rows, const double* t) {
+  const int D = c_.hidden_dim;
+  Buffers& b = *d_;
+  for (int i = 0; i < rows; ++i)
+    session_util::time_features(t[i], 10000.0, kTimeFeatures, b.tfeat.data() + std::size_t(i) * kTimeFeatures);
+  time_embedder(rows, b.tfeat.data(), b.ttmp.data(), b.y.data());
   for (int i = 0; i < rows; ++i) {
     float* y = b.y.data() + std::size_t(i) * D;
     float* sy = b.sy.data() + std::size_t(i) * D;
@@ -44,28 +35,28 @@ void Session::condition(int rows, const double* t) {
   kernels::activate(kernels::Act::silu, rows * D, b.sy.data());
 }
 
-int Session::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
+int DiffusionPipeline::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
 
-float* Session::block_table(std::size_t blk) {
-  return b_->mtab.data() + blk * std::size_t(table_rows_) * std::size_t(ada_width());
+float* DiffusionPipeline::block_table(std::size_t blk) {
+  return d_->mtab.data() + blk * std::size_t(table_rows_) * std::size_t(ada_width());
 }
 
 // Every block's adaLN modulation and the final layer's (shift, scale) for
 // `rows` conditioned times (b.sy), into the tables: one batched GEMM per
 // block instead of one per denoiser call.
-void Session::modulation_tables(int rows) {
+void DiffusionPipeline::modulation_tables(int rows) {
   const int D = c_.hidden_dim, A = ada_width();
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk)
-    linear(rows, b_->sy.data(), D, w_.dit[blk].ada, kernels::Epilogue{}, block_table(blk), A, 0, A);
-  linear(rows, b_->sy.data(), D, w_.final_layer.ada, kernels::Epilogue{}, b_->ftab.data(), 2 * D, 0, 2 * D);
+    linear(rows, d_->sy.data(), D, w_.dit[blk].ada, kernels::Epilogue{}, block_table(blk), A, 0, A);
+  linear(rows, d_->sy.data(), D, w_.final_layer.ada, kernels::Epilogue{}, d_->ftab.data(), 2 * D, 0, 2 * D);
 }
 
 // Block `blk` on the `branches` x `tokens` rows from row r0 of every
 // row-indexed buffer, split over `team`, with member `member`'s attention
 // scratch first (0 for team_ itself, whose members index from there).
-blocks::DitCall Session::dit_call(std::size_t blk, int r0, int branches, int tokens, const int* rowt,
+blocks::DitCall DiffusionPipeline::dit_call(std::size_t blk, int r0, int branches, int tokens, const int* rowt,
                                   const std::uint8_t* key_mask, Team& team, int member) {
-  Buffers& b = *b_;
+  Buffers& b = *d_;
   const int D = c_.hidden_dim, Nc = c_.context_tokens();
   const std::size_t R = std::size_t(r0);
   return {&w_.dit[blk], &dims_, branches, tokens, branches * tokens, b.h.data() + R * D, block_table(blk),
@@ -75,12 +66,12 @@ blocks::DitCall Session::dit_call(std::size_t blk, int r0, int branches, int tok
 }
 
 // Row r's gate1, gate2, gate3 from table row rowt[r] of block `blk`, rows [r0, r0 + rows).
-void Session::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
+void DiffusionPipeline::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
   const int D = c_.hidden_dim, A = ada_width();
   const float* tab = block_table(blk);
   for (int r = r0; r < r0 + rows; ++r) {
     const float* row = tab + std::size_t(rowt[r]) * A;
-    float* g = b_->gates.data() + std::size_t(r) * 3 * D;
+    float* g = d_->gates.data() + std::size_t(r) * 3 * D;
     std::memcpy(g, row + 2 * D, sizeof(float) * D);
     std::memcpy(g + D, row + 5 * D, sizeof(float) * D);
     std::memcpy(g + 2 * D, row + 8 * D, sizeof(float) * D);
@@ -90,9 +81,9 @@ void Session::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
 // Every DFP DiT block and the final layer on rows [r0, r0 + rows) of h
 // (whole branches), split over `team`; `member` (of team_) picks the
 // attention scratch of a one-member team.
-void Session::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member) {
+void DiffusionPipeline::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member) {
   const Config& c = c_;
-  Buffers& b = *b_;
+  Buffers& b = *d_;
   const int D = c.hidden_dim, N = c.dfp_tokens();
   const std::size_t R = std::size_t(r0);
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
@@ -108,7 +99,7 @@ void Session::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team
 // step per call instead of one per op (its rows need no other row after the
 // preproj; a kernel's result per row does not depend on the rows beside it,
 // so the bits are those of the column split).
-bool Session::by_branch(int branches) const {
+bool DiffusionPipeline::by_branch(int branches) const {
   return c_.arch == Arch::dfp && branches > 1 && branches == team_.size() && set_ != &blocks::generic_set();
 }
 
@@ -116,9 +107,9 @@ bool Session::by_branch(int branches) const {
 // current token's preproj is cached per plan (b.hcur) and the futures',
 // the same in both branches, computed once per call; with `recompute_`
 // every row is computed as is.
-void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* out) {
+void DiffusionPipeline::denoise_dfp(int branches, const float* x, const int* rowt, float* out) {
   const Config& c = c_;
-  Buffers& b = *b_;
+  Buffers& b = *d_;
   const int D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim();
   const int NH = c.history_chunks(), NF = c.future_chunks();
   float* h = b.h.data();
@@ -156,9 +147,9 @@ void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* 
 }
 
 // x [P][(1+F)*4], one time for every token: table row `tidx` broadcast.
-void Session::denoise_dp(const float* x, int tidx, float* out) {
+void DiffusionPipeline::denoise_dp(const float* x, int tidx, float* out) {
   const Config& c = c_;
-  Buffers& b = *b_;
+  Buffers& b = *d_;
   const int D = c.hidden_dim, M = c.dp_agents();
   float* h = b.h.data();
   set_->preproj({&w_.preproj, M, x, b.phid.data(), h, &team_});

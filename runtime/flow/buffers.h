@@ -12,11 +12,10 @@
 #include "kernels/kernels.h"
 #include "model/config.h"
 #include "runtime/core/arena.h"
-#include "runtime/core/session.h"
 
 namespace dfp {
 
-struct Session::FpBuffers {
+struct FlowBuffers {
   // Sizes.
   int D = 0, E = 0, I = 0, heads = 0, Nc = 0, K = 0, N = 0, tok = 0, n0 = 0, n1 = 0;
   int max_evals = 0;  // evaluation times per plan (2 max_steps)

@@ -8,36 +8,26 @@
 #include <cstring>
 
 #include "runtime/blocks/mmdit.h"
-#include "runtime/core/session.h"
-#include "runtime/flow/buffers.h"
-#include "runtime/diffusion/buffers.h"
+#include "runtime/flow/pipeline.h"
+#include "runtime/core/session_util.h"
 
 namespace dfp {
 
 // Conditions and modulation tables of evaluation slots [e0, e0 + n) at
 // times f.times[e0 ..]: one batched GEMM per table over all of them.
-void Session::fp_tables(int e0, int n) {
+void FlowPipeline::fp_tables(int e0, int n) {
   const Config& c = c_;
-  Buffers& b = *b_;
-  FpBuffers& f = *fp_;
-  const int D = f.D, K = f.K, half = kTimeFeatures / 2;
+  SceneBuffers& b = *b_;
+  FlowBuffers& f = *fp_;
+  const int D = f.D, K = f.K;
   const rt::FpDecoder& w = w_.fp;
   const std::size_t SD = std::size_t(D);
   float* tfeat = f.tfeat.data() + std::size_t(e0) * kTimeFeatures;
-  for (int i = 0; i < n; ++i) {
-    float* ft = tfeat + std::size_t(i) * kTimeFeatures;
-    const double t = double(f.times[std::size_t(e0 + i)]);
-    for (int k = 0; k < half; ++k) {
-      const double arg = t * std::exp(-std::log(kFpTimePeriod) * k / half);
-      ft[k] = float(std::cos(arg));
-      ft[half + k] = float(std::sin(arg));
-    }
-  }
-  kernels::Epilogue silu;
-  silu.act = kernels::Act::silu;
+  for (int i = 0; i < n; ++i)
+    session_util::time_features(double(f.times[std::size_t(e0 + i)]), kFpTimePeriod, kTimeFeatures,
+                                tfeat + std::size_t(i) * kTimeFeatures);
   float* temb = f.temb.data() + std::size_t(e0) * SD;
-  linear(n, tfeat, kTimeFeatures, w_.t_mlp0, silu, f.thid.data() + std::size_t(e0) * SD, D, 0, D);
-  linear(n, f.thid.data() + std::size_t(e0) * SD, D, w_.t_mlp2, kernels::Epilogue{}, temb, D, 0, D);
+  time_embedder(n, tfeat, f.thid.data() + std::size_t(e0) * SD, temb);
   for (int i = 0; i < n; ++i) {
     const int e = e0 + i;
     const float* te = temb + std::size_t(i) * SD;
@@ -82,8 +72,8 @@ void Session::fp_tables(int e0, int n) {
 // branch's x1, on the whole team: every step does both branches' share
 // (runtime/blocks/mmdit.h). The blocks run from the session's kernel set
 // (generated for the model's sizes when the build has them).
-void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
-  FpBuffers& f = *fp_;
+void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
+  FlowBuffers& f = *fp_;
   const rt::FpDecoder& w = w_.fp;
   const int D = f.D, E = f.E, K = f.K, tok = f.tok;
   const blocks::KernelSet& set = *set_;
@@ -91,11 +81,11 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
   blocks::FpTailCall tails[blocks::kMaxBranches];
   // The chunk tokens H2 = preproj(x): the same x for every branch, so one
   // preproj, copied.
-  FpBuffers::Branch& first = f.br[brs[0]];
+  FlowBuffers::Branch& first = f.br[brs[0]];
   std::memcpy(first.x.data(), x, sizeof(float) * std::size_t(K) * tok);
   set.preproj(blocks::PreprojCall{&w_.preproj, K, first.x.data(), first.pre_hidden.data(), first.h2.data(), &team_});
   for (int i = 0; i < nb; ++i) {
-    FpBuffers::Branch& br = f.br[brs[i]];
+    FlowBuffers::Branch& br = f.br[brs[i]];
     if (i > 0) std::memcpy(br.h2.data(), first.h2.data(), sizeof(float) * std::size_t(K) * D);
     std::memcpy(br.h0.data(), br.ctx.data(), sizeof(float) * std::size_t(f.n0) * E);
     std::memcpy(br.h1.data(), br.ctx.data() + std::size_t(f.n0) * E, sizeof(float) * std::size_t(f.n1) * E);
@@ -130,7 +120,7 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
     set.mmdit_block(calls, nb);
   }
   for (int i = 0; i < nb; ++i) {
-    FpBuffers::Branch& br = f.br[brs[i]];
+    FlowBuffers::Branch& br = f.br[brs[i]];
     blocks::FpTailCall& tail = tails[i];
     tail = blocks::FpTailCall{};
     tail.w = &w;
@@ -148,7 +138,7 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
   set.fp_tail(tails, nb);
   for (int i = 0; i < nb; ++i) {
     const int flag = brs[i] == 0 ? 1 : 0;
-    FpBuffers::Branch& br = f.br[brs[i]];
+    FlowBuffers::Branch& br = f.br[brs[i]];
     set.final_layer(blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(),
                                       f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D), f.chunk_rows.data(),
                                       br.fa.data(), br.fhidden.data(), br.x1.data(), &team_});

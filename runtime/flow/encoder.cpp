@@ -7,9 +7,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/core/session.h"
-#include "runtime/flow/buffers.h"
-#include "runtime/diffusion/buffers.h"
+#include "runtime/flow/pipeline.h"
 #include "runtime/core/session_util.h"
 
 namespace dfp {
@@ -19,22 +17,13 @@ using session_util::ms_since;
 
 // The scene's keys into the encoder's buffers, normalised as MODEL.md 2
 // says (padding rows stay zero) unless the checkpoint saw raw observations.
-void Session::fp_normalise(const Scene& scene) {
+void FlowPipeline::normalise(const Scene& scene) {
   const Config& c = c_;
-  Buffers& b = *b_;
+  SceneBuffers& b = *b_;
   auto obs = [&](const char* key, float* out, int features) {
-    const SceneArray* a = scene.find(key);
-    const std::size_t n = a->data.size();
-    std::memcpy(out, a->data.data(), n * sizeof(float));
-    auto it = c.observation_normalizer.find(key);
-    if (!c.sampler.obs_normalized || it == c.observation_normalizer.end()) return;
-    const Normalizer& s = it->second;
-    for (std::size_t r = 0; r < n / std::size_t(features); ++r) {
-      float* row = out + r * features;
-      if (!any_nonzero(row, features)) continue;
-      for (int f = 0; f < features; ++f) row[f] = (row[f] - s.mean[std::size_t(f)]) / s.std[std::size_t(f)];
-    }
+    session_util::normalise_observation(scene, c, key, out, features, c.sampler.obs_normalized);
   };
+
   obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
   obs("static_objects", b.statics.data(), kStaticFeatures);
   obs("lanes", b.lanes.data(), kLaneFeatures);
@@ -53,11 +42,11 @@ void Session::fp_normalise(const Scene& scene) {
 // bits do not depend on the other rows), so its context is branch 0's with
 // those tokens made padding (zero rows, invalid), which is what encoding
 // the zeroed items gives — without encoding the scene a second time.
-void Session::fp_context(int branch, int drop0, int drops) {
+void FlowPipeline::fp_context(int branch, int drop0, int drops) {
   const Config& c = c_;
-  Buffers& b = *b_;
-  FpBuffers& f = *fp_;
-  FpBuffers::Branch& br = f.br[branch];
+  SceneBuffers& b = *b_;
+  FlowBuffers& f = *fp_;
+  FlowBuffers::Branch& br = f.br[branch];
   const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
   if (branch == 0) {
     scene_tokens();
@@ -99,9 +88,9 @@ void Session::fp_context(int branch, int drop0, int drops) {
     }
 }
 
-void Session::fp_encode(const Scene& scene, const PlanOptions& opt) {
+void FlowPipeline::encode(const Scene& scene, const PlanOptions& opt) {
   const Config& c = c_;
-  Buffers& b = *b_;
+  SceneBuffers& b = *b_;
   PhaseTimes* prof = opt.profile;
   auto t = begin_encode(scene, prof);
   route();

@@ -9,9 +9,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "runtime/core/session.h"
-#include "runtime/flow/buffers.h"
-#include "runtime/diffusion/buffers.h"
+#include "runtime/flow/pipeline.h"
 #include "runtime/core/session_util.h"
 
 namespace dfp {
@@ -55,9 +53,9 @@ void assemble(const Config& c, int K, const float* x, float* traj) {
 
 }  // namespace
 
-void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
+void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
-  FpBuffers& f = *fp_;
+  FlowBuffers& f = *fp_;
   const SamplerInputs in = begin_denoise(opt);  // the tape's values and size checked too
   const int n = in.steps;
   const float w = in.cfg_weight, temperature = in.init_noise_std;
@@ -190,18 +188,9 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
   assemble(c, K, x, traj);
   const Normalizer& s = c.state_normalizer[0];
   out.ego.resize(std::size_t(F));
-  out.ego_norm.assign(traj, traj + std::size_t(F) * 4);
+  out.ego_norm.resize(std::size_t(F) * 4);
   out.neighbors.clear();
-  for (int i = 0; i < F; ++i) {
-    const float* p = traj + std::size_t(i) * 4;
-    TrajectoryPoint& q = out.ego[std::size_t(i)];
-    q.t = 0.1f * float(i + 1);
-    q.x = p[0] * s.std[0] + s.mean[0];
-    q.y = p[1] * s.std[1] + s.mean[1];
-    q.cos_h = p[2] * s.std[2] + s.mean[2];
-    q.sin_h = p[3] * s.std[3] + s.mean[3];
-    q.heading = std::atan2(q.sin_h, q.cos_h);
-  }
+  session_util::emit_trajectory(traj, F, s, out.ego, out.ego_norm.data());
   if (trace) trace->chunks.assign(x, x + size);
   if (prof) prof->stitch = ms_since(clock);
 }

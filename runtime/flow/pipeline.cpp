@@ -1,0 +1,20 @@
+// FlowPipeline's construction: the shared state (Session), then the scene's
+// buffers and Flow Planner's own in the arena, sized for the worst case and
+// refused above PlannerOptions::max_buffer_bytes before anything is
+// allocated.
+#include "runtime/flow/pipeline.h"
+
+namespace dfp {
+
+FlowPipeline::FlowPipeline(std::shared_ptr<const Model> model, const PlannerOptions& options,
+                           const std::vector<int>& cores)
+    : Session(std::move(model), options, cores), scene_(std::make_unique<SceneBuffers>()),
+      fp_(std::make_unique<FlowBuffers>()) {
+  scene_->reserve_scene(arena_, c_, team_.size(), mixer_scratch(), item_hidden_width(), route_hidden_width());
+  fp_->reserve(arena_, c_, team_.size(), max_steps_);
+  commit_buffers(*scene_, options.max_buffer_bytes);
+  scene_->point_scene();
+  fp_->point();
+}
+
+}  // namespace dfp
