@@ -23,6 +23,19 @@ kernels::Epilogue accumulate() {
 
 }  // namespace
 
+void Session::normalise_inputs(const Scene& scene, bool apply) {
+  SceneBuffers& b = *b_;
+  auto obs = [&](const char* key, float* out, int features) {
+    session_util::normalise_observation(scene, c_, key, out, features, apply);
+  };
+  obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
+  obs("static_objects", b.statics.data(), kStaticFeatures);
+  obs("lanes", b.lanes.data(), kLaneFeatures);
+  obs("lanes_speed_limit", b.speed.data(), 1);
+  obs("lanes_has_speed_limit", b.has_speed.data(), 1);
+  obs("route_lanes", b.route.data(), kLaneFeatures);
+}
+
 // The sub-encoders' context tokens (width c.encoder_width()), their
 // positions and invalid flags, from cleared buffers: agents, statics, lanes.
 void Session::scene_tokens() {

@@ -98,6 +98,10 @@ class Session {
   // the route condition r.
   void scene_tokens();
   void add_pos_emb();
+  // The scene's keys every architecture reads (agents, statics, lanes and
+  // their speed limits, the route) into b_, normalised when `apply`
+  // (session_util::normalise_observation).
+  void normalise_inputs(const Scene& scene, bool apply);
   void agents(float* tokens, float* pos);
   void statics(float* tokens, float* pos);
   void lanes(float* tokens, float* pos);

@@ -13,18 +13,9 @@ using session_util::any_nonzero;
 
 void DiffusionPipeline::normalise(const Scene& scene) {
   const Config& c = c_;
-  auto obs = [&](const char* key, float* out, int features) {
-    session_util::normalise_observation(scene, c, key, out, features, true);
-  };
-
   Buffers& b = *d_;
-  obs("ego_current_state", b.ego.data(), kEgoFeatures);
-  obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
-  obs("static_objects", b.statics.data(), kStaticFeatures);
-  obs("lanes", b.lanes.data(), kLaneFeatures);
-  obs("lanes_speed_limit", b.speed.data(), 1);
-  obs("lanes_has_speed_limit", b.has_speed.data(), 1);
-  obs("route_lanes", b.route.data(), kLaneFeatures);
+  session_util::normalise_observation(scene, c, "ego_current_state", b.ego.data(), kEgoFeatures, true);
+  normalise_inputs(scene, true);
   if (c.arch == Arch::dfp) {
     // History and current point through the ego state normaliser, from the raw values.
     const SceneArray* past = scene.find("ego_agent_past");

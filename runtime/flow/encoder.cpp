@@ -19,17 +19,7 @@ using session_util::ms_since;
 // says (padding rows stay zero) unless the checkpoint saw raw observations.
 void FlowPipeline::normalise(const Scene& scene) {
   const Config& c = c_;
-  SceneBuffers& b = *b_;
-  auto obs = [&](const char* key, float* out, int features) {
-    session_util::normalise_observation(scene, c, key, out, features, c.sampler.obs_normalized);
-  };
-
-  obs("neighbor_agents_past", b.agents.data(), kAgentFeatures);
-  obs("static_objects", b.statics.data(), kStaticFeatures);
-  obs("lanes", b.lanes.data(), kLaneFeatures);
-  obs("lanes_speed_limit", b.speed.data(), 1);
-  obs("lanes_has_speed_limit", b.has_speed.data(), 1);
-  obs("route_lanes", b.route.data(), kLaneFeatures);
+  normalise_inputs(scene, c.sampler.obs_normalized);
 }
 
 // The context tokens of one branch from the normalised buffers, the key
