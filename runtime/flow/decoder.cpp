@@ -69,9 +69,14 @@ void FlowPipeline::fp_tables(int e0, int n) {
 
 // x1 of the branches br[0 .. nb) (0 conditional, flag 1; 1 unconditional,
 // flag 0) at evaluation slot e from the chunks x [K][4L], into each
-// branch's x1, on the whole team: every step does both branches' share
-// (runtime/blocks/mmdit.h). The blocks run from the session's kernel set
-// (generated for the model's sizes when the build has them).
+// branch's x1. The blocks run from the session's kernel set (generated for
+// the model's sizes when the build has them), on the schedule fp_schedule_
+// (FpSchedule) when both branches run on a 2-member team: every step on the
+// whole team doing both branches' share (runtime/blocks/mmdit.h), or a
+// whole branch per member on a one-member team for the tail and final
+// layer or for the whole evaluation. A kernel's result per row and column
+// does not depend on which member runs it or which columns run beside it,
+// so every schedule gives the same bits.
 void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
   FlowBuffers& f = *fp_;
   const rt::FpDecoder& w = w_.fp;
@@ -107,20 +112,6 @@ void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
     call.o = br.o.data(), call.hidden = br.hidden.data();
     call.attn_scratch = br.scratch_ptrs.data();
     call.team = &team_;
-  }
-  // Per block only the weights and the modulation rows change.
-  for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
-    for (int i = 0; i < nb; ++i) {
-      const int flag = brs[i] == 0 ? 1 : 0;
-      blocks::MmditCall& call = calls[i];
-      call.w = &w.blocks[blk];
-      for (int m = 0; m < 2; ++m) call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
-      call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
-    }
-    set.mmdit_block(calls, nb);
-  }
-  for (int i = 0; i < nb; ++i) {
-    FlowBuffers::Branch& br = f.br[brs[i]];
     blocks::FpTailCall& tail = tails[i];
     tail = blocks::FpTailCall{};
     tail.w = &w;
@@ -135,14 +126,53 @@ void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
     tail.attn_scratch = br.scratch_ptrs.data();
     tail.team = &team_;
   }
-  set.fp_tail(tails, nb);
-  for (int i = 0; i < nb; ++i) {
-    const int flag = brs[i] == 0 ? 1 : 0;
-    FlowBuffers::Branch& br = f.br[brs[i]];
-    set.final_layer(blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(),
-                                      f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D), f.chunk_rows.data(),
-                                      br.fa.data(), br.fhidden.data(), br.x1.data(), &team_});
+  // Every MMDiT block of calls [i0, i0 + n) on `team`: per block only the
+  // weights and the modulation rows change.
+  auto run_blocks = [&](int i0, int n, Team& team) {
+    for (std::size_t blk = 0; blk < w.blocks.size(); ++blk) {
+      for (int i = i0; i < i0 + n; ++i) {
+        const int flag = brs[i] == 0 ? 1 : 0;
+        blocks::MmditCall& call = calls[i];
+        call.w = &w.blocks[blk];
+        call.team = &team;
+        for (int m = 0; m < 2; ++m) call.mod[m] = f.mod_ctx[m][blk].data() + std::size_t(e) * 6 * E;
+        call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
+      }
+      set.mmdit_block(calls + i0, n);
+    }
+  };
+  // The tail and the final layer of calls [i0, i0 + n) on `team`.
+  auto run_tail = [&](int i0, int n, Team& team) {
+    for (int i = i0; i < i0 + n; ++i) tails[i].team = &team;
+    set.fp_tail(tails + i0, n);
+    for (int i = i0; i < i0 + n; ++i) {
+      const int flag = brs[i] == 0 ? 1 : 0;
+      FlowBuffers::Branch& br = f.br[brs[i]];
+      set.final_layer(blocks::FinalCall{&w_.final_layer, &dims_, K, br.h2.data(),
+                                        f.ftab.data() + f.x_row(e, flag) * 2 * std::size_t(D), f.chunk_rows.data(),
+                                        br.fa.data(), br.fhidden.data(), br.x1.data(), &team});
+    }
+  };
+  // One team step: each member runs whole branches on its one-member team.
+  auto by_branch = [&](auto&& run) {
+    const long work = long(nb) * f.N * 24L * D * D;
+    team_.split(nb, 1, work, [&](int i0, int i1, int member) {
+      for (int i = i0; i < i1; ++i) run(i, *solo_[std::size_t(member)]);
+    });
+  };
+  const bool split = nb > 1 && nb == team_.size() && fp_schedule_ != FpSchedule::columns;
+  if (split && fp_schedule_ == FpSchedule::branch) {
+    by_branch([&](int i, Team& solo) {
+      run_blocks(i, 1, solo);
+      run_tail(i, 1, solo);
+    });
+    return;
   }
+  run_blocks(0, nb, team_);
+  if (split)
+    by_branch([&](int i, Team& solo) { run_tail(i, 1, solo); });
+  else
+    run_tail(0, nb, team_);
 }
 
 }  // namespace dfp

@@ -30,6 +30,13 @@ class FlowPipeline final : public Session {
 
   std::unique_ptr<SceneBuffers> scene_;
   std::unique_ptr<FlowBuffers> fp_;
+  // The 2-thread schedule of an evaluation with both CFG branches (fp_eval):
+  // every step on the whole team (columns), a branch per member for the
+  // tail and final layer (tail) or for the whole evaluation (branch). All
+  // give the same bits. DFP_FP_SCHEDULE overrides the default (for
+  // benchmarks: bench/RESULTS.md).
+  enum class FpSchedule { columns, tail, branch };
+  FpSchedule fp_schedule_ = FpSchedule::tail;
 };
 
 }  // namespace dfp

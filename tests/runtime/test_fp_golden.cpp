@@ -7,6 +7,7 @@
 // velocities) are held to the same 1e-4.
 #include <doctest/doctest.h>
 
+#include <cstdlib>
 #include <cstring>
 
 #include "kernels/kernels.h"
@@ -218,4 +219,35 @@ TEST_CASE("fp_small: one seed gives the same bits on 1 and 2 threads (the second
   o2.seed = 99;
   CHECK(test::max_abs_diff(one.plan(scene, o2).ego_norm, std::vector<double>(a.ego_norm.begin(), a.ego_norm.end())) > 1e-3);
   CHECK(test::same_bits(a, one.plan(scene, o)));
+}
+
+TEST_CASE("fp_small: every 2-thread schedule of an evaluation (DFP_FP_SCHEDULE) gives the 1-thread bits, both kernel sets") {
+  const Config c = fp_config();
+  auto model = fp_model(c);
+  Scene scene = fp_scene(c, 0);
+  PlanOptions o;
+  o.seed = 1234;
+  for (KernelPath k : {KernelPath::automatic, KernelPath::generic}) {
+    PlannerOptions p1;
+    p1.threads = 1;
+    p1.pin = false;
+    p1.kernels = k;
+    Planner one(model, p1);
+    const Plan want = one.plan(scene, o);
+    for (const char* s : {"columns", "tail", "branch"}) {
+      CAPTURE(s);
+      REQUIRE(setenv("DFP_FP_SCHEDULE", s, 1) == 0);
+      PlannerOptions p2 = p1;
+      p2.threads = 2;
+      Planner two(model, p2);
+      unsetenv("DFP_FP_SCHEDULE");
+      test::check_two_threads(two, scene, o, want);
+    }
+  }
+  REQUIRE(setenv("DFP_FP_SCHEDULE", "rows", 1) == 0);
+  PlannerOptions p;
+  p.pin = false;
+  CHECK_THROWS_WITH_AS(Planner(model, p), "planner: DFP_FP_SCHEDULE 'rows': expected columns, tail or branch",
+                       dfp::Error);
+  unsetenv("DFP_FP_SCHEDULE");
 }
