@@ -273,21 +273,26 @@ Shapes shapes_of(const Model& md) {
         add(b, Site::pre_fc1, 0, 0, b.width, b.hidden, 0, 1);
         add(b, Site::pre_fc2, 0, 0, b.hidden, b.out, 0, 1);
         break;
-      case Role::mmdit_block: {  // context modalities width E, the trajectory D; Q, K, V width I = D
-        const int E = c.encoder_width(), I = b.width;
-        add(b, Site::mm_ctx_qkv, 0, 0, E, 3 * I, 0, 1);
-        add(b, Site::mm_traj_qkv, 0, 0, D, 3 * I, 0, 1);
-        add(b, Site::mm_taus, 0, 0, I, b.tokens * b.heads, 0, 1);
-        add(b, Site::mm_ctx_out, 0, 0, I, E, 0, 1);
-        add(b, Site::mm_traj_out, 0, 0, I, D, 0, 1);
-        add(b, Site::mm_ctx_fc1, 0, 0, E, 4 * E, 0, 1);
-        add(b, Site::mm_traj_fc1, 0, 0, D, 4 * D, 0, 1);
-        add(b, Site::mm_ctx_fc2, 0, 0, 4 * E, E, 0, 1);
-        add(b, Site::mm_traj_fc2, 0, 0, 4 * D, D, 0, 1);
+      case Role::mmdit_block: {
+        // Context modalities width E (agents + static and lanes: one site, a
+        // kernel per row count), the trajectory chunks D; Q, K, V width I = D;
+        // gen_taus over all N tokens. Every row count is the model's.
+        const int E = c.encoder_width(), I = b.width, K = c.fp_chunks(), N = b.tokens;
+        for (int r : {c.agent_num + c.static_objects_num, c.lane_num}) {
+          add(b, Site::mm_ctx_qkv, r, r, E, 3 * I, 0, 1);
+          add(b, Site::mm_ctx_out, r, r, I, E, 0, 1);
+          add(b, Site::mm_ctx_fc1, r, r, E, 4 * E, 0, 1);
+          add(b, Site::mm_ctx_fc2, r, r, 4 * E, E, 0, 1);
+        }
+        add(b, Site::mm_traj_qkv, K, K, D, 3 * I, 0, 1);
+        add(b, Site::mm_taus, N, N, I, N * b.heads, 0, 1);
+        add(b, Site::mm_traj_out, K, K, I, D, 0, 1);
+        add(b, Site::mm_traj_fc1, K, K, D, 4 * D, 0, 1);
+        add(b, Site::mm_traj_fc2, K, K, 4 * D, D, 0, 1);
         break;
       }
-      case Role::modality_in_proj:
-        add(b, Site::fp_in_proj, 0, 0, b.width, b.out, 0, 1);
+      case Role::modality_in_proj:  // agents + static, or lanes: b.tokens rows
+        add(b, Site::fp_in_proj, b.tokens, b.tokens, b.width, b.out, 0, 1);
         break;
       case Role::pooled_mlp:
         add(b, Site::fp_pool_fc1, 0, 0, b.width, b.hidden, 0, 1);
@@ -383,6 +388,12 @@ Emitted emit_set(const Model& md, const Shapes& sh, const std::string& index, co
   v.values["SCALE"] = hexfloat(float(1.0 / std::sqrt(double(c.hidden_dim / c.num_heads))));
   v.values["BLOCK"] = c.arch == dfp::Arch::dfp ? "dfp_dit_block" : "dp_dit_block";
   v.values["FP"] = c.arch == dfp::Arch::fp ? "1" : "";
+  if (c.arch == dfp::Arch::fp) {
+    v.values["FP_R0"] = S(c.agent_num + c.static_objects_num);
+    v.values["FP_R1"] = S(c.lane_num);
+    v.values["FP_R2"] = S(c.fp_chunks());
+    v.values["FP_N"] = S(c.fp_tokens());
+  }
   for (int r : sh.decoder_rows) v.lists["ROWS"].push_back({{"rows", S(r)}});
   struct ScopeDesc {
     const char* name;

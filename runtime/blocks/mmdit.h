@@ -26,10 +26,12 @@
 //
 // The policy P has D, heads, dh and scale (and what fusion_block needs);
 // each linear layer is a site of runtime/blocks/sites.inc (mm_*, fp_*; the
-// context modalities 0 and 1 share their sites' kernels), run by
-// p.linear<Site>(): the dispatched run-time-sized kernel (the generic set)
-// or the site's fixed-shape kernel (a generated set), rows at run time.
-// Team slices of a site's columns are whole units of p.col_align<Site>().
+// context modalities 0 and 1 share their sites), run by p.linear<Site, R>():
+// the dispatched run-time-sized kernel (the generic set) or the site's
+// fixed-shape kernel for the modality's R rows (a generated set: the
+// template arguments R0, R1, R2 of mmdit_block and fp_tail are the model's
+// row counts; 0 = rows at run time). Team slices of a site's columns are
+// whole units of p.col_align<Site, R>().
 #pragma once
 
 #include <cfloat>
@@ -98,25 +100,31 @@ int offset_of(const C& c, int m) {
 }
 
 // Columns [n0, n1) of `a` (whole units of the site's col_align, or up to
-// its last column) on site S's kernel.
-template <Site S, class P>
+// its last column) on site S's kernel for R rows (0: rows at run time).
+template <Site S, int R = 0, class P>
 void columns(const P& p, kernels::LinearArgs a, int n0, int n1) {
   a.n0 = n0;
   a.n1 = n1;
-  if (a.m > 0 && n1 > n0) p.template linear<S>(a);
+  if (a.m > 0 && n1 > n0) p.template linear<S, R>(a);
 }
 
-// Modality m's site: the context modalities (0, 1) share one, the trajectory (2) has its own.
-template <Site Ctx, Site Traj, class P>
+// Modality m's site: the context modalities (0, 1) share one, the
+// trajectory (2) has its own; R0, R1, R2 the modalities' row counts (0: at
+// run time), so each modality runs the kernel of its own row count.
+template <Site Ctx, Site Traj, int R0, int R1, int R2, class P>
 void columns_of(int m, const P& p, const kernels::LinearArgs& a, int n0, int n1) {
   if (m == 2)
-    columns<Traj>(p, a, n0, n1);
+    columns<Traj, R2>(p, a, n0, n1);
+  else if (m == 1)
+    columns<Ctx, R1>(p, a, n0, n1);
   else
-    columns<Ctx>(p, a, n0, n1);
+    columns<Ctx, R0>(p, a, n0, n1);
 }
-template <Site Ctx, Site Traj, class P>
+template <Site Ctx, Site Traj, int R0, int R1, int R2, class P>
 constexpr int col_align_of(int m, const P&) {
-  return m == 2 ? P::template col_align<Traj>() : P::template col_align<Ctx>();
+  return m == 2   ? P::template col_align<Traj, R2>()
+         : m == 1 ? P::template col_align<Ctx, R1>()
+                  : P::template col_align<Ctx, R0>();
 }
 
 // A member's share [b, e) of `n` columns in whole units of `unit`, from its
@@ -129,7 +137,9 @@ static inline void share(int n, int unit, int s0, int s1, int total, int* b, int
 
 }  // namespace mmdit_detail
 
-template <class P>
+// R0, R1, R2: the modalities' row counts when the policy's kernels know
+// them (every call's rows then equal them), else 0.
+template <class P, int R0 = 0, int R1 = 0, int R2 = 0>
 void mmdit_block(const P& p, const MmditCall* cs, int nb) {
   using namespace mmdit_detail;
   using kernels::Act;
@@ -151,7 +161,10 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
 
   // 1. adaLN'd A sides -> Q, K, V of this member's columns; Q head-major, K^T.
   // One column range for the three modalities: whole units of both sites' tiles.
-  constexpr int qkv_unit = std::lcm(P::template col_align<Site::mm_ctx_qkv>(), P::template col_align<Site::mm_traj_qkv>());
+  constexpr int RN = R0 && R1 && R2 ? R0 + R1 + R2 : 0;  // the joint token count
+  constexpr int qkv_unit =
+      std::lcm(std::lcm(P::template col_align<Site::mm_ctx_qkv, R0>(), P::template col_align<Site::mm_ctx_qkv, R1>()),
+               P::template col_align<Site::mm_traj_qkv, R2>());
   team.split(kSlices, 1, work, [&](int s0, int s1, int) {
     int b = 0, e = 0;
     share(3 * I, qkv_unit, s0, s1, kSlices, &b, &e);
@@ -160,7 +173,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       const MmditCall& c = cs[br];
       for (int m = 0; m < 3; ++m) {
         const int r0 = offset_of(c, m);
-        columns_of<Site::mm_ctx_qkv, Site::mm_traj_qkv>(
+        columns_of<Site::mm_ctx_qkv, Site::mm_traj_qkv, R0, R1, R2>(
             m, p,
             linear_args(c.rows[m], c.h[m], c.width[m], &attn_norm[br][m], w.in_proj[m], c.qkv + std::size_t(r0) * 3 * I, 3 * I),
             b, e);
@@ -184,9 +197,9 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
 
   // 2. taus = gen_taus(qhm read as [N][I]), by columns.
   const int nt = w.gen_taus.p.n;
-  team.split(nt, P::template col_align<Site::mm_taus>(), long(nb) * N * I * nt, [&](int n0, int n1, int) {
+  team.split(nt, P::template col_align<Site::mm_taus, RN>(), long(nb) * N * I * nt, [&](int n0, int n1, int) {
     for (int br = 0; br < nb; ++br)
-      columns<Site::mm_taus>(p, linear_args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
+      columns<Site::mm_taus, RN>(p, linear_args(N, cs[br].qhm, I, nullptr, w.gen_taus, cs[br].taus, nt), n0, n1);
   });
 
   // 3. the distance-biased, masked joint attention of this member's (branch, head) items.
@@ -219,7 +232,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(wm, col_align_of<Site::mm_ctx_out, Site::mm_traj_out>(m, p), s0, s1, kSlices, &b, &e);
+      share(wm, col_align_of<Site::mm_ctx_out, Site::mm_traj_out, R0, R1, R2>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a =
@@ -227,7 +240,7 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
         a.e.gate = c.mod[m];
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
-        columns_of<Site::mm_ctx_out, Site::mm_traj_out>(m, p, a, b, e);
+        columns_of<Site::mm_ctx_out, Site::mm_traj_out, R0, R1, R2>(m, p, a, b, e);
       }
     }
   });
@@ -244,12 +257,12 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(4 * wm, col_align_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p), s0, s1, kSlices, &b, &e);
+      share(4 * wm, col_align_of<Site::mm_ctx_fc1, Site::mm_traj_fc1, R0, R1, R2>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a = linear_args(c.rows[m], c.h[m], wm, &ff_norm[br][m], w.ffn[m].fc1, hidden_of(c, m), 4 * wm);
         a.e.act = Act::gelu_erf;
-        columns_of<Site::mm_ctx_fc1, Site::mm_traj_fc1>(m, p, a, b, e);
+        columns_of<Site::mm_ctx_fc1, Site::mm_traj_fc1, R0, R1, R2>(m, p, a, b, e);
       }
     }
   });
@@ -257,14 +270,14 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
     for (int m = 0; m < 3; ++m) {
       const int wm = c0.width[m];
       int b = 0, e = 0;
-      share(wm, col_align_of<Site::mm_ctx_fc2, Site::mm_traj_fc2>(m, p), s0, s1, kSlices, &b, &e);
+      share(wm, col_align_of<Site::mm_ctx_fc2, Site::mm_traj_fc2, R0, R1, R2>(m, p), s0, s1, kSlices, &b, &e);
       for (int br = 0; br < nb; ++br) {
         const MmditCall& c = cs[br];
         kernels::LinearArgs a = linear_args(c.rows[m], hidden_of(c, m), 4 * wm, nullptr, w.ffn[m].fc2, c.h[m], wm);
         a.e.gate = c.mod[m] + wm;
         a.e.ldg = c.mod_ld[m];
         a.e.accumulate = true;
-        columns_of<Site::mm_ctx_fc2, Site::mm_traj_fc2>(m, p, a, b, e);
+        columns_of<Site::mm_ctx_fc2, Site::mm_traj_fc2, R0, R1, R2>(m, p, a, b, e);
       }
     }
   });
@@ -275,7 +288,8 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
 // lane_in_proj(H1); H2]; DP's SelfAttentionBlock on T with the PostFusion
 // key mask; pooled = the mean of T over all N tokens (padding included);
 // H2 += pooled MLP(LayerNorm(pooled)), one row added to every chunk.
-template <class P>
+// R0, R1: the context modalities' row counts as in mmdit_block.
+template <class P, int R0 = 0, int R1 = 0>
 void fp_tail(const P& p, const FpTailCall* cs, int nb) {
   using namespace mmdit_detail;
   const FpTailCall& c0 = cs[0];
@@ -299,15 +313,19 @@ void fp_tail(const P& p, const FpTailCall* cs, int nb) {
     }
   });
   // T: the context tokens projected to D (or as they are when E = D), then the chunks.
-  team.split(D, P::template col_align<Site::fp_in_proj>(), long(nb) * (c0.rows[0] + c0.rows[1]) * c0.width[0] * D,
+  constexpr int in_unit = std::lcm(P::template col_align<Site::fp_in_proj, R0>(), P::template col_align<Site::fp_in_proj, R1>());
+  team.split(D, in_unit, long(nb) * (c0.rows[0] + c0.rows[1]) * c0.width[0] * D,
              [&](int n0, int n1, int) {
                for (int br = 0; br < nb; ++br) {
                  const FpTailCall& c = cs[br];
                  for (int m = 0; m < 2; ++m) {
                    float* t = c.t + std::size_t(offset_of(c, m)) * D;
                    if (w.has_in_proj) {
-                     columns<Site::fp_in_proj>(p, linear_args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D), n0,
-                                               n1);
+                     const kernels::LinearArgs a = linear_args(c.rows[m], c.h[m], c.width[m], nullptr, w.in_proj[m], t, D);
+                     if (m == 0)
+                       columns<Site::fp_in_proj, R0>(p, a, n0, n1);
+                     else
+                       columns<Site::fp_in_proj, R1>(p, a, n0, n1);
                    } else {
                      for (int r = 0; r < c.rows[m]; ++r)
                        for (int k = n0; k < n1; ++k) t[std::size_t(r) * D + k] = c.h[m][std::size_t(r) * D + k];
