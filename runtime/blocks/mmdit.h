@@ -15,7 +15,9 @@
 //     reshape of upstream: row i mixes the heads, as checkpoints were
 //     trained) -> gen_taus, by columns;
 //  3. per head: S = Q_h K_h^T / sqrt(dh), padding keys set to -FLT_MAX, then
-//     S -= tau_h(i, j) * dist(i, j), tau_h(i, j) = T[i][j * heads + h];
+//     S -= tau_h(i, j) * dist(i, j), tau_h(i, j) = T[i][j * heads + h] of
+//     upstream's gen_taus, bound with its columns in the order h * N + j
+//     (runtime/weights.cpp), so T[i][h * N + j] here;
 //     softmax over the keys; O_h = P V_h;
 //  4. per modality: H_m += (O[rows of m] out_proj.m^T) (.) ag_m;
 //  5. per modality: LN_noaffine(H_m) * gamma' + beta' -> ffn.0 + GELU (erf);
@@ -212,11 +214,12 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       kernels::gemm(N, c.qkv + std::size_t(h) * dh, 3 * I, keys, kernels::Epilogue{}, s, ldkt, 0, N);
       for (int i = 0; i < N; ++i) {
         float* si = s + std::size_t(i) * ldkt;
-        const float* ti = c.taus + std::size_t(i) * nt + h;
+        const float* ti = c.taus + std::size_t(i) * nt + std::size_t(h) * N;
         const float* di = c.dist + std::size_t(i) * N;
-        for (int j = 0; j < N; ++j) {
-          const float v = c.key_mask[j] ? -FLT_MAX : si[j] * p.scale;
-          si[j] = v - ti[std::size_t(j) * heads] * di[j];
+        const std::uint8_t* mask = c.key_mask;
+        for (int j = 0; j < N; ++j) {  // contiguous: vectorised
+          const float v = mask[j] ? -FLT_MAX : si[j] * p.scale;
+          si[j] = v - ti[j] * di[j];
         }
         kernels::softmax(N, si);
       }

@@ -1,6 +1,9 @@
 #include "runtime/core/weights.h"
 
+#include <algorithm>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "model/graph.h"
 #include <dfp/error.h>
@@ -24,23 +27,54 @@ struct Binder {
     const auto& info = f.tensor_info(p + "weight");
     return {info.data, t(p + "bias"), int(info.shape[0])};
   }
-  // bias nullptr: a Linear without one (Flow Planner's joint-attention projections).
-  rt::Lin lin(const std::string& p, const char* weight = "weight", const char* bias = "bias") {
+  // bias nullptr: a Linear without one (Flow Planner's joint-attention
+  // projections). order (optional, n entries): output column c of the bound
+  // layer is row order[c] of the stored weight and bias (the same dot
+  // products, in another column order).
+  rt::Lin lin(const std::string& p, const char* weight = "weight", const char* bias = "bias",
+              const std::vector<int>* order = nullptr) {
     const auto& info = f.tensor_info(p + weight);
     const int n = int(info.shape[0]), k = int(info.shape[1]);
+    const float* b = bias ? t(p + bias) : nullptr;
+    const float* wf = info.data;
+    const std::uint16_t* wb = info.bf16;
+    std::vector<float> wf_rows;
+    std::vector<std::uint16_t> wb_rows;
+    if (order) {
+      const std::size_t K = std::size_t(k);
+      if (wb) {
+        wb_rows.resize(std::size_t(n) * K);
+        for (int c = 0; c < n; ++c)
+          std::copy(wb + std::size_t((*order)[std::size_t(c)]) * K, wb + std::size_t((*order)[std::size_t(c)] + 1) * K,
+                    wb_rows.begin() + std::ptrdiff_t(std::size_t(c) * K));
+        wb = wb_rows.data();
+      } else {
+        wf_rows.resize(std::size_t(n) * K);
+        for (int c = 0; c < n; ++c)
+          std::copy(wf + std::size_t((*order)[std::size_t(c)]) * K, wf + std::size_t((*order)[std::size_t(c)] + 1) * K,
+                    wf_rows.begin() + std::ptrdiff_t(std::size_t(c) * K));
+        wf = wf_rows.data();
+      }
+      if (b) {
+        AlignedFloats bb(std::size_t(n), ("reordered bias of '" + p + "'").c_str());
+        for (int c = 0; c < n; ++c) bb.data()[c] = b[(*order)[std::size_t(c)]];
+        b = bb.data();
+        w.packed.push_back(std::move(bb));
+      }
+    }
     rt::Lin l;
-    if (info.bf16) {  // bf16 GEMM inputs (kernels/bf16.h)
+    if (wb) {  // bf16 GEMM inputs (kernels/bf16.h)
       if (w.bf16_path == kernels::Bf16Path::avx512bf16) {
         AlignedFloats buf((kernels::packed_size_bf16(n, k) + 1) / 2, ("packed bf16 weights of '" + p + weight + "'").c_str());
         auto* panels = reinterpret_cast<std::uint16_t*>(buf.data());
-        kernels::pack_linear_bf16(info.bf16, n, k, panels);
-        l.p = kernels::panels(nullptr, bias ? t(p + bias) : nullptr, k, n);
+        kernels::pack_linear_bf16(wb, n, k, panels);
+        l.p = kernels::panels(nullptr, b, k, n);
         l.p.wt_bf16 = panels;
         w.packed.push_back(std::move(buf));
       } else {
         AlignedFloats buf(kernels::packed_size(n, k), ("packed weights of '" + p + weight + "'").c_str());
-        kernels::pack_linear_bf16_as_f32(info.bf16, n, k, buf.data());
-        l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
+        kernels::pack_linear_bf16_as_f32(wb, n, k, buf.data());
+        l.p = kernels::panels(buf.data(), b, k, n);
         w.packed.push_back(std::move(buf));
       }
       l.p.bf16_input = true;
@@ -48,8 +82,8 @@ struct Binder {
       return l;
     }
     AlignedFloats buf(kernels::packed_size(n, k), ("packed weights of '" + p + weight + "'").c_str());
-    kernels::pack_linear(info.data, n, k, buf.data());
-    l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
+    kernels::pack_linear(wf, n, k, buf.data());
+    l.p = kernels::panels(buf.data(), b, k, n);
     w.packed.push_back(std::move(buf));
     return l;
   }
@@ -64,7 +98,7 @@ struct Binder {
   rt::FusionBlock self_attention(const std::string& p, Act act) {
     return {norm(p + "norm1."), norm(p + "norm2."), mha(p + "attn."), mlp(p + "mlp.", act)};
   }
-  rt::MmditBlock mmdit(const std::string& p) {
+  rt::MmditBlock mmdit(const std::string& p, int heads) {
     rt::MmditBlock m;
     for (int i = 0; i < 3; ++i) {
       const std::string s = std::to_string(i);
@@ -76,7 +110,13 @@ struct Binder {
       const std::string f = p + "feedforwards." + s + ".ffn.";
       m.ffn[i] = {lin(f + "0."), lin(f + "3."), Act::gelu_erf};
     }
-    m.gen_taus = lin(p + "joint_attn.gen_taus.");
+    // gen_taus's output column j * heads + h (token j, head h) bound as
+    // column h * tokens + j: each head's taus contiguous (mmdit.h step 3).
+    const int n = int(f.tensor_info(p + "joint_attn.gen_taus.weight").shape[0]);
+    std::vector<int> order(static_cast<std::size_t>(n));
+    for (int h = 0; h < heads; ++h)
+      for (int j = 0; j < n / heads; ++j) order[std::size_t(h * (n / heads) + j)] = j * heads + h;
+    m.gen_taus = lin(p + "joint_attn.gen_taus.", "weight", "bias", &order);
     return m;
   }
   rt::Mixer mixer(const BlockDesc& b) {
@@ -149,7 +189,7 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
       case Role::pos_emb: w->pos_emb = b.lin(p); break;
       case Role::fusion_block: w->fusion.push_back(b.self_attention(p, act_of(blk.activation))); break;
       // Flow Planner's decoder.
-      case Role::mmdit_block: w->fp.blocks.push_back(b.mmdit(p)); break;
+      case Role::mmdit_block: w->fp.blocks.push_back(b.mmdit(p, blk.heads)); break;
       case Role::rms_norm: w->fp.rms[blk.index] = b.t(p + "g"); break;
       case Role::modality_in_proj:
         w->fp.in_proj[blk.index] = b.lin(p);
