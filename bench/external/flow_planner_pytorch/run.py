@@ -324,6 +324,23 @@ def loaded_blas():
     return sorted(libs)
 
 
+def blas_core():
+    """OpenBLAS's own report of the kernels it picked (openblas_get_corename,
+    openblas_get_config) and the environment that steers it (OPENBLAS_CORETYPE
+    pins an older core type), for each loaded library that has them."""
+    import ctypes
+    out = {"env": {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS") or k.startswith("OMP_")}}
+    for p in loaded_blas():
+        try:
+            lib = ctypes.CDLL(p)
+            lib.openblas_get_corename.restype = ctypes.c_char_p
+            lib.openblas_get_config.restype = ctypes.c_char_p
+            out[p] = {"corename": lib.openblas_get_corename().decode(), "config": lib.openblas_get_config().decode()}
+        except (OSError, AttributeError):
+            pass
+    return out
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--upstream", default=os.environ.get("FP_UPSTREAM", "/tmp/fp_upstream"),
@@ -406,6 +423,7 @@ def main():
                   f"p90 {res['threads'][str(nt)]['p90_ms']:.1f} ms over {len(ms)} plans", file=sys.stderr)
         res["load_average"] = os.getloadavg()
     res["blas"] = loaded_blas()
+    res["blas_core"] = blas_core()
     s = json.dumps(res, indent=1)
     print(s)
     if a.json:
