@@ -214,12 +214,15 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       kernels::gemm(N, c.qkv + std::size_t(h) * dh, 3 * I, keys, kernels::Epilogue{}, s, ldkt, 0, N);
       for (int i = 0; i < N; ++i) {
         float* si = s + std::size_t(i) * ldkt;
-        const float* ti = c.taus + std::size_t(i) * nt + std::size_t(h) * N;
-        const float* di = c.dist + std::size_t(i) * N;
-        const std::uint8_t* mask = c.key_mask;
-        for (int j = 0; j < N; ++j) {  // contiguous: vectorised
-          const float v = mask[j] ? -FLT_MAX : si[j] * p.scale;
-          si[j] = v - ti[j] * di[j];
+        // Contiguous and unaliased, so the compiler vectorises it.
+        float* __restrict sr = si;
+        const float* __restrict ti = c.taus + std::size_t(i) * nt + std::size_t(h) * N;
+        const float* __restrict di = c.dist + std::size_t(i) * N;
+        const std::uint8_t* __restrict mask = c.key_mask;
+        const float scale = p.scale;
+        for (int j = 0; j < N; ++j) {
+          const float a = sr[j] * scale, b = ti[j] * di[j];
+          sr[j] = (mask[j] ? -FLT_MAX : a) - b;
         }
         kernels::softmax(N, si);
       }
