@@ -129,6 +129,18 @@ constexpr int col_align_of(int m, const P&) {
                   : P::template col_align<Ctx, R0>();
 }
 
+// One row of joint-attention scores s [n]: s * scale, padding keys set to
+// -FLT_MAX, minus tau (.) dist. Unaliased contiguous rows (restrict on the
+// parameters, which GCC honours where it ignores restrict locals), so the
+// compiler vectorises it.
+static inline void bias_row(int n, float* __restrict s, const float* __restrict tau, const float* __restrict dist,
+                            const std::uint8_t* __restrict mask, float scale) {
+  for (int j = 0; j < n; ++j) {
+    const float a = s[j] * scale, b = tau[j] * dist[j];
+    s[j] = (mask[j] ? -FLT_MAX : a) - b;
+  }
+}
+
 // A member's share [b, e) of `n` columns in whole units of `unit`, from its
 // share [s0, s1) of `total` units.
 static inline void share(int n, int unit, int s0, int s1, int total, int* b, int* e) {
@@ -214,16 +226,8 @@ void mmdit_block(const P& p, const MmditCall* cs, int nb) {
       kernels::gemm(N, c.qkv + std::size_t(h) * dh, 3 * I, keys, kernels::Epilogue{}, s, ldkt, 0, N);
       for (int i = 0; i < N; ++i) {
         float* si = s + std::size_t(i) * ldkt;
-        // Contiguous and unaliased, so the compiler vectorises it.
-        float* __restrict sr = si;
-        const float* __restrict ti = c.taus + std::size_t(i) * nt + std::size_t(h) * N;
-        const float* __restrict di = c.dist + std::size_t(i) * N;
-        const std::uint8_t* __restrict mask = c.key_mask;
-        const float scale = p.scale;
-        for (int j = 0; j < N; ++j) {
-          const float a = sr[j] * scale, b = ti[j] * di[j];
-          sr[j] = (mask[j] ? -FLT_MAX : a) - b;
-        }
+        bias_row(N, si, c.taus + std::size_t(i) * nt + std::size_t(h) * N, c.dist + std::size_t(i) * N, c.key_mask,
+                 p.scale);
         kernels::softmax(N, si);
       }
       const kernels::PackedLinear values{c.qkv + 2 * I + std::size_t(h) * dh, nullptr, N, dh, 3 * I};
