@@ -32,11 +32,11 @@ class FlowPipeline final : public Session {
   std::unique_ptr<FlowBuffers> fp_;
   // The 2-thread schedule of an evaluation with both CFG branches (fp_eval):
   // every step on the whole team (columns), a branch per member for the
-  // tail and final layer (tail) or for the whole evaluation (branch). All
-  // give the same bits. DFP_FP_SCHEDULE overrides the default (for
-  // benchmarks: bench/RESULTS.md).
+  // tail and final layer (tail) or for the whole evaluation (branch, the
+  // default: the fastest in bench/RESULTS.md, "Flow Planner efficiency").
+  // All give the same bits. DFP_FP_SCHEDULE overrides it (for benchmarks).
   enum class FpSchedule { columns, tail, branch };
-  FpSchedule fp_schedule_ = FpSchedule::tail;
+  FpSchedule fp_schedule_ = FpSchedule::branch;
 };
 
 }  // namespace dfp
