@@ -21,6 +21,9 @@ mkdir -p "$out"
 for r in $(seq 1 "$rounds"); do
   echo "round $r: $(uptime)" | tee -a "$out/uptime.txt"
   for t in 1 2; do
+    # A pthread OpenBLAS (libopenblas0-pthread) does not follow torch's thread
+    # count: its own is set to the same (unless OPENBLAS_NUM_THREADS is given).
+    OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-$t}" \
     /usr/bin/python3 "$here/run.py" --upstream "$up" --threads "$t" --plans "$plans" --warmup 3 \
       --json "$out/torch-r$r-t$t.json" > /dev/null
     echo "  after torch ${t}T: $(uptime)" | tee -a "$out/uptime.txt"
