@@ -90,6 +90,11 @@ struct PackedLinear {
   // (wt unused), else wt holds the bf16 values as fp32 panels (emulated).
   const std::uint16_t* wt_bf16 = nullptr;
   bool bf16_input = false;
+  // fp16 GEMM inputs (kernels/f16.h), the same way: wt_f16, when set, is
+  // pack_linear_f16's fp16 panels (wt unused), else wt holds the fp16
+  // values as fp32 panels (emulated).
+  const std::uint16_t* wt_f16 = nullptr;
+  bool f16_input = false;
 };
 // pack_linear's layout of W^T [K][N].
 inline PackedLinear panels(const float* wt, const float* bias, int k, int n) {

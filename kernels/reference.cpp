@@ -3,6 +3,7 @@
 #include "kernels/reference.h"
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 
 #include <cmath>
 #include <cstddef>
@@ -42,13 +43,18 @@ void linear(int m, const float* x, int ldx, const float* w, int n, int k, const 
   }
 }
 
-void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
-                 float* y, int ldy) {
+namespace {
+
+// The reduced-precision GEMMs' reference: every input and weight rounded by
+// `round`, the (exact) products summed in fp32 in k order from 0, the
+// epilogue in double.
+void linear_rounded(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias,
+                    const Epilogue& e, float* y, int ldy, float (*round)(float)) {
   for (int i = 0; i < m; ++i) {
     for (int j = 0; j < n; ++j) {
       float s = 0.0f;
       for (int kk = 0; kk < k; ++kk)
-        s = s + bf16_round(x[std::size_t(i) * ldx + kk]) * bf16_round(w[std::size_t(j) * k + kk]);
+        s = s + round(x[std::size_t(i) * ldx + kk]) * round(w[std::size_t(j) * k + kk]);
       double v = s;
       if (bias) v += double(bias[j]);
       if (e.row_bias) v += double(e.row_bias[i]);
@@ -61,6 +67,18 @@ void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, c
       out = float(v);
     }
   }
+}
+
+}  // namespace
+
+void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
+                 float* y, int ldy) {
+  linear_rounded(m, x, ldx, w, n, k, bias, e, y, ldy, bf16_round);
+}
+
+void linear_f16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
+                float* y, int ldy) {
+  linear_rounded(m, x, ldx, w, n, k, bias, e, y, ldy, f16_round);
 }
 
 void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,

@@ -32,6 +32,10 @@ void linear(int m, const float* x, int ldx, const float* w, int n, int k, const 
 // linear() above in double.
 void linear_bf16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
                  float* y, int ldy);
+// The fp16 GEMM's reference (kernels/f16.h), the same with f16_round (IEEE
+// round to nearest even, fp16 subnormals kept, inf past 65504).
+void linear_f16(int m, const float* x, int ldx, const float* w, int n, int k, const float* bias, const Epilogue& e,
+                float* y, int ldy);
 
 // Same arguments and meaning as kernels::layernorm; x and y may alias.
 void layernorm(int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps,

@@ -7,7 +7,9 @@
 #include "model/graph.h"
 #include <dfp/error.h>
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "model/io/tensor.h"
+#include "model/values.h"
 #include "model/weights_hash.h"
 #include "schema/dfp_model_generated.h"
 
@@ -59,23 +61,31 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   };
   std::map<std::size_t, Stored> data_of_size;  // share_data: the first fp32 tensor of each byte size
   WeightsHash hash;                            // of the data as stored
-  // The weights stored in bf16 (options.precision), rounded to nearest even.
-  std::map<std::string, Part> reduced;
+  // The weights stored in bf16 or fp16 (options.precision), rounded to
+  // nearest even; an fp16 weight past the largest fp16 is an error.
+  std::map<std::string, WeightType> reduced;
   for (const GemmWeight& g : gemm_weights(c))
-    if (options.precision.of(g.part) == WeightType::bf16) reduced.emplace(g.name, g.part);
+    if (options.precision.of(g.part) != WeightType::f32) reduced.emplace(g.name, options.precision.of(g.part));
   std::vector<std::uint16_t> half;
   for (auto& s : specs) {
     const auto& t = w.at(s.name);
-    if (reduced.count(s.name)) {
+    const auto red = reduced.find(s.name);
+    if (red != reduced.end()) {
+      const bool f16 = red->second == WeightType::f16;
       half.resize(t.data.size());
-      for (std::size_t i = 0; i < half.size(); ++i) half[i] = kernels::bf16_from_float(t.data[i]);
+      for (std::size_t i = 0; i < half.size(); ++i) {
+        if (f16 && !(std::fabs(t.data[i]) <= kernels::kF16Max))
+          throw Error("tensor '" + s.name + "' value " + value_text(t.data[i]) + " at flat index " +
+                      std::to_string(i) + " is outside the fp16 range (largest 65504): export it as fp32 or bf16");
+        half[i] = f16 ? kernels::f16_from_float(t.data[i]) : kernels::bf16_from_float(t.data[i]);
+      }
       const std::size_t bytes = half.size() * 2;
       b.ForceVectorAlignment(bytes, 1, std::size_t(options.data_alignment));
       const auto data = b.CreateVector(reinterpret_cast<const std::uint8_t*>(half.data()), bytes);
       hash.add(half.data(), bytes);
       auto shape = b.CreateVector(s.shape);
       auto name = b.CreateString(s.name);
-      tensors.push_back(fb::CreateTensor(b, name, shape, fb::DType::BF16, data));
+      tensors.push_back(fb::CreateTensor(b, name, shape, f16 ? fb::DType::F16 : fb::DType::BF16, data));
       continue;
     }
     const std::size_t bytes = t.data.size() * 4;
@@ -125,8 +135,9 @@ std::vector<std::uint8_t> build_model_file(const Config& c, const Weights& w, co
   auto signature_str = b.CreateString(c.signature());
   fb::ModelBuilder mb(b);
   mb.add_schema_version(options.schema_version ? options.schema_version
-                                                : reduced.empty()   ? 1u
-                                                                    : kSchemaVersionBf16);
+                                                : options.precision.any_f16() ? kSchemaVersionF16
+                                                : reduced.empty()             ? 1u
+                                                                              : kSchemaVersionBf16);
   mb.add_architecture(c.arch == Arch::dfp  ? fb::Architecture::DFP
                       : c.arch == Arch::dp ? fb::Architecture::DP
                                            : fb::Architecture::FP);

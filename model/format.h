@@ -14,10 +14,11 @@ namespace dfp {
 
 // The newest version this code reads and writes. The writer stores the
 // oldest version that can read the file: 1 for an all-fp32 model (readable by
-// every runtime since version 1), 2 for one with bf16 weights
-// (schema/dfp_model.fbs's history).
-inline constexpr std::uint32_t kSchemaVersion = 2;
+// every runtime since version 1), 2 for one with bf16 weights, 3 for one
+// with fp16 weights (schema/dfp_model.fbs's history).
+inline constexpr std::uint32_t kSchemaVersion = 3;
 inline constexpr std::uint32_t kSchemaVersionBf16 = 2;  // the first that stores bf16 tensors
+inline constexpr std::uint32_t kSchemaVersionF16 = 3;   // the first that stores fp16 tensors
 inline constexpr const char* kFileIdentifier = "DFPM";
 
 // fp32 weights by state-dict name (without "module.").
@@ -34,10 +35,13 @@ using Weights = std::map<std::string, WeightTensor>;
 // How the writer lays the file out. The defaults are the only layout the
 // loader accepts; tests change them to build the files it must reject.
 struct WriteOptions {
-  // 0: the oldest version that reads the file (1, or 2 with bf16 weights).
+  // 0: the oldest version that reads the file (1; 2 with bf16 weights; 3
+  // with fp16 weights).
   std::uint32_t schema_version = 0;
   // The linear layers' weights per part (model/precision.h): bf16 stores
-  // gemm_weights() of that part rounded to nearest even, everything else fp32.
+  // gemm_weights() of that part rounded to nearest even, fp16 the same
+  // (a weight past 65504, the largest fp16, is a dfp::Error naming the
+  // tensor and the value), everything else fp32.
   Precision precision;
   int data_alignment = 64;
   // Test-only: every tensor of one byte size points at the data of the first

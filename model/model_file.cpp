@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 #include "model/format.h"
 #include <dfp/error.h>
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "model/io/tensor.h"
 #include "model/values.h"
 #include "model/weights_hash.h"
@@ -31,6 +33,10 @@ const char* dtype_str(fb::DType t) {
   }
   return "unknown";
 }
+
+// The linear weights' types as the loader numbers them (part_type below).
+constexpr const char* kTypeNames[3] = {"f32", "bf16", "f16"};
+constexpr WeightType kTypes[3] = {WeightType::f32, WeightType::bf16, WeightType::f16};
 
 std::string hex64(std::uint64_t v) {
   char b[24];
@@ -219,27 +225,30 @@ void ModelFile::load(const std::string& name) {
       throw Error(f + ": tensor '" + spec.name + "' has shape " + io::shape_str(shape) + ", expected " +
                   io::shape_str(spec.shape));
     const auto red = reducible.find(spec.name);
-    const bool bf16 = t->dtype() == fb::DType::BF16;
-    if (t->dtype() != fb::DType::F32 && !(bf16 && red != reducible.end()))
+    const bool bf16 = t->dtype() == fb::DType::BF16, f16 = t->dtype() == fb::DType::F16, half = bf16 || f16;
+    const char* type_name = bf16 ? "bf16" : f16 ? "f16" : "f32";
+    if (t->dtype() != fb::DType::F32 && !(half && red != reducible.end()))
       throw Error(f + ": tensor '" + spec.name + "' has dtype " + dtype_str(t->dtype()) + ", expected f32" +
-                  (red != reducible.end() ? " or bf16 (a linear layer's weight)"
-                                          : " (only the linear layers' weights may be bf16)"));
-    if (bf16 && schema_version_ < kSchemaVersionBf16)
-      throw Error(f + ": tensor '" + spec.name + "' is bf16 in a schema version " + std::to_string(schema_version_) +
-                  " file (bf16 tensors need version " + std::to_string(kSchemaVersionBf16) + ")");
+                  (red != reducible.end() ? " or bf16 or f16 (a linear layer's weight)"
+                                          : " (only the linear layers' weights may be bf16 or f16)"));
+    const std::uint32_t need = bf16 ? kSchemaVersionBf16 : kSchemaVersionF16;
+    if (half && schema_version_ < need)
+      throw Error(f + ": tensor '" + spec.name + "' is " + type_name + " in a schema version " +
+                  std::to_string(schema_version_) + " file (" + type_name + " tensors need version " +
+                  std::to_string(need) + ")");
     if (red != reducible.end()) {
-      const int p = int(red->second), type = bf16 ? 1 : 0;
+      const int p = int(red->second), type = bf16 ? 1 : f16 ? 2 : 0;
       if (part_type[p] >= 0 && part_type[p] != type)
-        throw Error(f + ": tensor '" + spec.name + "' is " + (bf16 ? "bf16" : "f32") + " but '" + part_first[p] +
-                    "' of the same part (" + part_name(red->second) + ") is " + (bf16 ? "f32" : "bf16") +
+        throw Error(f + ": tensor '" + spec.name + "' is " + type_name + " but '" + part_first[p] +
+                    "' of the same part (" + part_name(red->second) + ") is " + kTypeNames[part_type[p]] +
                     ": expected one type for every linear weight of a part");
       if (part_type[p] < 0) part_type[p] = type, part_first[p] = spec.name;
     }
-    const std::uint64_t want = io::checked_bytes(shape, bf16 ? 2 : 4, f + ": tensor '" + spec.name + "'");
+    const std::uint64_t want = io::checked_bytes(shape, half ? 2 : 4, f + ": tensor '" + spec.name + "'");
     const std::uint64_t got = t->data() ? t->data()->size() : 0;
     if (got != want)
       throw Error(f + ": tensor '" + spec.name + "' holds " + std::to_string(got) + " bytes, expected " +
-                  std::to_string(want) + " (shape " + io::shape_str(shape) + (bf16 ? " x 2 bytes)" : " x 4 bytes)"));
+                  std::to_string(want) + " (shape " + io::shape_str(shape) + (half ? " x 2 bytes)" : " x 4 bytes)"));
     const std::uint8_t* data = t->data() ? t->data()->data() : nullptr;
     if (data && (data < base_ || data + got > base_ + size_))
       throw Error(f + ": tensor '" + spec.name + "' data lies outside the file");
@@ -247,8 +256,11 @@ void ModelFile::load(const std::string& name) {
     if (offset % 64 != 0)
       throw Error(f + ": tensor '" + spec.name + "' data at offset " + std::to_string(offset) +
                   " is not 64-byte aligned");
+    const auto* values16 = reinterpret_cast<const std::uint16_t*>(data);
     if (bf16)
-      tensors_.push_back({spec.name, shape, "bf16", nullptr, std::size_t(got), reinterpret_cast<const std::uint16_t*>(data)});
+      tensors_.push_back({spec.name, shape, "bf16", nullptr, std::size_t(got), values16});
+    else if (f16)
+      tensors_.push_back({spec.name, shape, "f16", nullptr, std::size_t(got), nullptr, values16});
     else
       tensors_.push_back({spec.name, shape, "f32", reinterpret_cast<const float*>(data), std::size_t(got)});
     present.erase(it);
@@ -266,8 +278,8 @@ void ModelFile::load(const std::string& name) {
                     "weights; export it again");
   WeightsHash hash;
   for (const TensorInfo& t : tensors_) hash.add(t.raw(), t.bytes);
-  precision_.encoder = part_type[0] == 1 ? WeightType::bf16 : WeightType::f32;
-  precision_.decoder = part_type[1] == 1 ? WeightType::bf16 : WeightType::f32;
+  precision_.encoder = kTypes[std::max(part_type[0], 0)];
+  precision_.decoder = kTypes[std::max(part_type[1], 0)];
   weights_xxh3_ = hash.digest();
   if (weights_xxh3_ != *recorded)
     throw Error(f + ": weights checksum mismatch: the file records " + hex64(*recorded) +
@@ -278,12 +290,15 @@ void ModelFile::load(const std::string& name) {
       check_values(t.data, t.bytes / 4, kMaxAbsWeight, what.c_str());
       continue;
     }
-    // bf16: each value widened (exact), within kMaxAbsWeight rounded to bf16.
-    const float max_abs = kernels::bf16_round(kMaxAbsWeight);
+    // bf16 / f16: each value widened (exact), within kMaxAbsWeight rounded
+    // to the type (65504 is an fp16 value).
+    const bool bf16 = t.bf16 != nullptr;
+    const std::uint16_t* v16 = bf16 ? t.bf16 : t.f16;
+    const float max_abs = bf16 ? kernels::bf16_round(kMaxAbsWeight) : kMaxAbsWeight;
     for (std::size_t i = 0; i < t.bytes / 2; ++i) {
-      const float v = kernels::bf16_to_float(t.bf16[i]);
+      const float v = bf16 ? kernels::bf16_to_float(v16[i]) : kernels::f16_to_float(v16[i]);
       if (!(v >= -max_abs && v <= max_abs))
-        check_values(&v, 1, max_abs, (what + " (bf16, flat index " + std::to_string(i) + ")").c_str());
+        check_values(&v, 1, max_abs, (what + " (" + t.dtype + ", flat index " + std::to_string(i) + ")").c_str());
     }
   }
 

@@ -17,11 +17,14 @@ namespace dfp {
 struct TensorInfo {
   std::string name;
   std::vector<std::int64_t> shape;
-  const char* dtype;       // "f32" or "bf16"
-  const float* data;       // f32: 64-byte aligned, inside the mapping; bf16: nullptr
+  const char* dtype;       // "f32", "bf16" or "f16"
+  const float* data;       // f32: 64-byte aligned, inside the mapping; bf16, f16: nullptr
   std::size_t bytes;
   const std::uint16_t* bf16 = nullptr;  // bf16: the values, 64-byte aligned, inside the mapping
-  const void* raw() const { return bf16 ? static_cast<const void*>(bf16) : static_cast<const void*>(data); }
+  const std::uint16_t* f16 = nullptr;   // f16: the values (IEEE binary16), likewise
+  const void* raw() const {
+    return bf16 ? static_cast<const void*>(bf16) : f16 ? static_cast<const void*>(f16) : static_cast<const void*>(data);
+  }
 };
 
 class ModelFile {
@@ -39,7 +42,7 @@ class ModelFile {
   const std::vector<BlockDesc>& graph() const { return graph_; }
   const std::vector<TensorInfo>& tensors() const { return tensors_; }
   // The fp32 data of a tensor the loader checked; dfp::Error if absent or
-  // stored in bf16 (tensor_info() has those).
+  // stored in bf16 or f16 (tensor_info() has those).
   const float* tensor(const std::string& name) const;
   const TensorInfo& tensor_info(const std::string& name) const;
   std::uint32_t schema_version() const { return schema_version_; }

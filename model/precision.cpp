@@ -5,7 +5,9 @@
 
 namespace dfp {
 
-const char* weight_type_name(WeightType t) { return t == WeightType::bf16 ? "bf16" : "fp32"; }
+const char* weight_type_name(WeightType t) {
+  return t == WeightType::bf16 ? "bf16" : t == WeightType::f16 ? "fp16" : "fp32";
+}
 const char* part_name(Part p) { return p == Part::encoder ? "encoder" : "decoder"; }
 
 namespace {
@@ -13,13 +15,14 @@ namespace {
 bool parse_type(const std::string& s, WeightType* t) {
   if (s == "fp32") return *t = WeightType::f32, true;
   if (s == "bf16") return *t = WeightType::bf16, true;
+  if (s == "fp16") return *t = WeightType::f16, true;
   return false;
 }
 
 }  // namespace
 
 Precision parse_precision(const std::string& text) {
-  const std::string choices = "expected fp32, bf16 or per part encoder=fp32|bf16,decoder=fp32|bf16";
+  const std::string choices = "expected fp32, bf16, fp16 or per part encoder=fp32|bf16|fp16,decoder=fp32|bf16|fp16";
   Precision p;
   WeightType t;
   if (parse_type(text, &t)) return {t, t};

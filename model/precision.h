@@ -1,6 +1,6 @@
 // The precision of a model file's linear layers (docs/precision.md): which
-// weights `dfp-export --precision` may store in bf16, per part of the
-// network, and the names of the choices. Everything else stays fp32.
+// weights `dfp-export --precision` may store in bf16 or fp16, per part of
+// the network, and the names of the choices. Everything else stays fp32.
 #pragma once
 
 #include <string>
@@ -10,8 +10,8 @@
 
 namespace dfp {
 
-enum class WeightType { f32, bf16 };
-const char* weight_type_name(WeightType t);  // "fp32", "bf16"
+enum class WeightType { f32, bf16, f16 };
+const char* weight_type_name(WeightType t);  // "fp32", "bf16", "fp16"
 
 // The encoder: the stages that run once per plan (agents, static objects,
 // lanes, fusion, the route encoder); the decoder: the time embedding and
@@ -23,14 +23,16 @@ struct Precision {
   WeightType encoder = WeightType::f32;
   WeightType decoder = WeightType::f32;
   bool any_bf16() const { return encoder == WeightType::bf16 || decoder == WeightType::bf16; }
+  bool any_f16() const { return encoder == WeightType::f16 || decoder == WeightType::f16; }
+  bool any_reduced() const { return encoder != WeightType::f32 || decoder != WeightType::f32; }
   WeightType of(Part p) const { return p == Part::encoder ? encoder : decoder; }
   bool operator==(const Precision& o) const { return encoder == o.encoder && decoder == o.decoder; }
 };
-// "fp32", "bf16" (both parts), or per part "encoder=bf16,decoder=fp32" (a
-// part not named stays fp32). Anything else is a dfp::Error naming the text
-// and the choices.
+// "fp32", "bf16", "fp16" (both parts), or per part
+// "encoder=bf16,decoder=fp16" (a part not named stays fp32). Anything else is
+// a dfp::Error naming the text and the choices.
 Precision parse_precision(const std::string& text);
-// "fp32", "bf16", or "encoder=bf16,decoder=fp32" (what parse_precision reads).
+// "fp32", "bf16", "fp16", or "encoder=bf16,decoder=fp32" (what parse_precision reads).
 std::string precision_name(const Precision& p);
 
 // The weights a reduced precision applies to: the [N, K] weight of every

@@ -19,11 +19,12 @@ std::string usage() {
   dfp-export --args args.json --weights model.pth|model.safetensors -o model.dfp
   dfp-export --config run/.hydra/config.yaml --weights model.pth|model.safetensors [--obs_normalized false] -o model.dfp
   dfp-export --random [--args args.json | --config config.yaml | --arch dfp|dp|fp] [--<size> N ...] [--seed S] -o model.dfp
-  any of them [--precision fp32|bf16|encoder=bf16,decoder=fp32]
+  any of them [--precision fp32|bf16|fp16|encoder=bf16,decoder=fp32]
 
---precision stores the linear layers' weights in bf16 (rounded to nearest
-even), per part or for the whole network, everything else fp32 (default
-fp32: the file of earlier versions, schema version 1; bf16 writes version 2).
+--precision stores the linear layers' weights in bf16 or fp16 (rounded to
+nearest even), per part or for the whole network, everything else fp32
+(default fp32: the file of earlier versions, schema version 1; bf16 writes
+version 2, fp16 version 3; a weight past 65504 cannot be fp16: an error).
 docs/precision.md says which layers and what it costs.
 
 --config reads a Flow Planner run (FLOW_PLANNER.md; checkpoints of upstream
@@ -119,7 +120,7 @@ int main(int argc, char** argv) {
       } catch (const dfp::Error& e) {
         throw std::invalid_argument(e.what());  // a usage error: exit 2 with the usage
       }
-      if (wo.precision.any_bf16()) producer += " --precision " + dfp::precision_name(wo.precision);
+      if (wo.precision.any_reduced()) producer += " --precision " + dfp::precision_name(wo.precision);
     }
     auto bytes = dfp::build_model_file(c, w, producer, nullptr, wo);
     // Never write a file the loader would reject.

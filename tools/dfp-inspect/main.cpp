@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "model/config.h"
 #include "model/format.h"
 #include "model/io/tensor.h"
@@ -32,13 +33,21 @@ int main(int argc, char** argv) {
       generator = reg.sets[i]->generator;
     }
     const dfp::Precision prec = f->precision();
-    if (prec.any_bf16()) {
-      const bool native = dfp::kernels::cpu_has_avx512bf16();
-      std::printf("precision       %s (encoder %s, decoder %s; a bf16 part's linear layers: bf16 weights and GEMM inputs, fp32 sums; everything else fp32)\n",
+    if (prec.any_reduced()) {
+      std::printf("precision       %s (encoder %s, decoder %s; a bf16 or fp16 part's linear layers: weights and GEMM inputs in that type, fp32 sums; everything else fp32)\n",
                   dfp::precision_name(prec).c_str(), dfp::weight_type_name(prec.encoder), dfp::weight_type_name(prec.decoder));
-      std::printf("bf16 GEMMs      %s (a bf16 model runs the generic kernel set)\n",
-                  native ? "avx512bf16 on this CPU (with the avx512 path)"
-                         : "this CPU has no AVX512-BF16: a planner needs the emulated fallback asked for (DFP_BF16=emulate)");
+      if (prec.any_bf16()) {
+        const dfp::kernels::Bf16Path p = dfp::kernels::bf16_path();
+        std::printf("bf16 GEMMs      %s (a bf16 model runs the generic kernel set)\n",
+                    p == dfp::kernels::Bf16Path::avx512bf16 ? "avx512bf16 on this CPU (with the avx512 path)"
+                    : p == dfp::kernels::Bf16Path::bfdot    ? "bfdot on this CPU (FEAT_BF16, with the neon path)"
+                                                            : "emulated here: a planner needs the emulated fallback asked for (DFP_BF16=emulate)");
+      }
+      if (prec.any_f16())
+        std::printf("fp16 GEMMs      %s (an fp16 model runs the generic kernel set)\n",
+                    dfp::kernels::f16_path() == dfp::kernels::F16Path::fmlal
+                        ? "fmlal on this CPU (FEAT_FHM, with the neon path)"
+                        : "emulated here: a planner needs the emulated fallback asked for (DFP_FP16=emulate)");
       paths.clear();
     } else {
       std::printf("precision       fp32\n");
@@ -47,7 +56,7 @@ int main(int argc, char** argv) {
       std::printf("kernels         generated (%s) for %s; the generic set on other paths\n", generator.c_str(),
                   paths.c_str());
     else
-      std::printf("kernels         generic (%s)\n", prec.any_bf16() ? "bf16 model" : "no generated kernels for this signature in this build");
+      std::printf("kernels         generic (%s)\n", prec.any_reduced() ? "reduced-precision model" : "no generated kernels for this signature in this build");
     if (c.arch == dfp::Arch::fp) {
       const auto ag = agent_mixer(c), ln = lane_mixer(c), rt = route_mixer(c);
       std::printf("sizes           D %d, E %d, heads %d (dh %d), depth %d\n", c.hidden_dim, c.encoder_dim, c.num_heads,
@@ -92,7 +101,7 @@ int main(int argc, char** argv) {
     for (const auto& t : f->tensors()) {
       std::printf("  %-72s %-14s %s %10zu B\n", t.name.c_str(), dfp::io::shape_str(t.shape).c_str(), t.dtype, t.bytes);
       total += t.bytes;
-      params += t.bytes / (t.bf16 ? 2 : 4);
+      params += t.bytes / (t.data ? 4 : 2);
     }
     std::printf("  total %zu parameters, %zu bytes\n", params, total);
     std::printf("\ngraph (%zu blocks)\n", f->graph().size());
