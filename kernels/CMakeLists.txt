@@ -92,6 +92,16 @@ if(DFP_ISA_FAMILY STREQUAL "x86")
   target_sources(dfp_kernels PRIVATE bf16-gemm-avx512bf16.cpp)
   set_source_files_properties(bf16-gemm-avx512bf16.cpp PROPERTIES COMPILE_OPTIONS "${bf16_flags}")
 endif()
+# The aarch64 bf16 and fp16 GEMMs (kernels/bf16.h, kernels/f16.h): one unit
+# each, Armv8.2-A (GCC 12's arm_neon.h declares the intrinsics for it) plus
+# the one extension it needs. Their code is integer and NEON arithmetic, no
+# atomics (the Armv8.1 LSE ones -march=armv8.2-a would allow); dispatch.cpp
+# calls each only where the kernel reports it (HWCAP2_BF16, HWCAP_ASIMDFHM).
+if(DFP_ISA_FAMILY STREQUAL "aarch64")
+  target_sources(dfp_kernels PRIVATE bf16-gemm-bfdot.cpp f16-gemm-fmlal.cpp)
+  set_source_files_properties(bf16-gemm-bfdot.cpp PROPERTIES COMPILE_OPTIONS "-march=armv8.2-a+bf16")
+  set_source_files_properties(f16-gemm-fmlal.cpp PROPERTIES COMPILE_OPTIONS "-march=armv8.2-a+fp16fml")
+endif()
 # The xsimd paths built here (all but the portable one), for the benchmarks.
 set_property(GLOBAL PROPERTY DFP_KERNEL_SIMD_ISAS ${simd_isas})
 

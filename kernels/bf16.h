@@ -59,14 +59,19 @@ void pack_linear_bf16(const std::uint16_t* w, int n, int k, std::uint16_t* out);
 // emulated path's weights). `out` holds packed_size(N, K) floats.
 void pack_linear_bf16_as_f32(const std::uint16_t* w, int n, int k, float* out);
 
-enum class Bf16Path : int { emulated = 0, avx512bf16 = 1 };
-const char* bf16_path_name(Bf16Path p);  // "emulated", "avx512bf16"
+// bfdot: aarch64 with FEAT_BF16 (HWCAP2_BF16) and the neon path active: the
+// same k-pair panels, BFDOT (kernels/bf16-gemm-bfdot.cpp).
+enum class Bf16Path : int { emulated = 0, avx512bf16 = 1, bfdot = 2 };
+const char* bf16_path_name(Bf16Path p);  // "emulated", "avx512bf16", "bfdot"
+// The CPU runs BFDOT (aarch64, HWCAP2_BF16), whatever the active path.
+bool cpu_has_arm_bf16();
 // The CPU (and OS) run AVX512-BF16 (cpuid 7.1 EAX bit 5 beside AVX-512 F, BW,
 // DQ, VL and the ZMM state), whatever the active path.
 bool cpu_has_avx512bf16();
 // The path a bf16 model loaded now is bound for: avx512bf16 when the CPU has
 // it and the active ISA path is avx512 (DFP_ISA=avx2 makes an AVX-512 machine
-// look like an AVX2 one, also here), else emulated; force_bf16_path() or
+// look like an AVX2 one, also here), bfdot when the
+// CPU has FEAT_BF16 and the active path is neon, else emulated; force_bf16_path() or
 // DFP_BF16=emulate (at first use) override it. Forcing avx512bf16 where the
 // CPU lacks it throws std::invalid_argument naming it.
 Bf16Path bf16_path();
@@ -82,5 +87,10 @@ std::uint64_t bf16_calls(Bf16Path p);
 // pack_linear_bf16's panels.
 void bf16_gemm__avx512bf16(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y,
                            int ldy, int n0, int n1);
+// The bfdot kernel (aarch64 builds; calling it where cpu_has_arm_bf16() is
+// false is undefined). Same meaning as gemm(); w.wt_bf16 in
+// pack_linear_bf16's panels.
+void bf16_gemm__bfdot(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
+                      int n0, int n1);
 
 }  // namespace dfp::kernels

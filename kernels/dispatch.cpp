@@ -17,6 +17,7 @@
 #include <string>
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "kernels/kernel-table.h"
 
 #if DFP_ISA_X86
@@ -117,7 +118,8 @@ constexpr int kSlots = 64;
 struct alignas(64) Slot {
   std::atomic<std::uint64_t> n[kIsaCount];
   std::atomic<std::uint64_t> macs;  // kernel_macs()
-  std::atomic<std::uint64_t> bf16[2];  // bf16_calls()
+  std::atomic<std::uint64_t> bf16[3];  // bf16_calls()
+  std::atomic<std::uint64_t> f16[2];   // f16_calls()
 };
 Slot g_calls[kSlots];
 std::atomic<int> g_slots{0};
@@ -182,38 +184,56 @@ void add_macs(std::uint64_t n) {
   add(s, s.macs, n);
 }
 
-// A gemm whose rows are rounded to bf16 at the input (kernels/bf16.h):
-// the avx512bf16 kernel on k-pair panels, or the emulated path (the rows
-// rounded into a stack tile, the active path's fp32 gemm on the bf16
-// values' fp32 panels). Every other call: false, the table serves it.
-bool bf16_route(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0,
-                int n1) {
-  if (!w.bf16_input) return false;
+// A gemm whose rows are rounded to bf16 or fp16 at the input (kernels/bf16.h,
+// kernels/f16.h): a native kernel on its panels (avx512bf16 or bfdot on
+// k-pair bf16 panels, fmlal on fp16 panels), or the emulated path (the rows
+// rounded into a stack tile, the active path's fp32 gemm on the values'
+// fp32 panels). Every other call: false, the table serves it.
+bool reduced_route(int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy,
+                   int n0, int n1) {
+  if (!w.bf16_input && !w.f16_input) return false;
   if (m <= 0 || n0 >= n1) return true;
   Slot& s = my_slot();
-  if (w.wt_bf16) {
-    add(s, s.bf16[int(Bf16Path::avx512bf16)], 1);
+  if (w.bf16_input && w.wt_bf16) {
 #if DFP_ISA_X86
+    add(s, s.bf16[int(Bf16Path::avx512bf16)], 1);
     bf16_gemm__avx512bf16(m, x, ldx, w, e, y, ldy, n0, n1);
     return true;
+#elif DFP_ISA_AARCH64
+    add(s, s.bf16[int(Bf16Path::bfdot)], 1);
+    bf16_gemm__bfdot(m, x, ldx, w, e, y, ldy, n0, n1);
+    return true;
 #else
-    throw std::logic_error("gemm: k-pair bf16 panels on a build without the avx512bf16 kernel");
+    throw std::logic_error("gemm: k-pair bf16 panels on a build without a bf16 kernel");
 #endif
   }
-  add(s, s.bf16[int(Bf16Path::emulated)], 1);
+  if (w.f16_input && w.wt_f16) {
+#if DFP_ISA_AARCH64
+    add(s, s.f16[int(F16Path::fmlal)], 1);
+    f16_gemm__fmlal(m, x, ldx, w, e, y, ldy, n0, n1);
+    return true;
+#else
+    throw std::logic_error("gemm: fp16 panels on a build without the fmlal kernel");
+#endif
+  }
+  if (w.bf16_input)
+    add(s, s.bf16[int(Bf16Path::emulated)], 1);
+  else
+    add(s, s.f16[int(F16Path::emulated)], 1);
+  float (*const round)(float) = w.bf16_input ? bf16_round : f16_round;
   const int k = w.k;
   if (k > kLinearTileFloats)
-    throw std::invalid_argument("gemm: bf16 inputs of " + std::to_string(k) + " columns, expected at most " +
-                                std::to_string(kLinearTileFloats));
+    throw std::invalid_argument(std::string("gemm: ") + (w.bf16_input ? "bf16" : "fp16") + " inputs of " +
+                                std::to_string(k) + " columns, expected at most " + std::to_string(kLinearTileFloats));
   PackedLinear wf = w;
-  wf.bf16_input = false;
+  wf.bf16_input = wf.f16_input = false;
   const KernelTable& t = use();
   const int rb = kLinearTileFloats / k;
   alignas(64) float tile[kLinearTileFloats];
   for (int r0 = 0; r0 < m; r0 += rb) {
     const int r1 = std::min(m, r0 + rb);
     for (int r = r0; r < r1; ++r)
-      for (int c = 0; c < k; ++c) tile[std::size_t(r - r0) * k + c] = bf16_round(x[std::size_t(r) * ldx + c]);
+      for (int c = 0; c < k; ++c) tile[std::size_t(r - r0) * k + c] = round(x[std::size_t(r) * ldx + c]);
     Epilogue er = e;
     if (er.gate) er.gate += std::size_t(r0) * er.ldg;
     if (er.row_bias) er.row_bias += r0;
@@ -222,27 +242,39 @@ bool bf16_route(int m, const float* x, int ldx, const PackedLinear& w, const Epi
   return true;
 }
 template <class... A>
-bool bf16_route(const A&...) {
+bool reduced_route(const A&...) {
   return false;
 }
 
-// DFP_BF16 at first use: -1 automatic, else the forced Bf16Path.
-std::atomic<int> g_bf16_forced{-2};  // -2: DFP_BF16 not read yet
+// A path forced by an environment variable at first use (DFP_BF16,
+// DFP_FP16: "emulate"), or by force_*_path(): -2 not read yet, -1 automatic,
+// else the forced path's number.
+struct Forced {
+  const char* env;
+  const char* what;  // the models it is for
+  std::atomic<int> v{-2};
+};
+Forced g_bf16_forced{"DFP_BF16", "bf16"};
+Forced g_f16_forced{"DFP_FP16", "fp16"};
 
-int bf16_forced() {
-  int v = g_bf16_forced.load(std::memory_order_acquire);
+int forced(Forced& f) {
+  int v = f.v.load(std::memory_order_acquire);
   if (v != -2) return v;
-  const char* env = std::getenv("DFP_BF16");
+  const char* env = std::getenv(f.env);
   int chosen = -1;
   if (env && *env) {
     if (std::string(env) != "emulate")
-      throw std::runtime_error("DFP_BF16=\"" + std::string(env) + "\": expected \"emulate\" (run bf16 models on the "
-                               "emulated fallback) or unset");
-    chosen = int(Bf16Path::emulated);
+      throw std::runtime_error(std::string(f.env) + "=\"" + env + "\": expected \"emulate\" (run " + f.what +
+                               " models on the emulated fallback) or unset");
+    chosen = 0;  // Bf16Path::emulated, F16Path::emulated
   }
   int expected = -2;
-  g_bf16_forced.compare_exchange_strong(expected, chosen, std::memory_order_acq_rel);
-  return g_bf16_forced.load(std::memory_order_acquire);
+  f.v.compare_exchange_strong(expected, chosen, std::memory_order_acq_rel);
+  return f.v.load(std::memory_order_acquire);
+}
+void set_forced(Forced& f, int v) {
+  forced(f);  // the variable read (and checked) first, so it cannot override this later
+  f.v.store(v, std::memory_order_release);
 }
 
 bool cpu_bf16() {
@@ -257,20 +289,44 @@ bool cpu_bf16() {
 #endif
 }
 
+// aarch64: the kernel's report (HWCAP2_BF16: BFDOT, BFMMLA, BFCVT;
+// HWCAP_ASIMDFHM: FMLAL/FMLAL2), beside Advanced SIMD.
+bool cpu_arm(int which) {
+#if DFP_ISA_AARCH64
+  if (!(platform().mask & (1u << int(Isa::neon)))) return false;
+  return which == 0 ? (getauxval(AT_HWCAP2) & HWCAP2_BF16) != 0 : (getauxval(AT_HWCAP) & HWCAP_ASIMDFHM) != 0;
+#else
+  (void)which;
+  return false;
+#endif
+}
+
 }  // namespace
 
-const char* bf16_path_name(Bf16Path p) { return p == Bf16Path::avx512bf16 ? "avx512bf16" : "emulated"; }
+const char* bf16_path_name(Bf16Path p) {
+  return p == Bf16Path::avx512bf16 ? "avx512bf16" : p == Bf16Path::bfdot ? "bfdot" : "emulated";
+}
+const char* f16_path_name(F16Path p) { return p == F16Path::fmlal ? "fmlal" : "emulated"; }
 
 bool cpu_has_avx512bf16() {
   static const bool has = cpu_bf16();
   return has;
 }
+bool cpu_has_arm_bf16() {
+  static const bool has = cpu_arm(0);
+  return has;
+}
+bool cpu_has_fhm() {
+  static const bool has = cpu_arm(1);
+  return has;
+}
 
 Bf16Path bf16_path() {
-  const int forced = bf16_forced();
-  if (forced >= 0) return Bf16Path(forced);
-#if DFP_ISA_X86
+  const int f = forced(g_bf16_forced);
+  if (f >= 0) return Bf16Path(f);
   if (cpu_has_avx512bf16() && active_isa() == Isa::avx512) return Bf16Path::avx512bf16;
+#if DFP_ISA_AARCH64
+  if (cpu_has_arm_bf16() && active_isa() == Isa::neon) return Bf16Path::bfdot;
 #endif
   return Bf16Path::emulated;
 }
@@ -278,18 +334,39 @@ Bf16Path bf16_path() {
 void force_bf16_path(Bf16Path p) {
   if (p == Bf16Path::avx512bf16 && !cpu_has_avx512bf16())
     throw std::invalid_argument("force_bf16_path(avx512bf16): this CPU has no AVX512-BF16");
-  bf16_forced();  // DFP_BF16 read (and checked) first, so it cannot override this later
-  g_bf16_forced.store(int(p), std::memory_order_release);
+  if (p == Bf16Path::bfdot && !cpu_has_arm_bf16())
+    throw std::invalid_argument("force_bf16_path(bfdot): this CPU has no FEAT_BF16 (BFDOT)");
+  set_forced(g_bf16_forced, int(p));
 }
 
-void clear_forced_bf16_path() {
-  bf16_forced();
-  g_bf16_forced.store(-1, std::memory_order_release);
-}
+void clear_forced_bf16_path() { set_forced(g_bf16_forced, -1); }
 
 std::uint64_t bf16_calls(Bf16Path p) {
   std::uint64_t n = 0;
-  for (const Slot& s : g_calls) n += s.bf16[int(p) & 1].load(std::memory_order_relaxed);
+  for (const Slot& s : g_calls) n += s.bf16[unsigned(p) % 3].load(std::memory_order_relaxed);
+  return n;
+}
+
+F16Path f16_path() {
+  const int f = forced(g_f16_forced);
+  if (f >= 0) return F16Path(f);
+#if DFP_ISA_AARCH64
+  if (cpu_has_fhm() && active_isa() == Isa::neon) return F16Path::fmlal;
+#endif
+  return F16Path::emulated;
+}
+
+void force_f16_path(F16Path p) {
+  if (p == F16Path::fmlal && !cpu_has_fhm())
+    throw std::invalid_argument("force_f16_path(fmlal): this CPU has no FEAT_FHM (FMLAL)");
+  set_forced(g_f16_forced, int(p));
+}
+
+void clear_forced_f16_path() { set_forced(g_f16_forced, -1); }
+
+std::uint64_t f16_calls(F16Path p) {
+  std::uint64_t n = 0;
+  for (const Slot& s : g_calls) n += s.f16[unsigned(p) % 2].load(std::memory_order_relaxed);
   return n;
 }
 
@@ -375,7 +452,7 @@ std::uint64_t kernel_macs() {
 #define DFP_KERNEL_DISPATCH(a, op, name, unit, params, args) \
   void name params {                                        \
     add_macs(macs args);                                    \
-    if (bf16_route args) return;                            \
+    if (reduced_route args) return;                            \
     use().name args;                                        \
   }
 DFP_KERNELS(DFP_KERNEL_DISPATCH, _)

@@ -14,3 +14,15 @@ void f32_gemm__neon(int m, const float* x, int ldx, const PackedLinear& w, const
 }
 
 }  // namespace dfp::kernels
+
+namespace dfp::kernels {
+
+// The epilogue of kernels/f32-gemm.h, out of line for the bf16 and fp16
+// kernels (kernels/bf16-gemm-bfdot.cpp, kernels/f16-gemm-fmlal.cpp): their
+// sums get the neon path's own bias, activation and store code.
+void f32_gemm_epilogue__neon(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias,
+                             const Epilogue& e, float* y, int ldy, const float* gate) {
+  gemm_detail::epilogue<arch_neon>(rows, nvec, lo, hi, t, nc, bias, e, y, ldy, gate);
+}
+
+}  // namespace dfp::kernels

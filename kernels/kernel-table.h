@@ -40,3 +40,14 @@ void f32_gemm_epilogue__avx512(int rows, int nvec, int lo, int hi, const float* 
                                const Epilogue& e, float* y, int ldy, const float* gate);
 }  // namespace dfp::kernels
 #endif
+
+#if DFP_ISA_AARCH64
+namespace dfp::kernels {
+// The neon path's GEMM epilogue (kernels/f32-gemm-neon.cpp), which the bfdot
+// and fmlal kernels share: the sums of `rows` x `nvec` vectors in
+// t[rows][nvec*4] to columns [nc, nc + nvec*4) of y (lanes [lo, hi) when
+// nvec == 1).
+void f32_gemm_epilogue__neon(int rows, int nvec, int lo, int hi, const float* t, int nc, const float* bias,
+                             const Epilogue& e, float* y, int ldy, const float* gate);
+}  // namespace dfp::kernels
+#endif

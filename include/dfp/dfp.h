@@ -83,7 +83,7 @@ int dfp_model_future_len(const dfp_model* model);
 int dfp_model_neighbors(const dfp_model* model);
 /* The schema version of the model's file. */
 int dfp_model_schema_version(const dfp_model* model);
-/* The linear layers' precision: "fp32", "bf16" or "encoder=bf16,decoder=fp32"
+/* The linear layers' precision: "fp32", "bf16", "fp16" or "encoder=bf16,decoder=fp32"
  * (docs/precision.md); valid while the model lives. NULL for NULL. */
 const char* dfp_model_precision(const dfp_model* model);
 /* "dfp-D192-H6-E3-L3-A32x21-..." (every size); valid while the model lives. NULL for NULL. */
@@ -127,6 +127,8 @@ typedef struct dfp_planner_params {
   int max_steps;    /* default 0: max(20, the model's steps); the largest steps a plan may ask, <= 1000 */
   int bf16_emulation; /* default 0: a bf16 model on a CPU without AVX512-BF16 is an error; 1: run it
                        * on the emulated fallback (docs/precision.md) */
+  int fp16_emulation; /* default 0: an fp16 model on a CPU without an fp16 GEMM (aarch64 FEAT_FHM) is
+                       * an error; 1: run it on the emulated fallback (docs/precision.md) */
 } dfp_planner_params;
 
 dfp_planner_params dfp_planner_default_params(void);

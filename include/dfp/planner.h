@@ -44,12 +44,16 @@ class DFP_EXPORT Model {
   std::uint32_t schema_version() const;
   const std::string& producer() const;
   // The linear layers' weight precision (docs/precision.md): "fp32", "bf16",
-  // or per part "encoder=bf16,decoder=fp32" (dfp-export --precision).
+  // "fp16", or per part "encoder=bf16,decoder=fp32" (dfp-export --precision).
   const std::string& precision() const;
   // For a model with bf16 layers, the path their GEMMs were bound for at
   // load: "avx512bf16" (the CPU has AVX512-BF16 and the avx512 path was
-  // active) or "emulated"; "none" for an fp32 model.
+  // active), "bfdot" (aarch64 with FEAT_BF16 and the neon path) or
+  // "emulated"; "none" for a model without bf16 layers.
   const char* bf16_path() const;
+  // For a model with fp16 layers: "fmlal" (aarch64 with FEAT_FHM and the
+  // neon path) or "emulated"; "none" for a model without fp16 layers.
+  const char* fp16_path() const;
 
  private:
   struct Impl;  // runtime/core/model_access.h
@@ -217,6 +221,12 @@ struct PlannerOptions {
   // ...". The emulated path gives the results of kernels::ref::linear_bf16's
   // rounding with the fp32 kernels, slower than avx512bf16.
   bool bf16_emulation = false;
+  // The same for an fp16 model (no fp16 GEMM here: FEAT_FHM on aarch64 runs
+  // it natively, x86 only emulated): set this or DFP_FP16=emulate, otherwise
+  // the constructor throws "planner: model is fp16 (...); this CPU has no
+  // FEAT_FHM (FMLAL); available: ...". The emulated path gives the bits of
+  // kernels::ref::linear_f16's rounding with the fp32 kernels.
+  bool fp16_emulation = false;
 };
 
 class DFP_EXPORT Planner {

@@ -372,6 +372,7 @@ dfp_planner_params dfp_planner_default_params(void) {
   p.spin_us = o.spin_us;
   p.max_steps = o.max_steps;
   p.bf16_emulation = o.bf16_emulation ? 1 : 0;
+  p.fp16_emulation = o.fp16_emulation ? 1 : 0;
   return p;
 }
 
@@ -390,6 +391,7 @@ dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, 
     o.spin_us = params.spin_us;
     o.max_steps = params.max_steps;
     o.bf16_emulation = params.bf16_emulation != 0;
+    o.fp16_emulation = params.fp16_emulation != 0;
     auto p = std::make_unique<dfp_planner>();
     p->p = std::make_unique<dfp::Planner>(model->m, o);
     p->per_plan.reserve(dfp::kMaxGuidances);

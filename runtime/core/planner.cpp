@@ -87,6 +87,10 @@ const char* Model::bf16_path() const {
   return impl_->weights->precision.any_bf16() ? kernels::bf16_path_name(impl_->weights->bf16_path) : "none";
 }
 
+const char* Model::fp16_path() const {
+  return impl_->weights->precision.any_f16() ? kernels::f16_path_name(impl_->weights->f16_path) : "none";
+}
+
 namespace {
 
 std::mutex g_log_mu;

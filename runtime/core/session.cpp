@@ -11,6 +11,7 @@
 #include <string>
 
 #include <dfp/error.h>
+#include "kernels/isa.h"
 #include "runtime/core/session.h"
 #include "runtime/diffusion/pipeline.h"
 #include "runtime/flow/pipeline.h"
@@ -48,36 +49,61 @@ const blocks::KernelSet* choose_set(const Config& c, KernelPath path) {
   return &blocks::generic_set();
 }
 
-// A model with bf16 linear layers (docs/precision.md): the generic set (the
-// generated sets are fp32 only), on the path its weights were bound for.
-// The emulated path runs only when the caller asked for it.
-const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, const PlannerOptions& options) {
-  const std::string what = "planner: model is bf16 (" + m.precision() + ")";
+// A model with bf16 or fp16 linear layers (docs/precision.md): the generic
+// set (the generated sets are fp32 only), on the paths its weights were
+// bound for. An emulated path runs only when the caller asked for it.
+const blocks::KernelSet* choose_reduced_set(const Model& m, const BoundWeights& w, const PlannerOptions& options) {
+  const std::string type = w.precision.any_bf16() ? "bf16" : "fp16";
+  const std::string what = "planner: model is " + type + " (" + m.precision() + ")";
   if (options.kernels == KernelPath::generated)
     throw Error(what + ": the generated kernel sets are fp32 only; use KernelPath::generic or automatic");
-  if (w.bf16_path == kernels::Bf16Path::emulated) {
-    const char* env = std::getenv("DFP_BF16");
-    const bool asked = options.bf16_emulation || (env && std::string(env) == "emulate");
-    if (!asked) {
-      std::string available;
-      for (int i = 0; i < kernels::kIsaCount; ++i)
-        if (kernels::isa_supported(kernels::Isa(i)))
-          available += std::string(available.empty() ? "" : ", ") + kernels::isa_name(kernels::Isa(i));
-      const char* isa = kernels::isa_name(kernels::active_isa());
-      const std::string why =
-          !kernels::cpu_has_avx512bf16() ? std::string("this CPU has no AVX512-BF16")
-          : kernels::active_isa() != kernels::Isa::avx512
-              ? std::string("this CPU has AVX512-BF16 but the model was loaded on the ") + isa +
-                    " path (DFP_ISA, force_isa)"
-              : std::string("this CPU has AVX512-BF16 but the model was bound for the emulated path (force_bf16_path)");
-      throw Error(what + "; " + why + "; available: " + available +
-                  " (fp32) and the emulated bf16 fallback, which runs only when asked for: "
-                  "PlannerOptions::bf16_emulation, dfp_planner_params.bf16_emulation or DFP_BF16=emulate");
-    }
+  std::string available;
+  for (int i = 0; i < kernels::kIsaCount; ++i)
+    if (kernels::isa_supported(kernels::Isa(i)))
+      available += std::string(available.empty() ? "" : ", ") + kernels::isa_name(kernels::Isa(i));
+  const char* isa = kernels::isa_name(kernels::active_isa());
+  // Refuses an emulated path not asked for: `why` it is emulated.
+  auto refuse = [&](const std::string& t, const std::string& why, const char* option, const char* env) {
+    throw Error("planner: model is " + t + " (" + m.precision() + "); " + why + "; available: " + available +
+                " (fp32) and the emulated " + t + " fallback, which runs only when asked for: PlannerOptions::" +
+                option + ", dfp_planner_params." + option + " or " + env + "=emulate");
+  };
+  auto asked = [](bool option, const char* env) {
+    const char* v = std::getenv(env);
+    return option || (v && std::string(v) == "emulate");
+  };
+  if (w.precision.any_bf16() && w.bf16_path == kernels::Bf16Path::emulated &&
+      !asked(options.bf16_emulation, "DFP_BF16")) {
+#if DFP_ISA_AARCH64
+    const bool has = kernels::cpu_has_arm_bf16(), on_path = kernels::active_isa() == kernels::Isa::neon;
+    const std::string feature = "FEAT_BF16", missing = "this CPU has no FEAT_BF16 (BFDOT)";
+#else
+    const bool has = kernels::cpu_has_avx512bf16(), on_path = kernels::active_isa() == kernels::Isa::avx512;
+    const std::string feature = "AVX512-BF16", missing = "this CPU has no AVX512-BF16";
+#endif
+    refuse("bf16",
+           !has       ? missing
+           : !on_path ? "this CPU has " + feature + " but the model was loaded on the " + isa + " path (DFP_ISA, force_isa)"
+                      : "this CPU has " + feature + " but the model was bound for the emulated path (force_bf16_path)",
+           "bf16_emulation", "DFP_BF16");
+  }
+  if (w.precision.any_f16() && w.f16_path == kernels::F16Path::emulated &&
+      !asked(options.fp16_emulation, "DFP_FP16")) {
+#if DFP_ISA_AARCH64
+    refuse("fp16",
+           !kernels::cpu_has_fhm() ? std::string("this CPU has no FEAT_FHM (FMLAL)")
+           : kernels::active_isa() != kernels::Isa::neon
+               ? std::string("this CPU has FEAT_FHM but the model was loaded on the ") + isa + " path (DFP_ISA, force_isa)"
+               : std::string("this CPU has FEAT_FHM but the model was bound for the emulated path (force_f16_path)"),
+           "fp16_emulation", "DFP_FP16");
+#else
+    refuse("fp16", "this build has no fp16 GEMM for this CPU (fp16 runs natively on aarch64 with FEAT_FHM)",
+           "fp16_emulation", "DFP_FP16");
+#endif
   }
   static std::once_flag told;
-  std::call_once(told, [] {
-    log_message(LogLevel::info, "a bf16 model runs the generic kernel set (the generated sets are fp32 only)");
+  std::call_once(told, [&] {
+    log_message(LogLevel::info, "a " + type + " model runs the generic kernel set (the generated sets are fp32 only)");
   });
   return &blocks::generic_set();
 }
@@ -115,7 +141,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
     : model_(std::move(model)), c_(model_->config()), w_(model_weights(*model_)),
       team_(options.threads, cores, options.spin_us) {
   recompute_ = options.recompute;
-  set_ = w_.precision.any_bf16() ? choose_bf16_set(*model_, w_, options) : choose_set(c_, options.kernels);
+  set_ = w_.precision.any_reduced() ? choose_reduced_set(*model_, w_, options) : choose_set(c_, options.kernels);
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
   if (max_steps_ > PhaseTimes::kMaxCalls - 1)
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +

@@ -29,22 +29,28 @@ struct Binder {
     const auto& info = f.tensor_info(p + weight);
     const int n = int(info.shape[0]), k = int(info.shape[1]);
     rt::Lin l;
-    if (info.bf16) {  // bf16 GEMM inputs (kernels/bf16.h)
-      if (w.bf16_path == kernels::Bf16Path::avx512bf16) {
-        AlignedFloats buf((kernels::packed_size_bf16(n, k) + 1) / 2, ("packed bf16 weights of '" + p + weight + "'").c_str());
+    if (info.bf16 || info.f16) {  // bf16 or fp16 GEMM inputs (kernels/bf16.h, kernels/f16.h)
+      const bool bf = info.bf16 != nullptr;
+      const std::uint16_t* v = bf ? info.bf16 : info.f16;
+      const char* type = bf ? "bf16" : "fp16";
+      const float* b = bias ? t(p + bias) : nullptr;
+      if (bf ? w.bf16_path != kernels::Bf16Path::emulated : w.f16_path == kernels::F16Path::fmlal) {
+        // The native kernel's panels: bf16 k-pairs (avx512bf16, bfdot) or fp16 (fmlal).
+        const std::size_t values = bf ? kernels::packed_size_bf16(n, k) : kernels::packed_size(n, k);
+        AlignedFloats buf((values + 1) / 2, ("packed " + std::string(type) + " weights of '" + p + weight + "'").c_str());
         auto* panels = reinterpret_cast<std::uint16_t*>(buf.data());
-        kernels::pack_linear_bf16(info.bf16, n, k, panels);
-        l.p = kernels::panels(nullptr, bias ? t(p + bias) : nullptr, k, n);
-        l.p.wt_bf16 = panels;
+        (bf ? kernels::pack_linear_bf16 : kernels::pack_linear_f16)(v, n, k, panels);
+        l.p = kernels::panels(nullptr, b, k, n);
+        (bf ? l.p.wt_bf16 : l.p.wt_f16) = panels;
         w.packed.push_back(std::move(buf));
-      } else {
+      } else {  // emulated: the values as fp32 panels
         AlignedFloats buf(kernels::packed_size(n, k), ("packed weights of '" + p + weight + "'").c_str());
-        kernels::pack_linear_bf16_as_f32(info.bf16, n, k, buf.data());
-        l.p = kernels::panels(buf.data(), bias ? t(p + bias) : nullptr, k, n);
+        (bf ? kernels::pack_linear_bf16_as_f32 : kernels::pack_linear_f16_as_f32)(v, n, k, buf.data());
+        l.p = kernels::panels(buf.data(), b, k, n);
         w.packed.push_back(std::move(buf));
       }
-      l.p.bf16_input = true;
-      ++w.bf16_linears;
+      (bf ? l.p.bf16_input : l.p.f16_input) = true;
+      ++(bf ? w.bf16_linears : w.f16_linears);
       return l;
     }
     AlignedFloats buf(kernels::packed_size(n, k), ("packed weights of '" + p + weight + "'").c_str());
@@ -121,6 +127,7 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
   auto w = std::make_unique<BoundWeights>();
   w->precision = f.precision();
   if (w->precision.any_bf16()) w->bf16_path = kernels::bf16_path();
+  if (w->precision.any_f16()) w->f16_path = kernels::f16_path();
   Binder b{f, *w};
   for (const BlockDesc& blk : f.graph()) {
     const std::string& p = blk.prefix;
@@ -192,12 +199,16 @@ std::unique_ptr<BoundWeights> BoundWeights::bind(const ModelFile& f) {
       default: throw unbound();
     }
   }
-  // Every weight the file stores in bf16 went through a bf16 GEMM.
-  int want = 0;
-  for (const GemmWeight& g : gemm_weights(f.config())) want += w->precision.of(g.part) == WeightType::bf16;
-  if (w->bf16_linears != want)
-    throw Error(f.name() + ": internal: " + std::to_string(w->bf16_linears) + " linear layers bound with bf16 inputs, expected " +
-                std::to_string(want));
+  // Every weight the file stores in bf16 or fp16 went through a GEMM of that type.
+  int want[2] = {0, 0};
+  for (const GemmWeight& g : gemm_weights(f.config())) {
+    want[0] += w->precision.of(g.part) == WeightType::bf16;
+    want[1] += w->precision.of(g.part) == WeightType::f16;
+  }
+  if (w->bf16_linears != want[0] || w->f16_linears != want[1])
+    throw Error(f.name() + ": internal: " + std::to_string(w->bf16_linears) + " linear layers bound with bf16 inputs and " +
+                std::to_string(w->f16_linears) + " with fp16 ones, expected " + std::to_string(want[0]) + " and " +
+                std::to_string(want[1]));
   return w;
 }
 

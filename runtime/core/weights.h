@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "model/precision.h"
 #include "runtime/core/arena.h"
 #include "runtime/blocks/flow_weights.h"
@@ -38,6 +39,10 @@ struct BoundWeights {
   Precision precision;
   kernels::Bf16Path bf16_path = kernels::Bf16Path::emulated;
   int bf16_linears = 0;  // Linears bound with bf16 inputs
+  // fp16 likewise (kernels::f16_path(): fp16 panels for fmlal, fp32 panels
+  // of the fp16 values for the emulated path).
+  kernels::F16Path f16_path = kernels::F16Path::emulated;
+  int f16_linears = 0;  // Linears bound with fp16 inputs
 
   // Walks the model file's graph and binds every block's parameters.
   static std::unique_ptr<BoundWeights> bind(const ModelFile& f);
