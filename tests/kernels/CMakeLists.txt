@@ -2,8 +2,9 @@
 dfp_add_test(test_kernels NO_CTEST
   SOURCES test_attention.cpp test_dispatch.cpp test_gemm.cpp test_gemm_bf16.cpp test_reference.cpp test_rowwise.cpp
   LIBS dfp_kernels)
-# The avx512bf16 case has its own entry below (skipped without the instruction).
-add_test(NAME test_kernels COMMAND test_kernels "--test-case-exclude=avx512bf16 kernel*")
+# The native bf16/fp16 kernels' cases have their own entries below (skipped
+# without the instructions).
+add_test(NAME test_kernels COMMAND test_kernels "--test-case-exclude=avx512bf16 kernel*,bfdot kernel*,fmlal kernel*")
 set_tests_properties(test_kernels PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE})
 
 # DFP_ISA at first use: the test case runs alone so nothing forced a path
@@ -25,3 +26,12 @@ add_test(NAME test_kernels_bf16_avx512bf16 COMMAND test_kernels "--test-case=avx
 # (a filter that matched no case would pass: fail on doctest's "test cases: 0 |")
 set_tests_properties(test_kernels_bf16_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE}
                      FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")
+
+# The aarch64 bf16 (BFDOT) and fp16 (FMLAL) kernels alone: skipped (CTest)
+# on a CPU without FEAT_BF16 / FEAT_FHM (QEMU_CPU=cortex-a72 under qemu-user).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  add_test(NAME test_kernels_bf16_bfdot COMMAND test_kernels "--test-case=bfdot kernel*")
+  add_test(NAME test_kernels_f16_fmlal COMMAND test_kernels "--test-case=fmlal kernel*")
+  set_tests_properties(test_kernels_bf16_bfdot test_kernels_f16_fmlal PROPERTIES
+                       SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE} FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")
+endif()

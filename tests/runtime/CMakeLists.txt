@@ -36,8 +36,21 @@ dfp_add_test(test_flops SOURCES test_flops.cpp LIBS dfp dfp_fp_config)
 # bf16 model files and plans (docs/precision.md); the avx512bf16 plans in an
 # entry of their own, skipped (CTest) on a CPU without AVX512-BF16.
 dfp_add_test(test_precision NO_CTEST SOURCES test_precision.cpp LIBS dfp dfp_fp_config)
-add_test(NAME test_precision COMMAND test_precision "--test-case-exclude=avx512bf16 plans*")
+add_test(NAME test_precision COMMAND test_precision "--test-case-exclude=avx512bf16 plans*,fmlal plans*,bfdot plans*")
 target_compile_definitions(test_precision PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
 add_test(NAME test_precision_avx512bf16 COMMAND test_precision "--test-case=avx512bf16 plans*")
 set_tests_properties(test_precision_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE}
                      FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")
+# The aarch64 native fp16 (FMLAL) and bf16 (BFDOT) plans against the
+# emulating reference path, skipped (CTest) on a CPU without FEAT_FHM /
+# FEAT_BF16. Under qemu (CI) the first scene of each golden case and the demo
+# model (DFP_TEST_ARM_SCENES=1): the whole set takes several minutes emulated.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  add_test(NAME test_precision_fmlal COMMAND test_precision "--test-case=fmlal plans*")
+  add_test(NAME test_precision_bfdot COMMAND test_precision "--test-case=bfdot plans*")
+  set_tests_properties(test_precision_fmlal test_precision_bfdot PROPERTIES
+                       SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE} FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")
+  if(CMAKE_CROSSCOMPILING)
+    set_tests_properties(test_precision_fmlal test_precision_bfdot PROPERTIES ENVIRONMENT "DFP_TEST_ARM_SCENES=1")
+  endif()
+endif()

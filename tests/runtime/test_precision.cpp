@@ -1,16 +1,21 @@
-// bf16 model files (docs/precision.md): the export (fp32 unchanged, the
-// linear layers' weights rounded to bf16, per part), the loader's checks,
-// the planner's refusal of a silent emulated fallback, and whole plans: a
-// plan on the avx512bf16 kernel against the emulating reference path
-// (the bf16 values through the fp32 kernels) within a measured tolerance.
+// bf16 and fp16 model files (docs/precision.md): the export (fp32 unchanged,
+// the linear layers' weights rounded to bf16 or fp16, per part), the
+// loader's checks, the planner's refusal of a silent emulated fallback, and
+// whole plans: a plan on a native kernel (avx512bf16; on aarch64 bfdot and
+// fmlal) against the emulating reference path (the rounded values through
+// the fp32 kernels) within a measured tolerance (fmlal: the same bits).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
+#include "kernels/isa.h"
 #include "kernels/kernels.h"
 #include "model/model_file.h"
 #include "model/precision.h"
@@ -93,6 +98,7 @@ Plan plan_with(const std::shared_ptr<const Model>& m, const std::string& name, i
   PlannerOptions po;
   po.threads = threads;
   po.bf16_emulation = true;
+  po.fp16_emulation = true;
   Planner p(m, po);
   const NoiseTape tape = tape_of(name);
   PlanOptions o;
@@ -109,7 +115,7 @@ constexpr double kMaxSpreadFactor = 2.0;
 
 }  // namespace
 
-TEST_CASE("dfp-export --precision: fp32 is the file of before (schema 1); bf16 rounds exactly the linear layers' weights (schema 2); per part") {
+TEST_CASE("dfp-export --precision: fp32 is the file of before (schema 1); bf16 (schema 2) and fp16 (schema 3) round exactly the linear layers' weights; per part") {
   const Source s = golden("dfp_small");
   const auto plain = build_model_file(s.c, s.w, "test");
   CHECK(file_of(s, "fp32") == plain);
@@ -120,34 +126,37 @@ TEST_CASE("dfp-export --precision: fp32 is the file of before (schema 1); bf16 r
   std::map<std::string, Part> gemm;
   for (const GemmWeight& g : gemm_weights(s.c)) gemm.emplace(g.name, g.part);
   REQUIRE(gemm.size() > 20);
-  for (const char* prec : {"bf16", "encoder=bf16", "decoder=bf16"}) {
+  for (const char* prec : {"bf16", "encoder=bf16", "decoder=bf16", "fp16", "decoder=fp16", "encoder=fp16,decoder=bf16"}) {
     CAPTURE(prec);
     const Precision want = parse_precision(prec);
     const auto b = file_of(s, prec);
-    auto f = ModelFile::from_bytes(b.data(), b.size(), "bf16.dfp");
-    CHECK(f->schema_version() == 2);
+    auto f = ModelFile::from_bytes(b.data(), b.size(), "reduced.dfp");
+    CHECK(f->schema_version() == (want.any_f16() ? 3u : 2u));
     CHECK(f->precision() == want);
     int reduced = 0, wrong = 0;
     for (const TensorInfo& t : f->tensors()) {
       const auto g = gemm.find(t.name);
-      const bool bf16 = g != gemm.end() && want.of(g->second) == WeightType::bf16;
-      if (bf16 != (t.bf16 != nullptr)) {
+      const WeightType type = g != gemm.end() ? want.of(g->second) : WeightType::f32;
+      const bool bf16 = type == WeightType::bf16, f16 = type == WeightType::f16;
+      if (bf16 != (t.bf16 != nullptr) || f16 != (t.f16 != nullptr) || (type == WeightType::f32) != (t.data != nullptr)) {
         ++wrong;
         continue;
       }
-      if (!bf16) continue;
+      if (type == WeightType::f32) continue;
       ++reduced;
       const auto& src = s.w.at(t.name).data;
-      for (std::size_t i = 0; i < src.size(); ++i) wrong += t.bf16[i] != kernels::bf16_from_float(src[i]);
+      for (std::size_t i = 0; i < src.size(); ++i)
+        wrong += bf16 ? t.bf16[i] != kernels::bf16_from_float(src[i]) : t.f16[i] != kernels::f16_from_float(src[i]);
     }
     CHECK_MESSAGE(wrong == 0, wrong << " tensors or values not as --precision " << prec << " says");
     CHECK(reduced > 0);
   }
-  CHECK_THROWS_WITH(parse_precision("fp16"), "--precision 'fp16': cannot read 'fp16' (expected fp32, bf16 or per part encoder=fp32|bf16,decoder=fp32|bf16)");
+  CHECK_THROWS_WITH(parse_precision("fp8"), "--precision 'fp8': cannot read 'fp8' (expected fp32, bf16, fp16 or per part encoder=fp32|bf16|fp16,decoder=fp32|bf16|fp16)");
+  CHECK(precision_name(parse_precision("encoder=fp16")) == "encoder=fp16,decoder=fp32");
   CHECK_THROWS_WITH(parse_precision("encoder=bf16,encoder=fp32"), "--precision 'encoder=bf16,encoder=fp32': part 'encoder' given twice");
 }
 
-TEST_CASE("loader: bf16 only for the linear layers' weights, only from schema 2, one type per part") {
+TEST_CASE("loader: bf16 and f16 only for the linear layers' weights, only from schema 2 and 3, one type per part") {
   const Source s = golden("dfp_small");
   const auto good = file_of(s, "bf16");
   auto edit = [&](auto&& f) {
@@ -165,7 +174,7 @@ TEST_CASE("loader: bf16 only for the linear layers' weights, only from schema 2,
       if (t->name()->str() == "encoder.encoder.fusion.norm.weight") t->mutate_dtype(fb::DType::BF16);
     }
   });
-  CHECK_THROWS_WITH(load(norm), "m.dfp: tensor 'encoder.encoder.fusion.norm.weight' has dtype bf16, expected f32 (only the linear layers' weights may be bf16)");
+  CHECK_THROWS_WITH(load(norm), "m.dfp: tensor 'encoder.encoder.fusion.norm.weight' has dtype bf16, expected f32 (only the linear layers' weights may be bf16 or f16)");
   // One decoder linear weight back to f32 (its bytes no longer match either).
   std::string first_decoder;
   for (const GemmWeight& g : gemm_weights(s.c))
@@ -183,7 +192,37 @@ TEST_CASE("loader: bf16 only for the linear layers' weights, only from schema 2,
       if (t->name()->str() == first_decoder) t->mutate_dtype(fb::DType::F16);
     }
   });
-  CHECK_THROWS_WITH(load(f16), ("m.dfp: tensor '" + first_decoder + "' has dtype f16, expected f32 or bf16 (a linear layer's weight)").c_str());
+  CHECK_THROWS_WITH(load(f16), ("m.dfp: tensor '" + first_decoder + "' is f16 in a schema version 2 file (f16 tensors need version 3)").c_str());
+  // The same in a version-3 file: an f16 weight in a bf16 part.
+  auto f16v3 = edit([&](fb::Model* m) {
+    m->mutate_schema_version(3);
+    for (std::size_t i = 0; i < m->tensors()->size(); ++i) {
+      auto* t = m->mutable_tensors()->GetMutableObject(flatbuffers::uoffset_t(i));
+      if (t->name()->str() == first_decoder) t->mutate_dtype(fb::DType::F16);
+    }
+  });
+  CHECK_THROWS_WITH(load(f16v3), doctest::Contains("of the same part (decoder) is bf16: expected one type for every linear weight of a part"));
+  // An fp16 file as version 2.
+  std::vector<std::uint8_t> h = file_of(s, "fp16");
+  fb::GetMutableModel(h.data())->mutate_schema_version(2);
+  CHECK_THROWS_WITH(load(h), doctest::Contains("is f16 in a schema version 2 file (f16 tensors need version 3)"));
+}
+
+TEST_CASE("dfp-export --precision fp16: a weight outside the fp16 range is an error naming the tensor and the value") {
+  Source s = golden("dfp_small");
+  std::string name;
+  for (const GemmWeight& g : gemm_weights(s.c))
+    if (g.part == Part::decoder && name.empty()) name = g.name;
+  s.w.at(name).data[3] = -70000.5f;
+  WriteOptions o;
+  o.precision = parse_precision("fp16");
+  CHECK_THROWS_WITH(build_model_file(s.c, s.w, "test", nullptr, o),
+                    ("tensor '" + name + "' value -70000.5 at flat index 3 is outside the fp16 range (largest 65504): export it as fp32 or bf16").c_str());
+  o.precision = parse_precision("encoder=fp16");  // the decoder stays fp32: no error
+  CHECK_NOTHROW(build_model_file(s.c, s.w, "test", nullptr, o));
+  s.w.at(name).data[3] = 65504.0f;  // the largest fp16 itself is fine
+  o.precision = parse_precision("fp16");
+  CHECK_NOTHROW(build_model_file(s.c, s.w, "test", nullptr, o));
 }
 
 TEST_CASE("planner: a bf16 model bound for the emulated path is a named error unless the fallback is asked for") {
@@ -279,6 +318,143 @@ TEST_CASE("avx512bf16 plans: as close to the emulating reference path as two fp3
       CHECK_MESSAGE(native_sum[j] <= kMaxSpreadFactor * spread_sum[j],
                     what[j] << ": the avx512bf16 path is " << native_sum[j] / 4 << " of the format's distance from the emulated path, "
                             << "the emulated path on avx2 " << spread_sum[j] / 4 << "; expected at most " << kMaxSpreadFactor << " times that");
+  }
+  kernels::clear_forced_bf16_path();
+  kernels::force_isa(kernels::best_isa());
+}
+
+TEST_CASE("planner: an fp16 model bound for the emulated path is a named error unless the fallback is asked for") {
+  const Source s = golden("dfp_small");
+  kernels::force_f16_path(kernels::F16Path::emulated);
+  const auto m = model_of(s, "fp16");
+  kernels::clear_forced_f16_path();
+  CHECK(m->precision() == "fp16");
+  CHECK(std::string(m->fp16_path()) == "emulated");
+  CHECK(std::string(m->bf16_path()) == "none");
+  CHECK(m->schema_version() == 3);
+#if DFP_ISA_AARCH64
+  const std::string why = kernels::cpu_has_fhm() ? "this CPU has FEAT_FHM but the model was " : "this CPU has no FEAT_FHM (FMLAL); available: ";
+#else
+  const std::string why = "this build has no fp16 GEMM for this CPU (fp16 runs natively on aarch64 with FEAT_FHM); available: ";
+#endif
+  CHECK_THROWS_WITH(Planner(m, PlannerOptions{}), doctest::Contains(("planner: model is fp16 (fp16); " + why).c_str()));
+  CHECK_THROWS_WITH(Planner(m, PlannerOptions{}), doctest::Contains("the emulated fp16 fallback, which runs only when asked for: PlannerOptions::fp16_emulation, dfp_planner_params.fp16_emulation or DFP_FP16=emulate"));
+  PlannerOptions po;
+  po.bf16_emulation = true;  // the bf16 one does not lift it
+  CHECK_THROWS_WITH(Planner(m, po), doctest::Contains("planner: model is fp16 (fp16); "));
+  po.fp16_emulation = true;
+  Planner p(m, po);
+  CHECK(std::string(p.kernel_path()) == "generic");
+  po.kernels = KernelPath::generated;
+  CHECK_THROWS_WITH(Planner(m, po), "planner: model is fp16 (fp16): the generated kernel sets are fp32 only; use KernelPath::generic or automatic");
+  CHECK(model_of(s, "encoder=fp16")->precision() == "encoder=fp16,decoder=fp32");
+}
+
+TEST_CASE("fp16 plans, emulated: off the fp32 plan and closer to it than bf16's, the same bits on 1 and 2 threads") {
+  kernels::force_bf16_path(kernels::Bf16Path::emulated);
+  kernels::force_f16_path(kernels::F16Path::emulated);
+  for (const char* name : kCases) {
+    CAPTURE(name);
+    const Source s = golden(name);
+    const auto m16 = model_of(s, "fp16"), mb = model_of(s, "bf16"), m32 = model_of(s, "fp32");
+    double ade16 = 0, adeb = 0;
+    for (int i = 0; i < 4; ++i) {
+      const Plan a = plan_with(m16, name, i, 2), b = plan_with(m16, name, i, 1), f = plan_with(m32, name, i);
+      const Deviation d = deviation(a, b), df = deviation(a, f), db = deviation(plan_with(mb, name, i), f);
+      CHECK_MESSAGE(d.max == 0.0, "1 and 2 threads differ by up to " << d.max << " m");
+      CHECK_MESSAGE(df.ade > 0.0, "the fp16 plan is the fp32 plan: nothing was rounded");
+      ade16 += df.ade, adeb += db.ade;
+      char line[200];
+      std::snprintf(line, sizeof line, "%-9s scene %d: emulated fp16 vs fp32 ADE %.4f m, max %.4f m (bf16: ADE %.4f m)", name, i,
+                    df.ade, df.max, db.ade);
+      MESSAGE(line);
+    }
+    // 11 significant bits against bf16's 8: docs/precision.md's measured ratios.
+    CHECK_MESSAGE(ade16 < 0.5 * adeb, "fp16 plans " << ade16 / 4 << " m ADE from fp32 on average, bf16 " << adeb / 4 << " m");
+  }
+  kernels::clear_forced_f16_path();
+  kernels::clear_forced_bf16_path();
+}
+
+// The aarch64 native paths, each its own CTest entry on aarch64 builds
+// (test_precision_fmlal, test_precision_bfdot), skipped on a CPU without
+// the instructions. `scenes`: the first scenes of each case (all four in
+// the native test; fewer under qemu in CI, tests/runtime/CMakeLists.txt).
+int arm_scenes() {
+  const char* v = std::getenv("DFP_TEST_ARM_SCENES");
+  return v && *v ? std::max(1, std::min(4, std::atoi(v))) : 4;
+}
+
+// fmlal sums are ref::linear_f16's bits, and the epilogue is the neon fp32
+// gemm's own code: whole plans are the emulated path's bits on neon.
+TEST_CASE("fmlal plans: the bits of the emulating reference path on the neon fp32 kernels") {
+  if (!kernels::cpu_has_fhm()) test::skip("this CPU has no FEAT_FHM (FMLAL): the fmlal plans are not tested");
+  for (const char* name : kCases) {
+    CAPTURE(name);
+    const Source s = golden(name);
+    kernels::force_isa(kernels::best_isa());
+    kernels::force_f16_path(kernels::F16Path::fmlal);
+    const auto native = model_of(s, "fp16");
+    kernels::force_f16_path(kernels::F16Path::emulated);
+    const auto emulated = model_of(s, "fp16");
+    REQUIRE(std::string(native->fp16_path()) == "fmlal");
+    REQUIRE(std::string(emulated->fp16_path()) == "emulated");
+    for (int i = 0; i < arm_scenes(); ++i) {
+      const std::uint64_t calls = kernels::f16_calls(kernels::F16Path::fmlal);
+      const Plan a = plan_with(native, name, i, 2), a1 = plan_with(native, name, i, 1);
+      CHECK(kernels::f16_calls(kernels::F16Path::fmlal) > calls);
+      const Plan e = plan_with(emulated, name, i, 2);
+      const Deviation de = deviation(a, e), d1 = deviation(a, a1);
+      CHECK_MESSAGE(de.max == 0.0, "scene " << i << ": fmlal and emulated plans differ by up to " << de.max << " m");
+      CHECK_MESSAGE(d1.max == 0.0, "1 and 2 threads differ by up to " << d1.max << " m");
+    }
+  }
+  kernels::clear_forced_f16_path();
+}
+
+// As the avx512bf16 plans above: BFDOT sums a pair its own way, so the
+// plans are held to the spread of correct bf16 implementations (the emulated
+// path on the scalar fp32 kernels against the one on neon), and on the
+// trained demo model to metres.
+TEST_CASE("bfdot plans: as close to the emulating reference path as two fp32 ISA paths' emulations are to each other") {
+  if (!kernels::cpu_has_arm_bf16()) test::skip("this CPU has no FEAT_BF16 (BFDOT): the bfdot plans are not tested");
+  const kernels::Isa neon = kernels::best_isa();
+  for (const char* name : kCases) {
+    CAPTURE(name);
+    const Source s = golden(name);
+    kernels::force_isa(neon);
+    kernels::force_bf16_path(kernels::Bf16Path::bfdot);
+    const auto native = model_of(s, "bf16");
+    kernels::force_bf16_path(kernels::Bf16Path::emulated);
+    const auto emulated = model_of(s, "bf16");
+    const auto f32 = model_of(s, "fp32");
+    REQUIRE(std::string(native->bf16_path()) == "bfdot");
+    double native_sum = 0, spread_sum = 0;
+    for (int i = 0; i < arm_scenes(); ++i) {
+      const std::uint64_t calls = kernels::bf16_calls(kernels::Bf16Path::bfdot);
+      const Plan a = plan_with(native, name, i, 2), a1 = plan_with(native, name, i, 1);
+      CHECK(kernels::bf16_calls(kernels::Bf16Path::bfdot) > calls);
+      const Plan e = plan_with(emulated, name, i, 2), f = plan_with(f32, name, i, 2);
+      kernels::force_isa(kernels::Isa::scalar);
+      const Plan e2 = plan_with(emulated, name, i, 2);
+      kernels::force_isa(neon);
+      const Deviation de = deviation(a, e), df = deviation(e, f), d1 = deviation(a, a1), d2 = deviation(e2, e);
+      native_sum += de.ade / df.ade, spread_sum += d2.ade / df.ade;
+      char line[220];
+      std::snprintf(line, sizeof line,
+                    "%-9s scene %d: plan ADE from the emulated path in units of its distance to fp32: bfdot %.3f, "
+                    "emulated on scalar %.3f; bf16 vs fp32 %.4f m, bfdot vs emulated %.4f m (max %.4f)",
+                    name, i, de.ade / df.ade, d2.ade / df.ade, df.ade, de.ade, de.max);
+      MESSAGE(line);
+      CHECK_MESSAGE(d1.max == 0.0, "1 and 2 threads differ by up to " << d1.max << " m");
+      if (std::string(name) == "dfp_demo") {
+        CHECK_MESSAGE(de.ade <= 0.05, "ADE " << de.ade << " m against the emulating path, expected <= 0.05 m (docs/precision.md)");
+        CHECK_MESSAGE(de.max <= 0.15, "max deviation " << de.max << " m against the emulating path, expected <= 0.15 m");
+      }
+    }
+    CHECK_MESSAGE(native_sum <= kMaxSpreadFactor * spread_sum,
+                  "plan ADE: bfdot " << native_sum << " of the format's distance from the emulated path (summed), the emulated "
+                                     << "path on scalar " << spread_sum << "; expected at most " << kMaxSpreadFactor << " times that");
   }
   kernels::clear_forced_bf16_path();
   kernels::force_isa(kernels::best_isa());

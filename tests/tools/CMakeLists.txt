@@ -76,4 +76,4 @@ add_test(NAME tools_accuracy_cli
          COMMAND "${CMAKE_COMMAND}" -DACCURACY=$<TARGET_FILE:dfp-accuracy> -DEXPORT=$<TARGET_FILE:dfp-export>
                  -DINSPECT=$<TARGET_FILE:dfp-inspect> -DDEMO=${PROJECT_SOURCE_DIR}/examples/models/dfp_demo
                  -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/accuracy_cli.cmake")
-set_tests_properties(tools_accuracy_cli PROPERTIES ENVIRONMENT "DFP_BF16=emulate" TIMEOUT 120)
+set_tests_properties(tools_accuracy_cli PROPERTIES ENVIRONMENT "DFP_BF16=emulate;DFP_FP16=emulate" TIMEOUT 120)

@@ -14,10 +14,12 @@ run(0 "${EXPORT}" --args "${DEMO}/args.json" --weights "${DEMO}/model.safetensor
 expect_in("${out}" "precision fp32")
 run(0 "${EXPORT}" --args "${DEMO}/args.json" --weights "${DEMO}/model.safetensors" --precision bf16 -o "${WORK}/demo_bf16.dfp")
 expect_in("${out}" "precision bf16")
-run(2 "${EXPORT}" --random --precision fp16 -o "${WORK}/never.dfp")
-expect_in("${err}" "--precision 'fp16': cannot read 'fp16'")
+run(0 "${EXPORT}" --args "${DEMO}/args.json" --weights "${DEMO}/model.safetensors" --precision fp16 -o "${WORK}/demo_fp16.dfp")
+expect_in("${out}" "precision fp16")
+run(2 "${EXPORT}" --random --precision fp8 -o "${WORK}/never.dfp")
+expect_in("${err}" "--precision 'fp8': cannot read 'fp8'")
 run(0 "${INSPECT}" "${WORK}/demo_bf16.dfp")
-expect_in("${out}" "schema version  2" "precision       bf16 (encoder bf16, decoder bf16;" "kernels         generic (bf16 model)"
+expect_in("${out}" "schema version  2" "precision       bf16 (encoder bf16, decoder bf16;" "kernels         generic (reduced-precision model)"
           "decoder.decoder.dit.blocks.0.mlp.fc1.weight" "bf16")
 run(0 "${INSPECT}" "${WORK}/demo_fp32.dfp")
 expect_in("${out}" "schema version  1" "precision       fp32\n")
@@ -25,7 +27,7 @@ expect_in("${out}" "schema version  1" "precision       fp32\n")
 set(common --model "${WORK}/demo_bf16.dfp" --reference "${WORK}/demo_fp32.dfp" --scenes "${WORK}/accuracy_scenes"
            --noise "${DEMO}/noise.npz")
 run(0 "${ACCURACY}" ${common} --max-ade 0.5 --json "${WORK}/accuracy.json")
-expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " "4 plans" "scene_3.npz" "ade_m        p50" "SQNR dB: C, r, first call, last x0"
+expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " ", fp16 GEMMs none)" "4 plans" "scene_3.npz" "ade_m        p50" "SQNR dB: C, r, first call, last x0"
           "pass: largest ADE")
 file(READ "${WORK}/accuracy.json" json)
 string(JSON schema GET "${json}" schema)
@@ -43,3 +45,21 @@ run(1 "${ACCURACY}" ${common} --max-ade 0.001)
 expect_in("${out}" "FAIL: largest ADE")
 run(2 "${ACCURACY}" --model "${WORK}/demo_bf16.dfp")
 expect_in("${err}" "need --model and --reference")
+
+# fp16 (DFP_FP16=emulate, set by CTest: the emulated path where the CPU has
+# no FEAT_FHM, e.g. every x86 CPU): schema version 3, the same report.
+run(0 "${INSPECT}" "${WORK}/demo_fp16.dfp")
+expect_in("${out}" "schema version  3" "precision       fp16 (encoder fp16, decoder fp16;" "fp16 GEMMs      "
+          "kernels         generic (reduced-precision model)" "decoder.decoder.dit.blocks.0.mlp.fc1.weight" "f16")
+run(0 "${ACCURACY}" --model "${WORK}/demo_fp16.dfp" --reference "${WORK}/demo_fp32.dfp" --scenes "${WORK}/accuracy_scenes"
+    --noise "${DEMO}/noise.npz" --max-ade 0.5 --json "${WORK}/accuracy_fp16.json")
+expect_in("${out}" "model ${WORK}/demo_fp16.dfp (fp16, bf16 GEMMs none, fp16 GEMMs " "4 plans" "pass: largest ADE")
+file(READ "${WORK}/accuracy_fp16.json" json)
+string(JSON worst16 GET "${json}" summary ade_m max)
+string(JSON path16 GET "${json}" fp16_path)
+if(NOT worst16 GREATER 0 OR NOT worst16 LESS worst)
+  message(FATAL_ERROR "accuracy_fp16.json: largest ADE ${worst16} m, expected above 0 and below bf16's ${worst} m")
+endif()
+if(NOT path16 MATCHES "^(emulated|fmlal)$")
+  message(FATAL_ERROR "accuracy_fp16.json: fp16_path ${path16}")
+endif()
