@@ -30,7 +30,9 @@ the largest heading difference (rad); over all plans p50, p90, p99 and max
 of each. For the first plan of each scene also the signal-to-quantisation-
 noise ratio (dB, the reference as the signal) of the encoder's C, the
 route's r, the first denoiser call's output and the last call's fused x0. Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
-error (usage, files, models). A bf16 model on a CPU without AVX512-BF16 needs DFP_BF16=emulate.
+error (usage, files, models). A bf16 model on a CPU without a bf16 GEMM
+(AVX512-BF16, aarch64 FEAT_BF16) needs DFP_BF16=emulate, an fp16 model on a
+CPU without one (aarch64 FEAT_FHM; x86 has none) DFP_FP16=emulate.
 )";
 
 struct Row {
@@ -147,9 +149,9 @@ int main(int argc, char** argv) {
       if (key[0] == 'a') worst_ade = v.back();
     }
     const bool pass = max_ade < 0 || worst_ade <= max_ade;
-    std::printf("model %s (%s, bf16 GEMMs %s) against %s (%s), %zu plans\n", a.get("model").c_str(),
-                model->precision().c_str(), model->bf16_path(), a.get("reference").c_str(), ref->precision().c_str(),
-                rows.size());
+    std::printf("model %s (%s, bf16 GEMMs %s, fp16 GEMMs %s) against %s (%s), %zu plans\n", a.get("model").c_str(),
+                model->precision().c_str(), model->bf16_path(), model->fp16_path(), a.get("reference").c_str(),
+                ref->precision().c_str(), rows.size());
     std::printf("%-24s %8s %10s %10s %10s %12s   SQNR dB: C, r, first call, last x0\n", "scene", "seed", "ADE m", "FDE m",
                 "max m", "heading rad");
     for (const Row& r : rows) {
@@ -168,6 +170,7 @@ int main(int argc, char** argv) {
                 {"model", a.get("model")},
                 {"precision", model->precision()},
                 {"bf16_path", model->bf16_path()},
+                {"fp16_path", model->fp16_path()},
                 {"reference", a.get("reference")},
                 {"reference_precision", ref->precision()},
                 {"signature", model->config().signature()},

@@ -287,6 +287,7 @@ json meta_json(const Meta& m) {
   if (!m.kernels.empty()) meta["kernels"] = m.kernels;
   meta["precision"] = m.precision;
   meta["bf16_path"] = m.bf16_path;
+  meta["fp16_path"] = m.fp16_path;
   meta["fma_peak_gflops"] = m.fma_peak_gflops > 0 ? json(std::round(m.fma_peak_gflops * 10) / 10) : json(nullptr);
   return meta;
 }
@@ -317,6 +318,7 @@ Meta meta_from_json(const json& m, const std::string& w) {
   r.kernels = str("kernels", "");
   r.precision = str("precision", "fp32");  // reports written before precisions were recorded: fp32
   r.bf16_path = str("bf16_path", "none");
+  r.fp16_path = str("fp16_path", "none");  // reports written before fp16: none
   r.fma_peak_gflops =
       m.contains("fma_peak_gflops") && m.at("fma_peak_gflops").is_number() ? m.at("fma_peak_gflops").get<double>() : 0;
   if (!std::isfinite(r.fma_peak_gflops) || r.fma_peak_gflops < 0)
@@ -435,7 +437,8 @@ std::string meta_lines(const Meta& m) {
   std::string o = "commit " + m.commit + "  date " + m.date + "\n";
   o += "model " + m.signature + (m.model.empty() ? "" : " (" + m.model + ")") + "\n";
   o += "cpu " + m.cpu + "  isa " + m.isa + "  threads " + std::to_string(m.threads) + ", " + m.pinning + "\n";
-  o += "precision " + m.precision + (m.bf16_path != "none" ? " (bf16 GEMMs: " + m.bf16_path + ")" : std::string()) + "\n";
+  o += "precision " + m.precision + (m.bf16_path != "none" ? " (bf16 GEMMs: " + m.bf16_path + ")" : std::string()) +
+       (m.fp16_path != "none" ? " (fp16 GEMMs: " + m.fp16_path + ")" : std::string()) + "\n";
   if (!m.kernels.empty() || m.fma_peak_gflops > 0) {
     o += "kernels " + (m.kernels.empty() ? std::string("not recorded") : m.kernels);
     o += m.fma_peak_gflops > 0 ? format("  FMA peak %.1f GFLOP/s", m.fma_peak_gflops) +

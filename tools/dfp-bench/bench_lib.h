@@ -119,9 +119,10 @@ struct Meta {
   // side, and the block order. Empty id: not interleaved.
   std::string interleave_id, interleave_side, interleave_order;
   std::string kernels;         // Planner::kernel_path(); empty: not recorded
-  // Model::precision() ("fp32", "bf16", "encoder=bf16,decoder=fp32") and,
-  // with bf16 layers, the path of their GEMMs (Model::bf16_path()).
-  std::string precision = "fp32", bf16_path = "none";
+  // Model::precision() ("fp32", "bf16", "fp16", "encoder=bf16,decoder=fp32")
+  // and, with bf16 / fp16 layers, the path of their GEMMs
+  // (Model::bf16_path(), Model::fp16_path()).
+  std::string precision = "fp32", bf16_path = "none", fp16_path = "none";
   double fma_peak_gflops = 0;  // the in-run FMA peak for `threads`; 0: not probed
 };
 

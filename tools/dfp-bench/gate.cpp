@@ -398,9 +398,11 @@ Comparison compare(const Report& base, const Report& head, const CompareOptions&
   std::vector<std::string> mismatch;
   if (base.meta.signature != head.meta.signature)
     mismatch.push_back("different models: base " + base.meta.signature + ", head " + head.meta.signature);
-  if (base.meta.precision != head.meta.precision || base.meta.bf16_path != head.meta.bf16_path)
-    mismatch.push_back("different precisions: base " + base.meta.precision + " (" + base.meta.bf16_path + "), head " +
-                       head.meta.precision + " (" + head.meta.bf16_path + ")");
+  if (base.meta.precision != head.meta.precision || base.meta.bf16_path != head.meta.bf16_path ||
+      base.meta.fp16_path != head.meta.fp16_path)
+    mismatch.push_back("different precisions: base " + base.meta.precision + " (" + base.meta.bf16_path + ", " +
+                       base.meta.fp16_path + "), head " + head.meta.precision + " (" + head.meta.bf16_path + ", " +
+                       head.meta.fp16_path + ")");
   if (base.meta.isa != head.meta.isa)
     mismatch.push_back("different ISA paths: base " + base.meta.isa + ", head " + head.meta.isa);
   if (!mismatch.empty() && !o.allow_mismatch) {

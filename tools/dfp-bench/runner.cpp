@@ -104,6 +104,7 @@ Meta Bench::meta() const {
   m.kernels = planner_->kernel_path();
   m.precision = model_->precision();
   m.bf16_path = model_->bf16_path();
+  m.fp16_path = model_->fp16_path();
   m.fma_peak_gflops = peak_gflops_;
   m.date = utc_now();
   m.steps = opt_.steps.value_or(c.sampler.steps);
