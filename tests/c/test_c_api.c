@@ -404,11 +404,12 @@ int main(int argc, char** argv) {
   EXPECT(dfp_model_arch(m) == DFP_ARCH_DFP);
   EXPECT(dfp_model_future_len(m) == 80);
   EXPECT(dfp_model_neighbors(m) == 0);
-  /* An fp32 model file is schema version 1 (the oldest that reads it); this runtime reads up to 2. */
+  /* An fp32 model file is schema version 1 (the oldest that reads it); this runtime reads up to 3. */
   EXPECT(dfp_model_schema_version(m) == 1);
-  EXPECT(dfp_schema_version() == 2);
+  EXPECT(dfp_schema_version() == 3);
   EXPECT(strcmp(dfp_model_precision(m), "fp32") == 0);
   EXPECT(dfp_planner_default_params().bf16_emulation == 0);
+  EXPECT(dfp_planner_default_params().fp16_emulation == 0);
   EXPECT(starts_with(dfp_model_signature(m), "dfp-D"));
 
   /* Scene keys and shapes. */

@@ -120,7 +120,11 @@ TEST_CASE("wrong dtype") {
   auto* t = find_tensor(b, "encoder.encoder.pos_emb.weight");
   REQUIRE(t->mutate_dtype(fb::DType::F16));
   CHECK(load_error(b) ==
-        "m.dfp: tensor 'encoder.encoder.pos_emb.weight' has dtype f16, expected f32 or bf16 (a linear layer's weight)");
+        "m.dfp: tensor 'encoder.encoder.pos_emb.weight' is f16 in a schema version 1 file (f16 tensors need version 3)");
+  auto c = good();
+  REQUIRE(find_tensor(c, "encoder.encoder.pos_emb.bias")->mutate_dtype(fb::DType::F16));
+  CHECK(load_error(c) ==
+        "m.dfp: tensor 'encoder.encoder.pos_emb.bias' has dtype f16, expected f32 (only the linear layers' weights may be bf16 or f16)");
 }
 
 TEST_CASE("tensor data of the wrong size") {
