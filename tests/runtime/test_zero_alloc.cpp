@@ -10,12 +10,14 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <string_view>
 #include <thread>
 #include <vector>
 
 #include "kernels/bf16.h"
+#include "kernels/f16.h"
 #include "model/model_file.h"
 #include <dfp/dfp.h>
 #include "tests/common/cases.h"
@@ -396,41 +398,79 @@ TEST_CASE("plan_candidates and dfp_plan_candidates allocate nothing once the can
   }
 }
 
-TEST_CASE("a bf16 model: plan() allocates nothing after the first plan, every architecture, both bf16 paths") {
+namespace {
+
+// A reduced-precision model of each architecture on one of its paths: `bind`
+// forces the path before the model is loaded and returns its name (empty:
+// the CPU lacks it, not tested), `calls` counts the path's GEMM calls.
+void reduced_plans_allocate_nothing(const char* precision, const std::function<std::string()>& bind,
+                                    const std::function<std::string(const Model&)>& bound,
+                                    const std::function<std::uint64_t()>& calls) {
   for (const std::string name : kCases) {
     CAPTURE(name);
     const auto& f32 = model_bytes(name);
     auto file = ModelFile::from_bytes(f32.data(), f32.size(), name);
-    // The same weights in bf16: the file's fp32 tensors as the writer's input.
+    // The same weights in the reduced type: the file's fp32 tensors as the writer's input.
     Weights w;
     for (const TensorInfo& t : file->tensors()) w[t.name] = {t.shape, std::vector<float>(t.data, t.data + t.bytes / 4)};
     WriteOptions wo;
-    wo.precision = parse_precision("bf16");
-    const auto b16 = build_model_file(file->config(), w, "test", nullptr, wo);
-    for (kernels::Bf16Path path : {kernels::Bf16Path::avx512bf16, kernels::Bf16Path::emulated}) {
-      if (path == kernels::Bf16Path::avx512bf16 && !kernels::cpu_has_avx512bf16()) continue;
-      CAPTURE(kernels::bf16_path_name(path));
-      kernels::force_bf16_path(path);
-      auto model = Model::from_bytes(b16.data(), b16.size(), name + " bf16");
-      kernels::clear_forced_bf16_path();
-      REQUIRE(std::string(model->bf16_path()) == kernels::bf16_path_name(path));
-      PlannerOptions po;
-      po.bf16_emulation = true;
-      Planner planner(model, po);
-      Scene worst = Scene::worst_case(model->config());
-      PlanOptions o;
-      Plan plan;
-      planner.plan(worst, o, plan);
-      const std::uint64_t calls = kernels::bf16_calls(path);
-      auto c = count([&] {
-        for (int i = 0; i < 2; ++i) {
-          o.seed = std::uint64_t(i);
-          planner.plan(worst, o, plan);
-        }
-      });
-      CHECK(c.allocs == 0);
-      CHECK(c.threads == 0);
-      CHECK(kernels::bf16_calls(path) > calls);
-    }
+    wo.precision = parse_precision(precision);
+    const auto reduced = build_model_file(file->config(), w, "test", nullptr, wo);
+    const std::string path = bind();
+    if (path.empty()) continue;
+    CAPTURE(path);
+    auto model = Model::from_bytes(reduced.data(), reduced.size(), name + " " + precision);
+    kernels::clear_forced_bf16_path();
+    kernels::clear_forced_f16_path();
+    REQUIRE(bound(*model) == path);
+    PlannerOptions po;
+    po.bf16_emulation = po.fp16_emulation = true;
+    Planner planner(model, po);
+    Scene worst = Scene::worst_case(model->config());
+    PlanOptions o;
+    Plan plan;
+    planner.plan(worst, o, plan);
+    const std::uint64_t before = calls();
+    auto c = count([&] {
+      for (int i = 0; i < 2; ++i) {
+        o.seed = std::uint64_t(i);
+        planner.plan(worst, o, plan);
+      }
+    });
+    CHECK(c.allocs == 0);
+    CHECK(c.threads == 0);
+    CHECK(calls() > before);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a bf16 model: plan() allocates nothing after the first plan, every architecture, every bf16 path") {
+  for (kernels::Bf16Path path : {kernels::Bf16Path::avx512bf16, kernels::Bf16Path::bfdot, kernels::Bf16Path::emulated}) {
+    const bool has = path == kernels::Bf16Path::avx512bf16 ? kernels::cpu_has_avx512bf16()
+                     : path == kernels::Bf16Path::bfdot    ? kernels::cpu_has_arm_bf16()
+                                                           : true;
+    reduced_plans_allocate_nothing(
+        "bf16",
+        [&] {
+          if (!has) return std::string();
+          kernels::force_bf16_path(path);
+          return std::string(kernels::bf16_path_name(path));
+        },
+        [](const Model& m) { return std::string(m.bf16_path()); }, [&] { return kernels::bf16_calls(path); });
+  }
+}
+
+TEST_CASE("an fp16 model: plan() allocates nothing after the first plan, every architecture, every fp16 path") {
+  for (kernels::F16Path path : {kernels::F16Path::fmlal, kernels::F16Path::emulated}) {
+    const bool has = path == kernels::F16Path::emulated || kernels::cpu_has_fhm();
+    reduced_plans_allocate_nothing(
+        "fp16",
+        [&] {
+          if (!has) return std::string();
+          kernels::force_f16_path(path);
+          return std::string(kernels::f16_path_name(path));
+        },
+        [](const Model& m) { return std::string(m.fp16_path()); }, [&] { return kernels::f16_calls(path); });
   }
 }
