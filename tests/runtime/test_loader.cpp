@@ -71,7 +71,7 @@ TEST_CASE("wrong identifier") {
 TEST_CASE("newer schema version") {
   auto b = good();
   REQUIRE(fb::GetMutableModel(b.data())->mutate_schema_version(kSchemaVersion + 1));
-  CHECK(load_error(b) == "m.dfp: schema version 3 is newer than this runtime reads (2); upgrade the runtime or "
+  CHECK(load_error(b) == "m.dfp: schema version 4 is newer than this runtime reads (3); upgrade the runtime or "
                          "re-export with this dfp-export");
 }
 
