@@ -59,5 +59,5 @@ bash tools/setup/deps-aarch64.sh
 # default and outside the CI budget.
 cmake --preset aarch64 -DDFP_KERNEL_DEFAULT_SIZES=OFF >/dev/null
 cmake --build --preset aarch64 -j"$jobs"
-step "aarch64 under qemu-user: kernel tests (NEON, scalar), golden cases, 1 vs 2 threads, C API"
+step "aarch64 under qemu-user: kernel tests (NEON, scalar, BFDOT, FMLAL), golden cases, 1 vs 2 threads, bf16/fp16 plans, C API"
 ctest --preset aarch64
