@@ -1,26 +1,56 @@
 # SIMD kernels and their scalar references.
 #
 # One translation unit per (kernel, ISA), each compiled with its own flags
-# (xsimd's documented dispatch: a functor template in kernels/<op>.h, explicit
-# instantiation in kernels/<op>-<isa>.cpp, extern template everywhere else).
-# dispatch.cpp is baseline code: it checks the CPU and fills the table.
-# No -march=native: the same library runs on any CPU of its architecture.
+# (xsimd's documented dispatch: a functor template in kernels/<unit>.h,
+# explicit instantiation in the unit <unit>-<isa>.cpp, extern template
+# everywhere else). dispatch.cpp is baseline code: it checks the CPU and fills
+# the table. No -march=native: the same library runs on any CPU of its
+# architecture.
+#
+# Which units are generated and which are written by hand (docs/isa.md):
+# - generated: the unit of every kernel of kernels.inc on every xsimd path of
+#   isa.inc this target builds, written at configure time by configure_file
+#   from kernel-unit.cpp.in (CMake only: the aarch64 cross build runs no host
+#   program for it) into <build>/kernels/units/<unit>-<isa>.cpp. Each is the
+#   explicit instantiation of kernels/<unit>.h for the path's xsimd
+#   architecture and <op>__<isa> forwarding to it, compiled with the path's
+#   flags;
+# - hand-written, kernels/<unit>-scalar.cpp: the portable path's units. Plain
+#   C++ loops of their own; that path has no xsimd architecture and
+#   instantiates no template;
+# - hand-written, named in DFP_KERNEL_HAND_WRITTEN below: a xsimd path's unit
+#   that is not uniform, kernels/<unit>-<isa>.cpp, compiled with the path's
+#   flags instead of the generated one. f32-gemm-avx512.cpp: it also defines
+#   f32_gemm_epilogue__avx512, the avx512 GEMM epilogue out of line for the
+#   bf16 kernel. Moved to a unit of its own, the epilogue changed the GEMM's
+#   code (GCC inlined it differently into gemm_detail::rows<avx512bw, R> for
+#   R = 5, 7, 8, 9, 11), so it stays in the GEMM's unit;
+# - hand-written with flags of their own, added below the path loop:
+#   bf16-gemm-avx512bf16.cpp (the avx512 flags and -mavx512bf16).
 
-# The kernels: kernels/kernels.inc, one X(a, op, name, unit, ...) per line; the
-# unit of each is compiled once per path (kernels/<unit>-<isa>.cpp).
+# The kernels: kernels/kernels.inc, one X(a, op, name, unit, (parameters),
+# (arguments)) per line; the unit of each is compiled once per path.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS kernels.inc)
 # (file(READ), not file(STRINGS): each line ends in a backslash, which would
 # escape the list separator and join the lines into one element.)
 file(READ kernels.inc kernel_text)
-string(REGEX MATCHALL "\nX\\(a, [a-z0-9_]+, [a-z0-9_]+, [a-z0-9-]+, " kernel_lines "${kernel_text}")
-set(DFP_KERNEL_OPS)
+set(kernel_entry "\nX\\(a, ([a-z0-9_]+), [a-z0-9_]+, ([a-z0-9-]+), (\\([^()]*\\)), \\(([^()]*)\\)\\)")
+string(REGEX MATCHALL "${kernel_entry}" kernel_lines "${kernel_text}")
+set(DFP_KERNEL_UNITS)
 foreach(line IN LISTS kernel_lines)
-  string(REGEX REPLACE "^\nX\\(a, [a-z0-9_]+, [a-z0-9_]+, ([a-z0-9-]+), $" "\\1" op "${line}")
-  list(APPEND DFP_KERNEL_OPS ${op})
+  string(REGEX MATCH "^${kernel_entry}$" line "${line}")
+  set(unit ${CMAKE_MATCH_2})
+  list(APPEND DFP_KERNEL_UNITS ${unit})
+  set(kernel_op_${unit} ${CMAKE_MATCH_1})
+  set(kernel_params_${unit} "${CMAKE_MATCH_3}")
+  set(kernel_args_${unit} "${CMAKE_MATCH_4}")
 endforeach()
-if(NOT DFP_KERNEL_OPS)
-  message(FATAL_ERROR "kernels/kernels.inc: no X(a, op, name, unit, ...) entries read")
+if(NOT DFP_KERNEL_UNITS)
+  message(FATAL_ERROR "kernels/kernels.inc: no X(a, op, name, unit, (parameters), (arguments)) entries read")
 endif()
+
+# The xsimd paths' hand-written units, <unit>-<isa> (see above).
+set(DFP_KERNEL_HAND_WRITTEN f32-gemm-avx512)
 
 add_library(dfp_kernels STATIC dispatch.cpp pack-linear.cpp reference.cpp)
 
@@ -42,15 +72,19 @@ set(DFP_KERNEL_GEN_PATHS "" CACHE STRING "ISA paths to generate kernel sets for 
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS isa.inc)
 file(STRINGS isa.inc isa_lines REGEX "^DFP_ISA_PATH\\(")
 set(simd_isas)
+set(all_isas)
 foreach(line IN LISTS isa_lines)
-  if(NOT line MATCHES "^DFP_ISA_PATH\\(([a-z0-9_]+), \"([^\"]*)\", ([a-z0-9_]+), [^,]+, \"([^\"]*)\", [0-9]+, [0-9]+, (gen|none)\\)$")
+  if(NOT line MATCHES "^DFP_ISA_PATH\\(([a-z0-9_]+), \"([^\"]*)\", ([a-z0-9_]+), ([^,]+), \"([^\"]*)\", [0-9]+, [0-9]+, (gen|none)\\)$")
     message(FATAL_ERROR "kernels/isa.inc: cannot read '${line}'\n"
                         "(want DFP_ISA_PATH(id, \"name\", family, arch, \"flags\", lanes, registers, gen|none) on one line)")
   endif()
-  set(generated ${CMAKE_MATCH_5})
+  set(generated ${CMAKE_MATCH_6})
   set(isa ${CMAKE_MATCH_1})
+  list(APPEND all_isas ${isa})
   set(family ${CMAKE_MATCH_3})
-  separate_arguments(flags UNIX_COMMAND "${CMAKE_MATCH_4}")
+  set(arch "${CMAKE_MATCH_4}")
+  set(isa_flags "${CMAKE_MATCH_5}")
+  separate_arguments(flags UNIX_COMMAND "${isa_flags}")
   set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_NAME_${isa} "${CMAKE_MATCH_2}")
   if(family STREQUAL "portable")
     set_property(GLOBAL APPEND PROPERTY DFP_KERNEL_ISAS ${isa})
@@ -76,12 +110,53 @@ foreach(line IN LISTS isa_lines)
   endif()
   # One list of flags, also for other per-ISA units (the benchmarks' FMA probe).
   set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_${isa} "${flags}")
-  foreach(op IN LISTS DFP_KERNEL_OPS)
-    target_sources(dfp_kernels PRIVATE ${op}-${isa}.cpp)
-    if(flags)
-      set_source_files_properties(${op}-${isa}.cpp PROPERTIES COMPILE_OPTIONS "${flags}")
+  set(units)
+  # kernel-unit.cpp.in's @DFP_ISA@, @DFP_ARCH@ and @DFP_FLAGS@: this path's; the others per kernel.
+  set(DFP_ISA ${isa})
+  set(DFP_ARCH "${arch}")
+  set(DFP_FLAGS "${isa_flags}")
+  if(NOT DFP_FLAGS)
+    set(DFP_FLAGS "none (baseline)")
+  endif()
+  foreach(unit IN LISTS DFP_KERNEL_UNITS)
+    if(family STREQUAL "portable" OR "${unit}-${isa}" IN_LIST DFP_KERNEL_HAND_WRITTEN)
+      list(APPEND units ${unit}-${isa}.cpp)
+      file(REMOVE "${CMAKE_CURRENT_BINARY_DIR}/units/${unit}-${isa}.cpp")  # one generated before
+      continue()
     endif()
+    set(DFP_UNIT ${unit})
+    set(DFP_OP ${kernel_op_${unit}})
+    string(TOUPPER "${DFP_OP}" DFP_OP_UPPER)
+    set(DFP_PARAMS "${kernel_params_${unit}}")
+    # One parameter a line where the signature would pass 120 columns.
+    string(LENGTH "void ${DFP_OP}__${isa}${DFP_PARAMS} {" length)
+    if(length GREATER 120)
+      string(REPLACE ", " ",\n    " DFP_PARAMS "${DFP_PARAMS}")
+    endif()
+    set(DFP_ARGS "${kernel_args_${unit}}")
+    set(f "${CMAKE_CURRENT_BINARY_DIR}/units/${unit}-${isa}.cpp")
+    configure_file(kernel-unit.cpp.in "${f}" @ONLY)
+    list(APPEND units "${f}")
   endforeach()
+  target_sources(dfp_kernels PRIVATE ${units})
+  if(flags)
+    set_source_files_properties(${units} PROPERTIES COMPILE_OPTIONS "${flags}")
+  endif()
+endforeach()
+# Each name of DFP_KERNEL_HAND_WRITTEN is a kernel and a path of the lists, with its file.
+foreach(name IN LISTS DFP_KERNEL_HAND_WRITTEN)
+  set(known OFF)
+  foreach(unit IN LISTS DFP_KERNEL_UNITS)
+    foreach(isa IN LISTS all_isas)
+      if(name STREQUAL "${unit}-${isa}")
+        set(known ON)
+      endif()
+    endforeach()
+  endforeach()
+  if(NOT known OR NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp")
+    message(FATAL_ERROR "kernels/CMakeLists.txt: DFP_KERNEL_HAND_WRITTEN names '${name}' (want <unit>-<isa> of a kernel "
+                        "of kernels/kernels.inc and a path of kernels/isa.inc, written in kernels/${name}.cpp)")
+  endif()
 endforeach()
 # The bf16 GEMM's AVX512-BF16 kernel (kernels/bf16.h): one unit, on x86 only,
 # with the avx512 path's flags and -mavx512bf16; dispatch.cpp calls it only

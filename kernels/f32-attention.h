@@ -1,5 +1,6 @@
 // Multi-head scaled dot-product attention, f32, for one xsimd architecture.
-// Instantiated in kernels/f32-attention-<isa>.cpp.
+// Instantiated in the unit f32-attention-<isa>.cpp generated for each xsimd
+// path (kernels/kernel-unit.cpp.in).
 //
 // Per head h in [h0, h1) and query i:
 //   scores  s_j = scale * (Q_i . K_j), W keys at a time (dot over d in vector

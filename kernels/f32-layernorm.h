@@ -1,5 +1,6 @@
 // f32 LayerNorm with optional adaLN modulation, one row at a time, for one
-// xsimd architecture. Instantiated in kernels/f32-layernorm-<isa>.cpp.
+// xsimd architecture. Instantiated in the unit f32-layernorm-<isa>.cpp
+// generated for each xsimd path (kernels/kernel-unit.cpp.in).
 //
 // Two passes over the row in a fixed order: mean = sum(x) / n, then
 // var = sum((x - mean)^2) / n (biased), each summed in vector lanes from

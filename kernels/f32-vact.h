@@ -1,7 +1,7 @@
 // In-place f32 activation (GELU erf/tanh, SiLU) for one xsimd architecture.
-// Instantiated in kernels/f32-vact-<isa>.cpp. The same activations
-// (simd::with_activation) the GEMM epilogue applies, so a fused and an
-// unfused activation agree.
+// Instantiated in the unit f32-vact-<isa>.cpp generated for each xsimd path
+// (kernels/kernel-unit.cpp.in). The same activations (simd::with_activation)
+// the GEMM epilogue applies, so a fused and an unfused activation agree.
 #pragma once
 
 #include "kernels/simd.h"

@@ -3,12 +3,13 @@
 // dispatch tables (kernels/dispatch.cpp), the per-path kernel declarations
 // (kernels/kernel-table.h), the xsimd architecture aliases (kernels/simd.h),
 // the extern templates of kernels/f32-*.h, the FMA-peak probes of the
-// benchmarks, and kernels/CMakeLists.txt, which compiles the units
-// kernels/<op>-<id>.cpp of every path of the target's CPU family with the
-// path's flags. docs/isa.md says how to add a path.
+// benchmarks, and kernels/CMakeLists.txt, which generates the units
+// <unit>-<id>.cpp of every xsimd path of the target's CPU family
+// (kernels/kernel-unit.cpp.in) and compiles them with the path's flags.
+// docs/isa.md says how to add a path.
 //
 // DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated)
-//   id         Isa::id; the kernels f32_<op>__id in kernels/<op>-id.cpp
+//   id         Isa::id; the kernels <op>__id in the units <unit>-id.cpp
 //   name       what isa_name() returns and DFP_ISA takes
 //   family     which targets build it: portable (all; plain C++), x86, aarch64
 //   arch       the xsimd architecture its units instantiate the kernel templates
