@@ -119,6 +119,9 @@ foreach(m IN LISTS models)
 endforeach()
 
 list(JOIN names "," names_arg)
+# Every template dfp-codegen expands (codegen/main.cpp).
+set(templates kernel-set.cc.in kernel-sets.inc.in gen-linears.inc.in registry.cc.in)
+list(TRANSFORM templates PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/templates/")
 # Generate into a scratch directory, then copy only the files whose content
 # changed, so an unchanged kernel is not recompiled.
 add_custom_command(
@@ -126,7 +129,7 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E make_directory "${tmp_dir}" "${gen_dir}"
   COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" --names "${names_arg}" ${args}
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${tmp_outputs} "${gen_dir}"
-  DEPENDS dfp-codegen ${inputs} "${CMAKE_CURRENT_SOURCE_DIR}/templates/kernel-set.cc.in"
+  DEPENDS dfp-codegen ${inputs} ${templates}
   COMMENT "dfp-codegen: kernels for ${i} model size(s)"
   VERBATIM)
 add_custom_target(dfp_generated_kernels DEPENDS ${outputs})
