@@ -18,7 +18,7 @@
 # - hand-written, kernels/<unit>-scalar.cpp: the portable path's units. Plain
 #   C++ loops of their own; that path has no xsimd architecture and
 #   instantiates no template;
-# - hand-written, named in DFP_KERNEL_HAND_WRITTEN below: a xsimd path's unit
+# - hand-written, named in DFP_KERNEL_HAND_WRITTEN below: an xsimd path's unit
 #   that is not uniform, kernels/<unit>-<isa>.cpp, compiled with the path's
 #   flags instead of the generated one. f32-gemm-avx512.cpp: it also defines
 #   f32_gemm_epilogue__avx512, the avx512 GEMM epilogue out of line for the
@@ -45,8 +45,13 @@ foreach(line IN LISTS kernel_lines)
   set(kernel_params_${unit} "${CMAKE_MATCH_3}")
   set(kernel_args_${unit} "${CMAKE_MATCH_4}")
 endforeach()
-if(NOT DFP_KERNEL_UNITS)
-  message(FATAL_ERROR "kernels/kernels.inc: no X(a, op, name, unit, (parameters), (arguments)) entries read")
+# Every entry read, or the build would miss its units.
+string(REGEX MATCHALL "\nX\\(a, " entries "${kernel_text}")
+list(LENGTH entries entry_count)
+list(LENGTH DFP_KERNEL_UNITS unit_count)
+if(unit_count EQUAL 0 OR NOT unit_count EQUAL entry_count)
+  message(FATAL_ERROR "kernels/kernels.inc: read ${unit_count} of its ${entry_count} entries (want X(a, op, name, unit, "
+                      "(parameters), (arguments)) on one line, no parentheses inside the two lists)")
 endif()
 
 # The xsimd paths' hand-written units, <unit>-<isa> (see above).
