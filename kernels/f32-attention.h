@@ -1,6 +1,5 @@
 // Multi-head scaled dot-product attention, f32, for one xsimd architecture.
-// Instantiated in the unit f32-attention-<isa>.cpp generated for each xsimd
-// path (kernels/kernel-unit.cpp.in).
+// Instantiated in the units f32-attention-<isa>.cpp generated from kernels/kernel-unit.cpp.in.
 //
 // Per head h in [h0, h1) and query i:
 //   scores  s_j = scale * (Q_i . K_j), W keys at a time (dot over d in vector

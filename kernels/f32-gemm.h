@@ -1,7 +1,5 @@
 // f32 GEMM with fused epilogue, Y[m, n0:n1] = epilogue(X[m, :] . W^T[:, n0:n1]),
-// for one xsimd architecture. Instantiated in the unit f32-gemm-<isa>.cpp
-// generated for each xsimd path (kernels/kernel-unit.cpp.in), but for avx512
-// in the hand-written kernels/f32-gemm-avx512.cpp (kernels/CMakeLists.txt).
+// for one xsimd architecture. Instantiated in f32-gemm-<isa>.cpp (kernels/CMakeLists.txt).
 //
 // Shape: an MR x NV register tile (MR rows of X, NV vectors of W^T columns).
 // Per k: NV loads of W^T[k][n..], MR broadcasts of X[i][k], MR*NV fma.

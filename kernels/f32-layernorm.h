@@ -1,6 +1,5 @@
 // f32 LayerNorm with optional adaLN modulation, one row at a time, for one
-// xsimd architecture. Instantiated in the unit f32-layernorm-<isa>.cpp
-// generated for each xsimd path (kernels/kernel-unit.cpp.in).
+// xsimd architecture. Instantiated in the generated units f32-layernorm-<isa>.cpp.
 //
 // Two passes over the row in a fixed order: mean = sum(x) / n, then
 // var = sum((x - mean)^2) / n (biased), each summed in vector lanes from

@@ -1,6 +1,5 @@
 // In-place, max-subtracted f32 softmax of one row, for one xsimd
-// architecture. Instantiated in the unit f32-softmax-<isa>.cpp generated for
-// each xsimd path (kernels/kernel-unit.cpp.in).
+// architecture. Instantiated in the generated units f32-softmax-<isa>.cpp.
 //
 // Three passes in a fixed order: max; e = exp(x - max) stored back and
 // summed in vector lanes (padding lanes add exp(-inf) = 0); x = e * (1 / sum).

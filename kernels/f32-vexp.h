@@ -1,6 +1,5 @@
 // y = exp(x) elementwise, f32, for one xsimd architecture. Instantiated in the
-// unit f32-vexp-<isa>.cpp generated for each xsimd path
-// (kernels/kernel-unit.cpp.in). xsimd's Cephes-style expf: range reduction by
+// generated units f32-vexp-<isa>.cpp. xsimd's Cephes-style expf: range reduction by
 // ln 2, degree-5 polynomial, 0 below -87.3 (no denormal results), extended
 // to ln(FLT_MAX) by simd::exp_full.
 #pragma once

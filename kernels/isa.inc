@@ -3,10 +3,9 @@
 // dispatch tables (kernels/dispatch.cpp), the per-path kernel declarations
 // (kernels/kernel-table.h), the xsimd architecture aliases (kernels/simd.h),
 // the extern templates of kernels/f32-*.h, the FMA-peak probes of the
-// benchmarks, and kernels/CMakeLists.txt, which generates the units
-// <unit>-<id>.cpp of every xsimd path of the target's CPU family
-// (kernels/kernel-unit.cpp.in) and compiles them with the path's flags.
-// docs/isa.md says how to add a path.
+// benchmarks, and kernels/CMakeLists.txt, which generates the units <unit>-<id>.cpp
+// of every xsimd path of the target's CPU family (kernels/kernel-unit.cpp.in) and
+// compiles them with the path's flags. docs/isa.md says how to add a path.
 //
 // DFP_ISA_PATH(id, name, family, arch, flags, lanes, registers, generated)
 //   id         Isa::id; the kernels <op>__id in the units <unit>-id.cpp

@@ -11,8 +11,7 @@
 namespace dfp::kernels {
 
 // Every path of kernels/isa.inc this target compiles provides the kernels of
-// kernels/kernels.inc, named <op>__<isa> and defined in the unit <unit>-<isa>.cpp
-// (generated or hand-written: kernels/CMakeLists.txt).
+// kernels/kernels.inc, named <op>__<isa> and defined in <unit>-<isa>.cpp (kernels/CMakeLists.txt).
 #define DFP_KERNEL_DECLARE(isa, op, name, unit, params, args) void op##__##isa params;
 #define DFP_DECLARE_KERNELS(isa) DFP_KERNELS(DFP_KERNEL_DECLARE, isa)
 

@@ -1,24 +1,19 @@
 // The kernels every ISA path of kernels/isa.inc provides, one entry each: the
 // one list that the per-path declarations and the dispatch table
 // (kernels/kernel-table.h), the dispatching functions of kernels/kernels.h
-// (kernels/dispatch.cpp) and kernels/CMakeLists.txt (which compiles the unit
-// <unit>-<isa>.cpp of each entry for each path: generated from
-// kernels/kernel-unit.cpp.in and this entry on the xsimd paths, hand-written
-// for the portable path) expand.
+// (kernels/dispatch.cpp) and kernels/CMakeLists.txt (the unit <unit>-<isa>.cpp of each
+// entry for each path: generated from kernel-unit.cpp.in on the xsimd paths) expand.
 //
 //   X(a, op, name, unit, (parameters), (arguments))
 //     op    the per-path function is op__<isa>, defined in the unit <unit>-<isa>.cpp
 //     name  the dispatching function kernels::name (kernels/kernels.h) and the
 //           KernelTable member
 // `a` is passed through for the expander (say, the ISA id). Adding a kernel:
-// one entry here, its declaration in kernels/kernels.h, its template header
-// kernels/<unit>.h (the functor op and the macro DFP_<OP>_INSTANCE(A), as in
-// the others) and the portable path's kernels/<unit>-scalar.cpp; the xsimd
-// paths' units are generated (docs/isa.md has the recipe).
+// one entry here, its declaration in kernels/kernels.h, its template header and the
+// scalar unit; the xsimd paths' units are generated (docs/isa.md has the recipe).
 //
 // kernels/CMakeLists.txt reads this file with a regular expression: one entry
-// per line, "X(a, op, name, unit, (parameters), (arguments))" from the start
-// of the line, no parentheses inside the two lists.
+// per line, "X(a, op, name, unit, (parameters), (arguments))", no nested parentheses.
 #define DFP_KERNELS(X, a)                                                                                       \
 X(a, f32_gemm, gemm, f32-gemm, (int m, const float* x, int ldx, const PackedLinear& w, const Epilogue& e, float* y, int ldy, int n0, int n1), (m, x, ldx, w, e, y, ldy, n0, n1)) \
 X(a, f32_layernorm, layernorm, f32-layernorm, (int m, int n, const float* x, int ldx, const float* gamma, const float* beta, float eps, const float* shift, const float* scale, int ldm, float* y, int ldy), (m, n, x, ldx, gamma, beta, eps, shift, scale, ldm, y, ldy)) \
