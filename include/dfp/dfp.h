@@ -127,6 +127,8 @@ typedef struct dfp_planner_params {
   int max_steps;    /* default 0: max(20, the model's steps); the largest steps a plan may ask, <= 1000 */
   int bf16_emulation; /* default 0: a bf16 model on a CPU without AVX512-BF16 is an error; 1: run it
                        * on the emulated fallback (docs/precision.md) */
+  int max_candidates; /* default 1 (0 also means 1): the most candidates a dfp_plan_candidates call may
+                       * ask for, 1 .. 64 (their buffers are made with the planner's) */
 } dfp_planner_params;
 
 dfp_planner_params dfp_planner_default_params(void);
@@ -226,16 +228,42 @@ int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params
 
 /* The score of candidate `index` (higher is better). */
 typedef double (*dfp_candidate_score_fn)(const dfp_point* trajectory, int points, int index, void* user);
-/* K candidate trajectories (1 <= K <= 64) of one scene from one encoding:
- * candidate i samples with seed params->seed + i (NULL params: the model's
- * defaults, seed 0) and is bit for bit what dfp_plan gives with that seed;
- * it goes to out[i * capacity ...] (capacity >= future_len). Returns the
- * chosen index (the highest score, the first on ties; 0 without score), or
- * -1. The planner's last plan (dfp_neighbor_trajectory, guidance results)
- * is the chosen one; the timings are the encoding's plus every candidate's. */
+/* K candidate trajectories (1 <= K <= the planner's max_candidates) of one
+ * scene from one encoding: candidate i samples with seed params->seed + i
+ * (NULL params: the model's defaults, seed 0) and is bit for bit what
+ * dfp_plan gives with that seed; it goes to out[i * capacity ...] (capacity
+ * >= future_len). Returns the chosen index (the highest score, the first on
+ * ties; 0 without score), or -1. The planner's last plan
+ * (dfp_neighbor_trajectory, guidance results) is the chosen one; the timings
+ * are the encoding's and the candidates' decoding. */
 int dfp_plan_candidates(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
                         dfp_candidate_score_fn score, void* user, dfp_point* out, int capacity, char* err,
                         size_t err_size);
+
+/* A noise tape (MODEL.md section 5, "Noise tape"): the values the planner's
+ * own generator would draw, C order, unscaled. DFP: x_T [N_F][4 chunk_len],
+ * eps_u and eps_g [steps + 1][N_H][4 chunk_len]; DP: eps [P][future_len][4];
+ * Flow Planner: x_T, its x_init [K][action_len][4]. An entry the model does
+ * not read may be NULL with count 0; the others are checked (count and
+ * finite values, a named error). */
+typedef struct dfp_noise_tape {
+  const float* x_T;
+  size_t x_T_count;
+  const float* eps_u;
+  size_t eps_u_count;
+  const float* eps_g;
+  size_t eps_g_count;
+  const float* eps;
+  size_t eps_count;
+} dfp_noise_tape;
+
+/* dfp_plan_candidates with candidate i's noise from tapes[i] (K tapes)
+ * instead of a seed (params->seed is not used): candidate i is bit for bit
+ * the plan with that tape. The tapes are copied into the planner's storage
+ * (no allocation once it has held K tapes of these sizes). */
+int dfp_plan_candidates_tapes(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
+                              const dfp_noise_tape* tapes, dfp_candidate_score_fn score, void* user, dfp_point* out,
+                              int capacity, char* err, size_t err_size);
 
 /* ---- timing of the last plan -------------------------------------------- */
 

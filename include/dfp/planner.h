@@ -197,6 +197,12 @@ struct PlannerOptions {
   // Largest `steps` a plan may ask for: the per-plan caches are sized for it
   // at construction (0 = max(20, the model's steps); at most 1000).
   int max_steps = 0;
+  // The most candidates one plan_candidates call may ask for (1 ..
+  // kMaxCandidates): DFP and DP decode all of them together, so the
+  // denoiser's and the sampler's buffers are sized at construction for this
+  // many (counted in max_buffer_bytes; Flow Planner's candidates run one
+  // after another and need no more). Default 1: plan() alone.
+  int max_candidates = 1;
   // Testing: recompute every cache (cross-attention K/V, time embeddings,
   // modulation vectors, preproj of shared tokens) in every denoiser call.
   // Gives the same bits as the cached path, slower.
@@ -241,11 +247,14 @@ class DFP_EXPORT Planner {
   // K trajectories of one scene from one encoding (the encoder runs once):
   // candidate i samples with its own noise (CandidateOptions::tapes[i], or
   // seed options.seed + i) and is bit for bit the plan plan() gives with that
-  // noise; the guidances apply to each. Today the decoder runs the
-  // candidates one after the other (each on the whole team), not batched.
-  // options.profile: the encoder phases once, every other phase summed over
-  // the candidates (denoiser call k: the sum of the candidates' call k),
-  // total the whole call. options.noise and options.trace are not taken.
+  // noise; the guidances apply to each. K is 1 .. PlannerOptions::max_candidates.
+  // DFP and DP run the K candidates' denoiser evaluations together (every
+  // candidate's CFG branches in one call of each block); Flow Planner runs
+  // the candidates one after another. options.profile: the encoder phases
+  // once; DFP/DP: each later phase and denoiser call k covers all the
+  // candidates; Flow Planner: every other phase summed over the candidates
+  // (denoiser call k: the sum of the candidates' call k); total the whole
+  // call. options.noise and options.trace are not taken.
   // No allocation once `out` has held K plans of this planner.
   void plan_candidates(const Scene& scene, int K, const PlanOptions& options, Candidates& out,
                        const CandidateOptions& candidates = {});
@@ -258,6 +267,8 @@ class DFP_EXPORT Planner {
   int threads() const;
   // The largest `steps` a plan may ask for (PlannerOptions::max_steps).
   int max_steps() const;
+  // The most candidates a plan_candidates call may ask for (PlannerOptions::max_candidates).
+  int max_candidates() const;
   // The CPU each team member is pinned to, -1 for a member left unpinned
   // (member 0 unless pin_caller); empty when no thread is pinned.
   const std::vector<int>& cores() const;

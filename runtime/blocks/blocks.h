@@ -121,7 +121,7 @@ struct DitCall {
   const float* kv;                // [Nc][3D]: K in columns [D, 2D), V in [2D, 3D)
   const float* kt;                // K^T [D][ldkt] (kernels::attention_kt), zero past column Nc
   int ldkt;                       // packed_ld(Nc)
-  const std::uint8_t* key_mask;   // DP self-attention: [rows], 1 = absent neighbour; DFP: null
+  const std::uint8_t* key_mask;   // DP self-attention: [rows], 1 = absent neighbour, per group of `tokens` rows; DFP: null
   float *qkv, *q, *o, *hidden;    // scratch [rows][3D], [rows][D], [rows][D], [rows][4D]
   const float* gates;             // DFP: [rows][3D], gate1 gate2 gate3 of each row
   float* const* attn_scratch;     // per team member, >= rows * ldkt floats

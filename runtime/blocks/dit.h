@@ -136,10 +136,15 @@ void dp_dit_block(const P& p, const DitCall& c) {
   const kernels::RowNorm n3{w.norm3.w, w.norm3.b};
   const kernels::RowNorm n4{w.norm4.w, w.norm4.b};
 
-  // 1. norm1 + adaLN(shift_msa, scale_msa) -> QKV (this member's heads) -> masked self-attention.
-  qkv_heads<kRows>(p, c, n1, 3 * proj + 2L * rows * rows * D, [&](int h0, int h1, int member) {
-    p.attention(rows, rows, c.qkv, 3 * D, c.qkv + D, 3 * D, c.qkv + 2 * D, 3 * D, c.key_mask, c.o, D, h0, h1,
-                c.attn_scratch[member]);
+  // 1. norm1 + adaLN(shift_msa, scale_msa) -> QKV (this member's heads) ->
+  // masked self-attention within each group of c.tokens rows (a candidate).
+  const int T = c.tokens;
+  qkv_heads<kRows>(p, c, n1, 3 * proj + 2L * rows * T * D, [&](int h0, int h1, int member) {
+    for (int g = 0; g < rows / T; ++g) {
+      const float* q = c.qkv + std::size_t(g) * T * 3 * D;
+      p.attention(T, T, q, 3 * D, q + D, 3 * D, q + 2 * D, 3 * D, c.key_mask + std::size_t(g) * T,
+                  c.o + std::size_t(g) * T * D, D, h0, h1, c.attn_scratch[member]);
+    }
   });
   // 2. out_proj, h += gate_msa (.) (one gate row for every row).
   kernels::LinearArgs out = args(rows, c.o, D, nullptr, w.attn.out, c.h, D);

@@ -22,6 +22,7 @@ struct dfp_planner {
   std::vector<dfp::Guidance*> per_plan;  // a plan's guidances, reserved once (no allocation per plan)
   dfp::Plan last;
   dfp::Candidates candidates;  // of the last dfp_plan_candidates
+  std::vector<dfp::NoiseTape> tapes;  // of the last dfp_plan_candidates_tapes (storage kept)
   dfp::PhaseTimes encoded;  // the phases of the last encode (total: its wall time)
   dfp::PhaseTimes times;    // of the last encode + denoise
 };
@@ -372,6 +373,7 @@ dfp_planner_params dfp_planner_default_params(void) {
   p.spin_us = o.spin_us;
   p.max_steps = o.max_steps;
   p.bf16_emulation = o.bf16_emulation ? 1 : 0;
+  p.max_candidates = o.max_candidates;
   return p;
 }
 
@@ -390,6 +392,7 @@ dfp_planner* dfp_planner_new(const dfp_model* model, dfp_planner_params params, 
     o.spin_us = params.spin_us;
     o.max_steps = params.max_steps;
     o.bf16_emulation = params.bf16_emulation != 0;
+    o.max_candidates = params.max_candidates == 0 ? 1 : params.max_candidates;
     auto p = std::make_unique<dfp_planner>();
     p->p = std::make_unique<dfp::Planner>(model->m, o);
     p->per_plan.reserve(dfp::kMaxGuidances);
@@ -503,44 +506,85 @@ int dfp_plan(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params
 
 // ---- candidates -------------------------------------------------------------
 
+namespace {
+
+// dfp_plan_candidates and dfp_plan_candidates_tapes (tapes NULL: seeds).
+int plan_candidates(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
+                    const dfp_noise_tape* tapes, dfp_candidate_score_fn score, void* user, dfp_point* out,
+                    int capacity, const char* function) {
+  need(planner, function, "planner");
+  need(scene, function, "scene");
+  need(out, function, "out");
+  const int most = planner->p->max_candidates();
+  if (K < 1 || K > most)
+    throw dfp::Error(std::string(function) + ": K = " + std::to_string(K) + ", expected 1 .. " + std::to_string(most) +
+                     " (dfp_planner_params.max_candidates)");
+  const int F = planner->p->model().config().future_len;
+  if (capacity < F)
+    throw dfp::Error(std::string(function) + ": capacity " + std::to_string(capacity) + " is smaller than the " +
+                     std::to_string(F) + " trajectory points");
+  dfp::CandidateOptions co;
+  if (tapes) {
+    // Copied into the planner's tapes, whose storage is kept (assign reuses it).
+    if (planner->tapes.size() < std::size_t(K)) planner->tapes.resize(std::size_t(K));
+    for (int i = 0; i < K; ++i) {
+      const dfp_noise_tape& t = tapes[i];
+      dfp::NoiseTape& d = planner->tapes[std::size_t(i)];
+      auto take = [&](const float* v, std::size_t n, std::vector<float>& dst, const char* name) {
+        if (!v && n > 0)
+          throw dfp::Error(std::string(function) + ": tapes[" + std::to_string(i) + "]." + name + " is NULL with " +
+                           std::to_string(n) + " values");
+        dst.assign(v, v + n);
+      };
+      take(t.x_T, t.x_T_count, d.x_T, "x_T");
+      take(t.eps_u, t.eps_u_count, d.eps_u, "eps_u");
+      take(t.eps_g, t.eps_g_count, d.eps_g, "eps_g");
+      take(t.eps, t.eps_count, d.eps, "eps");
+    }
+    co.tapes = planner->tapes.data();
+  }
+  planner->encoded = planner->times = dfp::PhaseTimes{};
+  dfp::PlanOptions o = options(params);
+  o.profile = &planner->times;
+  take_guidance(planner->per_plan, params ? params->guidance : nullptr, params ? params->guidance_count : 0,
+                function);
+  o.guidance.swap(planner->per_plan);
+  struct GiveBack {
+    std::vector<dfp::Guidance*>& a;
+    std::vector<dfp::Guidance*>& b;
+    ~GiveBack() { a.swap(b); }
+  } give_back{o.guidance, planner->per_plan};
+  dfp::Candidates& c = planner->candidates;
+  planner->p->plan_candidates(scene->s, K, o, c, co);
+  int chosen = 0;
+  double best = 0;
+  for (int i = 0; i < K; ++i) {
+    dfp_point* dst = out + std::size_t(i) * std::size_t(capacity);
+    copy_points(c.plans[std::size_t(i)].ego, dst, capacity, function);
+    if (!score) continue;
+    const double v = score(dst, F, i, user);
+    if (i == 0 || v > best) best = v, chosen = i;
+  }
+  planner->last = c.plans[std::size_t(chosen)];  // reuses its storage
+  return chosen;
+}
+
+}  // namespace
+
 int dfp_plan_candidates(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
                         dfp_candidate_score_fn score, void* user, dfp_point* out, int capacity, char* err,
                         std::size_t err_size) {
   return guard(err, err_size, -1, [&] {
-    need(planner, "dfp_plan_candidates", "planner");
-    need(scene, "dfp_plan_candidates", "scene");
-    need(out, "dfp_plan_candidates", "out");
-    if (K < 1 || K > dfp::kMaxCandidates)
-      throw dfp::Error("dfp_plan_candidates: K = " + std::to_string(K) + ", expected 1 .. " +
-                       std::to_string(dfp::kMaxCandidates));
-    const int F = planner->p->model().config().future_len;
-    if (capacity < F)
-      throw dfp::Error("dfp_plan_candidates: capacity " + std::to_string(capacity) + " is smaller than the " +
-                       std::to_string(F) + " trajectory points");
-    planner->encoded = planner->times = dfp::PhaseTimes{};
-    dfp::PlanOptions o = options(params);
-    o.profile = &planner->times;
-    take_guidance(planner->per_plan, params ? params->guidance : nullptr, params ? params->guidance_count : 0,
-                  "dfp_plan_candidates");
-    o.guidance.swap(planner->per_plan);
-    struct GiveBack {
-      std::vector<dfp::Guidance*>& a;
-      std::vector<dfp::Guidance*>& b;
-      ~GiveBack() { a.swap(b); }
-    } give_back{o.guidance, planner->per_plan};
-    dfp::Candidates& c = planner->candidates;
-    planner->p->plan_candidates(scene->s, K, o, c);
-    int chosen = 0;
-    double best = 0;
-    for (int i = 0; i < K; ++i) {
-      dfp_point* dst = out + std::size_t(i) * std::size_t(capacity);
-      copy_points(c.plans[std::size_t(i)].ego, dst, capacity, "dfp_plan_candidates");
-      if (!score) continue;
-      const double v = score(dst, F, i, user);
-      if (i == 0 || v > best) best = v, chosen = i;
-    }
-    planner->last = c.plans[std::size_t(chosen)];  // reuses its storage
-    return chosen;
+    return plan_candidates(planner, scene, params, K, nullptr, score, user, out, capacity, "dfp_plan_candidates");
+  });
+}
+
+int dfp_plan_candidates_tapes(dfp_planner* planner, const dfp_scene* scene, const dfp_plan_params* params, int K,
+                              const dfp_noise_tape* tapes, dfp_candidate_score_fn score, void* user, dfp_point* out,
+                              int capacity, char* err, std::size_t err_size) {
+  return guard(err, err_size, -1, [&] {
+    need(tapes, "dfp_plan_candidates_tapes", "tapes");
+    return plan_candidates(planner, scene, params, K, tapes, score, user, out, capacity, "dfp_plan_candidates_tapes");
   });
 }
 

@@ -88,6 +88,7 @@ CenterlineGuidance::CenterlineGuidance(double weight, bool guide_last) : weight_
 bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   if (!s.route_lanes || s.route_num <= 0 || s.route_len < 2) return false;
   constexpr int kF = 12;  // features per route point (docs/scene.md)
+  constexpr int kSeg = 6;  // per segment: ax, ay, ex, ey, |e|^2, |e|
   auto valid = [](const float* f) {
     for (int i = 0; i < 8; ++i)
       if (f[i] != 0.0f) return true;
@@ -95,10 +96,13 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   };
   auto lane_of = [&](int i) { return s.route_lanes + std::size_t(i) * s.route_len * kF; };
   // Each lane's run of valid points from point 0 (route lanes fill from
-  // point 0; a padded lane has none) and its bounding box: once per plan
-  // (the route is the encoded scene's, the same at every evaluation).
-  const std::size_t flag = std::size_t(s.route_num) * 5;
-  if (lanes_.size() < flag + 1) lanes_.resize(flag + 1);
+  // point 0; a padded lane has none), its bounding box and its segments:
+  // once per plan (the route is the encoded scene's, the same at every
+  // evaluation). lanes_: [route_num][5] (points, x min, x max, y min, y max),
+  // whether there is a route, then [route_num][route_len - 1][kSeg].
+  const std::size_t flag = std::size_t(s.route_num) * 5, segs = flag + 1;
+  const std::size_t per_lane = std::size_t(s.route_len - 1) * kSeg;
+  if (lanes_.size() < segs + std::size_t(s.route_num) * per_lane) lanes_.resize(segs + std::size_t(s.route_num) * per_lane);
   if (s.call == 0 || s.route_lanes != route_seen_) {
     route_seen_ = s.route_lanes;
     bool any_lane = false;
@@ -113,6 +117,13 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
       }
       b[0] = n;
       any_lane = any_lane || n >= 2;
+      double* g = &lanes_[segs + std::size_t(i) * per_lane];
+      for (int j = 0; j + 1 < n; ++j, g += kSeg) {
+        g[0] = lane[j * kF], g[1] = lane[j * kF + 1];
+        g[2] = lane[(j + 1) * kF] - g[0], g[3] = lane[(j + 1) * kF + 1] - g[1];
+        g[4] = g[2] * g[2] + g[3] * g[3];
+        g[5] = std::sqrt(g[4]);
+      }
     }
     lanes_[flag] = any_lane;
   }
@@ -120,9 +131,12 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   if (!route) return false;
   const float* p = s.trajectory;
   bool any = false;
-  // Per point, the lanes in order of the distance to their bounding box, so
-  // that the search stops at the first lane whose box is farther than the
-  // nearest segment found (order_ and box_d2_ grow once: no allocation after).
+  // Per point, the lanes in order of the distance to their bounding box
+  // (then of their index), so that the search stops at the first lane whose
+  // box is farther than the nearest segment found: each next lane is picked
+  // from the rest as the search goes, so a point near one lane costs one
+  // pass over the boxes, not a sort (order_ and box_d2_ grow once: no
+  // allocation after).
   if (order_.size() < std::size_t(s.route_num)) order_.resize(std::size_t(s.route_num)), box_d2_.resize(order_.size());
   for (int k = 0; k < s.points; ++k) {
     const double x = p[4 * k], y = p[4 * k + 1];
@@ -132,28 +146,29 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
       const double* b = &lanes_[std::size_t(i) * 5];
       if (b[0] < 2) continue;
       const double bx = std::max({b[1] - x, 0.0, x - b[2]}), by = std::max({b[3] - y, 0.0, y - b[4]});
-      const double d2 = bx * bx + by * by;
-      int at = lanes++;  // insertion by distance, then lane index: a fixed order, so fixed results
-      for (; at > 0 && box_d2_[std::size_t(at - 1)] > d2; --at)
-        box_d2_[std::size_t(at)] = box_d2_[std::size_t(at - 1)], order_[std::size_t(at)] = order_[std::size_t(at - 1)];
-      box_d2_[std::size_t(at)] = d2, order_[std::size_t(at)] = i;
+      box_d2_[std::size_t(lanes)] = bx * bx + by * by, order_[std::size_t(lanes)] = i;
+      ++lanes;
     }
-    for (int r = 0; r < lanes && box_d2_[std::size_t(r)] < best; ++r) {
+    for (int r = 0; r < lanes; ++r) {
+      // The nearest remaining box (the lowest index on a tie) to slot r.
+      int m = r;
+      for (int q = r + 1; q < lanes; ++q)
+        if (box_d2_[std::size_t(q)] < box_d2_[std::size_t(m)] ||
+            (box_d2_[std::size_t(q)] == box_d2_[std::size_t(m)] && order_[std::size_t(q)] < order_[std::size_t(m)]))
+          m = q;
+      std::swap(box_d2_[std::size_t(r)], box_d2_[std::size_t(m)]);
+      std::swap(order_[std::size_t(r)], order_[std::size_t(m)]);
+      if (!(box_d2_[std::size_t(r)] < best)) break;
       const int i = order_[std::size_t(r)];
       const int n = int(lanes_[std::size_t(i) * 5]);
-      const float* lane = lane_of(i);
-      for (int j = 0; j + 1 < n; ++j) {
-        const double ax = lane[j * kF], ay = lane[j * kF + 1];
-        const double ex = lane[(j + 1) * kF] - ax, ey = lane[(j + 1) * kF + 1] - ay;
-        const double len2 = ex * ex + ey * ey;
+      const double* g = &lanes_[segs + std::size_t(i) * per_lane];
+      for (int j = 0; j + 1 < n; ++j, g += kSeg) {
+        const double ax = g[0], ay = g[1], ex = g[2], ey = g[3], len2 = g[4];
         if (len2 <= 0) continue;
         const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);
         const double cx = ax + u * ex, cy = ay + u * ey;
         const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
-        if (d2 < best) {
-          const double len = std::sqrt(len2);
-          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len;
-        }
+        if (d2 < best) best = d2, qx = cx, qy = cy, dx = ex / g[5], dy = ey / g[5];
       }
     }
     // The lateral part of the offset to the nearest centre-line point (the

@@ -144,6 +144,9 @@ Planner::Planner(std::shared_ptr<const Model> model, PlannerOptions options) : m
     throw Error("Planner: threads = " + std::to_string(options.threads) + ", expected 1 .. 64");
   if (options.spin_us < 0 || options.spin_us > 1000000)
     throw Error("Planner: spin_us = " + std::to_string(options.spin_us) + ", expected 0 .. 1000000");
+  if (options.max_candidates < 1 || options.max_candidates > kMaxCandidates)
+    throw Error("Planner: max_candidates = " + std::to_string(options.max_candidates) + ", expected 1 .. " +
+                std::to_string(kMaxCandidates));
   // The kernels' ISA path is chosen here, on the constructing thread, not at
   // the first kernel call inside a team job: a DFP_ISA the CPU cannot run is
   // this constructor's error.
@@ -168,6 +171,8 @@ Planner::~Planner() = default;
 int Planner::threads() const { return session_->threads(); }
 
 int Planner::max_steps() const { return session_->max_steps(); }
+
+int Planner::max_candidates() const { return session_->max_candidates(); }
 
 const char* library_version() { return DFP_VERSION; }
 

@@ -12,6 +12,7 @@
 
 #include <dfp/error.h>
 #include "runtime/core/session.h"
+#include "runtime/core/input_checks.h"
 #include "runtime/core/kernel_registry.h"
 #include "runtime/core/log.h"
 #include "runtime/core/model_access.h"
@@ -115,6 +116,11 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   if (max_steps_ > PhaseTimes::kMaxCalls - 1)
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +
                 std::to_string(PhaseTimes::kMaxCalls - 1));
+  max_candidates_ = options.max_candidates;
+  // Flow Planner's candidates run one after another (plan_candidates): its
+  // buffers are one plan's whatever max_candidates.
+  batch_ = c_.arch == Arch::fp ? 1 : max_candidates_;
+  if (const char* e = std::getenv("DFP_GROUP_SPLIT")) group_split_ = std::atoi(e) != 0;
   const Config& c = c_;
   dims_ = blocks::dims_of(c);
   agent_sizes_ = mixer_sizes(c.time_len, 9, agent_mixer(c).tokens, agent_mixer(c).channels);
@@ -129,7 +135,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   // sized from another dimension: "internal: mlp hidden buffer too small"
   // on every plan of a DFP of 2000 one-step chunks, issues 11, 12 and 24).
   const int ehid = std::max({w_.agents.emb_project.fc1.p.n, w_.lanes.emb_project.fc1.p.n, w_.statics.fc1.p.n, 1});
-  b_->reserve(arena_, c, team_.size(), table_rows_, ada_width(),
+  b_->reserve(arena_, c, team_.size(), batch_, table_rows_, ada_width(),
               {agent_sizes_.scratch(), lane_sizes_.scratch(), route_sizes_.scratch()}, ehid,
               std::max(w_.route.emb_project.fc1.p.n, 1));
   if (c.arch == Arch::fp) {
@@ -141,7 +147,8 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   // agents and neighbours touched 2.26 GiB before failing).
   const std::string owner = "planner: " + std::string(arch_name(c.arch)) + " model " + c.signature() + " (" +
                             buffer_sizes(c) + "; " + std::to_string(team_.size()) + " threads, max_steps " +
-                            std::to_string(max_steps_) + ")";
+                            std::to_string(max_steps_) +
+                            (batch_ > 1 ? ", max_candidates " + std::to_string(batch_) : std::string()) + ")";
   const std::size_t need = arena_.planned_bytes(owner);
   if (need > options.max_buffer_bytes) {
     char gib[32];
@@ -167,6 +174,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   g_route_.assign(std::size_t(c.route_num) * std::size_t(c.route_len) * kLaneFeatures, 0.0f);
   planner_guidance_.reserve(kMaxGuidances);
   cand_opt_.guidance.reserve(kMaxGuidances);
+  staged_candidates_.resize(std::size_t(batch_));  // never shrunk: their storage stays
 }
 
 Session::~Session() = default;
@@ -244,29 +252,51 @@ void Session::layernorm(int m, const float* x, int ldx, const rt::Norm& w, float
 void Session::plan_candidates(const Scene& scene, int K, const PlanOptions& opt, const CandidateOptions& co,
                               Candidates& out) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (K < 1 || K > kMaxCandidates)
-    throw Error("plan_candidates: K = " + std::to_string(K) + ", expected 1 .. " + std::to_string(kMaxCandidates));
+  if (K < 1 || K > max_candidates_)
+    throw Error("plan_candidates: K = " + std::to_string(K) + ", expected 1 .. " + std::to_string(max_candidates_) +
+                " (PlannerOptions::max_candidates)");
   if (opt.noise)
     throw Error("plan_candidates: PlanOptions::noise is not taken: give CandidateOptions::tapes, one per candidate");
   if (opt.trace) throw Error("plan_candidates: PlanOptions::trace is not taken (trace a single plan)");
   if (opt.guidance.size() > std::size_t(kMaxGuidances))
     throw Error("plan: " + std::to_string(opt.guidance.size()) + " guidances of the plan, expected at most " +
                 std::to_string(kMaxGuidances));
+  const int steps = opt.steps.value_or(c_.sampler.steps);
+  if (co.tapes && steps >= 1 && steps <= max_steps_)  // else denoise names the steps
+    for (int i = 0; i < K; ++i) {
+      try {
+        check_noise_tape(c_, steps, co.tapes[i]);
+      } catch (const Error& e) {
+        throw Error("plan_candidates: CandidateOptions::tapes[" + std::to_string(i) + "]: " + e.what());
+      }
+    }
   encode(scene, opt);  // once; its phases into opt.profile
-  cand_opt_ = opt;     // the guidance list's storage is reserved: no allocation
-  cand_opt_.profile = opt.profile ? &cand_prof_ : nullptr;
   out.plans.resize(std::size_t(K));
-  for (int i = 0; i < K; ++i) {
-    if (co.tapes)
-      cand_opt_.noise = &co.tapes[i];
-    else
-      cand_opt_.seed = opt.seed + std::uint64_t(i);
-    cand_prof_.caches = 0;  // denoise adds its part of the caches phase to what is there
-    denoise(cand_opt_, out.plans[std::size_t(i)]);
-    if (PhaseTimes* prof = opt.profile) {
-      // Every phase but the encoder's summed over the candidates (caches:
-      // the encoding's part plus each candidate's).
-      const PhaseTimes& c = cand_prof_;
+  if (c_.arch != Arch::fp && !recompute_) {
+    // DFP and DP: the K candidates' denoiser evaluations together, into the
+    // staged plans, copied out once every one passed its checks.
+    diffusion_denoise(opt, K, co.tapes, staged_candidates_.data());
+    for (int i = 0; i < K; ++i) check_plan_output(staged_candidates_[std::size_t(i)]);
+    for (int i = 0; i < K; ++i) {
+      const Plan& s = staged_candidates_[std::size_t(i)];
+      Plan& p = out.plans[std::size_t(i)];
+      p.ego = s.ego, p.neighbors = s.neighbors, p.ego_norm = s.ego_norm, p.guidance = s.guidance;
+    }
+  } else {
+    // Flow Planner (and the recompute mode): one candidate after another.
+    cand_opt_ = opt;  // the guidance list's storage is reserved: no allocation
+    cand_opt_.profile = opt.profile ? &cand_prof_ : nullptr;
+    for (int i = 0; i < K; ++i) {
+      if (co.tapes)
+        cand_opt_.noise = &co.tapes[i];
+      else
+        cand_opt_.seed = opt.seed + std::uint64_t(i);
+      cand_prof_.caches = 0;  // denoise adds its part of the caches phase to what is there
+      denoise(cand_opt_, out.plans[std::size_t(i)]);
+      if (PhaseTimes* prof = opt.profile) {
+        // Every phase but the encoder's summed over the candidates (caches:
+        // the encoding's part plus each candidate's).
+        const PhaseTimes& c = cand_prof_;
 #define DFP_PLAN_PHASE(name, what)                                                 \
   if (std::strcmp(#name, "normalise") != 0 && std::strcmp(#name, "encoder") != 0) { \
     if (i == 0 && std::strcmp(#name, "caches") != 0) prof->name = 0;               \
@@ -275,7 +305,8 @@ void Session::plan_candidates(const Scene& scene, int K, const PlanOptions& opt,
 #define DFP_CALL_PHASE(name, what) \
   for (int k = 0; k < c.calls; ++k) prof->name[k] = (i == 0 ? 0.0 : prof->name[k]) + c.name[k];
 #include <dfp/phases.inc>
-      prof->calls = c.calls;
+        prof->calls = c.calls;
+      }
     }
   }
   if (co.score) {

@@ -41,6 +41,7 @@ class Session {
   const std::vector<int>& cores() const { return team_.cores(); }
   const Team& team() const { return team_; }
   int max_steps() const { return max_steps_; }
+  int max_candidates() const { return max_candidates_; }
   const char* kernel_path() const { return set_->generator; }
   const blocks::KernelSet& kernel_set() const { return *set_; }
   // Guidances of every plan (Planner::set_guidance), ahead of a plan's own.
@@ -84,7 +85,10 @@ class Session {
   SamplerInputs begin_denoise(const PlanOptions& options) const;
   // sampler.cpp: DFP's and DP's DPM-Solver++ loop; denoise() runs it (or
   // fp_denoise) and then checks the plan (check_plan_output).
-  void diffusion_denoise(const PlanOptions& options, Plan& out);
+  // `count` candidates decoded together (1 for plan(); at most batch_):
+  // candidate i samples with tapes[i] when tapes is given, else with
+  // options.noise (count 1) or seed options.seed + i, into outs[i].
+  void diffusion_denoise(const PlanOptions& options, int count, const NoiseTape* tapes, Plan* outs);
   // denoiser.cpp
   void cross_kv(std::size_t block);
   void condition(int rows, const double* t);
@@ -95,9 +99,9 @@ class Session {
                            const std::uint8_t* key_mask, Team& team, int member);
   void copy_gates(std::size_t block, int r0, int rows, const int* rowt);
   void blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member);
-  bool by_branch(int branches) const;
-  void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
-  void denoise_dp(const float* x, int tidx, float* out);
+  bool by_group(int groups) const;
+  void denoise_dfp(int count, int branches, const float* x, const int* rowt, float* out);
+  void denoise_dp(int count, const float* x, int tidx, float* out);
   // Flow Planner: runtime/flow/encoder.cpp, decoder.cpp, sampler.cpp.
   void fp_normalise(const Scene& scene);
   void fp_context(int branch, int drop0, int drops);
@@ -132,6 +136,9 @@ class Session {
   bool encoded_ = false;
   bool recompute_ = false;  // PlannerOptions::recompute
   int max_steps_ = 0;
+  int max_candidates_ = 1;  // PlannerOptions::max_candidates
+  int group_split_ = -1;    // DFP_GROUP_SPLIT (by_group): -1 automatic, 0 off, 1 on
+  int batch_ = 1;           // candidates the denoiser buffers hold (DFP, DP: max_candidates_; Flow Planner 1)
   int table_rows_ = 0;      // rows of the modulation tables
   Schedule sched_;
   std::vector<Guidance*> planner_guidance_;
@@ -141,6 +148,7 @@ class Session {
   bool g_has_ego_ = false;
   PlanOptions cand_opt_;   // a candidate's options (guidance reserved: assigning allocates nothing)
   PhaseTimes cand_prof_;   // a candidate's phases, summed into the caller's
+  std::vector<Plan> staged_candidates_;  // batch_ plans: plan_candidates' output before its checks
 };
 
 }  // namespace dfp

@@ -40,12 +40,14 @@ struct Session::Buffers {
   Buf state, x0, prev0, prev1, hist, cur, noise_T, noise_u, noise_g, fused, stitched;
   std::vector<double> times;
 
-  // Reserves every buffer for a model of config c on a team of `members`.
+  // Reserves every buffer for a model of config c on a team of `members`,
+  // the denoiser's rows and the sampler's states for `candidates` candidates
+  // decoded together (Session::plan_candidates; 1: plan() alone).
   // ehid_width, rhid_width: the hidden widths of the encoder's item MLPs
   // (emb_project, the static projection) and of the route's emb_project, as
   // the bound weights (the graph's ops) have them.
-  void reserve(Arena& arena, const Config& c, int members, int table_rows, int ada, std::vector<int> mixer_scratch,
-               int ehid_width, int rhid_width) {
+  void reserve(Arena& arena, const Config& c, int members, int candidates, int table_rows, int ada,
+               std::vector<int> mixer_scratch, int ehid_width, int rhid_width) {
     const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens()),
                       T = std::size_t(c.time_len);
     const std::size_t A = std::size_t(c.agent_num), Ln = std::size_t(c.lane_num), S = std::size_t(c.static_objects_num);
@@ -91,7 +93,10 @@ struct Session::Buffers {
     add(r, D, "r");
     add(rhid, std::size_t(rhid_width), "route emb_project hidden");
 
-    const std::size_t M = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
+    // M1: the rows of one candidate's denoiser call (DFP both branches, DP its
+    // agents); M: of `candidates` together.
+    const std::size_t M1 = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
+    const std::size_t M = M1 * std::size_t(std::max(candidates, 1));
     const std::size_t tok = std::size_t(c.token_dim()), TR = std::size_t(table_rows);
     add(dx, M * tok, "denoiser input");
     add(dout, M * tok, "denoiser output");
@@ -125,9 +130,9 @@ struct Session::Buffers {
     add(prev1, M * tok, "solver history");
     add(hist, std::size_t(std::max(1, c.history_len)) * 4, "ego history");
     add(cur, std::size_t(c.dp_agents()) * 4 + 4, "current states");
-    add(noise_T, M * tok, "noise x_T");
-    add(noise_u, M * tok, "noise eps_u");
-    add(noise_g, M * tok, "noise eps_g");
+    add(noise_T, M1 * tok, "noise x_T");  // one candidate's at a time
+    add(noise_u, M1 * tok, "noise eps_u");
+    add(noise_g, M1 * tok, "noise eps_g");
     add(fused, M * tok, "fused x0");
     add(stitched, std::size_t(c.dp_agents()) * std::size_t(c.future_len) * 4 + std::size_t(c.future_len) * 4,
         "stitched trajectory");

@@ -87,91 +87,108 @@ void Session::copy_gates(std::size_t blk, int r0, int rows, const int* rowt) {
   }
 }
 
-// Every DFP DiT block and the final layer on rows [r0, r0 + rows) of h
-// (whole branches), split over `team`; `member` (of team_) picks the
-// attention scratch of a one-member team.
+// Every DiT block and the final layer on rows [r0, r0 + rows) of h (whole
+// groups of the denoiser's tokens: DFP's CFG branches, DP's candidates),
+// split over `team`; `member` (of team_) picks the attention scratch of a
+// one-member team.
 void Session::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, N = c.dfp_tokens();
+  const bool dfp = c.arch == Arch::dfp;
+  const int D = c.hidden_dim, N = c.denoiser_tokens();
   const std::size_t R = std::size_t(r0);
+  const std::uint8_t* mask = dfp ? nullptr : b.dmask.data() + R;
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
-    copy_gates(blk, r0, rows, rowt);
-    set_->dit_block(dit_call(blk, r0, rows / N, N, rowt, nullptr, team, member));
+    if (dfp) copy_gates(blk, r0, rows, rowt);
+    set_->dit_block(dit_call(blk, r0, rows / N, N, rowt, mask, team, member));
   }
   set_->final_layer({&w_.final_layer, &dims_, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0,
                      b.a.data() + R * D, b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
 }
 
-// DFP with both branches on a 2-member team: each member runs a whole branch
-// through every block and the final layer on a one-member team, one team
-// step per call instead of one per op (its rows need no other row after the
-// preproj; a kernel's result per row does not depend on the rows beside it,
-// so the bits are those of the column split).
-bool Session::by_branch(int branches) const {
-  return c_.arch == Arch::dfp && branches > 1 && branches == team_.size() && set_ != &blocks::generic_set();
+// The groups (DFP: each candidate's CFG branches; DP: each candidate) split
+// over team_, each member running its groups through every block and the
+// final layer on a one-member team: one team step per call instead of one
+// per op (a group's rows need no other group's after the preproj; a
+// kernel's result per row does not depend on the rows beside it, so the
+// bits are those of the column split). DFP_GROUP_SPLIT=0/1 forces it off/on
+// (measuring; bench/RESULTS.md).
+bool Session::by_group(int groups) const {
+  if (team_.size() < 2 || groups < 2) return false;
+  if (group_split_ >= 0) return group_split_ == 1;
+  return groups % team_.size() == 0 && set_ != &blocks::generic_set();
 }
 
-// x [branches * N][4L]: branch rows [history; current; futures]. The
-// current token's preproj is cached per plan (b.hcur) and the futures',
-// the same in both branches, computed once per call; with `recompute_`
-// every row is computed as is.
-void Session::denoise_dfp(int branches, const float* x, const int* rowt, float* out) {
+// x [count * branches * N][4L]: each candidate's branch rows [history;
+// current; futures]. The current token's preproj is cached per plan
+// (b.hcur) and each candidate's futures', the same in both branches,
+// computed once per call; with `recompute_` every row is computed as is.
+void Session::denoise_dfp(int count, int branches, const float* x, const int* rowt, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, N = c.dfp_tokens(), M = branches * N, tok = c.token_dim();
+  const int D = c.hidden_dim, N = c.dfp_tokens(), G = count * branches, M = G * N, tok = c.token_dim();
   const int NH = c.history_chunks(), NF = c.future_chunks();
   float* h = b.h.data();
   if (recompute_) {
     set_->preproj({&w_.preproj, M, x, b.phid.data(), h, &team_});
   } else {
-    // Rows [history of each branch; futures], then assembled.
+    // Rows [history of each group; futures of each candidate], then assembled.
     float* px = b.px.data();
-    for (int br = 0; br < branches; ++br)
-      std::memcpy(px + std::size_t(br) * NH * tok, x + std::size_t(br) * N * tok, sizeof(float) * NH * tok);
-    std::memcpy(px + std::size_t(branches) * NH * tok, x + std::size_t(NH + 1) * tok, sizeof(float) * NF * tok);
-    const int P = branches * NH + NF;
+    const std::size_t fut0 = std::size_t(G) * NH * tok;
+    for (int g = 0; g < G; ++g)
+      std::memcpy(px + std::size_t(g) * NH * tok, x + std::size_t(g) * N * tok, sizeof(float) * NH * tok);
+    for (int k = 0; k < count; ++k)
+      std::memcpy(px + fut0 + std::size_t(k) * NF * tok, x + (std::size_t(k) * branches * N + NH + 1) * tok,
+                  sizeof(float) * NF * tok);
+    const int P = G * NH + count * NF;
     float* hp = b.hp.data();
     set_->preproj({&w_.preproj, P, px, b.phid.data(), hp, &team_});
-    for (int br = 0; br < branches; ++br)
+    for (int g = 0; g < G; ++g) {
+      const int k = g / branches;
       for (int i = 0; i < N; ++i) {
-        const float* src = i < NH ? hp + std::size_t(br * NH + i) * D
+        const float* src = i < NH ? hp + std::size_t(g * NH + i) * D
                            : i == NH ? b.hcur.data()
-                                     : hp + std::size_t(branches * NH + i - NH - 1) * D;
-        std::memcpy(h + std::size_t(br * N + i) * D, src, sizeof(float) * D);
+                                     : hp + std::size_t(G * NH + k * NF + i - NH - 1) * D;
+        std::memcpy(h + std::size_t(g * N + i) * D, src, sizeof(float) * D);
       }
+    }
   }
   for (int i = 0; i < M; ++i) {
     const float* e = w_.token_embedding + std::size_t(i % N) * D;
     float* hi = h + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) hi[d] += e[d];
   }
-  if (by_branch(branches)) {
-    team_.split(branches, 1, long(M) * 16 * D * D * c.decoder_depth, [&](int b0, int b1, int member) {
-      for (int br = b0; br < b1; ++br) blocks_on_rows(br * N, N, rowt, out, *solo_[std::size_t(member)], member);
+  if (by_group(G)) {
+    team_.split(G, 1, long(M) * 16 * D * D * c.decoder_depth, [&](int g0, int g1, int member) {
+      blocks_on_rows(g0 * N, (g1 - g0) * N, rowt, out, *solo_[std::size_t(member)], member);
     });
     return;
   }
   blocks_on_rows(0, M, rowt, out, team_, 0);
 }
 
-// x [P][(1+F)*4], one time for every token: table row `tidx` broadcast.
-void Session::denoise_dp(const float* x, int tidx, float* out) {
+// x [count * P][(1+F)*4], one time for every token: table row `tidx` broadcast.
+void Session::denoise_dp(int count, const float* x, int tidx, float* out) {
   const Config& c = c_;
   Buffers& b = *b_;
-  const int D = c.hidden_dim, M = c.dp_agents();
+  const int D = c.hidden_dim, P = c.dp_agents(), M = count * P;
   float* h = b.h.data();
   set_->preproj({&w_.preproj, M, x, b.phid.data(), h, &team_});
   for (int i = 0; i < M; ++i) {
-    const float* e = w_.token_embedding + std::size_t(i == 0 ? 0 : 1) * D;
+    const float* e = w_.token_embedding + std::size_t(i % P == 0 ? 0 : 1) * D;
     float* hi = h + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) hi[d] += e[d];
   }
   int* rowt = b.rowt.data();
   for (int r = 0; r < M; ++r) rowt[r] = tidx;
-  for (std::size_t blk = 0; blk < w_.dit.size(); ++blk)
-    set_->dit_block(dit_call(blk, 0, 1, M, rowt, b.dmask.data(), team_, 0));
-  set_->final_layer({&w_.final_layer, &dims_, M, h, b.ftab.data(), rowt, b.a.data(), b.fin.data(), out, &team_});
+  for (int k = 1; k < count; ++k) std::memcpy(b.dmask.data() + std::size_t(k) * P, b.dmask.data(), std::size_t(P));
+  if (by_group(count)) {
+    team_.split(count, 1, long(M) * 24 * D * D * c.decoder_depth, [&](int k0, int k1, int member) {
+      blocks_on_rows(k0 * P, (k1 - k0) * P, rowt, out, *solo_[std::size_t(member)], member);
+    });
+    return;
+  }
+  blocks_on_rows(0, M, rowt, out, team_, 0);
 }
 
 }  // namespace dfp

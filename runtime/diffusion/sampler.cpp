@@ -171,7 +171,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   if (c_.arch == Arch::fp)
     fp_denoise(opt, staged_);
   else
-    diffusion_denoise(opt, staged_);
+    diffusion_denoise(opt, 1, nullptr, &staged_);
   check_plan_output(staged_);
   out.ego = staged_.ego;
   out.neighbors = staged_.neighbors;
@@ -179,15 +179,18 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   out.guidance = staged_.guidance;
 }
 
-void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
+void Session::diffusion_denoise(const PlanOptions& opt, int count, const NoiseTape* tapes, Plan* outs) {
   const Config& c = c_;
   Buffers& b = *b_;
   const SamplerInputs in = begin_denoise(opt);
   const int steps = in.steps;
   const float w = in.cfg_weight, beta = in.history_anneal_beta, sigma = in.init_noise_std;
-  Trace* trace = opt.trace;
+  Trace* trace = opt.trace;  // count 1 only (plan_candidates takes none)
   PhaseTimes* prof = opt.profile;
-  begin_guidance(opt, out);
+  // Candidate i's noise: tapes[i], or the plan's tape, or seed + i.
+  auto tape_of = [&](int i) { return tapes ? &tapes[i] : opt.noise; };
+  auto seed_of = [&](int i) { return opt.seed + std::uint64_t(i); };
+  for (int i = 0; i < count; ++i) begin_guidance(opt, outs[i]);
   auto clock = Clock::now();
   if (prof) {
     prof->calls = 0;
@@ -200,12 +203,8 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
   const bool dfp = c.arch == Arch::dfp;
   const int NH = dfp ? c.history_chunks() : 0, NF = dfp ? c.future_chunks() : 0, N = c.denoiser_tokens();
   const int L = c.chunk_len;
-  const int srows = dfp ? 1 + NF : c.dp_agents();  // solver state rows
+  const int srows = dfp ? 1 + NF : c.dp_agents();  // solver state rows of a candidate
   const std::size_t ssize = std::size_t(srows) * tok;
-
-  // Noise: the tape, or the seeded generator (one stream per use, so the
-  // plan does not depend on which branches run).
-  const NoiseTape* tape = opt.noise;
 
   Schedule& sched = sched_;
   sched.reset(c.sampler.t_max, c.sampler.t_0, steps);
@@ -233,31 +232,36 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
     if (prof) prof->caches += ms_since(clock);
   }
 
-  float* state = b.state.data();
+  // Candidate i's solver state, x0 and history at offset i * ssize.
+  float* states = b.state.data();
   const float* cur = b.cur.data();
-  // Initial state.
-  if (dfp) {
-    for (int p = 0; p < L; ++p) std::memcpy(state + p * 4, cur, 4 * sizeof(float));
-    float* fut = state + tok;
-    if (tape)
-      std::memcpy(fut, tape->x_T.data(), sizeof(float) * std::size_t(NF) * tok);
-    else
-      gaussian(opt.seed, 0, std::size_t(NF) * tok, fut);
-    for (std::size_t i = 0; i < std::size_t(NF) * tok; ++i) fut[i] *= sigma;
-  } else {
-    const int P = c.dp_agents();
-    float* eps = b.noise_T.data();
-    if (tape)
-      std::memcpy(eps, tape->eps.data(), sizeof(float) * std::size_t(P) * F * 4);
-    else
-      gaussian(opt.seed, 0, std::size_t(P) * F * 4, eps);
-    for (int p = 0; p < P; ++p) {
-      float* row = state + std::size_t(p) * tok;
-      std::memcpy(row, cur + p * 4, 4 * sizeof(float));
-      for (int i = 0; i < F * 4; ++i) row[4 + i] = 0.5f * eps[std::size_t(p) * F * 4 + i];
+  // Initial states.
+  for (int i = 0; i < count; ++i) {
+    float* state = states + std::size_t(i) * ssize;
+    const NoiseTape* tape = tape_of(i);
+    if (dfp) {
+      for (int p = 0; p < L; ++p) std::memcpy(state + p * 4, cur, 4 * sizeof(float));
+      float* fut = state + tok;
+      if (tape)
+        std::memcpy(fut, tape->x_T.data(), sizeof(float) * std::size_t(NF) * tok);
+      else
+        gaussian(seed_of(i), 0, std::size_t(NF) * tok, fut);
+      for (std::size_t j = 0; j < std::size_t(NF) * tok; ++j) fut[j] *= sigma;
+    } else {
+      const int P = c.dp_agents();
+      float* eps = b.noise_T.data();
+      if (tape)
+        std::memcpy(eps, tape->eps.data(), sizeof(float) * std::size_t(P) * F * 4);
+      else
+        gaussian(seed_of(i), 0, std::size_t(P) * F * 4, eps);
+      for (int p = 0; p < P; ++p) {
+        float* row = state + std::size_t(p) * tok;
+        std::memcpy(row, cur + p * 4, 4 * sizeof(float));
+        for (int j = 0; j < F * 4; ++j) row[4 + j] = 0.5f * eps[std::size_t(p) * F * 4 + j];
+      }
     }
   }
-  auto reset_current = [&]() {
+  auto reset_current = [&](float* state) {
     if (dfp) {
       for (int p = 0; p < L; ++p) std::memcpy(state + p * 4, cur, 4 * sizeof(float));
     } else {
@@ -266,8 +270,10 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
   };
 
   const bool run_u = !dfp || w != 1.0f, run_g = dfp && w != 0.0f;
+  const int branches = dfp ? int(run_u) + int(run_g) : 1;
+  const std::size_t rows1 = std::size_t(branches) * N;  // denoiser rows of a candidate
   float* x = b.dx.data();
-  float* x0 = b.x0.data();  // fused x0 of the state rows
+  float* x0s = b.x0.data();  // fused x0 of the state rows
   float* prev[2] = {b.prev0.data(), b.prev1.data()};  // x0 at the last two grid points (prev[0] newest)
   double tprev[2] = {0, 0};
   int* rowt = b.rowt.data();
@@ -275,40 +281,42 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
 
   for (int k = 0; k <= steps; ++k) {
     const double t = sched.eval_t[std::size_t(k)];
-    if (trace) record(trace->state, state, ssize);
+    if (trace) record(trace->state, states, ssize);
     if (dfp) {
-      // Branch inputs: [history; current; futures] per branch.
-      const int branches = int(run_u) + int(run_g);
+      // Branch inputs: [history; current; futures] per branch of each candidate.
       const std::size_t hsize = std::size_t(NH) * tok;
       float* eu = b.noise_u.data();
       float* eg = b.noise_g.data();
-      if (tape) {
-        std::memcpy(eu, tape->eps_u.data() + std::size_t(k) * hsize, sizeof(float) * hsize);
-        std::memcpy(eg, tape->eps_g.data() + std::size_t(k) * hsize, sizeof(float) * hsize);
-      } else {
-        gaussian(opt.seed, 1 + 2 * std::uint64_t(k), hsize, eu);
-        gaussian(opt.seed, 2 + 2 * std::uint64_t(k), hsize, eg);
-      }
       const double th = std::pow(t, double(beta));
       const double ah = sched.alpha(th), sh = sched.sigma(th);
-      int row = 0;
-      for (int br = 0; br < 2; ++br) {
-        if ((br == 0 && !run_u) || (br == 1 && !run_g)) continue;
-        float* xb = x + std::size_t(row) * N * tok;
-        double* tb = rtimes + row * N;
-        int* rb = rowt + row * N;
-        if (br == 0) {
-          std::memcpy(xb, eu, sizeof(float) * hsize);
+      for (int i = 0; i < count; ++i) {
+        if (const NoiseTape* tape = tape_of(i)) {
+          std::memcpy(eu, tape->eps_u.data() + std::size_t(k) * hsize, sizeof(float) * hsize);
+          std::memcpy(eg, tape->eps_g.data() + std::size_t(k) * hsize, sizeof(float) * hsize);
         } else {
-          for (std::size_t i = 0; i < hsize; ++i) xb[i] = float(ah * double(b.hist.data()[i]) + sh * double(eg[i]));
+          gaussian(seed_of(i), 1 + 2 * std::uint64_t(k), hsize, eu);
+          gaussian(seed_of(i), 2 + 2 * std::uint64_t(k), hsize, eg);
         }
-        std::memcpy(xb + hsize, state, sizeof(float) * ssize);
-        for (int i = 0; i < NH; ++i) tb[i] = br == 0 ? 1.0 : th, rb[i] = br == 0 ? 0 : 3 + 2 * k;
-        tb[NH] = 0.0, rb[NH] = 1;
-        for (int i = NH + 1; i < N; ++i) tb[i] = t, rb[i] = 2 + 2 * k;
-        ++row;
+        int row = int(std::size_t(i) * branches);
+        for (int br = 0; br < 2; ++br) {
+          if ((br == 0 && !run_u) || (br == 1 && !run_g)) continue;
+          float* xb = x + std::size_t(row) * N * tok;
+          double* tb = rtimes + row * N;
+          int* rb = rowt + row * N;
+          if (br == 0) {
+            std::memcpy(xb, eu, sizeof(float) * hsize);
+          } else {
+            for (std::size_t j = 0; j < hsize; ++j)
+              xb[j] = float(ah * double(b.hist.data()[j]) + sh * double(eg[j]));
+          }
+          std::memcpy(xb + hsize, states + std::size_t(i) * ssize, sizeof(float) * ssize);
+          for (int j = 0; j < NH; ++j) tb[j] = br == 0 ? 1.0 : th, rb[j] = br == 0 ? 0 : 3 + 2 * k;
+          tb[NH] = 0.0, rb[NH] = 1;
+          for (int j = NH + 1; j < N; ++j) tb[j] = t, rb[j] = 2 + 2 * k;
+          ++row;
+        }
       }
-      const int M = branches * N;
+      const int M = branches * N;  // one candidate's rows (recompute runs one candidate)
       if (prof) prof->solver += ms_since(clock);
       if (recompute_) {
         // Everything from scratch, row by row: the reference the caches
@@ -318,18 +326,22 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
         modulation_tables(M);
         for (int r = 0; r < M; ++r) rowt[r] = r;
       }
-      denoise_dfp(branches, x, rowt, b.dout.data());
+      denoise_dfp(count, branches, x, rowt, b.dout.data());
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
-      const float* ou = b.dout.data();
-      const float* og = b.dout.data() + (run_u ? std::size_t(N) * tok : 0);
-      float* fused = b.fused.data();
       const std::size_t all = std::size_t(N) * tok;
-      if (run_u && run_g)
-        for (std::size_t i = 0; i < all; ++i) fused[i] = ou[i] + w * (og[i] - ou[i]);
-      else
-        std::memcpy(fused, run_u ? ou : og, sizeof(float) * all);
-      std::memcpy(x0, fused + hsize, sizeof(float) * ssize);
+      for (int i = 0; i < count; ++i) {
+        const float* ou = b.dout.data() + std::size_t(i) * rows1 * tok;
+        const float* og = ou + (run_u ? all : 0);
+        float* fused = b.fused.data() + std::size_t(i) * all;
+        if (run_u && run_g)
+          for (std::size_t j = 0; j < all; ++j) fused[j] = ou[j] + w * (og[j] - ou[j]);
+        else
+          std::memcpy(fused, run_u ? ou : og, sizeof(float) * all);
+        std::memcpy(x0s + std::size_t(i) * ssize, fused + hsize, sizeof(float) * ssize);
+      }
       if (trace) {
+        const float* ou = b.dout.data();
+        const float* og = ou + (run_u ? all : 0);
         if (run_u) {
           record(trace->u_X, x, all);
           trace->u_t.emplace_back(rtimes, rtimes + N);
@@ -341,10 +353,10 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
           trace->g_t.emplace_back(rtimes + (run_u ? N : 0), rtimes + (run_u ? 2 * N : N));
           record(trace->g_out, og, all);
         }
-        record(trace->x0_fused, fused, all);
+        record(trace->x0_fused, b.fused.data(), all);
       }
     } else {
-      std::memcpy(x, state, sizeof(float) * ssize);
+      std::memcpy(x, states, sizeof(float) * ssize * count);
       if (prof) prof->solver += ms_since(clock);
       int tidx = k;
       if (recompute_) {
@@ -353,25 +365,27 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
         modulation_tables(1);
         tidx = 0;
       }
-      denoise_dp(x, tidx, x0);
+      denoise_dp(count, x, tidx, x0s);
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       if (trace) {
         record(trace->u_X, x, ssize);
         trace->u_t.push_back({float(t)});
-        record(trace->u_out, x0, ssize);
-        record(trace->x0_fused, x0, ssize);
+        record(trace->u_out, x0s, ssize);
+        record(trace->x0_fused, x0s, ssize);
       }
     }
     if (guidance_count_ > 0) {
-      // The guidances on the ego's fused x0: DFP's future chunks stitched,
-      // DP's row 0 after its current point. A point's delta goes to every
-      // chunk that covers it, so the stitched point moves by it.
+      // The guidances on each candidate's fused x0 of the ego: DFP's future
+      // chunks stitched, DP's row 0 after its current point. A point's delta
+      // goes to every chunk that covers it, so the stitched point moves by it.
       if (prof) prof->solver += ms_since(clock);
-      if (dfp)
-        stitch(c, x0 + tok, g_norm_.data());
-      else
-        std::memcpy(g_norm_.data(), x0 + 4, sizeof(float) * std::size_t(F) * 4);
-      if (run_guidance(k, steps + 1, t, Schedule::sigma(t), out)) {
+      for (int i = 0; i < count; ++i) {
+        float* x0 = x0s + std::size_t(i) * ssize;
+        if (dfp)
+          stitch(c, x0 + tok, g_norm_.data());
+        else
+          std::memcpy(g_norm_.data(), x0 + 4, sizeof(float) * std::size_t(F) * 4);
+        if (!run_guidance(k, steps + 1, t, Schedule::sigma(t), outs[i])) continue;
         const float* d = g_sum_.data();
         if (dfp) {
           for (int j = 0; j < NF; ++j)
@@ -381,7 +395,7 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
               for (int e = 0; e < 4; ++e) xq[e] += dq[e];
             }
         } else {
-          for (int i = 0; i < F * 4; ++i) x0[4 + i] += d[i];
+          for (int j = 0; j < F * 4; ++j) x0[4 + j] += d[j];
         }
       }
       if (prof) prof->guidance += ms_since(clock);
@@ -391,19 +405,21 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
     // DPM-Solver++ (2M) update to grid point k + 1, coefficients in double.
     std::swap(prev[0], prev[1]);
     tprev[1] = tprev[0];
-    std::memcpy(prev[0], x0, sizeof(float) * ssize);
+    std::memcpy(prev[0], x0s, sizeof(float) * ssize * count);
     tprev[0] = sched.grid[std::size_t(k)];
     const int target = k + 1;
     int order = target == 1 ? 1 : 2;
     if (steps < 10) order = std::min(order, steps + 1 - target);
-    sched.update(order, tprev[0], tprev[1], sched.grid[std::size_t(target)], prev[0], prev[1], state, ssize);
-    reset_current();
+    for (int i = 0; i < count; ++i) {
+      const std::size_t o = std::size_t(i) * ssize;
+      sched.update(order, tprev[0], tprev[1], sched.grid[std::size_t(target)], prev[0] + o, prev[1] + o, states + o,
+                   ssize);
+      reset_current(states + o);
+    }
   }
   if (prof) prof->solver += ms_since(clock);
 
-  // Output: the final x0 (denoise-to-zero), stitched and de-normalised.
-  out.ego.resize(std::size_t(F));
-  out.ego_norm.resize(std::size_t(F) * 4);
+  // Output: each candidate's final x0 (denoise-to-zero), stitched and de-normalised.
   auto emit = [&](const float* pts, const Normalizer& s, std::vector<TrajectoryPoint>& dst, float* norm_out) {
     for (int i = 0; i < F; ++i) {
       const float* p = pts + std::size_t(i) * 4;
@@ -417,18 +433,24 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
       q.heading = std::atan2(q.sin_h, q.cos_h);
     }
   };
-  if (dfp) {
-    stitch(c, x0 + tok, b.stitched.data());
-    emit(b.stitched.data(), c.state_normalizer[0], out.ego, out.ego_norm.data());
-    out.neighbors.clear();
-  } else {
-    const int P = c.dp_agents();
-    emit(x0 + 4, c.state_normalizer[0], out.ego, out.ego_norm.data());
-    out.neighbors.resize(std::size_t(P - 1));
-    for (int p = 1; p < P; ++p) {
-      out.neighbors[std::size_t(p - 1)].resize(std::size_t(F));
-      emit(x0 + std::size_t(p) * tok + 4, c.state_normalizer[std::size_t(p)], out.neighbors[std::size_t(p - 1)],
-           nullptr);
+  for (int i = 0; i < count; ++i) {
+    Plan& out = outs[i];
+    const float* x0 = x0s + std::size_t(i) * ssize;
+    out.ego.resize(std::size_t(F));
+    out.ego_norm.resize(std::size_t(F) * 4);
+    if (dfp) {
+      stitch(c, x0 + tok, b.stitched.data());
+      emit(b.stitched.data(), c.state_normalizer[0], out.ego, out.ego_norm.data());
+      out.neighbors.clear();
+    } else {
+      const int P = c.dp_agents();
+      emit(x0 + 4, c.state_normalizer[0], out.ego, out.ego_norm.data());
+      out.neighbors.resize(std::size_t(P - 1));
+      for (int p = 1; p < P; ++p) {
+        out.neighbors[std::size_t(p - 1)].resize(std::size_t(F));
+        emit(x0 + std::size_t(p) * tok + 4, c.state_normalizer[std::size_t(p)], out.neighbors[std::size_t(p - 1)],
+             nullptr);
+      }
     }
   }
   if (prof) prof->stitch = ms_since(clock);

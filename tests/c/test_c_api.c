@@ -332,18 +332,48 @@ static void guidance(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
 }
 
 /* Candidates: K trajectories from one encoding; candidate i is dfp_plan with
- * seed + i bit for bit; the score function picks the index. */
+ * seed + i bit for bit; the score function picks the index. With K noise
+ * tapes, candidate i is the one-candidate plan with tape i bit for bit. */
 static double last_y(const dfp_point* t, int n, int index, void* user) {
   ++*(int*)user;
   (void)index;
   return t[n - 1].y;
 }
-static void candidates(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
+/* dfp_small's tape: x_T [N_F = 4][4 chunk_len = 80], eps_u and eps_g [11 calls][N_H = 1][80]. */
+enum { kXT = 4 * 80, kEps = 11 * 80 };
+static float tape_values[3][kXT + 2 * kEps];
+static void fill_tapes(dfp_noise_tape* tapes) {
+  unsigned state = 12345u;
+  int i, j;
+  for (i = 0; i < 3; ++i) {
+    float* v = tape_values[i];
+    for (j = 0; j < kXT + 2 * kEps; ++j) {
+      state = state * 1664525u + 1013904223u; /* values in [-2, 2) */
+      v[j] = (float)((state >> 8) & 0xffff) / 16384.0f - 2.0f;
+    }
+    tapes[i].x_T = v, tapes[i].x_T_count = kXT;
+    tapes[i].eps_u = v + kXT, tapes[i].eps_u_count = kEps;
+    tapes[i].eps_g = v + kXT + kEps, tapes[i].eps_g_count = kEps;
+    tapes[i].eps = NULL, tapes[i].eps_count = 0;
+  }
+}
+static void candidates(const dfp_model* m, const dfp_scene* s) {
   char err[256];
   static dfp_point all[3 * 80];
   dfp_point one[80];
+  dfp_noise_tape tapes[3], bad[3];
   dfp_plan_params pp = dfp_plan_default_params(m);
+  dfp_planner_params params = dfp_planner_default_params();
+  dfp_planner* p;
   int i, chosen, best = 0, calls = 0;
+  EXPECT(params.max_candidates == 1);
+  params.max_candidates = 65;
+  EXPECT(dfp_planner_new(m, params, err, sizeof err) == NULL);
+  EXPECT(strcmp(err, "Planner: max_candidates = 65, expected 1 .. 64") == 0);
+  params.max_candidates = 3;
+  p = dfp_planner_new(m, params, err, sizeof err);
+  EXPECT(p != NULL);
+  if (!p) return;
   pp.seed = 100;
   chosen = dfp_plan_candidates(p, s, &pp, 3, last_y, &calls, all, 80, err, sizeof err);
   EXPECT(chosen >= 0 && chosen < 3);
@@ -355,13 +385,35 @@ static void candidates(const dfp_model* m, dfp_planner* p, const dfp_scene* s) {
     if (all[i * 80 + 79].y > all[best * 80 + 79].y) best = i;
   }
   EXPECT(chosen == best);
+  /* Tapes. */
+  fill_tapes(tapes);
+  EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 3, tapes, NULL, NULL, all, 80, err, sizeof err) == 0);
+  for (i = 0; i < 3; ++i) {
+    EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 1, tapes + i, NULL, NULL, one, 80, err, sizeof err) == 0);
+    EXPECT(memcmp(one, all + i * 80, sizeof one) == 0);
+  }
+  EXPECT(memcmp(all, all + 80, sizeof one) != 0); /* the tapes differ, so do the plans */
+  EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 2, NULL, NULL, NULL, all, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates_tapes: tapes is NULL") == 0);
+  EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 4, tapes, NULL, NULL, all, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates_tapes: K = 4, expected 1 .. 3 (dfp_planner_params.max_candidates)") == 0);
+  memcpy(bad, tapes, sizeof bad);
+  bad[1].x_T = NULL;
+  EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 3, bad, NULL, NULL, all, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "dfp_plan_candidates_tapes: tapes[1].x_T is NULL with 320 values") == 0);
+  memcpy(bad, tapes, sizeof bad);
+  bad[2].eps_u_count = kEps - 1;
+  EXPECT(dfp_plan_candidates_tapes(p, s, &pp, 3, bad, NULL, NULL, all, 80, err, sizeof err) == -1);
+  EXPECT(strcmp(err, "plan_candidates: CandidateOptions::tapes[2]: noise tape: 'eps_u' has 879 values, expected 880") == 0);
+  /* Seeds: the errors. */
   EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, all, 80, err, sizeof err) == 0);
   EXPECT(dfp_plan_candidates(p, s, NULL, 0, NULL, NULL, all, 80, err, sizeof err) == -1);
-  EXPECT(strcmp(err, "dfp_plan_candidates: K = 0, expected 1 .. 64") == 0);
+  EXPECT(strcmp(err, "dfp_plan_candidates: K = 0, expected 1 .. 3 (dfp_planner_params.max_candidates)") == 0);
   EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, all, 79, err, sizeof err) == -1);
   EXPECT(strcmp(err, "dfp_plan_candidates: capacity 79 is smaller than the 80 trajectory points") == 0);
   EXPECT(dfp_plan_candidates(p, s, NULL, 2, NULL, NULL, NULL, 80, err, sizeof err) == -1);
   EXPECT(strcmp(err, "dfp_plan_candidates: out is NULL") == 0);
+  dfp_planner_free(p);
 }
 
 int main(int argc, char** argv) {
@@ -543,7 +595,7 @@ int main(int argc, char** argv) {
   dfp_model_free(generic);
 
   guidance(m, p, s);
-  candidates(m, p, s);
+  candidates(m, s);
   null_arguments(m, p, sized);
 
   dfp_scene_free(sized);

@@ -27,6 +27,7 @@ dfp_add_test(test_guidance SOURCES test_guidance.cpp LIBS dfp dfp_fp_config)
 target_compile_definitions(test_guidance PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
 # K candidates from one encoding.
 dfp_add_test(test_candidates SOURCES test_candidates.cpp LIBS dfp dfp_fp_config)
+dfp_test_gen_paths(test_candidates)
 # Flow Planner against its golden case (tests/data/fp_small).
 dfp_add_test(test_fp_golden SOURCES test_fp_golden.cpp LIBS dfp dfp_fp_config)
 dfp_test_gen_paths(test_fp_golden)

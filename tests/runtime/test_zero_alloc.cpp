@@ -339,14 +339,18 @@ TEST_CASE("with guidance: plan() and dfp_plan allocate nothing after the first p
   }
 }
 
-TEST_CASE("plan_candidates and dfp_plan_candidates allocate nothing once the candidates are sized, every architecture") {
+TEST_CASE("plan_candidates, dfp_plan_candidates and dfp_plan_candidates_tapes allocate nothing once the candidates are "
+          "sized (K = 8, seeds and tapes, with guidance), every architecture") {
+  constexpr int K = 8;
   for (const std::string name : kCases) {
     CAPTURE(name);
     auto model = model_of(name);
     const Config& c = model->config();
     const Scene worst = Scene::worst_case(c);
     const Scene typical = typical_scene(name, c);
-    Planner planner(model);
+    PlannerOptions po;
+    po.max_candidates = K;
+    Planner planner(model, po);
     CenterlineGuidance centre(0.5);
     PlanOptions o;
     o.guidance = {&centre};
@@ -355,40 +359,63 @@ TEST_CASE("plan_candidates and dfp_plan_candidates allocate nothing once the can
     CandidateOptions co;
     co.score = [](const Plan& p, int, void*) { return double(p.ego.back().x); };
     Candidates cands;
-    planner.plan_candidates(worst, 4, o, cands, co);  // warm-up: the candidates' plans get their size
+    planner.plan_candidates(worst, K, o, cands, co);  // warm-up: the candidates' plans get their size
     const Counted counted = count([&] {
       for (int i = 0; i < 3; ++i) {
         o.seed = std::uint64_t(10 * i);
-        planner.plan_candidates(i % 2 ? typical : worst, 4, o, cands, co);
+        planner.plan_candidates(i % 2 ? typical : worst, K, o, cands, co);
       }
     });
     CHECK(counted.allocs == 0);
     CHECK(counted.threads == 0);
-    CHECK(cands.plans.size() == 4);
+    CHECK(cands.plans.size() == std::size_t(K));
 
     const std::vector<std::uint8_t>& bytes = model_bytes(name);
     char err[256] = "";
     dfp_model* m = dfp_model_load_bytes(bytes.data(), bytes.size(), name.c_str(), err, sizeof err);
-    dfp_planner* p = dfp_planner_new(m, dfp_planner_default_params(), err, sizeof err);
+    dfp_planner_params params = dfp_planner_default_params();
+    params.max_candidates = K;
+    dfp_planner* p = dfp_planner_new(m, params, err, sizeof err);
     dfp_scene* s = dfp_scene_new_for_model(m, err, sizeof err);
     REQUIRE_MESSAGE((m && p && s), err);
     for (const auto& k : observation_keys(c.arch)) {
       const SceneArray& a = *typical.find(k.key);
       REQUIRE(dfp_scene_set(s, k.key, a.data.data(), a.shape.data(), int(a.shape.size()), err, sizeof err) == 0);
     }
-    std::vector<dfp_point> out(std::size_t(4 * c.future_len));
+    std::vector<dfp_point> out(std::size_t(K * c.future_len));
     dfp_plan_params pp = dfp_plan_default_params(m);
     auto score = [](const dfp_point* t, int n, int, void*) { return double(t[n - 1].y); };
-    REQUIRE_MESSAGE(dfp_plan_candidates(p, s, &pp, 4, score, nullptr, out.data(), c.future_len, err, sizeof err) >= 0, err);
+    REQUIRE_MESSAGE(dfp_plan_candidates(p, s, &pp, K, score, nullptr, out.data(), c.future_len, err, sizeof err) >= 0, err);
     int bad = 0;
     const Counted capi = count([&] {
       for (int i = 0; i < 3; ++i) {
         pp.seed = std::uint64_t(i);
-        bad += dfp_plan_candidates(p, s, &pp, 4, score, nullptr, out.data(), c.future_len, err, sizeof err) < 0;
+        bad += dfp_plan_candidates(p, s, &pp, K, score, nullptr, out.data(), c.future_len, err, sizeof err) < 0;
       }
     });
     CHECK(capi.allocs == 0);
     CHECK(capi.threads == 0);
+    CHECK(bad == 0);
+    // K noise tapes: the golden tape, scaled per candidate.
+    std::vector<NoiseTape> tapes(std::size_t(K), test::noise_tape(name));
+    std::vector<dfp_noise_tape> ct(std::size_t(K));
+    for (std::size_t i = 0; i < tapes.size(); ++i) {
+      for (std::vector<float>* v : {&tapes[i].x_T, &tapes[i].eps_u, &tapes[i].eps_g, &tapes[i].eps})
+        for (float& x : *v) x *= 1.0f - 0.05f * float(i);
+      const NoiseTape& t = tapes[i];
+      ct[i] = {t.x_T.data(), t.x_T.size(), t.eps_u.data(), t.eps_u.size(),
+               t.eps_g.data(), t.eps_g.size(), t.eps.data(), t.eps.size()};
+    }
+    REQUIRE_MESSAGE(
+        dfp_plan_candidates_tapes(p, s, &pp, K, ct.data(), score, nullptr, out.data(), c.future_len, err, sizeof err) >= 0,
+        err);
+    const Counted taped = count([&] {
+      for (int i = 0; i < 3; ++i)
+        bad += dfp_plan_candidates_tapes(p, s, &pp, K, ct.data(), score, nullptr, out.data(), c.future_len, err,
+                                         sizeof err) < 0;
+    });
+    CHECK(taped.allocs == 0);
+    CHECK(taped.threads == 0);
     CHECK(bad == 0);
     dfp_scene_free(s);
     dfp_planner_free(p);

@@ -36,8 +36,9 @@ Runs W warm-up plans, then N timed plans, of every scene: the worst case
   --kernels K         generated | generic | auto (default auto: the generated
                       set when this build has one for the model)
   --guide SPEC        plan with this guidance (repeatable; docs/guidance.md): its cost is the guidance phase
-  --candidates K      time plan_candidates(K) (one encoding, K decoder runs) as each "plan"; the phases
-                      are summed over the candidates, denoiser call k over the candidates' call k
+  --candidates K      time plan_candidates(K) (one encoding; DFP, DP: the K candidates decoded together,
+                      denoiser call k is their call k; Flow Planner: one after another, each phase
+                      summed over the candidates) as each "plan"
   --json out.json     every sample and the summary (schema in docs/benchmarking.md)
   --csv out.csv       one row per scene and phase
   --svg out.svg       percentile plot per phase (comparing: base dashed, the verdict)

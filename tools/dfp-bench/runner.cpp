@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -70,6 +71,7 @@ Bench::Bench(const RunOptions& o) : o_(o) {
   po.pin_caller = o.pin;  // the measuring thread too, as the stored baselines ran
   po.cores = o.cores;
   po.kernels = o.kernels;
+  po.max_candidates = std::max(o.candidates, 1);  // --candidates K: their buffers made with the planner
   planner_ = std::make_unique<Planner>(model_, po);
   opt_.seed = o.seed;
   opt_.steps = o.steps;

@@ -353,6 +353,9 @@ int main(int argc, char** argv) {
     if (a.has("sigma-init")) opt.init_noise_std = float(a.number("sigma-init", 0, 0, dfp::cli::kFloatMax));
     if (a.has("steps")) opt.steps = int(a.integer("steps", 10, 1, 1000));
     po.max_steps = std::max(opt.steps.value_or(0), 0);  // the caches sized for --steps (0: the default)
+    // --candidates K: K plans from one encoding, seeds S .. S+K-1; candidate 0 is the plan below.
+    const int K = int(a.integer("candidates", 0, 1, dfp::kMaxCandidates));
+    po.max_candidates = std::max(K, 1);  // their buffers made with the planner
     dfp::Planner planner(model, po);
     dfp::NoiseTape tape;
     if (a.has("noise")) {
@@ -398,8 +401,6 @@ int main(int argc, char** argv) {
     opt.profile = &times;
     planner.plan(scene, opt, plan);
     opt.profile = nullptr;
-    // --candidates K: K plans from one encoding, seeds S .. S+K-1; candidate 0 is the plan above.
-    const int K = int(a.integer("candidates", 0, 1, dfp::kMaxCandidates));
     if (K > 0 && a.has("noise"))
       throw std::invalid_argument("--candidates draws its K noises from the generator (seeds S .. S+K-1): not with --noise");
     dfp::Candidates cands;
