@@ -249,7 +249,7 @@ TEST_CASE("plan_candidates: bad arguments are named errors") {
                       ("Planner: max_candidates = " + std::to_string(bad) + ", expected 1 .. 64").c_str());
   }
   PlannerOptions small;
-  small.max_buffer_bytes = std::size_t(1) << 20;
+  small.max_buffer_bytes = std::size_t(4) << 20;
   std::string one_plan, many;
   try {
     Planner p(model, small);
@@ -264,7 +264,7 @@ TEST_CASE("plan_candidates: bad arguments are named errors") {
   }
   CAPTURE(one_plan);
   CAPTURE(many);
-  CHECK(one_plan.empty());  // dfp_small fits in 1 MiB as one plan's buffers
+  CHECK(one_plan.empty());  // dfp_small: 1.7 MiB as one plan's buffers, 12.4 MiB for 64 candidates
   CHECK(many.find("2 threads, max_steps 20, max_candidates 64) needs ") != std::string::npos);
-  CHECK(many.find("more than the limit of 1048576 bytes (PlannerOptions::max_buffer_bytes)") != std::string::npos);
+  CHECK(many.find("more than the limit of 4194304 bytes (PlannerOptions::max_buffer_bytes)") != std::string::npos);
 }

@@ -49,6 +49,8 @@ Interleaved A/B (base and head in the same minutes; no --base-*: A/A, the noise 
   --base-model F      the base side's model file (default: --model)
   --base-bin F        the base side's dfp-bench, another build (default: this one)
   --base-kernels K    the base side's --kernels (generic vs generated in one run)
+  --base-candidates K the base side's --candidates (0: one plan; K candidates against one plan in one run)
+  --base-no-guide     the base side plans without the --guide list (a guidance's cost in one run)
   --head-bin F        the head side's dfp-bench (default: this one)
   --block-runs K      timed plans per block (default 10; --runs / K rounds)
   --base-json F       write the base side's report too (--json is the head's)
@@ -139,7 +141,8 @@ int main(int argc, char** argv) {
   namespace bench = dfp::bench;
   try {
     dfp::cli::Args a(argc, argv,
-                     {"help", "no-worst-case", "no-pin", "quiet", "ab", "serve", "allow-mismatch", "list-phases"});
+                     {"help", "no-worst-case", "no-pin", "quiet", "ab", "serve", "allow-mismatch", "list-phases",
+                      "base-no-guide"});
     if (a.has("help") || argc == 1) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
@@ -148,7 +151,7 @@ int main(int argc, char** argv) {
             "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "tail-threshold",
             "misses-threshold", "confidence", "resamples", "min-delta-ms", "report", "gate", "ab", "base-model",
             "base-bin", "head-bin", "block-runs", "base-json", "serve", "allow-mismatch", "verdict-json", "markdown",
-            "list-phases", "kernels", "base-kernels", "guide", "candidates"});
+            "list-phases", "kernels", "base-kernels", "base-candidates", "base-no-guide", "guide", "candidates"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     if (a.has("list-phases")) {
       for (const auto& p : bench::kPhaseInfo)
@@ -176,7 +179,8 @@ int main(int argc, char** argv) {
       co.gate_given = true;
     }
     const bool ab = a.has("ab");
-    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json", "base-kernels"})
+    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json", "base-kernels",
+                          "base-candidates", "base-no-guide"})
       if (a.has(f) && !ab) throw std::invalid_argument(std::string("--") + f + " needs --ab");
     if (ab && (a.has("compare") || a.has("report")))
       throw std::invalid_argument("--ab compares its own two sides: no --compare or --report");
@@ -202,6 +206,8 @@ int main(int argc, char** argv) {
       bench::Side base_side = {a.get("base-bin", self), head.run};
       base_side.run.model = a.get("base-model", head.run.model);
       if (a.has("base-kernels")) base_side.run.kernels = kernel_path(a.get("base-kernels"), "base-kernels");
+      if (a.has("base-candidates")) base_side.run.candidates = int(a.integer("base-candidates", 0, 0, dfp::kMaxCandidates));
+      if (a.has("base-no-guide")) base_side.run.guides.clear();
       std::tie(base, report) = bench::run_interleaved(base_side, head, io);
       have_base = true;
       if (a.has("base-json")) bench::save_json(base, a.get("base-json"));
