@@ -124,7 +124,7 @@ run(2 "${BENCH}" --model "${MODEL}" --base-model "${MODEL}")
 expect_in("${err}" "--base-model needs --ab")
 
 # --guide and --candidates: the guidance phase is recorded; each timed plan is
-# plan_candidates(K), its denoiser calls one plan's, each the sum over the candidates.
+# plan_candidates(K), its denoiser calls one plan's, each covering the candidates.
 run(0 "${BENCH}" --model "${MODEL}" --runs 3 --warmup 1 --threads 1 --guide centerline:weight=1 --candidates 2
       --json "${WORK}/guided-run.json" --quiet)
 file(READ "${WORK}/guided-run.json" gjson)
