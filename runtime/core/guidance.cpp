@@ -88,7 +88,7 @@ CenterlineGuidance::CenterlineGuidance(double weight, bool guide_last) : weight_
 bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   if (!s.route_lanes || s.route_num <= 0 || s.route_len < 2) return false;
   constexpr int kF = 12;  // features per route point (docs/scene.md)
-  constexpr int kSeg = 6;  // per segment: ax, ay, ex, ey, |e|^2, |e|
+  constexpr int kSeg = 10;  // per segment: ax, ay, ex, ey, |e|^2, |e|, its box: x min, x max, y min, y max
   auto valid = [](const float* f) {
     for (int i = 0; i < 8; ++i)
       if (f[i] != 0.0f) return true;
@@ -102,7 +102,8 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
   // whether there is a route, then [route_num][route_len - 1][kSeg].
   const std::size_t flag = std::size_t(s.route_num) * 5, segs = flag + 1;
   const std::size_t per_lane = std::size_t(s.route_len - 1) * kSeg;
-  if (lanes_.size() < segs + std::size_t(s.route_num) * per_lane) lanes_.resize(segs + std::size_t(s.route_num) * per_lane);
+  const std::size_t size = segs + std::size_t(s.route_num) * per_lane;
+  if (lanes_.size() < size) lanes_.resize(size);
   if (s.call == 0 || s.route_lanes != route_seen_) {
     route_seen_ = s.route_lanes;
     bool any_lane = false;
@@ -123,6 +124,8 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
         g[2] = lane[(j + 1) * kF] - g[0], g[3] = lane[(j + 1) * kF + 1] - g[1];
         g[4] = g[2] * g[2] + g[3] * g[3];
         g[5] = std::sqrt(g[4]);
+        g[6] = std::min(g[0], g[0] + g[2]), g[7] = std::max(g[0], g[0] + g[2]);
+        g[8] = std::min(g[1], g[1] + g[3]), g[9] = std::max(g[1], g[1] + g[3]);
       }
     }
     lanes_[flag] = any_lane;
@@ -163,6 +166,12 @@ bool CenterlineGuidance::guide(const GuidanceStep& s, float* delta) {
       const int n = int(lanes_[std::size_t(i) * 5]);
       const double* g = &lanes_[segs + std::size_t(i) * per_lane];
       for (int j = 0; j + 1 < n; ++j, g += kSeg) {
+        // A segment whose box is farther than the nearest point found cannot
+        // be nearer: skipped (the margin, 1e-6 relative and 1e-12 m^2, is
+        // far above the rounding of d2 below, so the same segment wins as
+        // when every one is computed).
+        const double sx = std::max({g[6] - x, 0.0, x - g[7]}), sy = std::max({g[8] - y, 0.0, y - g[9]});
+        if (sx * sx + sy * sy > best * (1 + 1e-6) + 1e-12) continue;
         const double ax = g[0], ay = g[1], ex = g[2], ey = g[3], len2 = g[4];
         if (len2 <= 0) continue;
         const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);

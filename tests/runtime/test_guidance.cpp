@@ -8,7 +8,9 @@
 // parameters give named errors.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -354,6 +356,125 @@ TEST_CASE("centerline: on the demo scenes with a route the mean distance to the 
   });
 }
 
+
+// centerline's search (runtime/core/guidance.cpp) prunes lanes and segments
+// by their boxes; the reference below computes every segment of every lane,
+// the lanes in order of their box's distance, then their index (the order
+// the built-in's result is defined by), the nearest kept on a strict <. The
+// deltas must be the same bits: on random routes with padded lanes and
+// repeated points, and on points placed on route vertices (ties between
+// two segments), near the route and far from it.
+namespace {
+std::vector<float> centerline_reference(const GuidanceStep& s, double weight) {
+  constexpr int kF = 12;
+  std::vector<float> delta(std::size_t(s.points) * 4, 0.0f);
+  struct Lane {
+    int index, n;
+    double x0, x1, y0, y1;
+  };
+  std::vector<Lane> lanes;
+  for (int i = 0; i < s.route_num; ++i) {
+    const float* lane = s.route_lanes + std::size_t(i) * s.route_len * kF;
+    Lane l{i, 0, INFINITY, -INFINITY, INFINITY, -INFINITY};
+    auto valid = [&](int n) {
+      for (int f = 0; f < 8; ++f)
+        if (lane[n * kF + f] != 0.0f) return true;
+      return false;
+    };
+    for (; l.n < s.route_len && valid(l.n); ++l.n) {
+      const double x = lane[l.n * kF], y = lane[l.n * kF + 1];
+      l.x0 = std::min(l.x0, x), l.x1 = std::max(l.x1, x), l.y0 = std::min(l.y0, y), l.y1 = std::max(l.y1, y);
+    }
+    if (l.n >= 2) lanes.push_back(l);
+  }
+  for (int k = 0; k < s.points; ++k) {
+    const double x = s.trajectory[4 * k], y = s.trajectory[4 * k + 1];
+    auto box = [&](const Lane& l) {
+      const double bx = std::max({l.x0 - x, 0.0, x - l.x1}), by = std::max({l.y0 - y, 0.0, y - l.y1});
+      return bx * bx + by * by;
+    };
+    std::vector<Lane> order = lanes;
+    std::stable_sort(order.begin(), order.end(), [&](const Lane& a, const Lane& b) { return box(a) < box(b); });
+    double best = INFINITY, qx = 0, qy = 0, dx = 0, dy = 0;
+    for (const Lane& l : order) {
+      const float* lane = s.route_lanes + std::size_t(l.index) * s.route_len * kF;
+      for (int j = 0; j + 1 < l.n; ++j) {
+        const double ax = lane[j * kF], ay = lane[j * kF + 1];
+        const double ex = lane[(j + 1) * kF] - ax, ey = lane[(j + 1) * kF + 1] - ay;
+        const double len2 = ex * ex + ey * ey;
+        if (len2 <= 0) continue;
+        const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / len2, 0.0, 1.0);
+        const double cx = ax + u * ex, cy = ay + u * ey;
+        const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+        if (d2 < best) {
+          const double len = std::sqrt(len2);
+          best = d2, qx = cx, qy = cy, dx = ex / len, dy = ey / len;
+        }
+      }
+    }
+    const double ox = qx - x, oy = qy - y, along = ox * dx + oy * dy;
+    const double lx = ox - along * dx, ly = oy - along * dy;
+    if (lx == 0 && ly == 0) continue;
+    delta[std::size_t(4 * k)] = float(weight * lx);
+    delta[std::size_t(4 * k + 1)] = float(weight * ly);
+  }
+  return delta;
+}
+}  // namespace
+
+TEST_CASE("centerline: the pruned search gives the exhaustive search's deltas bit for bit") {
+  constexpr int kRouteNum = 6, kRouteLen = 20, kF = 12, kPoints = 80;
+  std::uint64_t state = 7;
+  auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
+  };
+  int compared = 0, moved = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    CAPTURE(trial);
+    std::vector<float> route(std::size_t(kRouteNum) * kRouteLen * kF, 0.0f);
+    double x = uniform(-20, 20), y = uniform(-20, 20), h = uniform(-3.14, 3.14);
+    for (int i = 0; i < kRouteNum; ++i) {
+      const int n = trial % 7 == 0 && i == 2 ? 0 : int(uniform(2, kRouteLen + 0.99));  // a padded lane now and then
+      for (int j = 0; j < n; ++j) {
+        float* p = &route[(std::size_t(i) * kRouteLen + std::size_t(j)) * kF];
+        if (j > 0 && uniform(0, 1) < 0.1) {  // a repeated point: a segment of length 0
+          std::memcpy(p, p - kF, sizeof(float) * kF);
+          continue;
+        }
+        h += uniform(-0.3, 0.3), x += 3 * std::cos(h), y += 3 * std::sin(h);
+        p[0] = float(x), p[1] = float(y), p[2] = float(std::cos(h)), p[3] = float(std::sin(h));
+      }
+    }
+    std::vector<float> traj(std::size_t(kPoints) * 4, 0.0f);
+    const double spread = trial % 2 ? 3.0 : 60.0;  // near the route, and far from it
+    for (int k = 0; k < kPoints; ++k) {
+      const int i = int(uniform(0, kRouteNum)), j = int(uniform(0, kRouteLen));
+      const float* v = &route[(std::size_t(i) * kRouteLen + std::size_t(j)) * kF];
+      if (k % 5 == 0 && (v[0] != 0.0f || v[1] != 0.0f)) {  // on a vertex
+        traj[std::size_t(4 * k)] = v[0], traj[std::size_t(4 * k + 1)] = v[1];
+      } else {
+        traj[std::size_t(4 * k)] = float(x + uniform(-spread, spread) - 30 * std::cos(h));
+        traj[std::size_t(4 * k + 1)] = float(y + uniform(-spread, spread) - 30 * std::sin(h));
+      }
+      traj[std::size_t(4 * k + 2)] = 1.0f;
+    }
+    GuidanceStep s;
+    s.calls = 1, s.last = true, s.points = kPoints, s.trajectory = traj.data();
+    s.route_lanes = route.data(), s.route_num = kRouteNum, s.route_len = kRouteLen;
+    CenterlineGuidance g(0.7);
+    std::vector<float> got(traj.size(), 0.0f);
+    const bool changed = g.guide(s, got.data());
+    const std::vector<float> want = centerline_reference(s, 0.7);
+    bool any = false;
+    for (float d : want) any = any || d != 0.0f;
+    CHECK(changed == any);
+    CHECK(std::memcmp(got.data(), want.data(), sizeof(float) * want.size()) == 0);
+    ++compared, moved += any;
+  }
+  CHECK(compared == 200);
+  CHECK(moved > 150);
+}
 TEST_CASE("start: from standstill the plan's last point is at least `distance` ahead; a moving ego is untouched") {
   each_demo_scene([&](int, const Scene& scene, Planner& planner, PlanOptions& o, const Plan& free) {
     StartGuidance start(40.0);
