@@ -398,7 +398,7 @@ TEST_CASE("plan_candidates, dfp_plan_candidates and dfp_plan_candidates_tapes al
     CHECK(bad == 0);
     // K noise tapes: the golden tape, scaled per candidate.
     std::vector<NoiseTape> tapes(std::size_t(K), test::noise_tape(name));
-    std::vector<dfp_noise_tape> ct(std::size_t(K));
+    std::vector<dfp_noise_tape> ct(tapes.size());
     for (std::size_t i = 0; i < tapes.size(); ++i) {
       for (std::vector<float>* v : {&tapes[i].x_T, &tapes[i].eps_u, &tapes[i].eps_g, &tapes[i].eps})
         for (float& x : *v) x *= 1.0f - 0.05f * float(i);
