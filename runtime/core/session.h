@@ -58,6 +58,7 @@ class Session {
   const std::vector<int>& cores() const { return team_.cores(); }
   const Team& team() const { return team_; }
   int max_steps() const { return max_steps_; }
+  int max_candidates() const { return max_candidates_; }
   const char* kernel_path() const { return set_->generator; }
   const blocks::KernelSet& kernel_set() const { return *set_; }
   // Guidances of every plan (Planner::set_guidance), ahead of a plan's own.
@@ -69,7 +70,8 @@ class Session {
   Session(std::shared_ptr<const Model> model, const PlannerOptions& options, const std::vector<int>& cores);
   // Every buffer reserved: refused above PlannerOptions::max_buffer_bytes
   // before anything is allocated, else allocated; b_ points at the scene's.
-  void commit_buffers(SceneBuffers& scene, std::size_t max_buffer_bytes);
+  // candidates: how many candidates the buffers hold, for the message.
+  void commit_buffers(SceneBuffers& scene, std::size_t max_buffer_bytes, int candidates = 1);
   // The scene buffers' sizes that depend on the weights: the mixers' per
   // member scratch, the item MLPs' and the route MLP's hidden widths.
   std::vector<int> mixer_scratch() const;
@@ -79,6 +81,14 @@ class Session {
   // sampling loop into `out` (unchecked).
   virtual void normalise(const Scene& scene) = 0;
   virtual void sample(const PlanOptions& options, Plan& out) = 0;
+  // `count` candidates sampled together into outs[0 .. count) (unchecked):
+  // candidate i with tapes[i] when tapes is given, else seed options.seed +
+  // i. False: the pipeline samples them one after another (plan_candidates
+  // then calls sample() per candidate).
+  virtual bool sample_candidates(const PlanOptions& options, int count, const NoiseTape* tapes, Plan* outs) {
+    (void)options, (void)count, (void)tapes, (void)outs;
+    return false;
+  }
 
   // session.cpp: the ops outside the blocks, split over the team.
   void linear(int m, const float* x, int ldx, const rt::Lin& w, const kernels::Epilogue& e, float* y, int ldy,
@@ -147,6 +157,7 @@ class Session {
   bool encoded_ = false;
   bool recompute_ = false;  // PlannerOptions::recompute
   int max_steps_ = 0;
+  int max_candidates_ = 1;  // PlannerOptions::max_candidates
   Schedule sched_;
   std::vector<Guidance*> planner_guidance_;
   Guidance* guidance_[kMaxGuidances] = {};
@@ -155,6 +166,7 @@ class Session {
   bool g_has_ego_ = false;
   PlanOptions cand_opt_;   // a candidate's options (guidance reserved: assigning allocates nothing)
   PhaseTimes cand_prof_;   // a candidate's phases, summed into the caller's
+  std::vector<Plan> staged_candidates_;  // plan_candidates' output before its checks (sized by the pipeline)
 };
 
 }  // namespace dfp

@@ -34,10 +34,12 @@ struct DiffusionBuffers : SceneBuffers {
   Buf state, x0, prev0, prev1, hist, cur, noise_T, noise_u, noise_g, fused, stitched;
   std::vector<double> times;
 
-  // The scene's buffers (SceneBuffers::reserve_scene) and these; table_rows:
-  // rows of the modulation tables, ada: a block's adaLN width.
-  void reserve(Arena& arena, const Config& c, int members, int table_rows, int ada, std::vector<int> mixer_scratch,
-               int ehid_width, int rhid_width) {
+  // The scene's buffers (SceneBuffers::reserve_scene) and these: the
+  // denoiser's rows and the sampler's states for `candidates` candidates
+  // decoded together (Session::plan_candidates; 1: plan() alone);
+  // table_rows: rows of the modulation tables, ada: a block's adaLN width.
+  void reserve(Arena& arena, const Config& c, int members, int candidates, int table_rows, int ada,
+               std::vector<int> mixer_scratch, int ehid_width, int rhid_width) {
     reserve_scene(arena, c, members, std::move(mixer_scratch), ehid_width, rhid_width);
     const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens());
     auto add = [&](Buf& b, std::size_t n, const char* what) { arena.reserve(b, n, what); };
@@ -55,7 +57,10 @@ struct DiffusionBuffers : SceneBuffers {
       add(kt[std::size_t(i)], D * ldkt, "cross-attention K^T");  // zeroed: the padding columns stay 0
     }
 
-    const std::size_t M = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
+    // M1: the rows of one candidate's denoiser call (DFP both branches, DP its
+    // agents); M: of `candidates` together.
+    const std::size_t M1 = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
+    const std::size_t M = M1 * std::size_t(std::max(candidates, 1));
     const std::size_t tok = std::size_t(c.token_dim()), TR = std::size_t(table_rows);
     add(dx, M * tok, "denoiser input");
     add(dout, M * tok, "denoiser output");
@@ -89,9 +94,9 @@ struct DiffusionBuffers : SceneBuffers {
     add(prev1, M * tok, "solver history");
     add(hist, std::size_t(std::max(1, c.history_len)) * 4, "ego history");
     add(cur, std::size_t(c.dp_agents()) * 4 + 4, "current states");
-    add(noise_T, M * tok, "noise x_T");
-    add(noise_u, M * tok, "noise eps_u");
-    add(noise_g, M * tok, "noise eps_g");
+    add(noise_T, M1 * tok, "noise x_T");  // one candidate's at a time
+    add(noise_u, M1 * tok, "noise eps_u");
+    add(noise_g, M1 * tok, "noise eps_g");
     add(fused, M * tok, "fused x0");
     add(stitched, std::size_t(c.dp_agents()) * std::size_t(c.future_len) * 4 + std::size_t(c.future_len) * 4,
         "stitched trajectory");

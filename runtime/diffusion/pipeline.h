@@ -26,6 +26,12 @@ class DiffusionPipeline final : public Session {
   using Buffers = DiffusionBuffers;
   void normalise(const Scene& scene) override;
   void sample(const PlanOptions& options, Plan& out) override;
+  bool sample_candidates(const PlanOptions& options, int count, const NoiseTape* tapes, Plan* outs) override;
+  // sampler.cpp: DPM-Solver++ over `count` candidates decoded together (1
+  // for plan(); at most batch_): candidate i samples with tapes[i] when
+  // tapes is given, else with options.noise (count 1) or seed
+  // options.seed + i, into outs[i].
+  void sample_batch(const PlanOptions& options, int count, const NoiseTape* tapes, Plan* outs);
   // encoder.cpp
   void run_encoder();
   void fusion();
@@ -39,12 +45,14 @@ class DiffusionPipeline final : public Session {
                            const std::uint8_t* key_mask, Team& team, int member);
   void copy_gates(std::size_t block, int r0, int rows, const int* rowt);
   void blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team& team, int member);
-  bool by_branch(int branches) const;
-  void denoise_dfp(int branches, const float* x, const int* rowt, float* out);
-  void denoise_dp(const float* x, int tidx, float* out);
+  bool by_group(int groups) const;
+  void denoise_dfp(int count, int branches, const float* x, const int* rowt, float* out);
+  void denoise_dp(int count, const float* x, int tidx, float* out);
 
   std::unique_ptr<Buffers> d_;
-  int table_rows_ = 0;  // rows of the modulation tables
+  int table_rows_ = 0;      // rows of the modulation tables
+  int group_split_ = -1;    // DFP_GROUP_SPLIT (by_group): -1 automatic, 0 off, 1 on
+  int batch_ = 1;           // candidates the denoiser buffers hold (max_candidates_)
 };
 
 }  // namespace dfp

@@ -36,8 +36,9 @@ Runs W warm-up plans, then N timed plans, of every scene: the worst case
   --kernels K         generated | generic | auto (default auto: the generated
                       set when this build has one for the model)
   --guide SPEC        plan with this guidance (repeatable; docs/guidance.md): its cost is the guidance phase
-  --candidates K      time plan_candidates(K) (one encoding, K decoder runs) as each "plan"; the phases
-                      are summed over the candidates, denoiser call k over the candidates' call k
+  --candidates K      time plan_candidates(K) (one encoding; DFP, DP: the K candidates decoded together,
+                      denoiser call k is their call k; Flow Planner: one after another, each phase
+                      summed over the candidates) as each "plan"
   --json out.json     every sample and the summary (schema in docs/benchmarking.md)
   --csv out.csv       one row per scene and phase
   --svg out.svg       percentile plot per phase (comparing: base dashed, the verdict)
@@ -48,6 +49,8 @@ Interleaved A/B (base and head in the same minutes; no --base-*: A/A, the noise 
   --base-model F      the base side's model file (default: --model)
   --base-bin F        the base side's dfp-bench, another build (default: this one)
   --base-kernels K    the base side's --kernels (generic vs generated in one run)
+  --base-candidates K the base side's --candidates (0: one plan; K candidates against one plan in one run)
+  --base-no-guide     the base side plans without the --guide list (a guidance's cost in one run)
   --head-bin F        the head side's dfp-bench (default: this one)
   --block-runs K      timed plans per block (default 10; --runs / K rounds)
   --base-json F       write the base side's report too (--json is the head's)
@@ -138,7 +141,8 @@ int main(int argc, char** argv) {
   namespace bench = dfp::bench;
   try {
     dfp::cli::Args a(argc, argv,
-                     {"help", "no-worst-case", "no-pin", "quiet", "ab", "serve", "allow-mismatch", "list-phases"});
+                     {"help", "no-worst-case", "no-pin", "quiet", "ab", "serve", "allow-mismatch", "list-phases",
+                      "base-no-guide"});
     if (a.has("help") || argc == 1) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
@@ -147,7 +151,7 @@ int main(int argc, char** argv) {
             "steps", "w", "seed", "json", "csv", "svg", "quiet", "compare", "threshold", "tail-threshold",
             "misses-threshold", "confidence", "resamples", "min-delta-ms", "report", "gate", "ab", "base-model",
             "base-bin", "head-bin", "block-runs", "base-json", "serve", "allow-mismatch", "verdict-json", "markdown",
-            "list-phases", "kernels", "base-kernels", "guide", "candidates"});
+            "list-phases", "kernels", "base-kernels", "base-candidates", "base-no-guide", "guide", "candidates"});
     if (!a.positional().empty()) throw std::invalid_argument("unexpected argument '" + a.positional()[0] + "'");
     if (a.has("list-phases")) {
       for (const auto& p : bench::kPhaseInfo)
@@ -175,7 +179,8 @@ int main(int argc, char** argv) {
       co.gate_given = true;
     }
     const bool ab = a.has("ab");
-    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json", "base-kernels"})
+    for (const char* f : {"base-model", "base-bin", "head-bin", "block-runs", "base-json", "base-kernels",
+                          "base-candidates", "base-no-guide"})
       if (a.has(f) && !ab) throw std::invalid_argument(std::string("--") + f + " needs --ab");
     if (ab && (a.has("compare") || a.has("report")))
       throw std::invalid_argument("--ab compares its own two sides: no --compare or --report");
@@ -201,6 +206,8 @@ int main(int argc, char** argv) {
       bench::Side base_side = {a.get("base-bin", self), head.run};
       base_side.run.model = a.get("base-model", head.run.model);
       if (a.has("base-kernels")) base_side.run.kernels = kernel_path(a.get("base-kernels"), "base-kernels");
+      if (a.has("base-candidates")) base_side.run.candidates = int(a.integer("base-candidates", 0, 0, dfp::kMaxCandidates));
+      if (a.has("base-no-guide")) base_side.run.guides.clear();
       std::tie(base, report) = bench::run_interleaved(base_side, head, io);
       have_base = true;
       if (a.has("base-json")) bench::save_json(base, a.get("base-json"));
