@@ -68,6 +68,22 @@ if(NOT gen_isas)
   return()
 endif()
 list(JOIN gen_isas "," gen_isa_arg)
+# The avx512bf16 sets (docs/precision.md): per model a set for bf16 models on the
+# avx512 path with AVX512-BF16, beside its fp32 avx512 set. Only where the avx512
+# path is generated (so not in the sanitizer presets, which generate AVX2 only:
+# their CI time budget) and DFP_KERNEL_BF16 is on.
+option(DFP_KERNEL_BF16 "Generate the avx512bf16 kernel sets (bf16 models) beside the avx512 ones" ON)
+set(set_isas ${gen_isas})
+set(bf16_arg)
+if(DFP_KERNEL_BF16 AND "avx512" IN_LIST gen_isas)
+  list(APPEND set_isas avx512bf16)
+  set(bf16_arg --bf16)
+  get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512)
+  list(APPEND flags -mavx512bf16)
+  set_property(GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512bf16 "${flags}")
+  # The tests run the sets' bf16 kernels (tests/codegen).
+  set_property(GLOBAL PROPERTY DFP_KERNEL_BF16_SETS ON)
+endif()
 set(gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
 set(tmp_dir "${CMAKE_CURRENT_BINARY_DIR}/generated.tmp")
 set(lists kernel_sets.inc gen_linears.inc registry.cpp)
@@ -100,7 +116,7 @@ foreach(m IN LISTS models)
     list(APPEND args "${f}")
     list(APPEND inputs "${f}")
   endif()
-  foreach(isa IN LISTS gen_isas)
+  foreach(isa IN LISTS set_isas)
     set(f "${gen_dir}/gen_set_${name}_${isa}.cpp")
     list(APPEND outputs "${f}")
     list(APPEND tmp_outputs "${tmp_dir}/gen_set_${name}_${isa}.cpp")
@@ -124,7 +140,7 @@ list(JOIN names "," names_arg)
 add_custom_command(
   OUTPUT ${outputs}
   COMMAND ${CMAKE_COMMAND} -E make_directory "${tmp_dir}" "${gen_dir}"
-  COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" --names "${names_arg}" ${args}
+  COMMAND dfp-codegen -o "${tmp_dir}" --isa "${gen_isa_arg}" ${bf16_arg} --names "${names_arg}" ${args}
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${tmp_outputs} "${gen_dir}"
   DEPENDS dfp-codegen ${inputs} "${CMAKE_CURRENT_SOURCE_DIR}/templates/kernel-set.cc.in"
   COMMENT "dfp-codegen: kernels for ${i} model size(s)"

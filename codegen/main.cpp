@@ -67,7 +67,7 @@ namespace blk = dfp::blocks;
 constexpr const char* kGenerator = "dfp-codegen 3";
 
 const char* kUsage = R"(usage:
-  dfp-codegen -o DIR [-t TEMPLATES] [--isa avx512,avx2] MODEL...
+  dfp-codegen -o DIR [-t TEMPLATES] [--isa avx512,avx2] [--bf16] MODEL...
     MODEL is one of
       path/to/model.dfp          the graph of a model file
       args=path/to/args.json     the graph of a DFP or DP checkpoint's args.json sizes
@@ -75,6 +75,8 @@ const char* kUsage = R"(usage:
       sizes=key=value,...        an architecture's defaults (arch=dfp|dp|fp, first; default dp)
                                  changed by the given sizes of include/dfp/sizes.inc (hidden_dim,
                                  num_heads, encoder_depth, decoder_depth, agent_num, ...)
+  --bf16: also a set per model for bf16 models on the avx512 path with AVX512-BF16
+  (<isa> avx512bf16: the linear layers on VDPBF16PS kernels, docs/precision.md).
   Writes DIR/gen_set_<name>_<isa>.cpp per model and ISA path (--names n0,n1,...:
   one name of [a-z0-9_] per model, default its position), DIR/kernel_sets.inc,
   DIR/gen_linears.inc and DIR/registry.cpp from the templates in TEMPLATES
@@ -89,6 +91,7 @@ struct Isa {
   const char* arch;  // the xsimd architecture alias of kernels/simd.h
   int lanes;         // floats per vector
   int registers;     // vector registers
+  bool bf16 = false; // the linear layers on bf16 panels (VDPBF16PS), the rest as on `arch`
 };
 // The paths of kernels/isa.inc marked gen, whichever the host is (the build
 // passes the ones its target compiles with --isa).
@@ -98,6 +101,9 @@ constexpr Isa kIsas[] = {
 #include "kernels/isa.inc"
 #undef DFP_ISA_PATH
 };
+// --bf16: the avx512 path with AVX512-BF16, for models whose linear layers are
+// bf16 (docs/precision.md): a set of its own beside the fp32 avx512 set.
+constexpr Isa kBf16Isa = {"avx512bf16", "avx512bf16", "arch_avx512", 16, 32, true};
 
 dfp::Config parse_sizes(const std::string& spec) {
   dfp::Config c = dfp::default_config(dfp::Arch::dp);
@@ -309,8 +315,16 @@ struct Tile {
   int mr, nv;
 };
 
-double tile_cost(int m, int n, int k, int w, Tile t) {
+// bf16 (VDPBF16PS on k-pair panels): per pair of k a tile issues MR * NV
+// VDPBF16PS and MR + NV loads; each accumulator's chain waits for its last
+// VDPBF16PS, about 6.5 cycles a step here (issue 26's probe: 12 independent
+// accumulators reach 1.84x the fp32 FMA rate, 24 reach 2.0x: 12 / 2 / 0.92).
+constexpr double kBf16ChainCycles = 6.5;
+
+double tile_cost(int m, int n, int k, int w, Tile t, bool bf16) {
   auto one = [&](int mr, int nv) {
+    if (bf16)
+      return double((k + 1) / 2) * std::max({mr * nv / 2.0, (mr + nv) / 2.0, kBf16ChainCycles}) + 2.0 * mr * nv + 24.0;
     return double(k) * std::max({mr * nv / 2.0, (mr + nv) / 2.0, 1.0}) + 2.0 * mr * nv + 24.0;
   };
   const int rows = m ? m : t.mr, vectors = n / w;
@@ -324,7 +338,8 @@ double tile_cost(int m, int n, int k, int w, Tile t) {
   return m ? cost : cost / rows;
 }
 
-Tile choose_tile(const Shape& s, const Isa& isa) {
+// bf16: the tile of a bf16 kernel (a panels site of an avx512bf16 set).
+Tile choose_tile(const Shape& s, const Isa& isa, bool bf16) {
   Tile best{1, 1};
   double best_cost = 0;
   for (int nv = 1; nv <= 4; ++nv)
@@ -334,7 +349,7 @@ Tile choose_tile(const Shape& s, const Isa& isa) {
       if (mr * nv > isa.registers * 3 / 4 || mr * nv + nv + 1 > isa.registers - 1) continue;
       if (s.ldb == 0 && nv * isa.lanes % 16 != 0) continue;  // a block of panels is whole panels
       const Tile t{mr, nv};
-      const double cost = tile_cost(s.m, s.n, s.k, isa.lanes, t);
+      const double cost = tile_cost(s.m, s.n, s.k, isa.lanes, t, bf16);
       if (best_cost == 0 || cost < best_cost - 1e-9 || (std::abs(cost - best_cost) < 1e-9 && mr > best.mr)) {
         best = t;
         best_cost = cost;
@@ -375,7 +390,9 @@ Emitted emit_set(const Model& md, const Shapes& sh, const std::string& index, co
   v.values["ISA"] = isa.name;
   v.values["ISA_ID"] = isa.id;
   v.values["ARCH"] = isa.arch;
-  v.values["FLAGS"] = std::string("the ") + isa.name + " flags of kernels/CMakeLists.txt";
+  v.values["FLAGS"] = isa.bf16 ? std::string("the avx512 flags of kernels/CMakeLists.txt and -mavx512bf16")
+                               : std::string("the ") + isa.name + " flags of kernels/CMakeLists.txt";
+  v.values["BF16"] = isa.bf16 ? "1" : "";
   v.values["W"] = S(isa.lanes);
   v.values["D"] = S(c.hidden_dim);
   v.values["HEADS"] = S(c.num_heads);
@@ -402,7 +419,8 @@ Emitted emit_set(const Model& md, const Shapes& sh, const std::string& index, co
     for (const Shape& s : sh.list) {
       if (s.scope != sc.name || !fits(s, isa)) continue;
       const blk::SiteInfo& info = blk::site_info(s.site);
-      const Tile t = choose_tile(s, isa);
+      const bool bf16 = isa.bf16 && s.ldb == 0;  // the token MLPs' weights stay fp32 (docs/precision.md)
+      const Tile t = choose_tile(s, isa, bf16);
       Row r{{"site", info.name},
             {"rows", S(s.rows)},
             {"M", S(s.m)},
@@ -416,6 +434,7 @@ Emitted emit_set(const Model& md, const Shapes& sh, const std::string& index, co
                       : info.store == blk::Store::accumulate ? "accumulate"
                                                              : "gated"},
             {"ldb", S(s.ldb)},
+            {"bf16", bf16 ? ", true" : ""},
             {"note", s.note + (s.m ? ", " + S(s.m) + " rows" : ", rows at run time")}};
       e.linears.push_back("DFP_GEN_LINEAR(" + index + ", " + isa.id + ", " + sc.name + ", " + info.name + ", " +
                           S(s.rows) + ", " + S(s.m) + ", " + S(s.k) + ", " + S(s.n) + ", " + S(t.mr) + ", " +
@@ -446,11 +465,16 @@ int main(int argc, char** argv) {
   try {
     std::string dir, templates = default_templates();
     std::vector<std::string> models, isas, names;
+    bool bf16 = false;
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "--help" || a == "-h") {
         std::cout << kUsage;
         return 0;
+      }
+      if (a == "--bf16") {
+        bf16 = true;
+        continue;
       }
       if (a == "-o" || a == "-t" || a == "--isa" || a == "--names") {
         if (++i == argc) throw dfp::Error(a + " needs a value");
@@ -479,6 +503,11 @@ int main(int argc, char** argv) {
     for (const std::string& x : isas)
       if (std::none_of(std::begin(kIsas), std::end(kIsas), [&](const Isa& i) { return x == i.name; }))
         throw dfp::Error("--isa: '" + x + "' is not a path the generator emits for (kernels/isa.inc's gen paths)");
+    if (bf16) {
+      if (std::none_of(paths.begin(), paths.end(), [](const Isa* i) { return std::string(i->name) == "avx512"; }))
+        throw dfp::Error("--bf16: the avx512bf16 sets extend the avx512 path, which --isa leaves out");
+      paths.push_back(&kBf16Isa);
+    }
     // A set's name (its file gen_set_<name>_<isa>.cpp and its namespace): the
     // caller's, so that adding a model changes no other set's file (the build
     // names each after its model argument); else its position in the list.

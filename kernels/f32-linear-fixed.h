@@ -31,14 +31,22 @@ namespace dfp::kernels::fixed {
 
 // One linear layer's compile-time shape. M = 0: the row count is a run-time
 // argument (LinearArgs::m); LDB = 0: B is pack_linear's panels.
-template <int M_, int K_, int N_, int MR_, int NV_, ASide A_, Act Act_, Store S_, int LDB_ = 0>
+template <int M_, int K_, int N_, int MR_, int NV_, ASide A_, Act Act_, Store S_, int LDB_ = 0, bool BF16_ = false>
 struct Linear {
   static constexpr int M = M_, K = K_, N = N_, MR = MR_, NV = NV_, LDB = LDB_;
+  // bf16 GEMM inputs (kernels/bf16-linear-fixed.h; pack_linear_bf16's k-pair panels).
+  static constexpr bool bf16 = BF16_;
   static constexpr ASide a_side = A_;
   static constexpr Act act = Act_;
   static constexpr Store store = S_;
   static_assert(K > 0 && N > 0 && N % 16 == 0 && MR > 0 && NV > 0, "shape the generator never emits");
+  static_assert(!BF16_ || LDB_ == 0, "a bf16 kernel reads panels");
 };
+
+// The bf16 kernel of a bf16 shape: defined in kernels/bf16-linear-fixed.h, which
+// only the units built with AVX512-BF16 (the avx512bf16 sets) include.
+template <class A, class L>
+void linear_bf16(const LinearArgs& g);
 
 namespace linear_detail {
 
@@ -216,16 +224,20 @@ DFP_INLINE void row_tail(int r, const LinearArgs& g, int r0, float* tile) {
 template <class A, class L>
 void linear(const LinearArgs& g) {
   using namespace linear_detail;
-  constexpr int MR = L::MR;
-  const int m = L::M ? L::M : g.m;
-  alignas(64) float tile[MR * L::K];
-  int r0 = 0;
-  for (; r0 + MR <= m; r0 += MR) row_tile<A, L, MR>(g, r0, tile);
-  if constexpr (L::M) {
-    constexpr int rest = L::M % MR;
-    if constexpr (rest) row_tile<A, L, rest>(g, r0, tile);
+  if constexpr (L::bf16) {
+    linear_bf16<A, L>(g);
   } else {
-    if (r0 < m) row_tail<A, L, MR - 1>(m - r0, g, r0, tile);
+    constexpr int MR = L::MR;
+    const int m = L::M ? L::M : g.m;
+    alignas(64) float tile[MR * L::K];
+    int r0 = 0;
+    for (; r0 + MR <= m; r0 += MR) row_tile<A, L, MR>(g, r0, tile);
+    if constexpr (L::M) {
+      constexpr int rest = L::M % MR;
+      if constexpr (rest) row_tile<A, L, rest>(g, r0, tile);
+    } else {
+      if (r0 < m) row_tail<A, L, MR - 1>(m - r0, g, r0, tile);
+    }
   }
 }
 

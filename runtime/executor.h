@@ -111,6 +111,10 @@ class Session {
   // out.guidance; one evaluation's guidances on the normalised prediction in
   // g_norm_ [F][4], the sum of their deltas (normalised) into g_sum_;
   // false when none changed it.
+  // Trace::blocks: set by encode() from PlanOptions::trace, cleared after the
+  // first denoiser call; trace_block() appends one block's output.
+  void trace_block(const std::string& name, const float* x, std::size_t n);
+  Trace* block_trace_ = nullptr;
   void keep_guidance_scene(const Scene& scene);
   void begin_guidance(const PlanOptions& options, Plan& out);
   bool run_guidance(int call, int calls, double t, double noise_level, Plan& out);
@@ -126,6 +130,9 @@ class Session {
   std::unique_ptr<Buffers> b_;
   std::unique_ptr<FpBuffers> fp_;  // Flow Planner only
   const blocks::KernelSet* set_ = nullptr;
+  // A bf16 model with one part fp32: the avx512bf16 set with that part's blocks
+  // from the fp32 avx512 set (session.cpp, choose_bf16_set).
+  std::unique_ptr<blocks::KernelSet> mixed_set_;
   blocks::Dims dims_;
   blocks::MixerSizes agent_sizes_, lane_sizes_, route_sizes_;
   Plan staged_;  // denoise's output before its checks (Session::denoise)

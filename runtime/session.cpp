@@ -48,14 +48,47 @@ const blocks::KernelSet* choose_set(const Config& c, KernelPath path) {
   return &blocks::generic_set();
 }
 
-// A model with bf16 linear layers (docs/precision.md): the generic set (the
-// generated sets are fp32 only), on the path its weights were bound for.
-// The emulated path runs only when the caller asked for it.
-const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, const PlannerOptions& options) {
+// choose_bf16_set's avx512bf16 case: the generated avx512bf16 set of the
+// model's signature; with one part fp32, that part's blocks from the fp32
+// avx512 set (into *mixed); else the generic set.
+const blocks::KernelSet* choose_avx512bf16_set(const Model& m, const BoundWeights& w, const PlannerOptions& options,
+                                               std::unique_ptr<blocks::KernelSet>& mixed) {
+  if (options.kernels == KernelPath::generic) return &blocks::generic_set();
+  const std::string sig = m.config().signature();
+  const blocks::KernelSet* s = gen::find(sig, "avx512bf16");
+  if (!s) {
+    if (options.kernels == KernelPath::generated)
+      throw Error("planner: model is bf16 (" + m.precision() + "): no generated avx512bf16 kernels for " + sig +
+                  " in this build (rebuild with -DDFP_KERNEL_MODELS=<model.dfp> and DFP_KERNEL_BF16 on; docs/codegen.md)");
+    static std::once_flag told;
+    std::call_once(told, [&] {
+      log_message(LogLevel::info, "no generated avx512bf16 kernels for " + sig + " in this build; running the generic path");
+    });
+    return &blocks::generic_set();
+  }
+  const blocks::KernelSet* f = w.precision.encoder == w.precision.decoder ? nullptr : gen::find(sig, "avx512");
+  if (!f) return s;  // all bf16, or no fp32 set: the fp32 part runs kernels::linear inside s
+  mixed = std::make_unique<blocks::KernelSet>(*s);
+  if (w.precision.encoder == WeightType::f32) {
+    mixed->agents = f->agents, mixed->lanes = f->lanes, mixed->route = f->route, mixed->fusion_block = f->fusion_block;
+  } else {
+    mixed->dit_block = f->dit_block, mixed->final_layer = f->final_layer, mixed->preproj = f->preproj;
+    mixed->mmdit_block = f->mmdit_block, mixed->fp_tail = f->fp_tail;
+  }
+  return mixed.get();
+}
+
+// A model with bf16 linear layers (docs/precision.md), on the path its
+// weights were bound for: avx512bf16 above; the emulated path runs the
+// generic set, and only when the caller asked for it.
+const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, const PlannerOptions& options,
+                                         std::unique_ptr<blocks::KernelSet>& mixed) {
   const std::string what = "planner: model is bf16 (" + m.precision() + ")";
+  if (w.bf16_path == kernels::Bf16Path::avx512bf16) return choose_avx512bf16_set(m, w, options, mixed);
   if (options.kernels == KernelPath::generated)
-    throw Error(what + ": the generated kernel sets are fp32 only; use KernelPath::generic or automatic");
-  if (w.bf16_path == kernels::Bf16Path::emulated) {
+    throw Error(what + ": its weights are bound for the emulated bf16 path, which runs the generic kernel set only "
+                       "(the generated bf16 sets are avx512bf16); use KernelPath::generic or automatic");
+  {
     const char* env = std::getenv("DFP_BF16");
     const bool asked = options.bf16_emulation || (env && std::string(env) == "emulate");
     if (!asked) {
@@ -77,7 +110,7 @@ const blocks::KernelSet* choose_bf16_set(const Model& m, const BoundWeights& w, 
   }
   static std::once_flag told;
   std::call_once(told, [] {
-    log_message(LogLevel::info, "a bf16 model runs the generic kernel set (the generated sets are fp32 only)");
+    log_message(LogLevel::info, "a bf16 model on the emulated path runs the generic kernel set");
   });
   return &blocks::generic_set();
 }
@@ -110,7 +143,7 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
       team_(options.threads, cores, options.spin_us),
       b_(std::make_unique<Buffers>()) {
   recompute_ = options.recompute;
-  set_ = w_.precision.any_bf16() ? choose_bf16_set(*model_, w_, options) : choose_set(c_, options.kernels);
+  set_ = w_.precision.any_bf16() ? choose_bf16_set(*model_, w_, options, mixed_set_) : choose_set(c_, options.kernels);
   max_steps_ = options.max_steps > 0 ? options.max_steps : std::max(20, c_.sampler.steps);
   if (max_steps_ > PhaseTimes::kMaxCalls - 1)
     throw Error("planner: max_steps = " + std::to_string(max_steps_) + ", expected 1 .. " +

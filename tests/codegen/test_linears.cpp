@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "kernels/bf16.h"
 #include "kernels/isa.h"
 #include "kernels/kernels.h"
 #include "kernels/reference.h"
@@ -54,10 +55,14 @@ std::vector<Case> cases_of(const blocks::FixedLinear& g, int lanes) {
 
 constexpr float kSentinel = 4242.0f;
 
+// bf16: the weights as bf16 k-pair panels (an avx512bf16 set's panels kernel),
+// the reference ref::linear_bf16; fp32 weights otherwise (also the fallback
+// of a bf16 kernel: an fp32 part of a bf16 model).
 void check_one(const blocks::FixedLinear& g, const std::string& set, const Case& cs, kernels::test::Rng& rng,
-               kernels::test::Mismatches& ref_mm, kernels::test::Mismatches& bits) {
+               kernels::test::Mismatches& ref_mm, kernels::test::Mismatches& bits, bool bf16 = false) {
   const int m = cs.m, K = g.k, N = g.n;
   const bool tokens = g.ldb > 0;
+  REQUIRE((!bf16 || !tokens));
   // A side: x [m][ldx]; weights W [N][K] (tokens: B [K][ldb] row-major, W^T of it).
   std::vector<float> x(std::size_t(m) * cs.ldx), w(std::size_t(N) * K), bias(static_cast<std::size_t>(N)), row_bias(static_cast<std::size_t>(m));
   rng.fill(x, x.size(), -1, 1);
@@ -73,6 +78,15 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
   } else {
     kernels::pack_linear(w.data(), N, K, packed.data());
     pw = kernels::panels(packed.data(), bias.data(), K, N);
+  }
+  std::vector<std::uint16_t> w16, packed16;
+  if (bf16) {  // pack_linear_bf16's k-pair panels, as the loader binds them for avx512bf16
+    for (float v : w) w16.push_back(kernels::bf16_from_float(v));
+    packed16.resize(kernels::packed_size_bf16(N, K));
+    kernels::pack_linear_bf16(w16.data(), N, K, packed16.data());
+    pw = kernels::panels(nullptr, bias.data(), K, N);
+    pw.wt_bf16 = packed16.data();
+    pw.bf16_input = true;
   }
   // Norm and modulation: three table rows, rows cycling over them in runs.
   std::vector<float> gamma(static_cast<std::size_t>(K)), beta(static_cast<std::size_t>(K)), table(std::size_t(3) * 3 * K);
@@ -109,7 +123,9 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
   a.y = generic.data();
   kernels::linear(a);
 
-  // The reference: the A side in fp64, then ref::linear.
+  // The reference: the A side in fp64, then ref::linear. bf16: the A side of
+  // kernels::layernorm (the fused A side's bits, the fp32 entries show), so
+  // that the reference rounds the same values to bf16, then ref::linear_bf16.
   std::vector<float> an(std::size_t(m) * K);
   for (int r = 0; r < m; ++r) {
     const float* xr = x.data() + std::size_t(r) * cs.ldx;
@@ -118,10 +134,11 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
       continue;
     }
     const float* row = cs.modulated ? table.data() + std::size_t(rowt[std::size_t(r)]) * 3 * K + K : nullptr;
+    auto ln = bf16 ? kernels::layernorm : kernels::ref::layernorm;
     if (cs.affine)
-      kernels::ref::layernorm(1, K, xr, K, row, row + K, 1e-5f, nullptr, nullptr, 0, an.data() + std::size_t(r) * K, K);
+      ln(1, K, xr, K, row, row + K, 1e-5f, nullptr, nullptr, 0, an.data() + std::size_t(r) * K, K);
     else
-      kernels::ref::layernorm(1, K, xr, K, gamma.data(), beta.data(), 1e-5f, row, row ? row + K : nullptr, 0,
+      ln(1, K, xr, K, gamma.data(), beta.data(), 1e-5f, row, row ? row + K : nullptr, 0,
                               an.data() + std::size_t(r) * K, K);
   }
   std::vector<float> want = y0;
@@ -132,10 +149,10 @@ void check_one(const blocks::FixedLinear& g, const std::string& set, const Case&
     for (int n = c0; n < c1; ++n) std::copy_n(w.begin() + std::ptrdiff_t(n) * K, K, wr.begin() + std::ptrdiff_t(n - c0) * K);
     kernels::Epilogue er = e;
     if (er.gate) er.gate += c0;
-    kernels::ref::linear(m, an.data(), K, wr.data(), c1 - c0, K, tokens ? nullptr : bias.data() + c0, er,
-                         want.data() + c0, ldy);
+    (bf16 ? kernels::ref::linear_bf16 : kernels::ref::linear)(m, an.data(), K, wr.data(), c1 - c0, K,
+                                                             tokens ? nullptr : bias.data() + c0, er, want.data() + c0, ldy);
   }
-  const std::string where = set + "/" + g.scope + "/" + g.site + " m=" + std::to_string(m) +
+  const std::string where = set + (bf16 ? " bf16" : "") + "/" + g.scope + "/" + g.site + " m=" + std::to_string(m) +
                             " K=" + std::to_string(K) + " N=" + std::to_string(N) + " cols [" + std::to_string(cs.n0) +
                             "," + std::to_string(cs.n1) + ") x" + std::to_string(cs.ranges);
   std::size_t diff = 0;
@@ -223,4 +240,56 @@ TEST_CASE("generated kernels: every fixed-shape kernel of the path's generated s
   }
   kernels::force_isa(kernels::best_isa());
   CHECK(tested_paths == 1);
+}
+
+// The avx512bf16 sets (codegen/ --bf16, docs/precision.md): their own CTest
+// entry, test_linears_avx512bf16, skipped where the CPU has no AVX512-BF16
+// or the build generates no avx512bf16 sets. Each panels kernel on bf16
+// k-pair panels against ref::linear_bf16 (bf16-rounded inputs and weights,
+// fp32 sums) within the fp32 sum's tolerance and bit for bit against
+// kernels::linear's run-time-sized avx512bf16 kernel; on fp32 panels (the
+// fp32 part of a model with one part in bf16) bit for bit against
+// kernels::linear too. The token MLPs' kernels of these sets are the fp32
+// ones (fp32 weights).
+TEST_CASE("generated kernels avx512bf16: every kernel of the avx512bf16 sets vs the bf16 reference and kernels::linear") {
+  if (!DFP_TEST_BF16_SETS)
+    test::skip("this build generates no avx512bf16 kernel sets (DFP_KERNEL_BF16 off, or no avx512 sets)");
+  if (!kernels::cpu_has_avx512bf16()) test::skip("this CPU has no AVX512-BF16");
+  if (int(kernels::Isa::avx512) > kernels::test::isa_cap()) test::skip("DFP_ISA is below the avx512 path");
+  const gen::Registry reg = gen::registry();
+  int listed = 0, tabled = 0, sets = 0;
+  for (const auto& l : kListed) listed += l.isa && std::string(l.isa) == "avx512bf16";
+  for (int i = 0; i < reg.count; ++i)
+    if (std::string(reg.sets[i]->isa) == "avx512bf16") tabled += reg.sets[i]->linear_count, ++sets;
+  CHECK_MESSAGE(listed == tabled, "gen_linears.inc lists " << listed << " avx512bf16 kernels, the sets hold " << tabled);
+  REQUIRE(tabled > 0);
+  CHECK(sets >= test::kMinSetsPerPath);
+  kernels::force_isa(kernels::Isa::avx512);
+  const std::uint64_t calls = kernels::bf16_calls(kernels::Bf16Path::avx512bf16);
+  kernels::test::Rng rng(19);
+  kernels::test::Mismatches ref_mm, bits;
+  int n = 0, n16 = 0;
+  for (int i = 0; i < reg.count; ++i) {
+    const blocks::KernelSet& set = *reg.sets[i];
+    if (std::string(set.isa) != "avx512bf16") continue;
+    for (int j = 0; j < set.linear_count; ++j) {
+      const blocks::FixedLinear& g = set.linears[j];
+      const std::vector<Case> cases = cases_of(g, 16);
+      for (const Case& cs : cases) {
+        check_one(g, std::string(set.signature) + "/avx512bf16", cs, rng, ref_mm, bits, g.ldb == 0);
+        ++n, n16 += g.ldb == 0;
+      }
+      if (g.ldb == 0) {  // the fallback: fp32 panels
+        check_one(g, std::string(set.signature) + "/avx512bf16 fp32 weights", cases.front(), rng, ref_mm, bits);
+        ++n;
+      }
+    }
+  }
+  MESSAGE("avx512bf16: " << tabled << " kernels, " << n << " cases (" << n16 << " on bf16 panels), worst |err| / tol "
+                         << ref_mm.worst);
+  DFP_CHECK_MISMATCHES(ref_mm);
+  DFP_CHECK_MISMATCHES(bits);
+  // kernels::linear, the bits matched, ran the avx512bf16 kernel.
+  CHECK(kernels::bf16_calls(kernels::Bf16Path::avx512bf16) > calls);
+  kernels::force_isa(kernels::best_isa());
 }

@@ -37,7 +37,15 @@ dfp_add_test(test_flops SOURCES test_flops.cpp LIBS dfp dfp_fp_config)
 # entry of their own, skipped (CTest) on a CPU without AVX512-BF16.
 dfp_add_test(test_precision NO_CTEST SOURCES test_precision.cpp LIBS dfp dfp_fp_config)
 add_test(NAME test_precision COMMAND test_precision "--test-case-exclude=avx512bf16 plans*")
-target_compile_definitions(test_precision PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo")
+get_property(bf16_sets GLOBAL PROPERTY DFP_KERNEL_BF16_SETS)
+if(bf16_sets)
+  set(bf16_sets 1)
+else()
+  set(bf16_sets 0)
+endif()
+# DFP_TEST_BF16_SETS: the build generated the avx512bf16 sets (codegen/CMakeLists.txt).
+target_compile_definitions(test_precision PRIVATE DFP_DEMO_DIR="${PROJECT_SOURCE_DIR}/examples/models/dfp_demo"
+                                                  DFP_TEST_BF16_SETS=${bf16_sets})
 add_test(NAME test_precision_avx512bf16 COMMAND test_precision "--test-case=avx512bf16 plans*")
 set_tests_properties(test_precision_avx512bf16 PROPERTIES SKIP_RETURN_CODE ${DFP_TEST_SKIP_RETURN_CODE}
                      FAIL_REGULAR_EXPRESSION "test cases: +0 \\|")

@@ -72,8 +72,14 @@ add_test(NAME tools_batch_cli
 set_tests_properties(tools_batch_cli PROPERTIES TIMEOUT 120)
 
 # dfp-export --precision, dfp-inspect's precision, dfp-accuracy's report and gate (docs/precision.md).
+# BF16_SETS: the build generated the avx512bf16 sets (codegen/CMakeLists.txt), which
+# dfp-inspect lists for a bf16 model.
+get_property(bf16_sets GLOBAL PROPERTY DFP_KERNEL_BF16_SETS)
+if(NOT bf16_sets)
+  set(bf16_sets OFF)
+endif()
 add_test(NAME tools_accuracy_cli
-         COMMAND "${CMAKE_COMMAND}" -DACCURACY=$<TARGET_FILE:dfp-accuracy> -DEXPORT=$<TARGET_FILE:dfp-export>
+         COMMAND "${CMAKE_COMMAND}" -DBF16_SETS=${bf16_sets} -DACCURACY=$<TARGET_FILE:dfp-accuracy> -DEXPORT=$<TARGET_FILE:dfp-export>
                  -DINSPECT=$<TARGET_FILE:dfp-inspect> -DDEMO=${PROJECT_SOURCE_DIR}/examples/models/dfp_demo
                  -DWORK=${DFP_TOOLS_TEST_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/accuracy_cli.cmake")
 set_tests_properties(tools_accuracy_cli PROPERTIES ENVIRONMENT "DFP_BF16=emulate" TIMEOUT 120)

@@ -26,20 +26,22 @@ int main(int argc, char** argv) {
     std::printf("signature       %s\n", c.signature().c_str());
     std::string paths, generator;
     const dfp::gen::Registry reg = dfp::gen::registry();
+    const dfp::Precision prec = f->precision();
     for (int i = 0; i < reg.count; ++i) {
       if (c.signature() != reg.sets[i]->signature) continue;
+      // A bf16 model runs the avx512bf16 set (with AVX512-BF16), an fp32 one the others.
+      if (prec.any_bf16() != (std::string(reg.sets[i]->isa) == "avx512bf16")) continue;
       paths += std::string(paths.empty() ? "" : ", ") + reg.sets[i]->isa;
       generator = reg.sets[i]->generator;
     }
-    const dfp::Precision prec = f->precision();
     if (prec.any_bf16()) {
       const bool native = dfp::kernels::cpu_has_avx512bf16();
       std::printf("precision       %s (encoder %s, decoder %s; a bf16 part's linear layers: bf16 weights and GEMM inputs, fp32 sums; everything else fp32)\n",
                   dfp::precision_name(prec).c_str(), dfp::weight_type_name(prec.encoder), dfp::weight_type_name(prec.decoder));
-      std::printf("bf16 GEMMs      %s (a bf16 model runs the generic kernel set)\n",
+      std::printf("bf16 GEMMs      %s\n",
                   native ? "avx512bf16 on this CPU (with the avx512 path)"
-                         : "this CPU has no AVX512-BF16: a planner needs the emulated fallback asked for (DFP_BF16=emulate)");
-      paths.clear();
+                         : "this CPU has no AVX512-BF16: a planner needs the emulated fallback asked for (DFP_BF16=emulate), "
+                           "which runs the generic kernel set");
     } else {
       std::printf("precision       fp32\n");
     }
@@ -47,7 +49,7 @@ int main(int argc, char** argv) {
       std::printf("kernels         generated (%s) for %s; the generic set on other paths\n", generator.c_str(),
                   paths.c_str());
     else
-      std::printf("kernels         generic (%s)\n", prec.any_bf16() ? "bf16 model" : "no generated kernels for this signature in this build");
+      std::printf("kernels         generic (no generated kernels for this signature and precision in this build)\n");
     if (c.arch == dfp::Arch::fp) {
       const auto ag = agent_mixer(c), ln = lane_mixer(c), rt = route_mixer(c);
       std::printf("sizes           D %d, E %d, heads %d (dh %d), depth %d\n", c.hidden_dim, c.encoder_dim, c.num_heads,

@@ -16,7 +16,7 @@ demo=examples/models/dfp_demo
 kernel_models="args=$PWD/$demo/args.json;sizes=arch=dfp"
 if [ -n "${DFP_ARGS:-}" ]; then kernel_models="$kernel_models;args=$(realpath "$DFP_ARGS")"; fi
 cmake -S . -B build/main -G Ninja -DCMAKE_BUILD_TYPE=Release -DDFP_BUILD_TESTS=OFF -DDFP_BUILD_BENCH=OFF \
-  -DDFP_KERNEL_DEFAULT_SIZES=OFF -DDFP_KERNEL_TEST_SIZES=OFF "-DDFP_KERNEL_MODELS=$kernel_models"
+  -DDFP_KERNEL_DEFAULT_SIZES=OFF -DDFP_KERNEL_TEST_SIZES=OFF -DDFP_KERNEL_BF16=OFF "-DDFP_KERNEL_MODELS=$kernel_models"
 cmake --build build/main -j"${DFP_JOBS:-2}" --target dfp-export dfp-inspect dfp-plan dfp-bench
 B=build/main/tools
 echo "== demo model: a small DFP trained on synthetic lane-following scenes (not a driving model; $demo/README.md)"
