@@ -124,5 +124,14 @@ function(dfp_add_fma_peak_probes target)
                                   PROPERTIES COMPILE_OPTIONS "${flags}")
     endif()
   endforeach()
+  # The VDPBF16PS peak (x86: the avx512 flags and -mavx512bf16), for bf16 models.
+  if(DFP_ISA_FAMILY STREQUAL "x86")
+    get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512)
+    target_sources(${target} PRIVATE "${dir}/bf16-dot-peak-avx512bf16.cpp")
+    set_source_files_properties("${dir}/bf16-dot-peak-avx512bf16.cpp" TARGET_DIRECTORY ${target}
+                                PROPERTIES COMPILE_OPTIONS "${flags};-mavx512bf16")
+    set_source_files_properties("${dir}/fma-peak-probes.cpp" TARGET_DIRECTORY ${target}
+                                PROPERTIES COMPILE_DEFINITIONS DFP_BF16_PEAK_PROBE=1)
+  endif()
   target_include_directories(${target} SYSTEM PRIVATE $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 endfunction()

@@ -281,6 +281,13 @@ int main(int argc, char** argv) {
       if (threads > 1) b->UseRealTime();  // one thread: CPU time, robust to a shared machine
     }
   }
+  // The VDPBF16PS peak beside them (the bf16 kernels' and plans' ceiling).
+  if (const auto probe = dfp::kernels::bench::bf16_peak_probe(); probe.run)
+    for (int threads : {1, 2}) {
+      auto* b = benchmark::RegisterBenchmark(("bf16_peak/avx512bf16/threads:" + std::to_string(threads)).c_str(),
+                                             fma_peak_bench, Isa::avx512, probe, threads);
+      if (threads > 1) b->UseRealTime();
+    }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "kernels/bf16.h"
 #include "kernels/isa.h"
 
 namespace dfp::kernels::bench {
@@ -30,9 +31,22 @@ FmaPeakProbe fma_peak_probe(Isa isa) {
   return {};
 }
 
-double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
-  const FmaPeakProbe probe = fma_peak_probe(isa);
-  if (!probe.run || !isa_supported(isa) || threads < 1) return 0;
+#if DFP_BF16_PEAK_PROBE
+float bf16_dot_peak__avx512bf16(std::int64_t iters);
+int bf16_dot_peak_lanes__avx512bf16();
+#endif
+
+FmaPeakProbe bf16_peak_probe() {
+#if DFP_BF16_PEAK_PROBE
+  if (cpu_has_avx512bf16()) return FmaPeakProbe{bf16_dot_peak__avx512bf16, bf16_dot_peak_lanes__avx512bf16()};
+#endif
+  return {};
+}
+
+namespace {
+
+double probe_gflops(const FmaPeakProbe& probe, int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
+  if (!probe.run || threads < 1) return 0;
   if (iters <= 0) {
     // Warm the unit up for 10 ms first (wide vector units come up to speed
     // after a first burst), timing each short run; size the runs from the last.
@@ -89,6 +103,17 @@ double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::
   for (float v : sink) keep = keep + v;
   (void)keep;
   return best;
+}
+
+}  // namespace
+
+double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
+  if (!isa_supported(isa)) return 0;
+  return probe_gflops(fma_peak_probe(isa), threads, cpus, iters, reps);
+}
+
+double bf16_peak_gflops(int threads, const std::vector<int>& cpus, std::int64_t iters, int reps) {
+  return probe_gflops(bf16_peak_probe(), threads, cpus, iters, reps);
 }
 
 }  // namespace dfp::kernels::bench

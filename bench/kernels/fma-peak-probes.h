@@ -33,4 +33,11 @@ FmaPeakProbe fma_peak_probe(Isa isa);
 double fma_peak_gflops(Isa isa, int threads, const std::vector<int>& cpus = {}, std::int64_t iters = 0,
                        int reps = 5);
 
+// The bf16 dot-product peak (VDPBF16PS, 24 chains; bench/kernels/bf16-dot-peak-avx512bf16.cpp)
+// in GFLOP/s, measured as fma_peak_gflops() measures: the peak a bf16 model's
+// plan on the avx512bf16 path is read against (dfp-bench's peak_fraction).
+// 0 where the build has no probe (not x86) or the CPU has no AVX512-BF16.
+FmaPeakProbe bf16_peak_probe();
+double bf16_peak_gflops(int threads, const std::vector<int>& cpus = {}, std::int64_t iters = 0, int reps = 5);
+
 }  // namespace dfp::kernels::bench

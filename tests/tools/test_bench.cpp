@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bench/kernels/fma-peak-probes.h"
+#include "kernels/bf16.h"
 #include "bench/soak/memory_check.h"
 #include <dfp/error.h>
 #include "tools/common/plan_json.h"
@@ -317,6 +318,37 @@ TEST_CASE("bench: the work of a phase and the fraction of the in-run FMA peak it
   bad.at("meta").at("fma_peak_gflops") = -3.0;
   CHECK_THROWS_WITH_AS(bench::from_json(bad, "x.json"), doctest::Contains("fma_peak_gflops = -3.0: expected GFLOP/s > 0 or null"),
                        dfp::Error);
+  // A bf16 model on avx512bf16: peak_fraction against the VDPBF16PS peak, which meta records.
+  CHECK(j.at("meta").at("bf16_peak_gflops").is_null());
+  CHECK(j.at("meta").at("peak") == "fp32 fma");
+  r.meta.precision = "bf16";
+  r.meta.bf16_path = "avx512bf16";
+  r.meta.bf16_peak_gflops = 800;
+  const nlohmann::json jb = nlohmann::json::parse(bench::to_json(r).dump());
+  CHECK(jb.at("meta").at("precision") == "bf16");
+  CHECK(jb.at("meta").at("bf16_peak_gflops") == 800.0);
+  CHECK(jb.at("meta").at("fma_peak_gflops") == 400.0);
+  CHECK(jb.at("meta").at("peak") == "bf16 vdpbf16ps");
+  CHECK(jb.at("phases").at("plan").at("peak_fraction") == 0.25);
+  CHECK(bench::from_json(jb).meta.bf16_peak_gflops == 800.0);
+  const std::string tb = bench::table(r);
+  CHECK(tb.find("VDPBF16PS peak 800.0 GFLOP/s") != std::string::npos);
+  CHECK(tb.find("   2.000   0.25") != std::string::npos);
+  bad = jb;
+  bad.at("meta").at("bf16_peak_gflops") = -1.0;
+  CHECK_THROWS_WITH_AS(bench::from_json(bad, "x.json"), doctest::Contains("bf16_peak_gflops = -1.0: expected GFLOP/s > 0 or null"),
+                       dfp::Error);
+}
+
+// The VDPBF16PS probe runs where the CPU has AVX512-BF16 and reads 0 elsewhere
+// (its rate is a benchmark's business: bench_kernels, dfp-bench).
+TEST_CASE("bench: the bf16 peak probe") {
+  const double g = dfp::kernels::bench::bf16_peak_gflops(1, {}, 200'000, 1);
+  if (dfp::kernels::cpu_has_avx512bf16()) {
+    CHECK(g > 0);
+  } else {
+    CHECK(g == 0);
+  }
 }
 
 TEST_CASE("bench: --kernels and --base-kernels take generated, generic or auto") {

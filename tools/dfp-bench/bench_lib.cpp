@@ -288,6 +288,8 @@ json meta_json(const Meta& m) {
   meta["precision"] = m.precision;
   meta["bf16_path"] = m.bf16_path;
   meta["fma_peak_gflops"] = m.fma_peak_gflops > 0 ? json(std::round(m.fma_peak_gflops * 10) / 10) : json(nullptr);
+  meta["bf16_peak_gflops"] = m.bf16_peak_gflops > 0 ? json(std::round(m.bf16_peak_gflops * 10) / 10) : json(nullptr);
+  meta["peak"] = m.peak_name();
   return meta;
 }
 
@@ -321,6 +323,10 @@ Meta meta_from_json(const json& m, const std::string& w) {
       m.contains("fma_peak_gflops") && m.at("fma_peak_gflops").is_number() ? m.at("fma_peak_gflops").get<double>() : 0;
   if (!std::isfinite(r.fma_peak_gflops) || r.fma_peak_gflops < 0)
     throw Error(w + ": fma_peak_gflops = " + m.at("fma_peak_gflops").dump() + ": expected GFLOP/s > 0 or null");
+  r.bf16_peak_gflops =
+      m.contains("bf16_peak_gflops") && m.at("bf16_peak_gflops").is_number() ? m.at("bf16_peak_gflops").get<double>() : 0;
+  if (!std::isfinite(r.bf16_peak_gflops) || r.bf16_peak_gflops < 0)
+    throw Error(w + ": bf16_peak_gflops = " + m.at("bf16_peak_gflops").dump() + ": expected GFLOP/s > 0 or null");
   if (m.contains("interleave") && m.at("interleave").is_object()) {
     const json& iv = m.at("interleave");
     r.interleave_id = field<std::string>(iv, "id", w + ".interleave");
@@ -334,7 +340,7 @@ json to_json(const Report& r) {
   json meta = meta_json(r.meta);
   meta["scene"] = r.scenes.empty() ? "" : r.scenes[0].name;
   json j = {{"schema", "dfp-bench/1"}, {"meta", meta}};
-  const double peak = r.meta.fma_peak_gflops;
+  const double peak = r.meta.plan_peak_gflops();
   j["phases"] = r.scenes.empty() ? json::object() : phases_json(r.scenes[0], peak);
   if (!r.scenes.empty() && !r.scenes[0].blocks.empty()) j["blocks"] = r.scenes[0].blocks;
   json others = json::array();
@@ -441,6 +447,8 @@ std::string meta_lines(const Meta& m) {
     o += m.fma_peak_gflops > 0 ? format("  FMA peak %.1f GFLOP/s", m.fma_peak_gflops) +
                                      " (" + std::to_string(m.threads) + " threads, probed in this run)"
                                : std::string("  FMA peak not probed");
+    if (m.bf16_peak_gflops > 0)
+      o += format("  VDPBF16PS peak %.1f GFLOP/s (the peak column's: bf16 GEMMs on avx512bf16)", m.bf16_peak_gflops);
     o += "\n";
   }
   return o;
@@ -462,7 +470,7 @@ std::string table(const Report& r) {
     o += line;
     for (const auto& p : s.phases) {
       const Stats st = stats::summarize(p.samples_ms);
-      const double frac = peak_fraction(p, m.fma_peak_gflops);
+      const double frac = peak_fraction(p, m.plan_peak_gflops());
       const std::string gf = p.gflop > 0 ? format("%.3f", p.gflop) : "-";
       const std::string pk = frac > 0 ? format("%.2f", frac) : "-";
       std::snprintf(line, sizeof line, "  %-13s %8zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8s %6s\n",

@@ -23,7 +23,10 @@
 //       "deadline_ms": 50.0 | null, "scene": "worst-case",
 //       "interleave": null | { "id": "<run id>", "side": "base" | "head", "order": "ABBA" },
 //       "kernels": "generated (dfp-codegen 3)" | "generic",
-//       "fma_peak_gflops": 412.3 | null   // probed in this run, for meta.threads threads
+//       "precision": "fp32" | "bf16" | "encoder=bf16,decoder=fp32", "bf16_path": "none" | "avx512bf16" | "emulated",
+//       "fma_peak_gflops": 412.3 | null,  // probed in this run, for meta.threads threads
+//       "bf16_peak_gflops": 824.6 | null, // VDPBF16PS, probed for a bf16 model on avx512bf16
+//       "peak": "fp32 fma" | "bf16 vdpbf16ps" | "none"  // what peak_fraction is against
 //     },
 //     "phases": {                    // the first scene
 //       "<phase>": { "samples": n, "min_ms", "p50_ms", "p90_ms", "p99_ms", "max_ms",
@@ -42,8 +45,9 @@
 //
 // "gflop" is the floating-point work of one sample of the phase
 // (runtime/flops.h: 2 x the multiply-adds of its linear layers and
-// attention); "peak_fraction" = gflop / p50 / meta.fma_peak_gflops, the
-// fraction of the in-run FMA peak the phase's median reaches. A phase
+// attention); "peak_fraction" = gflop / p50 / the peak meta.peak names
+// (meta.bf16_peak_gflops when probed, else meta.fma_peak_gflops), the fraction
+// of the in-run peak the phase's median reaches. A phase
 // without counted work (normalise, solver, stitch) has neither.
 #pragma once
 
@@ -123,6 +127,14 @@ struct Meta {
   // with bf16 layers, the path of their GEMMs (Model::bf16_path()).
   std::string precision = "fp32", bf16_path = "none";
   double fma_peak_gflops = 0;  // the in-run FMA peak for `threads`; 0: not probed
+  // The in-run VDPBF16PS peak for `threads`, probed for a bf16 model whose GEMMs
+  // run on avx512bf16; 0: not probed. peak_fraction is against it then.
+  double bf16_peak_gflops = 0;
+  double plan_peak_gflops() const { return bf16_peak_gflops > 0 ? bf16_peak_gflops : fma_peak_gflops; }
+  // meta.peak: what peak_fraction is against ("fp32 fma", "bf16 vdpbf16ps"; "none").
+  const char* peak_name() const {
+    return bf16_peak_gflops > 0 ? "bf16 vdpbf16ps" : fma_peak_gflops > 0 ? "fp32 fma" : "none";
+  }
 };
 
 struct Report {

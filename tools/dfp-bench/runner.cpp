@@ -105,6 +105,7 @@ Meta Bench::meta() const {
   m.precision = model_->precision();
   m.bf16_path = model_->bf16_path();
   m.fma_peak_gflops = peak_gflops_;
+  m.bf16_peak_gflops = bf16_peak_gflops_;
   m.date = utc_now();
   m.steps = opt_.steps.value_or(c.sampler.steps);
   m.seed = opt_.seed;
@@ -113,6 +114,9 @@ Meta Bench::meta() const {
 
 double Bench::probe_peak() {
   peak_gflops_ = kernels::bench::fma_peak_gflops(kernels::active_isa(), planner_->threads(), planner_->cores());
+  // A bf16 model on avx512bf16: its plan's peak_fraction is against VDPBF16PS's peak.
+  if (std::string(model_->bf16_path()) == "avx512bf16")
+    bf16_peak_gflops_ = kernels::bench::bf16_peak_gflops(planner_->threads(), planner_->cores());
   return peak_gflops_;
 }
 
@@ -189,7 +193,8 @@ int serve(const RunOptions& o, std::FILE* in, std::FILE* out) {
           (verb != "warmup" && verb != "run" && verb != "peak"))
         throw Error("--serve: bad command '" + line + "'");
       if (verb == "peak") {
-        put_line(out, {{"fma_peak_gflops", bench.probe_peak()}});
+        const double fma = bench.probe_peak();
+        put_line(out, {{"fma_peak_gflops", fma}, {"bf16_peak_gflops", bench.meta().bf16_peak_gflops}});
       } else if (verb == "warmup") {
         bench.warmup(std::size_t(scene), n);
         put_line(out, {{"ok", true}});
@@ -313,6 +318,8 @@ std::pair<Report, Report> run_interleaved(const Side& base_side, const Side& hea
     const json a = sides[s]->ask("peak 0 1");
     if (a.contains("fma_peak_gflops") && a.at("fma_peak_gflops").is_number())
       reports[s].meta.fma_peak_gflops = a.at("fma_peak_gflops").get<double>();
+    if (a.contains("bf16_peak_gflops") && a.at("bf16_peak_gflops").is_number())
+      reports[s].meta.bf16_peak_gflops = a.at("bf16_peak_gflops").get<double>();
   }
   const std::string id = utc_now() + "/" + std::to_string(getpid());
   for (int s = 0; s < 2; ++s) {

@@ -62,6 +62,7 @@ class Bench {
   std::vector<std::string> names_;
   PlanOptions opt_;
   double peak_gflops_ = 0;
+  double bf16_peak_gflops_ = 0;  // probe_peak() for a bf16 model on avx512bf16
   PhaseTimes times_;
   Plan plan_;
   std::vector<std::unique_ptr<Guidance>> guides_;
