@@ -98,9 +98,11 @@ void Session::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     copy_gates(blk, r0, rows, rowt);
     set_->dit_block(dit_call(blk, r0, rows / N, N, rowt, nullptr, team, member));
+    if (block_trace_) trace_block("denoiser.block." + std::to_string(blk), b.h.data() + R * D, std::size_t(rows) * D);
   }
   set_->final_layer({&w_.final_layer, &dims_, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0,
                      b.a.data() + R * D, b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
+  if (block_trace_) trace_block("denoiser.final_layer", out + R * c.token_dim(), std::size_t(rows) * c.token_dim());
 }
 
 // DFP with both branches on a 2-member team: each member runs a whole branch
@@ -108,8 +110,9 @@ void Session::blocks_on_rows(int r0, int rows, const int* rowt, float* out, Team
 // step per call instead of one per op (its rows need no other row after the
 // preproj; a kernel's result per row does not depend on the rows beside it,
 // so the bits are those of the column split).
+// Not while Trace::blocks records (one thread appends to it).
 bool Session::by_branch(int branches) const {
-  return c_.arch == Arch::dfp && branches > 1 && branches == team_.size() && set_ != &blocks::generic_set();
+  return !block_trace_ && c_.arch == Arch::dfp && branches > 1 && branches == team_.size() && set_ != &blocks::generic_set();
 }
 
 // x [branches * N][4L]: branch rows [history; current; futures]. The
@@ -169,9 +172,12 @@ void Session::denoise_dp(const float* x, int tidx, float* out) {
   }
   int* rowt = b.rowt.data();
   for (int r = 0; r < M; ++r) rowt[r] = tidx;
-  for (std::size_t blk = 0; blk < w_.dit.size(); ++blk)
+  for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     set_->dit_block(dit_call(blk, 0, 1, M, rowt, b.dmask.data(), team_, 0));
+    if (block_trace_) trace_block("denoiser.block." + std::to_string(blk), h, std::size_t(M) * D);
+  }
   set_->final_layer({&w_.final_layer, &dims_, M, h, b.ftab.data(), rowt, b.a.data(), b.fin.data(), out, &team_});
+  if (block_trace_) trace_block("denoiser.final_layer", out, std::size_t(M) * c.token_dim());
 }
 
 }  // namespace dfp

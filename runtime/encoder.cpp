@@ -83,12 +83,19 @@ void Session::scene_tokens() {
   agents(tokens, pos);
   statics(tokens, pos + std::size_t(c.agent_num) * 7);
   lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+  if (block_trace_) {  // each sub-encoder's token rows
+    trace_block("encoder.agents", tokens, std::size_t(c.agent_num) * W);
+    trace_block("encoder.statics", tokens + std::size_t(c.agent_num) * W, std::size_t(c.static_objects_num) * W);
+    trace_block("encoder.lanes", tokens + std::size_t(c.agent_num + c.static_objects_num) * W,
+                std::size_t(c.lane_num) * W);
+  }
 }
 
 void Session::run_encoder() {
   scene_tokens();
   fusion();
   route();
+  if (block_trace_) trace_block("route.r", b_->r.data(), std::size_t(c_.hidden_dim));
 }
 
 // Agents: step valid = any of the first 8 features non-zero; features = the
@@ -227,10 +234,13 @@ void Session::fusion() {
   add_pos_emb();
   b.mask = b.invalid;
   b.mask[0] = 0;
-  for (const auto& blk : w_.fusion)
-    set_->fusion_block({&blk, &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(), b.hidden.data(),
+  for (std::size_t i = 0; i < w_.fusion.size(); ++i) {
+    set_->fusion_block({&w_.fusion[i], &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(), b.hidden.data(),
                         b.scratch_ptrs.data(), &team_});
+    if (block_trace_) trace_block("encoder.fusion." + std::to_string(i), tokens, std::size_t(Nc) * D);
+  }
   layernorm(Nc, tokens, D, w_.fusion_norm, b.C.data(), D);
+  if (block_trace_) trace_block("encoder.C", b.C.data(), std::size_t(Nc) * D);
 }
 
 // Route: the first 4 features of every route point as one item of the

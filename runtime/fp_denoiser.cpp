@@ -128,6 +128,13 @@ void Session::fp_eval(const int* brs, int nb, int e, const float* x) {
       call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
     }
     set.mmdit_block(calls, nb);
+    if (block_trace_) {  // Trace::blocks: the first branch's three modalities
+      const FpBuffers::Branch& br = f.br[brs[0]];
+      std::vector<float> all(br.h0.data(), br.h0.data() + std::size_t(f.n0) * E);
+      all.insert(all.end(), br.h1.data(), br.h1.data() + std::size_t(f.n1) * E);
+      all.insert(all.end(), br.h2.data(), br.h2.data() + std::size_t(K) * D);
+      trace_block("decoder.block." + std::to_string(blk), all.data(), all.size());
+    }
   }
   for (int i = 0; i < nb; ++i) {
     FpBuffers::Branch& br = f.br[brs[i]];

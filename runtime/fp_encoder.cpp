@@ -127,6 +127,8 @@ void Session::fp_encode(const Scene& scene, const PlanOptions& opt) {
     trace->token_invalid.assign(fp_->br[0].mask.begin(), fp_->br[0].mask.begin() + c.context_tokens());
     trace->token_invalid_uncond.assign(fp_->br[1].mask.begin(), fp_->br[1].mask.begin() + c.context_tokens());
     trace->r.assign(b.r.data(), b.r.data() + c.hidden_dim);
+    trace_block("encoder.C", fp_->br[0].ctx.data(), ctx);
+    trace_block("route.r", b.r.data(), std::size_t(c.hidden_dim));
   }
   if (prof) prof->caches = ms_since(t);
   encoded_ = true;

@@ -113,6 +113,8 @@ void Session::fp_denoise(const PlanOptions& opt, Plan& out) {
     if (run_c) brs[nb++] = 0;
     if (run_u) brs[nb++] = 1;
     fp_eval(brs, nb, slot, xt);
+    if (block_trace_) trace_block("decoder.x1", f.br[brs[0]].x1.data(), size);
+    block_trace_ = nullptr;  // Trace::blocks: the first call's
     if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
     const float one_minus_t = 1.0f - t;
     for (int br = 0; br < 2; ++br) {

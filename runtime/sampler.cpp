@@ -39,6 +39,8 @@ Clock::time_point Session::begin_encode(const Scene& scene, PhaseTimes* prof) {
 }
 
 void Session::encode(const Scene& scene, const PlanOptions& opt) {
+  block_trace_ = opt.trace;
+  if (block_trace_) block_trace_->blocks.clear();
   if (c_.arch == Arch::fp) return fp_encode(scene, opt);
   const Config& c = c_;
   Buffers& b = *b_;
@@ -63,6 +65,10 @@ void Session::encode(const Scene& scene, const PlanOptions& opt) {
     trace->r.assign(b.r.data(), b.r.data() + D);
   }
   encoded_ = true;
+}
+
+void Session::trace_block(const std::string& name, const float* x, std::size_t n) {
+  if (block_trace_) block_trace_->blocks.push_back({name, std::vector<float>(x, x + n)});
 }
 
 // ---- guidance (include/dfp/guidance.h, docs/guidance.md) ------------------------
@@ -172,6 +178,7 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
     fp_denoise(opt, staged_);
   else
     diffusion_denoise(opt, staged_);
+  block_trace_ = nullptr;
   check_plan_output(staged_);
   out.ego = staged_.ego;
   out.neighbors = staged_.neighbors;
@@ -319,6 +326,7 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
         for (int r = 0; r < M; ++r) rowt[r] = r;
       }
       denoise_dfp(branches, x, rowt, b.dout.data());
+      block_trace_ = nullptr;  // Trace::blocks: the first call's
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       const float* ou = b.dout.data();
       const float* og = b.dout.data() + (run_u ? std::size_t(N) * tok : 0);
@@ -354,6 +362,7 @@ void Session::diffusion_denoise(const PlanOptions& opt, Plan& out) {
         tidx = 0;
       }
       denoise_dp(x, tidx, x0);
+      block_trace_ = nullptr;
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       if (trace) {
         record(trace->u_X, x, ssize);

@@ -20,4 +20,4 @@ add_subdirectory(dfp-bench)
 add_subdirectory(dfp-batch)
 # A reduced-precision model's plans against its fp32 reference's (docs/precision.md).
 add_executable(dfp-accuracy dfp-accuracy/main.cpp)
-target_link_libraries(dfp-accuracy PRIVATE dfp dfp_stats nlohmann_json::nlohmann_json)
+target_link_libraries(dfp-accuracy PRIVATE dfp dfp_stats dfp_svg nlohmann_json::nlohmann_json)

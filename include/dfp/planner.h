@@ -98,6 +98,18 @@ struct Trace {
   std::vector<float> C_uncond, dist, dist_uncond, chunks;
   std::vector<std::uint8_t> token_invalid_uncond;
   std::vector<std::vector<float>> g_v, u_v;
+  // The output of every block of the network, in the order they run: the
+  // encoder's (DFP, DP: the agents', static objects' and lanes' token rows,
+  // each fusion block, C after the norm, the route's r; Flow Planner: C and
+  // r), then the first denoiser call's (each DiT block's h and the final
+  // layer's output over all rows of the call; Flow Planner: each MMDiT
+  // block's three modalities of the conditional branch). dfp-accuracy's SQNR
+  // per block (docs/precision.md).
+  struct Block {
+    std::string name;
+    std::vector<float> out;
+  };
+  std::vector<Block> blocks;
 };
 
 // Wall time of each phase of one plan, in milliseconds (PlanOptions::profile):

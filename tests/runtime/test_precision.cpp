@@ -89,11 +89,13 @@ double rms_ratio(const std::vector<float>& a, const std::vector<float>& b, const
 }
 
 Plan plan_with(const std::shared_ptr<const Model>& m, const std::string& name, int scene, int threads = 2,
-               Trace* trace = nullptr) {
+               Trace* trace = nullptr, KernelPath kernels = KernelPath::automatic, std::string* kernel_path = nullptr) {
   PlannerOptions po;
   po.threads = threads;
   po.bf16_emulation = true;
+  po.kernels = kernels;
   Planner p(m, po);
+  if (kernel_path) *kernel_path = p.kernel_path();
   const NoiseTape tape = tape_of(name);
   PlanOptions o;
   o.noise = &tape;
@@ -204,7 +206,7 @@ TEST_CASE("planner: a bf16 model bound for the emulated path is a named error un
   Planner p(m, po);
   CHECK(std::string(p.kernel_path()) == "generic");
   po.kernels = KernelPath::generated;
-  CHECK_THROWS_WITH(Planner(m, po), "planner: model is bf16 (bf16): the generated kernel sets are fp32 only; use KernelPath::generic or automatic");
+  CHECK_THROWS_WITH(Planner(m, po), "planner: model is bf16 (bf16): its weights are bound for the emulated bf16 path, which runs the generic kernel set only (the generated bf16 sets are avx512bf16); use KernelPath::generic or automatic");
   const auto f32 = model_of(s, "fp32");
   CHECK(f32->precision() == "fp32");
   CHECK(std::string(f32->bf16_path()) == "none");
@@ -252,8 +254,35 @@ TEST_CASE("avx512bf16 plans: as close to the emulating reference path as two fp3
     for (int i = 0; i < 4; ++i) {
       const std::uint64_t calls = kernels::bf16_calls(kernels::Bf16Path::avx512bf16);
       Trace ta, te, te2, tf;
-      const Plan a = plan_with(native, name, i, 2, &ta), a1 = plan_with(native, name, i, 1);
+      std::string path;
+      const Plan a = plan_with(native, name, i, 2, &ta, KernelPath::automatic, &path), a1 = plan_with(native, name, i, 1);
       CHECK(kernels::bf16_calls(kernels::Bf16Path::avx512bf16) > calls);
+      // The generated avx512bf16 set (the golden and demo sizes have one in a
+      // build with DFP_KERNEL_BF16) gives the generic set's bits: the same
+      // VDPBF16PS chain per output and the same fp32 ops around it.
+      if (DFP_TEST_BF16_SETS) {
+        CHECK(path == "dfp-codegen 3 (avx512bf16)");
+        const Plan g = plan_with(native, name, i, 2, nullptr, KernelPath::generic);
+        CHECK_MESSAGE(deviation(a, g).max == 0.0, "the generated avx512bf16 set and the generic set differ by up to "
+                                                      << deviation(a, g).max << " m");
+        CHECK(a.ego_norm == g.ego_norm);
+        if (i == 0) {  // one part bf16: that part's blocks from the avx512bf16 set, the other's from the avx512 one
+          kernels::force_bf16_path(kernels::Bf16Path::avx512bf16);
+          for (const char* part : {"encoder=bf16", "decoder=bf16"}) {
+            CAPTURE(part);
+            const auto mp = model_of(s, part);
+            std::string pp;
+            const Plan pa = plan_with(mp, name, 0, 2, nullptr, KernelPath::automatic, &pp);
+            const Plan pg = plan_with(mp, name, 0, 2, nullptr, KernelPath::generic);
+            CHECK(pp == "dfp-codegen 3 (avx512bf16)");
+            CHECK(pa.ego_norm == pg.ego_norm);
+            CHECK(deviation(pa, a).ade > 0.0);  // not the all-bf16 plan
+          }
+          kernels::force_bf16_path(kernels::Bf16Path::emulated);
+        }
+      } else {
+        CHECK(path == "generic");
+      }
       const Plan e = plan_with(emulated, name, i, 2, &te), f = plan_with(f32, name, i, 2, &tf);
       kernels::force_isa(kernels::Isa::avx2);
       const Plan e2 = plan_with(emulated, name, i, 2, &te2);
@@ -282,4 +311,43 @@ TEST_CASE("avx512bf16 plans: as close to the emulating reference path as two fp3
   }
   kernels::clear_forced_bf16_path();
   kernels::force_isa(kernels::best_isa());
+}
+
+// Trace::blocks, dfp-accuracy's SQNR per block: every block's output in the
+// order they run, the same plan with and without it (the first call runs
+// off the by-branch split while it records: the same bits), on the three
+// architectures.
+TEST_CASE("trace: every block's output, recorded without changing the plan") {
+  for (const char* name : {"dfp_small", "dp_small", "fp_small"}) {
+    CAPTURE(name);
+    const Source s = golden(name);
+    const auto m = model_of(s, "fp32");
+    const Config& c = m->config();
+    Trace t;
+    const Plan a = plan_with(m, name, 1, 2, &t), b = plan_with(m, name, 1, 2);
+    CHECK(a.ego_norm == b.ego_norm);
+    std::vector<std::string> want;
+    if (c.arch == Arch::fp) {
+      want = {"encoder.C", "route.r"};
+      for (int i = 0; i < c.decoder_depth; ++i) want.push_back("decoder.block." + std::to_string(i));
+      want.push_back("decoder.x1");
+    } else {
+      want = {"encoder.agents", "encoder.statics", "encoder.lanes"};
+      for (int i = 0; i < c.encoder_depth; ++i) want.push_back("encoder.fusion." + std::to_string(i));
+      want.insert(want.end(), {"encoder.C", "route.r"});
+      for (int i = 0; i < c.decoder_depth; ++i) want.push_back("denoiser.block." + std::to_string(i));
+      want.push_back("denoiser.final_layer");
+    }
+    std::vector<std::string> got;
+    for (const auto& blk : t.blocks) got.push_back(blk.name);
+    CHECK(got == want);
+    REQUIRE(t.blocks.size() == want.size());
+    // C and r are Trace::C and r.
+    for (const auto& blk : t.blocks) {
+      CAPTURE(blk.name);
+      CHECK(!blk.out.empty());
+      if (blk.name == "encoder.C") CHECK(blk.out == t.C);
+      if (blk.name == "route.r") CHECK(blk.out == t.r);
+    }
+  }
 }

@@ -17,14 +17,23 @@ expect_in("${out}" "precision bf16")
 run(2 "${EXPORT}" --random --precision fp16 -o "${WORK}/never.dfp")
 expect_in("${err}" "--precision 'fp16': cannot read 'fp16'")
 run(0 "${INSPECT}" "${WORK}/demo_bf16.dfp")
-expect_in("${out}" "schema version  2" "precision       bf16 (encoder bf16, decoder bf16;" "kernels         generic (bf16 model)"
+if(BF16_SETS)  # the demo model has the golden dfp_small sizes, which have sets
+  set(kernels "kernels         generated (dfp-codegen 3 (avx512bf16)) for avx512bf16;")
+else()
+  set(kernels "kernels         generic (no generated kernels for this signature and precision in this build)")
+endif()
+expect_in("${out}" "schema version  2" "precision       bf16 (encoder bf16, decoder bf16;" "${kernels}"
           "decoder.decoder.dit.blocks.0.mlp.fc1.weight" "bf16")
 run(0 "${INSPECT}" "${WORK}/demo_fp32.dfp")
 expect_in("${out}" "schema version  1" "precision       fp32\n")
 
 set(common --model "${WORK}/demo_bf16.dfp" --reference "${WORK}/demo_fp32.dfp" --scenes "${WORK}/accuracy_scenes"
            --noise "${DEMO}/noise.npz")
-run(0 "${ACCURACY}" ${common} --max-ade 0.5 --json "${WORK}/accuracy.json")
+run(0 "${ACCURACY}" ${common} --max-ade 0.5 --json "${WORK}/accuracy.json" --svg "${WORK}/accuracy.svg")
+expect_in("${out}" "SQNR dB per block, lowest over the scenes" "encoder.agents" "encoder.fusion.0" "denoiser.block.0"
+          "denoiser.final_layer")
+file(READ "${WORK}/accuracy.svg" svg)
+expect_in("${svg}" "<svg" "encoder.lanes" "denoiser.final_layer" "ADE of each plan" "</svg>")
 expect_in("${out}" "model ${WORK}/demo_bf16.dfp (bf16, bf16 GEMMs " "4 plans" "scene_3.npz" "ade_m        p50" "SQNR dB: C, r, first call, last x0"
           "pass: largest ADE")
 file(READ "${WORK}/accuracy.json" json)
@@ -35,6 +44,15 @@ string(JSON pass GET "${json}" pass)
 string(JSON sqnr GET "${json}" plans 0 sqnr_db first_call)
 if(NOT sqnr GREATER 30 OR NOT sqnr LESS 80)
   message(FATAL_ERROR "accuracy.json: the first call's SQNR ${sqnr} dB, expected 30 .. 80 (measured 52-56)")
+endif()
+# Per block: the encoder's first and the first call's final layer, finite and in the format's range.
+string(JSON nb LENGTH "${json}" plans 0 blocks)
+string(JSON b0 GET "${json}" plans 0 blocks 0 name)
+math(EXPR last "${nb} - 1")
+string(JSON bl GET "${json}" plans 0 blocks ${last} name)
+string(JSON bdb GET "${json}" plans 0 blocks ${last} sqnr_db)
+if(NOT b0 STREQUAL "encoder.agents" OR NOT bl STREQUAL "denoiser.final_layer" OR NOT bdb GREATER 20 OR NOT bdb LESS 90)
+  message(FATAL_ERROR "accuracy.json: ${nb} blocks, first ${b0}, last ${bl} at ${bdb} dB")
 endif()
 if(NOT schema STREQUAL "dfp-accuracy/1" OR NOT n EQUAL 4 OR NOT pass OR worst GREATER 0.5 OR NOT worst GREATER 0)
   message(FATAL_ERROR "accuracy.json: schema ${schema}, ${n} plans, largest ADE ${worst}, pass ${pass}")

@@ -15,11 +15,12 @@
 #include <dfp/planner.h>
 #include "tools/common/cli.h"
 #include "tools/common/stats.h"
+#include "tools/common/svg.h"
 
 namespace {
 
 const char* kUsage = R"(usage: dfp-accuracy --model reduced.dfp --reference fp32.dfp [--scenes DIR] [--random N] [--seed S]
-                    [--noise tape.npz] [--threads T] [--json report.json] [--max-ade M]
+                    [--noise tape.npz] [--threads T] [--json report.json] [--svg report.svg] [--max-ade M]
 
 Plans every scene of DIR (*.npz, sorted by name; default: the worst-case
 scene, every slot valid) with both models and the same noise: N seeds
@@ -29,7 +30,10 @@ trajectory against the reference's (m), the largest point distance (m) and
 the largest heading difference (rad); over all plans p50, p90, p99 and max
 of each. For the first plan of each scene also the signal-to-quantisation-
 noise ratio (dB, the reference as the signal) of the encoder's C, the
-route's r, the first denoiser call's output and the last call's fused x0. Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
+route's r, the first denoiser call's output and the last call's fused x0.
+and of every block's output (the encoder's blocks, then the first denoiser
+call's; the lowest over the scenes is printed; --svg draws it and each
+plan's ADE). Exit 1 when the largest ADE exceeds --max-ade M (a CI gate), 2 on any
 error (usage, files, models). A bf16 model on a CPU without AVX512-BF16 needs DFP_BF16=emulate.
 )";
 
@@ -42,6 +46,9 @@ struct Row {
   // denoiser call's output (the same inputs in both), the fused x0 of the
   // last call. The first plan of each scene only (recorded with a Trace).
   double sqnr[4] = {NAN, NAN, NAN, NAN};
+  // The SQNR of every block's output (Trace::blocks: the encoder's blocks,
+  // then the first denoiser call's), the first plan of each scene only.
+  std::vector<std::pair<std::string, double>> blocks;
 };
 constexpr const char* kStages[4] = {"encoder_C", "route_r", "first_call", "last_x0"};
 
@@ -55,6 +62,81 @@ double sqnr_db(const std::vector<float>& ref, const std::vector<float>& got) {
   return n > 0 ? 10 * std::log10(s / n) : INFINITY;
 }
 const std::vector<float>& first_out(const dfp::Trace& t) { return t.g_out.empty() ? t.u_out.at(0) : t.g_out.at(0); }
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+nlohmann::json db_json(double db) {
+  return std::isnan(db) ? nlohmann::json(nullptr) : std::isinf(db) ? nlohmann::json("inf") : nlohmann::json(db);
+}
+
+// Per block, the lowest SQNR over the scenes' first plans (where precision is lost).
+std::vector<std::pair<std::string, double>> worst_blocks(const std::vector<Row>& rows) {
+  std::vector<std::pair<std::string, double>> out;
+  for (const Row& r : rows)
+    for (std::size_t k = 0; k < r.blocks.size(); ++k) {
+      if (out.size() <= k) out.push_back(r.blocks[k]);
+      else if (r.blocks[k].second < out[k].second) out[k].second = r.blocks[k].second;
+    }
+  return out;
+}
+
+void print_blocks(const std::vector<Row>& rows) {
+  const auto worst = worst_blocks(rows);
+  if (worst.empty()) return;
+  std::printf("SQNR dB per block, lowest over the scenes (the encoder's blocks, then the first denoiser call's):\n");
+  for (const auto& [name, db] : worst) std::printf("  %-28s %7.1f\n", name.c_str(), db);
+}
+
+// --svg: the SQNR per block (bars, lowest over the scenes) and the ADE of every plan.
+void write_svg(const std::string& path, const std::vector<Row>& rows, const std::string& precision, double worst_ade,
+               double max_ade) {
+  namespace svg = dfp::svg;
+  const auto blocks = worst_blocks(rows);
+  const double W = 760, bar = 16, top = 50;
+  const double H1 = top + bar * double(std::max<std::size_t>(blocks.size(), 1)) + 40, H2 = 220;
+  svg::Document d(W, H1 + H2);
+  d.title("dfp-accuracy: " + precision + " against fp32");
+  d.text(10, 20, "dfp-accuracy: " + precision + " against the fp32 reference, " + std::to_string(rows.size()) + " plans", 14);
+  d.text(10, 38, "SQNR of each block's output, dB (lowest over the scenes' first plans; higher is closer)", 11, "start", "#555");
+  double hi = 10;
+  for (const auto& b : blocks)
+    if (std::isfinite(b.second)) hi = std::max(hi, b.second);
+  const double left = 200, span = W - left - 60;
+  for (double t : svg::ticks(0, hi, 6)) {
+    const double x = left + t / hi * span;
+    d.line(x, top - 4, x, top + bar * double(blocks.size()), svg::Style("#ddd", "none", 1));
+    d.text(x, top + bar * double(blocks.size()) + 14, num(t), 10, "middle", "#555");
+  }
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    const double y = top + bar * double(i), db = blocks[i].second;
+    const double v = std::isfinite(db) ? std::max(db, 0.0) : hi;
+    d.text(left - 6, y + bar * 0.7, blocks[i].first, 10, "end");
+    d.rect(left, y + 2, v / hi * span, bar - 4, svg::Style("none", blocks[i].first.rfind("encoder", 0) == 0 || blocks[i].first.rfind("route", 0) == 0 ? svg::colour(0) : svg::colour(1)));
+    d.text(left + v / hi * span + 4, y + bar * 0.7, std::isfinite(db) ? num(std::round(db * 10) / 10) : "inf", 10);
+  }
+  // ADE per plan, in run order, with the gate.
+  const double t2 = H1 + 20, h2 = H2 - 60, l2 = 60, w2 = W - 90;
+  double amax = std::max(worst_ade, max_ade > 0 ? max_ade : 0.0);
+  if (!(amax > 0)) amax = 1;
+  amax *= 1.1;
+  d.text(10, t2 - 4, "ADE of each plan against the reference's, m" + std::string(max_ade >= 0 ? " (dashed: --max-ade)" : ""), 11, "start", "#555");
+  svg::Frame f;
+  f.x0 = -0.5, f.x1 = double(rows.size()) - 0.5, f.y0 = 0, f.y1 = amax;
+  f.left = l2, f.top = t2 + 6, f.width = w2, f.height = h2;
+  for (double t : svg::ticks(0, amax, 5)) {
+    d.line(l2, f.py(t), l2 + w2, f.py(t), svg::Style("#ddd", "none", 1));
+    d.text(l2 - 4, f.py(t) + 3, num(t), 10, "end", "#555");
+  }
+  const double bw = std::max(1.0, f.sx() * 0.7);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    d.rect(f.px(double(i)) - bw / 2, f.py(rows[i].ade), bw, f.py(0) - f.py(rows[i].ade), svg::Style("none", svg::colour(2)));
+  if (max_ade >= 0) d.line(l2, f.py(max_ade), l2 + w2, f.py(max_ade), svg::Style("#d62728", "none", 1.5, -1, "5 3"));
+  d.save(path);
+}
 
 double angle_diff(double a, double b) {
   double d = std::fmod(std::fabs(a - b), 2 * M_PI);
@@ -70,7 +152,7 @@ int main(int argc, char** argv) {
       std::cout << kUsage;
       return a.has("help") ? 0 : 2;
     }
-    a.only({"model", "reference", "scenes", "random", "seed", "noise", "threads", "json", "max-ade"});
+    a.only({"model", "reference", "scenes", "random", "seed", "noise", "threads", "json", "svg", "max-ade"});
     if (!a.has("model") || !a.has("reference")) throw std::invalid_argument("need --model and --reference");
     const auto model = dfp::Model::load(a.get("model"));
     const auto ref = dfp::Model::load(a.get("reference"));
@@ -116,12 +198,19 @@ int main(int argc, char** argv) {
         pm.plan(scene, o, p);
         if (r == 0) o.trace = &tr;
         pr.plan(scene, o, q);
-        Row row{name, o.seed};
+        Row row;
+        row.scene = name;
+        row.seed = o.seed;
         if (r == 0) {
           row.sqnr[0] = sqnr_db(tr.C, tm.C);
           row.sqnr[1] = sqnr_db(tr.r, tm.r);
           if (!tr.u_out.empty() || !tr.g_out.empty()) row.sqnr[2] = sqnr_db(first_out(tr), first_out(tm));
           if (!tr.x0_fused.empty()) row.sqnr[3] = sqnr_db(tr.x0_fused.back(), tm.x0_fused.back());
+          if (tr.blocks.size() != tm.blocks.size())
+            throw dfp::Error("internal: " + std::to_string(tm.blocks.size()) + " traced blocks, the reference " +
+                             std::to_string(tr.blocks.size()));
+          for (std::size_t k = 0; k < tr.blocks.size(); ++k)
+            row.blocks.emplace_back(tr.blocks[k].name, sqnr_db(tr.blocks[k].out, tm.blocks[k].out));
         }
         for (std::size_t k = 0; k < p.ego.size(); ++k) {
           const double d = std::hypot(double(p.ego[k].x) - q.ego[k].x, double(p.ego[k].y) - q.ego[k].y);
@@ -161,6 +250,7 @@ int main(int argc, char** argv) {
     for (const char* key : {"ade_m", "fde_m", "max_m", "heading_rad"})
       std::printf("%-12s p50 %.4f  p90 %.4f  p99 %.4f  max %.4f\n", key, summary[key]["p50"].get<double>(),
                   summary[key]["p90"].get<double>(), summary[key]["p99"].get<double>(), summary[key]["max"].get<double>());
+    print_blocks(rows);
     if (max_ade >= 0)
       std::printf("%s: largest ADE %.4f m %s --max-ade %.4f m\n", pass ? "pass" : "FAIL", worst_ade, pass ? "<=" : ">", max_ade);
     if (a.has("json")) {
@@ -183,6 +273,9 @@ int main(int argc, char** argv) {
           for (int k = 0; k < 4; ++k)
             s[kStages[k]] = std::isnan(r.sqnr[k]) ? json(nullptr) : std::isinf(r.sqnr[k]) ? json("inf") : json(r.sqnr[k]);
           pl["sqnr_db"] = s;
+          json bl = json::array();
+          for (const auto& [name, db] : r.blocks) bl.push_back({{"name", name}, {"sqnr_db", db_json(db)}});
+          pl["blocks"] = bl;
         }
         j["plans"].push_back(pl);
       }
@@ -190,6 +283,7 @@ int main(int argc, char** argv) {
       f << j.dump(1) << "\n";
       if (!f) throw dfp::Error(a.get("json") + ": write failed");
     }
+    if (a.has("svg")) write_svg(a.get("svg"), rows, model->precision(), worst_ade, max_ade);
     return pass ? 0 : 1;
   } catch (const std::invalid_argument& e) {
     std::cerr << "dfp-accuracy: " << e.what() << "\n" << kUsage;
