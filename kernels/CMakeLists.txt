@@ -125,7 +125,7 @@ function(dfp_add_fma_peak_probes target)
     endif()
   endforeach()
   # The VDPBF16PS peak (x86: the avx512 flags and -mavx512bf16), for bf16 models.
-  if(DFP_ISA_FAMILY STREQUAL "x86")
+  if("avx512" IN_LIST isas)
     get_property(flags GLOBAL PROPERTY DFP_KERNEL_ISA_FLAGS_avx512)
     target_sources(${target} PRIVATE "${dir}/bf16-dot-peak-avx512bf16.cpp")
     set_source_files_properties("${dir}/bf16-dot-peak-avx512bf16.cpp" TARGET_DIRECTORY ${target}

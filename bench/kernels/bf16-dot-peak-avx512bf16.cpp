@@ -32,7 +32,11 @@ float bf16_dot_peak__avx512bf16(std::int64_t iters) {
   __m512 s = _mm512_setzero_ps();
 #pragma GCC unroll 32
   for (int i = 0; i < kAcc; ++i) s = _mm512_add_ps(s, acc[i]);
-  return _mm512_reduce_add_ps(s);
+  alignas(64) float lanes[16];
+  _mm512_store_ps(lanes, s);
+  float sum = 0;
+  for (float v : lanes) sum += v;
+  return sum;
 }
 
 }  // namespace dfp::kernels::bench
