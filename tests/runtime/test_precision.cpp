@@ -328,7 +328,7 @@ TEST_CASE("trace: every block's output, recorded without changing the plan") {
     CHECK(a.ego_norm == b.ego_norm);
     std::vector<std::string> want;
     if (c.arch == Arch::fp) {
-      want = {"encoder.C", "route.r"};
+      want = {"encoder.agents", "encoder.statics", "encoder.lanes", "encoder.C", "route.r"};
       for (int i = 0; i < c.decoder_depth; ++i) want.push_back("decoder.block." + std::to_string(i));
       want.push_back("decoder.x1");
     } else {
