@@ -100,8 +100,8 @@ struct Trace {
   std::vector<std::vector<float>> g_v, u_v;
   // The output of every block of the network, in the order they run: the
   // encoder's (DFP, DP: the agents', static objects' and lanes' token rows,
-  // each fusion block, C after the norm, the route's r; Flow Planner: C and
-  // r), then the first denoiser call's (each DiT block's h and the final
+  // each fusion block, C after the norm, the route's r; Flow Planner: the
+  // same three token rows, C and r), then the first denoiser call's (each DiT block's h and the final
   // layer's output over all rows of the call; Flow Planner: each MMDiT
   // block's three modalities of the conditional branch). dfp-accuracy's SQNR
   // per block (docs/precision.md).
