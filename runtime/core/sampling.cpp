@@ -129,11 +129,16 @@ void Session::denoise(const PlanOptions& opt, Plan& out) {
   // check_plan_output: a plan that throws leaves the caller's Plan as it was.
   // The copy reuses the caller's storage (no allocation once it is sized).
   sample(opt, staged_);
+  block_trace_ = nullptr;
   check_plan_output(staged_);
   out.ego = staged_.ego;
   out.neighbors = staged_.neighbors;
   out.ego_norm = staged_.ego_norm;
   out.guidance = staged_.guidance;
+}
+
+void Session::trace_block(const std::string& name, const float* x, std::size_t n) {
+  if (block_trace_) block_trace_->blocks.push_back({name, std::vector<float>(x, x + n)});
 }
 
 }  // namespace dfp

@@ -50,6 +50,12 @@ void Session::scene_tokens() {
   agents(tokens, pos);
   statics(tokens, pos + std::size_t(c.agent_num) * 7);
   lanes(tokens, pos + std::size_t(c.agent_num + c.static_objects_num) * 7);
+  if (block_trace_) {  // each sub-encoder's token rows
+    trace_block("encoder.agents", tokens, std::size_t(c.agent_num) * W);
+    trace_block("encoder.statics", tokens + std::size_t(c.agent_num) * W, std::size_t(c.static_objects_num) * W);
+    trace_block("encoder.lanes", tokens + std::size_t(c.agent_num + c.static_objects_num) * W,
+                std::size_t(c.lane_num) * W);
+  }
 }
 
 // Agents: step valid = any of the first 8 features non-zero; features = the

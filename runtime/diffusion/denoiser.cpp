@@ -92,9 +92,11 @@ void DiffusionPipeline::blocks_on_rows(int r0, int rows, const int* rowt, float*
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     if (dfp) copy_gates(blk, r0, rows, rowt);
     set_->dit_block(dit_call(blk, r0, rows / N, N, rowt, mask, team, member));
+    if (block_trace_) trace_block("denoiser.block." + std::to_string(blk), b.h.data() + R * D, std::size_t(rows) * D);
   }
   set_->final_layer({&w_.final_layer, &dims_, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0,
                      b.a.data() + R * D, b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
+  if (block_trace_) trace_block("denoiser.final_layer", out + R * c.token_dim(), std::size_t(rows) * c.token_dim());
 }
 
 // The groups (DFP: each candidate's CFG branches; DP: each candidate) split
@@ -105,6 +107,7 @@ void DiffusionPipeline::blocks_on_rows(int r0, int rows, const int* rowt, float*
 // bits are those of the column split). DFP_GROUP_SPLIT=0/1 forces it off/on
 // (measuring; bench/RESULTS.md).
 bool DiffusionPipeline::by_group(int groups) const {
+  if (block_trace_) return false;  // Trace::blocks: one thread appends to it
   if (team_.size() < 2 || groups < 2) return false;
   if (group_split_ >= 0) return group_split_ == 1;
   return groups % team_.size() == 0 && set_ != &blocks::generic_set();

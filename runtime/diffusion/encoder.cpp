@@ -44,6 +44,7 @@ void DiffusionPipeline::run_encoder() {
   scene_tokens();
   fusion();
   route();
+  if (block_trace_) trace_block("route.r", d_->r.data(), std::size_t(c_.hidden_dim));
 }
 
 // Fusion: + pos_emb on valid tokens, the self-attention blocks, the norm.
@@ -55,10 +56,13 @@ void DiffusionPipeline::fusion() {
   add_pos_emb();
   b.mask = b.invalid;
   b.mask[0] = 0;
-  for (const auto& blk : w_.fusion)
-    set_->fusion_block({&blk, &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(), b.hidden.data(),
-                        b.scratch_ptrs.data(), &team_});
+  for (std::size_t i = 0; i < w_.fusion.size(); ++i) {
+    set_->fusion_block({&w_.fusion[i], &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(),
+                        b.hidden.data(), b.scratch_ptrs.data(), &team_});
+    if (block_trace_) trace_block("encoder.fusion." + std::to_string(i), tokens, std::size_t(Nc) * D);
+  }
   layernorm(Nc, tokens, D, w_.fusion_norm, b.C.data(), D);
+  if (block_trace_) trace_block("encoder.C", b.C.data(), std::size_t(Nc) * D);
 }
 
 }  // namespace dfp

@@ -25,6 +25,8 @@ void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
 }  // namespace
 
 void DiffusionPipeline::encode(const Scene& scene, const PlanOptions& opt) {
+  block_trace_ = opt.trace;
+  if (block_trace_) block_trace_->blocks.clear();
   const Config& c = c_;
   Buffers& b = *d_;
   PhaseTimes* prof = opt.profile;
@@ -206,6 +208,7 @@ void DiffusionPipeline::sample_batch(const PlanOptions& opt, int count, const No
         for (int r = 0; r < M; ++r) rowt[r] = r;
       }
       denoise_dfp(count, branches, x, rowt, b.dout.data());
+      block_trace_ = nullptr;  // Trace::blocks: the first call's
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       const std::size_t all = std::size_t(N) * tok;
       for (int i = 0; i < count; ++i) {
@@ -245,6 +248,7 @@ void DiffusionPipeline::sample_batch(const PlanOptions& opt, int count, const No
         tidx = 0;
       }
       denoise_dp(count, x, tidx, x0s);
+      block_trace_ = nullptr;
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       if (trace) {
         record(trace->u_X, x, ssize);

@@ -139,6 +139,13 @@ void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
         call.mod[2] = f.mod_x[blk].data() + f.x_row(e, flag) * 6 * std::size_t(D);
       }
       set.mmdit_block(calls + i0, n);
+      if (block_trace_ && i0 == 0) {  // Trace::blocks: the first branch's three modalities
+        const FlowBuffers::Branch& br = f.br[brs[0]];
+        std::vector<float> all(br.h0.data(), br.h0.data() + std::size_t(f.n0) * E);
+        all.insert(all.end(), br.h1.data(), br.h1.data() + std::size_t(f.n1) * E);
+        all.insert(all.end(), br.h2.data(), br.h2.data() + std::size_t(K) * D);
+        trace_block("decoder.block." + std::to_string(blk), all.data(), all.size());
+      }
     }
   };
   // The tail and the final layer of calls [i0, i0 + n) on `team`.
@@ -160,7 +167,8 @@ void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
       for (int i = i0; i < i1; ++i) run(i, *solo_[std::size_t(member)]);
     });
   };
-  const bool split = nb > 1 && nb == team_.size() && fp_schedule_ != FpSchedule::columns;
+  // Not split while Trace::blocks records (one thread appends to it).
+  const bool split = nb > 1 && nb == team_.size() && fp_schedule_ != FpSchedule::columns && !block_trace_;
   if (split && fp_schedule_ == FpSchedule::branch) {
     by_branch([&](int i, Team& solo) {
       run_blocks(i, 1, solo);
