@@ -39,7 +39,9 @@ deps=build/aarch64-deps
 config="$deps/usr/lib/aarch64-linux-gnu/cmake/yaml-cpp/yaml-cpp-config.cmake"
 if [ ! -f "$config" ]; then
   tmp=$(mktemp -d)
-  (cd "$tmp" && apt-get download -qq libyaml-cpp-dev:arm64 2>/dev/null)
+  # (a machine whose arm64 package lists are missing or stale needs an update first)
+  (cd "$tmp" && { apt-get download -qq libyaml-cpp-dev:arm64 2>/dev/null ||
+                  { $SUDO apt-get update -qq && apt-get download -qq libyaml-cpp-dev:arm64; }; })
   mkdir -p "$deps"
   dpkg-deb -x "$tmp"/libyaml-cpp-dev_*_arm64.deb "$deps"
   rm -rf "$tmp"
