@@ -487,6 +487,8 @@ TEST_CASE("bfdot plans: as close to the emulating reference path as two fp32 ISA
   }
   kernels::clear_forced_bf16_path();
   kernels::force_isa(kernels::best_isa());
+}
+
 // Trace::blocks, dfp-accuracy's SQNR per block: every block's output in the
 // order they run, the same plan with and without it (the first call runs
 // off the by-branch split while it records: the same bits), on the three
