@@ -15,10 +15,10 @@ namespace dfp {
 
 // Conditions and modulation tables of evaluation slots [e0, e0 + n) at
 // times f.times[e0 ..]: one batched GEMM per table over all of them.
-void FlowPipeline::fp_tables(int e0, int n) {
+void FlowPipeline::plan_tables(int e0, int n) {
   const Config& c = c_;
   SceneBuffers& b = *b_;
-  FlowBuffers& f = *fp_;
+  FlowBuffers& f = *f_;
   const int D = f.D, K = f.K;
   const rt::FpDecoder& w = w_.fp;
   const std::size_t SD = std::size_t(D);
@@ -70,15 +70,15 @@ void FlowPipeline::fp_tables(int e0, int n) {
 // x1 of the branches br[0 .. nb) (0 conditional, flag 1; 1 unconditional,
 // flag 0) at evaluation slot e from the chunks x [K][4L], into each
 // branch's x1. The blocks run from the session's kernel set (generated for
-// the model's sizes when the build has them), on the schedule fp_schedule_
-// (FpSchedule) when both branches run on a 2-member team: every step on the
+// the model's sizes when the build has them), on the schedule schedule_
+// (BranchSchedule) when both branches run on a 2-member team: every step on the
 // whole team doing both branches' share (runtime/blocks/mmdit.h), or a
 // whole branch per member on a one-member team for the tail and final
 // layer or for the whole evaluation. A kernel's result per row and column
 // does not depend on which member runs it or which columns run beside it,
 // so every schedule gives the same bits.
-void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
-  FlowBuffers& f = *fp_;
+void FlowPipeline::evaluate(const int* brs, int nb, int e, const float* x) {
+  FlowBuffers& f = *f_;
   const rt::FpDecoder& w = w_.fp;
   const int D = f.D, E = f.E, K = f.K, tok = f.tok;
   const blocks::KernelSet& set = *set_;
@@ -168,8 +168,8 @@ void FlowPipeline::fp_eval(const int* brs, int nb, int e, const float* x) {
     });
   };
   // Not split while Trace::blocks records (one thread appends to it).
-  const bool split = nb > 1 && nb == team_.size() && fp_schedule_ != FpSchedule::columns && !block_trace_;
-  if (split && fp_schedule_ == FpSchedule::branch) {
+  const bool split = nb > 1 && nb == team_.size() && schedule_ != BranchSchedule::columns && !block_trace_;
+  if (split && schedule_ == BranchSchedule::branch) {
     by_branch([&](int i, Team& solo) {
       run_blocks(i, 1, solo);
       run_tail(i, 1, solo);

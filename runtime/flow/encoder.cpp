@@ -32,10 +32,10 @@ void FlowPipeline::normalise(const Scene& scene) {
 // bits do not depend on the other rows), so its context is branch 0's with
 // those tokens made padding (zero rows, invalid), which is what encoding
 // the zeroed items gives — without encoding the scene a second time.
-void FlowPipeline::fp_context(int branch, int drop0, int drops) {
+void FlowPipeline::branch_context(int branch, int drop0, int drops) {
   const Config& c = c_;
   SceneBuffers& b = *b_;
-  FlowBuffers& f = *fp_;
+  FlowBuffers& f = *f_;
   FlowBuffers::Branch& br = f.br[branch];
   const int E = c.encoder_dim, Nc = c.context_tokens(), N = c.fp_tokens(), T = c.time_len, LL = c.lane_len;
   if (branch == 0) {
@@ -86,29 +86,29 @@ void FlowPipeline::encode(const Scene& scene, const PlanOptions& opt) {
   PhaseTimes* prof = opt.profile;
   auto t = begin_encode(scene, prof);
   route();
-  fp_context(0, 0, 0);
+  branch_context(0, 0, 0);
   // The unconditional scene: the nearest neighbours' rows (or every lane)
   // zeroed before normalisation, which leaves them zero: padding.
   if (c.sampler.cfg_drop == CfgDrop::neighbors) {
     const int drop = std::min(c.sampler.cfg_neighbor_num, c.agent_num);
     std::memset(b.agents.data(), 0, sizeof(float) * std::size_t(drop) * c.time_len * kAgentFeatures);
-    fp_context(1, 0, drop);
+    branch_context(1, 0, drop);
   } else {
     std::memset(b.lanes.data(), 0, sizeof(float) * std::size_t(c.lane_num) * c.lane_len * kLaneFeatures);
-    fp_context(1, c.agent_num + c.static_objects_num, c.lane_num);
+    branch_context(1, c.agent_num + c.static_objects_num, c.lane_num);
   }
   if (prof) prof->encoder = ms_since(t);
   if (Trace* trace = opt.trace) {
     const std::size_t ctx = std::size_t(c.context_tokens()) * c.encoder_dim;
     const std::size_t NN = std::size_t(c.fp_tokens()) * c.fp_tokens();
-    trace->C.assign(fp_->br[0].ctx.data(), fp_->br[0].ctx.data() + ctx);
-    trace->C_uncond.assign(fp_->br[1].ctx.data(), fp_->br[1].ctx.data() + ctx);
-    trace->dist.assign(fp_->br[0].dist.data(), fp_->br[0].dist.data() + NN);
-    trace->dist_uncond.assign(fp_->br[1].dist.data(), fp_->br[1].dist.data() + NN);
-    trace->token_invalid.assign(fp_->br[0].mask.begin(), fp_->br[0].mask.begin() + c.context_tokens());
-    trace->token_invalid_uncond.assign(fp_->br[1].mask.begin(), fp_->br[1].mask.begin() + c.context_tokens());
+    trace->C.assign(f_->br[0].ctx.data(), f_->br[0].ctx.data() + ctx);
+    trace->C_uncond.assign(f_->br[1].ctx.data(), f_->br[1].ctx.data() + ctx);
+    trace->dist.assign(f_->br[0].dist.data(), f_->br[0].dist.data() + NN);
+    trace->dist_uncond.assign(f_->br[1].dist.data(), f_->br[1].dist.data() + NN);
+    trace->token_invalid.assign(f_->br[0].mask.begin(), f_->br[0].mask.begin() + c.context_tokens());
+    trace->token_invalid_uncond.assign(f_->br[1].mask.begin(), f_->br[1].mask.begin() + c.context_tokens());
     trace->r.assign(b.r.data(), b.r.data() + c.hidden_dim);
-    trace_block("encoder.C", fp_->br[0].ctx.data(), ctx);
+    trace_block("encoder.C", f_->br[0].ctx.data(), ctx);
     trace_block("route.r", b.r.data(), std::size_t(c.hidden_dim));
   }
   if (prof) prof->caches = ms_since(t);

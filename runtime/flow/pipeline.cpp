@@ -14,19 +14,19 @@ namespace dfp {
 FlowPipeline::FlowPipeline(std::shared_ptr<const Model> model, const PlannerOptions& options,
                            const std::vector<int>& cores)
     : Session(std::move(model), options, cores), scene_(std::make_unique<SceneBuffers>()),
-      fp_(std::make_unique<FlowBuffers>()) {
+      f_(std::make_unique<FlowBuffers>()) {
   if (const char* env = std::getenv("DFP_FP_SCHEDULE")) {
     const std::string v = env;
-    if (v == "columns") fp_schedule_ = FpSchedule::columns;
-    else if (v == "tail") fp_schedule_ = FpSchedule::tail;
-    else if (v == "branch") fp_schedule_ = FpSchedule::branch;
+    if (v == "columns") schedule_ = BranchSchedule::columns;
+    else if (v == "tail") schedule_ = BranchSchedule::tail;
+    else if (v == "branch") schedule_ = BranchSchedule::branch;
     else throw Error("planner: DFP_FP_SCHEDULE '" + v + "': expected columns, tail or branch");
   }
   scene_->reserve_scene(arena_, c_, team_.size(), mixer_scratch(), item_hidden_width(), route_hidden_width());
-  fp_->reserve(arena_, c_, team_.size(), max_steps_);
+  f_->reserve(arena_, c_, team_.size(), max_steps_);
   commit_buffers(*scene_, options.max_buffer_bytes);
   scene_->point_scene();
-  fp_->point();
+  f_->point();
 }
 
 }  // namespace dfp

@@ -24,19 +24,19 @@ class FlowPipeline final : public Session {
  private:
   void normalise(const Scene& scene) override;
   void sample(const PlanOptions& options, Plan& out) override;
-  void fp_context(int branch, int drop0, int drops);
-  void fp_tables(int e0, int n);
-  void fp_eval(const int* branches, int nb, int e, const float* x);
+  void branch_context(int branch, int drop0, int drops);
+  void plan_tables(int e0, int n);
+  void evaluate(const int* branches, int nb, int e, const float* x);
 
   std::unique_ptr<SceneBuffers> scene_;
-  std::unique_ptr<FlowBuffers> fp_;
-  // The 2-thread schedule of an evaluation with both CFG branches (fp_eval):
+  std::unique_ptr<FlowBuffers> f_;
+  // The 2-thread schedule of an evaluation with both CFG branches (evaluate()):
   // every step on the whole team (columns), a branch per member for the
   // tail and final layer (tail) or for the whole evaluation (branch, the
   // default: the fastest in bench/RESULTS.md, "Flow Planner efficiency").
   // All give the same bits. DFP_FP_SCHEDULE overrides it (for benchmarks).
-  enum class FpSchedule { columns, tail, branch };
-  FpSchedule fp_schedule_ = FpSchedule::branch;
+  enum class BranchSchedule { columns, tail, branch };
+  BranchSchedule schedule_ = BranchSchedule::branch;
 };
 
 }  // namespace dfp

@@ -55,7 +55,7 @@ void assemble(const Config& c, int K, const float* x, float* traj) {
 
 void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
   const Config& c = c_;
-  FlowBuffers& f = *fp_;
+  FlowBuffers& f = *f_;
   const SamplerInputs in = begin_denoise(opt);  // the tape's values and size checked too
   const int n = in.steps;
   const float w = in.cfg_weight, temperature = in.init_noise_std;
@@ -81,7 +81,7 @@ void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
     if (midpoint) f.times[std::size_t(evals++)] = grid[k] + dt * 0.5f;
   }
   if (trace) trace->eval_t.assign(f.times.begin(), f.times.begin() + evals);
-  if (!recompute_) fp_tables(0, evals);
+  if (!recompute_) plan_tables(0, evals);
   if (prof) prof->caches += ms_since(clock);
 
   // The branches: conditional (flag 1) unless w = 0, unconditional (flag 0) unless w = 1.
@@ -102,7 +102,7 @@ void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
       // cached tables must equal bit for bit.
       const float t0 = f.times[0];
       f.times[0] = t;
-      fp_tables(0, 1);
+      plan_tables(0, 1);
       f.times[0] = t0;
       slot = 0;
     }
@@ -110,7 +110,7 @@ void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
     int brs[2], nb = 0;
     if (run_c) brs[nb++] = 0;
     if (run_u) brs[nb++] = 1;
-    fp_eval(brs, nb, slot, xt);
+    evaluate(brs, nb, slot, xt);
     if (block_trace_) trace_block("decoder.x1", f.br[brs[0]].x1.data(), size);
     block_trace_ = nullptr;  // Trace::blocks: the first call's
     if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
