@@ -18,13 +18,21 @@ namespace dfp {
 
 struct DiffusionBuffers : SceneBuffers {
   // Fusion encoder.
-  Buf qkv, attn_o, hidden, C;
+  Buf fusion_qkv, fusion_attn_out, fusion_hidden;  // a fusion block's working set
+  Buf C;                      // the encoder's output [Nc][D]
   std::vector<std::uint8_t> mask;
   std::vector<Buf> kv;        // per decoder block [Nc][3D]: columns [D, 3D) hold K and V of C
   std::vector<Buf> kt;        // per decoder block K^T [D][packed_ld(Nc)], zero past column Nc
   // Denoiser.
-  Buf dx, dout, h, y, sy, tfeat, ttmp, a, dqkv, dq, do_, dhidden, phid, fin;
-  Buf mtab, ftab, gates, px, hp, hcur;  // modulation tables, per-row gates, preproj cache
+  Buf denoiser_in, denoiser_out;         // the denoiser's input and output rows [M][token_dim]
+  Buf tokens_h;                          // its token activations [M][D]
+  Buf cond, cond_silu;                   // time conditioning y = r + t_embedder(t) and SiLU(y), per table row
+  Buf time_features, time_hidden;        // sinusoidal features and the t_embedder's hidden, per table row
+  Buf final_in, final_hidden;            // the final layer's A side [M][D] and MLP hidden [M][4D]
+  Buf attn_qkv, cross_q, attn_out, mlp_hidden;  // a DiT block's working set
+  Buf preproj_hidden;                    // the preproj MLP's hidden
+  Buf block_mod, final_mod, gates;       // modulation tables (per block, final layer), per-row gates
+  Buf preproj_in, preproj_out, current_preproj;  // preproj input/output, the current token's cached preproj
   std::vector<int> rowt;                // table row of each denoiser row
   std::vector<double> rtimes;           // time of each denoiser row
   std::vector<std::uint8_t> dmask;
@@ -43,9 +51,9 @@ struct DiffusionBuffers : SceneBuffers {
     reserve_scene(arena, c, members, std::move(mixer_scratch), ehid_width, rhid_width);
     const std::size_t D = std::size_t(c.hidden_dim), Nc = std::size_t(c.context_tokens());
     auto add = [&](Buf& b, std::size_t n, const char* what) { arena.reserve(b, n, what); };
-    add(qkv, Nc * 3 * D, "fusion qkv");
-    add(attn_o, Nc * D, "fusion attention output");
-    add(hidden, Nc * 4 * D, "fusion mlp hidden");
+    add(fusion_qkv, Nc * 3 * D, "fusion qkv");
+    add(fusion_attn_out, Nc * D, "fusion attention output");
+    add(fusion_hidden, Nc * 4 * D, "fusion mlp hidden");
     add(C, Nc * D, "C");
     mask.assign(Nc, 0);
     const std::size_t ldkt = std::size_t(kernels::packed_ld(int(Nc)));
@@ -62,26 +70,26 @@ struct DiffusionBuffers : SceneBuffers {
     const std::size_t M1 = std::size_t(c.arch == Arch::dfp ? 2 * c.dfp_tokens() : c.dp_agents());
     const std::size_t M = M1 * std::size_t(std::max(candidates, 1));
     const std::size_t tok = std::size_t(c.token_dim()), TR = std::size_t(table_rows);
-    add(dx, M * tok, "denoiser input");
-    add(dout, M * tok, "denoiser output");
-    add(h, M * D, "denoiser h");
-    add(y, TR * D, "time conditioning");
-    add(sy, TR * D, "SiLU(time conditioning)");
-    add(tfeat, TR * kTimeFeatures, "timestep features");
-    add(ttmp, TR * D, "timestep embedder hidden");
-    add(mtab, std::size_t(c.decoder_depth) * TR * std::size_t(ada), "modulation tables");
-    add(ftab, TR * 2 * D, "final layer modulation table");
+    add(denoiser_in, M * tok, "denoiser input");
+    add(denoiser_out, M * tok, "denoiser output");
+    add(tokens_h, M * D, "denoiser h");
+    add(cond, TR * D, "time conditioning");
+    add(cond_silu, TR * D, "SiLU(time conditioning)");
+    add(time_features, TR * kTimeFeatures, "timestep features");
+    add(time_hidden, TR * D, "timestep embedder hidden");
+    add(block_mod, std::size_t(c.decoder_depth) * TR * std::size_t(ada), "modulation tables");
+    add(final_mod, TR * 2 * D, "final layer modulation table");
     add(gates, M * 3 * D, "per-row gates");
-    add(px, M * tok, "preproj input");
-    add(hp, M * D, "preproj output");
-    add(hcur, D, "current token preproj");
-    add(a, M * D, "final layer A side");
-    add(dqkv, M * 3 * D, "denoiser qkv");
-    add(dq, M * D, "cross-attention queries");
-    add(do_, M * D, "attention output");
-    add(dhidden, M * 4 * D, "DiT mlp hidden");
-    add(phid, M * kPreprojHidden, "preproj hidden");
-    add(fin, M * 4 * D, "final layer hidden");
+    add(preproj_in, M * tok, "preproj input");
+    add(preproj_out, M * D, "preproj output");
+    add(current_preproj, D, "current token preproj");
+    add(final_in, M * D, "final layer A side");
+    add(attn_qkv, M * 3 * D, "denoiser qkv");
+    add(cross_q, M * D, "cross-attention queries");
+    add(attn_out, M * D, "attention output");
+    add(mlp_hidden, M * 4 * D, "DiT mlp hidden");
+    add(preproj_hidden, M * kPreprojHidden, "preproj hidden");
+    add(final_hidden, M * 4 * D, "final layer hidden");
     rowt.assign(M, 0);
     rtimes.assign(M, 0.0);
     dmask.assign(M, 0);

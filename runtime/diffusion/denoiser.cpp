@@ -22,33 +22,33 @@ void DiffusionPipeline::condition(int rows, const double* t) {
   const int D = c_.hidden_dim;
   Buffers& b = *d_;
   for (int i = 0; i < rows; ++i)
-    session_util::time_features(t[i], 10000.0, kTimeFeatures, b.tfeat.data() + std::size_t(i) * kTimeFeatures);
-  time_embedder(rows, b.tfeat.data(), b.ttmp.data(), b.y.data());
+    session_util::time_features(t[i], 10000.0, kTimeFeatures, b.time_features.data() + std::size_t(i) * kTimeFeatures);
+  time_embedder(rows, b.time_features.data(), b.time_hidden.data(), b.cond.data());
   for (int i = 0; i < rows; ++i) {
-    float* y = b.y.data() + std::size_t(i) * D;
-    float* sy = b.sy.data() + std::size_t(i) * D;
+    float* y = b.cond.data() + std::size_t(i) * D;
+    float* sy = b.cond_silu.data() + std::size_t(i) * D;
     for (int d = 0; d < D; ++d) {
       y[d] += b.r.data()[d];
       sy[d] = y[d];
     }
   }
-  kernels::activate(kernels::Act::silu, rows * D, b.sy.data());
+  kernels::activate(kernels::Act::silu, rows * D, b.cond_silu.data());
 }
 
 int DiffusionPipeline::ada_width() const { return (c_.arch == Arch::dfp ? 9 : 6) * c_.hidden_dim; }
 
 float* DiffusionPipeline::block_table(std::size_t blk) {
-  return d_->mtab.data() + blk * std::size_t(table_rows_) * std::size_t(ada_width());
+  return d_->block_mod.data() + blk * std::size_t(table_rows_) * std::size_t(ada_width());
 }
 
 // Every block's adaLN modulation and the final layer's (shift, scale) for
-// `rows` conditioned times (b.sy), into the tables: one batched GEMM per
+// `rows` conditioned times (b.cond_silu), into the tables: one batched GEMM per
 // block instead of one per denoiser call.
 void DiffusionPipeline::modulation_tables(int rows) {
   const int D = c_.hidden_dim, A = ada_width();
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk)
-    linear(rows, d_->sy.data(), D, w_.dit[blk].ada, kernels::Epilogue{}, block_table(blk), A, 0, A);
-  linear(rows, d_->sy.data(), D, w_.final_layer.ada, kernels::Epilogue{}, d_->ftab.data(), 2 * D, 0, 2 * D);
+    linear(rows, d_->cond_silu.data(), D, w_.dit[blk].ada, kernels::Epilogue{}, block_table(blk), A, 0, A);
+  linear(rows, d_->cond_silu.data(), D, w_.final_layer.ada, kernels::Epilogue{}, d_->final_mod.data(), 2 * D, 0, 2 * D);
 }
 
 // Block `blk` on the `branches` x `tokens` rows from row r0 of every
@@ -59,9 +59,9 @@ blocks::DitCall DiffusionPipeline::dit_call(std::size_t blk, int r0, int branche
   Buffers& b = *d_;
   const int D = c_.hidden_dim, Nc = c_.context_tokens();
   const std::size_t R = std::size_t(r0);
-  return {&w_.dit[blk], &dims_, branches, tokens, branches * tokens, b.h.data() + R * D, block_table(blk),
+  return {&w_.dit[blk], &dims_, branches, tokens, branches * tokens, b.tokens_h.data() + R * D, block_table(blk),
           ada_width(), rowt + r0, b.kv[blk].data(), b.kt[blk].data(), kernels::packed_ld(Nc), key_mask,
-          b.dqkv.data() + R * 3 * D, b.dq.data() + R * D, b.do_.data() + R * D, b.dhidden.data() + R * 4 * D,
+          b.attn_qkv.data() + R * 3 * D, b.cross_q.data() + R * D, b.attn_out.data() + R * D, b.mlp_hidden.data() + R * 4 * D,
           b.gates.data() + R * 3 * D, b.scratch_ptrs.data() + member, &team};
 }
 
@@ -92,10 +92,10 @@ void DiffusionPipeline::blocks_on_rows(int r0, int rows, const int* rowt, float*
   for (std::size_t blk = 0; blk < w_.dit.size(); ++blk) {
     if (dfp) copy_gates(blk, r0, rows, rowt);
     set_->dit_block(dit_call(blk, r0, rows / N, N, rowt, mask, team, member));
-    if (block_trace_) trace_block("denoiser.block." + std::to_string(blk), b.h.data() + R * D, std::size_t(rows) * D);
+    if (block_trace_) trace_block("denoiser.block." + std::to_string(blk), b.tokens_h.data() + R * D, std::size_t(rows) * D);
   }
-  set_->final_layer({&w_.final_layer, &dims_, rows, b.h.data() + R * D, b.ftab.data(), rowt + r0,
-                     b.a.data() + R * D, b.fin.data() + R * 4 * D, out + R * c.token_dim(), &team});
+  set_->final_layer({&w_.final_layer, &dims_, rows, b.tokens_h.data() + R * D, b.final_mod.data(), rowt + r0,
+                     b.final_in.data() + R * D, b.final_hidden.data() + R * 4 * D, out + R * c.token_dim(), &team});
   if (block_trace_) trace_block("denoiser.final_layer", out + R * c.token_dim(), std::size_t(rows) * c.token_dim());
 }
 
@@ -115,19 +115,19 @@ bool DiffusionPipeline::by_group(int groups) const {
 
 // x [count * branches * N][4L]: each candidate's branch rows [history;
 // current; futures]. The current token's preproj is cached per plan
-// (b.hcur) and each candidate's futures', the same in both branches,
+// (b.current_preproj) and each candidate's futures', the same in both branches,
 // computed once per call; with `recompute_` every row is computed as is.
 void DiffusionPipeline::denoise_dfp(int count, int branches, const float* x, const int* rowt, float* out) {
   const Config& c = c_;
   Buffers& b = *d_;
   const int D = c.hidden_dim, N = c.dfp_tokens(), G = count * branches, M = G * N, tok = c.token_dim();
   const int NH = c.history_chunks(), NF = c.future_chunks();
-  float* h = b.h.data();
+  float* h = b.tokens_h.data();
   if (recompute_) {
-    set_->preproj({&w_.preproj, M, x, b.phid.data(), h, &team_});
+    set_->preproj({&w_.preproj, M, x, b.preproj_hidden.data(), h, &team_});
   } else {
     // Rows [history of each group; futures of each candidate], then assembled.
-    float* px = b.px.data();
+    float* px = b.preproj_in.data();
     const std::size_t fut0 = std::size_t(G) * NH * tok;
     for (int g = 0; g < G; ++g)
       std::memcpy(px + std::size_t(g) * NH * tok, x + std::size_t(g) * N * tok, sizeof(float) * NH * tok);
@@ -135,13 +135,13 @@ void DiffusionPipeline::denoise_dfp(int count, int branches, const float* x, con
       std::memcpy(px + fut0 + std::size_t(k) * NF * tok, x + (std::size_t(k) * branches * N + NH + 1) * tok,
                   sizeof(float) * NF * tok);
     const int P = G * NH + count * NF;
-    float* hp = b.hp.data();
-    set_->preproj({&w_.preproj, P, px, b.phid.data(), hp, &team_});
+    float* hp = b.preproj_out.data();
+    set_->preproj({&w_.preproj, P, px, b.preproj_hidden.data(), hp, &team_});
     for (int g = 0; g < G; ++g) {
       const int k = g / branches;
       for (int i = 0; i < N; ++i) {
         const float* src = i < NH ? hp + std::size_t(g * NH + i) * D
-                           : i == NH ? b.hcur.data()
+                           : i == NH ? b.current_preproj.data()
                                      : hp + std::size_t(G * NH + k * NF + i - NH - 1) * D;
         std::memcpy(h + std::size_t(g * N + i) * D, src, sizeof(float) * D);
       }
@@ -166,8 +166,8 @@ void DiffusionPipeline::denoise_dp(int count, const float* x, int tidx, float* o
   const Config& c = c_;
   Buffers& b = *d_;
   const int D = c.hidden_dim, P = c.dp_agents(), M = count * P;
-  float* h = b.h.data();
-  set_->preproj({&w_.preproj, M, x, b.phid.data(), h, &team_});
+  float* h = b.tokens_h.data();
+  set_->preproj({&w_.preproj, M, x, b.preproj_hidden.data(), h, &team_});
   for (int i = 0; i < M; ++i) {
     const float* e = w_.token_embedding + std::size_t(i % P == 0 ? 0 : 1) * D;
     float* hi = h + std::size_t(i) * D;

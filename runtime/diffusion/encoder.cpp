@@ -57,8 +57,8 @@ void DiffusionPipeline::fusion() {
   b.mask = b.invalid;
   b.mask[0] = 0;
   for (std::size_t i = 0; i < w_.fusion.size(); ++i) {
-    set_->fusion_block({&w_.fusion[i], &dims_, Nc, tokens, b.mask.data(), b.qkv.data(), b.attn_o.data(),
-                        b.hidden.data(), b.scratch_ptrs.data(), &team_});
+    set_->fusion_block({&w_.fusion[i], &dims_, Nc, tokens, b.mask.data(), b.fusion_qkv.data(), b.fusion_attn_out.data(),
+                        b.fusion_hidden.data(), b.scratch_ptrs.data(), &team_});
     if (block_trace_) trace_block("encoder.fusion." + std::to_string(i), tokens, std::size_t(Nc) * D);
   }
   layernorm(Nc, tokens, D, w_.fusion_norm, b.C.data(), D);

@@ -40,8 +40,8 @@ void DiffusionPipeline::encode(const Scene& scene, const PlanOptions& opt) {
   if (c.arch == Arch::dfp) {
     // The current chunk is the same clean token in every call of both branches.
     const int L = c.chunk_len;
-    for (int p = 0; p < L; ++p) std::memcpy(b.px.data() + p * 4, b.cur.data(), 4 * sizeof(float));
-    set_->preproj({&w_.preproj, 1, b.px.data(), b.phid.data(), b.hcur.data(), &team_});
+    for (int p = 0; p < L; ++p) std::memcpy(b.preproj_in.data() + p * 4, b.cur.data(), 4 * sizeof(float));
+    set_->preproj({&w_.preproj, 1, b.preproj_in.data(), b.preproj_hidden.data(), b.current_preproj.data(), &team_});
   }
   if (prof) prof->caches = ms_since(t);
   if (Trace* trace = opt.trace) {
@@ -153,7 +153,7 @@ void DiffusionPipeline::sample_batch(const PlanOptions& opt, int count, const No
   const bool run_u = !dfp || w != 1.0f, run_g = dfp && w != 0.0f;
   const int branches = dfp ? int(run_u) + int(run_g) : 1;
   const std::size_t rows1 = std::size_t(branches) * N;  // denoiser rows of a candidate
-  float* x = b.dx.data();
+  float* x = b.denoiser_in.data();
   float* x0s = b.x0.data();  // fused x0 of the state rows
   float* prev[2] = {b.prev0.data(), b.prev1.data()};  // x0 at the last two grid points (prev[0] newest)
   double tprev[2] = {0, 0};
@@ -207,12 +207,12 @@ void DiffusionPipeline::sample_batch(const PlanOptions& opt, int count, const No
         modulation_tables(M);
         for (int r = 0; r < M; ++r) rowt[r] = r;
       }
-      denoise_dfp(count, branches, x, rowt, b.dout.data());
+      denoise_dfp(count, branches, x, rowt, b.denoiser_out.data());
       block_trace_ = nullptr;  // Trace::blocks: the first call's
       if (prof) prof->denoiser[prof->calls++] = ms_since(clock);
       const std::size_t all = std::size_t(N) * tok;
       for (int i = 0; i < count; ++i) {
-        const float* ou = b.dout.data() + std::size_t(i) * rows1 * tok;
+        const float* ou = b.denoiser_out.data() + std::size_t(i) * rows1 * tok;
         const float* og = ou + (run_u ? all : 0);
         float* fused = b.fused.data() + std::size_t(i) * all;
         if (run_u && run_g)
@@ -222,7 +222,7 @@ void DiffusionPipeline::sample_batch(const PlanOptions& opt, int count, const No
         std::memcpy(x0s + std::size_t(i) * ssize, fused + hsize, sizeof(float) * ssize);
       }
       if (trace) {
-        const float* ou = b.dout.data();
+        const float* ou = b.denoiser_out.data();
         const float* og = ou + (run_u ? all : 0);
         if (run_u) {
           record(trace->u_X, x, all);
