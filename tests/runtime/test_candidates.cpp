@@ -66,13 +66,23 @@ std::vector<NoiseTape> five_tapes(const NoiseTape& t) {
   return v;
 }
 
+// Under the sanitizers (the ASan+UBSan and TSan builds of tools/setup/
+// test.sh, inside CI's time budget) the case below runs on the active ISA
+// path only: on every path each plan is repeated 48 times per model, which
+// took over 6 minutes under ASan. The release build runs every path.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kEveryIsa = false;
+#else
+constexpr bool kEveryIsa = true;
+#endif
+
 }  // namespace
 
 // The K candidates' denoiser evaluations run together (DFP: every
 // candidate's CFG branches in one call of each block, or the branches split
 // over the team's members; DP: every candidate's agents): candidate i is
 // still the single plan with tape i, bit for bit, on every ISA path the CPU
-// has, on 1 and 2 threads, with both CFG branches and with one (w = 0, w =
+// has (the active one under the sanitizers, above), on 1 and 2 threads, with both CFG branches and with one (w = 0, w =
 // 1: an odd number of groups on 2 threads for K = 5, an even one for K = 4),
 // with and without guidance; K = 1 is plan() itself.
 TEST_CASE("plan_candidates: the candidates decoded together are the single plans bit for bit, every ISA path, "
@@ -88,6 +98,7 @@ TEST_CASE("plan_candidates: the candidates decoded together are the single plans
     for (int k = 0; k < kernels::kIsaCount; ++k) {
       const auto isa = kernels::Isa(k);
       if (!kernels::isa_supported(isa)) continue;
+      if (!kEveryIsa && isa != before) continue;
       const std::string isa_str = kernels::isa_name(isa);
       CAPTURE(isa_str);
       kernels::force_isa(isa);
