@@ -17,7 +17,10 @@ namespace dfp {
 using session_util::Clock;
 using session_util::ms_since;
 
-Clock::time_point Session::begin_encode(const Scene& scene, PhaseTimes* prof) {
+Clock::time_point Session::begin_encode(const Scene& scene, const PlanOptions& opt) {
+  block_trace_ = opt.trace;
+  if (block_trace_) block_trace_->blocks.clear();
+  PhaseTimes* prof = opt.profile;
   encoded_ = false;
   scene.validate(c_);
   auto t = Clock::now();

@@ -193,11 +193,10 @@ Session::Session(std::shared_ptr<const Model> model, const PlannerOptions& optio
   for (int i = 0; i < team_.size(); ++i) solo_.push_back(std::make_unique<Team>(1, std::vector<int>{}));
   sched_.reset(c.sampler.t_max, c.sampler.t_0, max_steps_);  // sized once for the largest grid
   // The guidances' buffers (sampling.cpp): the prediction [F][4] normalised,
-  // de-normalised, one delta and their sum; Flow Planner's fused x1 chunks;
-  // the scene's raw ego state and route.
+  // de-normalised, one delta and their sum; the scene's raw ego state and
+  // route.
   const std::size_t F4 = std::size_t(c.future_len) * 4;
   for (std::vector<float>* v : {&g_norm_, &g_traj_, &g_delta_, &g_sum_}) v->assign(F4, 0.0f);
-  if (c.arch == Arch::fp) g_chunks_.assign(std::size_t(c.fp_chunks()) * std::size_t(c.token_dim()), 0.0f);
   g_ego_.assign(kEgoFeatures, 0.0f);
   g_route_.assign(std::size_t(c.route_num) * std::size_t(c.route_len) * kLaneFeatures, 0.0f);
   planner_guidance_.reserve(kMaxGuidances);

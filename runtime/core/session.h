@@ -117,11 +117,11 @@ class Session {
   void lanes(float* tokens, float* pos);
   void embed_items(const rt::MixerEncoder& w, int channels, int n, float* tokens);
   void route();
-  // sampling.cpp: the start of encode: the scene validated and
-  // normalised (normalise()), the normalise phase timed; returns the clock
-  // from then. Clears encoded_ (the pipeline sets it when the encoding is
-  // done).
-  std::chrono::steady_clock::time_point begin_encode(const Scene& scene, PhaseTimes* profile);
+  // sampling.cpp: the start of encode: Trace::blocks set up from
+  // options.trace, the scene validated and normalised (normalise()), the
+  // normalise phase timed into options.profile; returns the clock from then.
+  // Clears encoded_ (the pipeline sets it when the encoding is done).
+  std::chrono::steady_clock::time_point begin_encode(const Scene& scene, const PlanOptions& options);
   // The start of sample (every architecture): an encoded scene, the plan's
   // steps within max_steps and its sampler parameters (PlanOptions, else the
   // model's), checked with its noise tape (runtime/core/input_checks.h: the
@@ -169,7 +169,7 @@ class Session {
   std::vector<Guidance*> planner_guidance_;
   Guidance* guidance_[kMaxGuidances] = {};
   int guidance_count_ = 0;
-  std::vector<float> g_norm_, g_traj_, g_delta_, g_sum_, g_chunks_, g_ego_, g_route_;
+  std::vector<float> g_norm_, g_traj_, g_delta_, g_sum_, g_ego_, g_route_;
   bool g_has_ego_ = false;
   PlanOptions cand_opt_;   // a candidate's options (guidance reserved: assigning allocates nothing)
   PhaseTimes cand_prof_;   // a candidate's phases, summed into the caller's

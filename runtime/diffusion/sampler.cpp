@@ -25,12 +25,10 @@ void record(std::vector<std::vector<float>>& dst, const V* src, std::size_t n) {
 }  // namespace
 
 void DiffusionPipeline::encode(const Scene& scene, const PlanOptions& opt) {
-  block_trace_ = opt.trace;
-  if (block_trace_) block_trace_->blocks.clear();
   const Config& c = c_;
   Buffers& b = *d_;
   PhaseTimes* prof = opt.profile;
-  auto t = begin_encode(scene, prof);
+  auto t = begin_encode(scene, opt);
   run_encoder();
   if (prof) prof->encoder = ms_since(t);
   // Cross-attention keys and values of every decoder block: once per plan,

@@ -79,12 +79,10 @@ void FlowPipeline::branch_context(int branch, int drop0, int drops) {
 }
 
 void FlowPipeline::encode(const Scene& scene, const PlanOptions& opt) {
-  block_trace_ = opt.trace;
-  if (block_trace_) block_trace_->blocks.clear();
   const Config& c = c_;
   SceneBuffers& b = *b_;
   PhaseTimes* prof = opt.profile;
-  auto t = begin_encode(scene, prof);
+  auto t = begin_encode(scene, opt);
   route();
   branch_context(0, 0, 0);
   // The unconditional scene: the nearest neighbours' rows (or every lane)

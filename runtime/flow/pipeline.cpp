@@ -27,6 +27,7 @@ FlowPipeline::FlowPipeline(std::shared_ptr<const Model> model, const PlannerOpti
   commit_buffers(*scene_, options.max_buffer_bytes);
   scene_->point_scene();
   f_->point();
+  guided_x1_.assign(std::size_t(c_.fp_chunks()) * std::size_t(c_.token_dim()), 0.0f);
 }
 
 }  // namespace dfp

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "runtime/core/session.h"
 #include "runtime/flow/buffers.h"
@@ -30,6 +31,7 @@ class FlowPipeline final : public Session {
 
   std::unique_ptr<SceneBuffers> scene_;
   std::unique_ptr<FlowBuffers> f_;
+  std::vector<float> guided_x1_;  // the CFG-fused x1 chunks the guidances see (sampler.cpp)
   // The 2-thread schedule of an evaluation with both CFG branches (evaluate()):
   // every step on the whole team (columns), a branch per member for the
   // tail and final layer (tail) or for the whole evaluation (branch, the

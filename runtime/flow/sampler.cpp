@@ -148,7 +148,7 @@ void FlowPipeline::sample(const PlanOptions& opt, Plan& out) {
       // assembled into the future; a point's delta d goes to every chunk
       // that covers it, on x1, so on the velocity as d / (1 - t).
       if (prof) prof->solver += ms_since(clock);
-      float* x1 = g_chunks_.data();
+      float* x1 = guided_x1_.data();
       const float* xc = f.br[0].x1.data();
       const float* xu = f.br[1].x1.data();
       if (run_c && run_u) {
